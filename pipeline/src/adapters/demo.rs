@@ -1,0 +1,92 @@
+//! `gaitlab demo DIR --seed N`: writes a synthetic session (C3D trials, crutch load-cell CSV,
+//! `session.toml`) and its ground truth under `DIR/truth/`.
+
+use std::fmt::Write as _;
+use std::path::Path;
+
+use gaitlab_mocap as mocap;
+use gaitlab_synth::{demo_session, SynthTrial};
+
+use crate::engine::parquet_io;
+use crate::engine::store::write_atomic;
+
+fn truth_json(t: &SynthTrial) -> serde_json::Value {
+    let tr = &t.truth;
+    serde_json::json!({
+        "events": tr.events,
+        "loadcell_clock_offset_s": tr.loadcell_clock_offset_s,
+        "loadcell_matrix": tr.loadcell_matrix,
+        "loadcell_offset": tr.loadcell_offset,
+        "walk": tr.params.as_ref().map(|p| serde_json::json!({
+            "speed_m_s": p.speed_m_s,
+            "cycle_s": p.cycle_s,
+            "stance_fraction": p.stance,
+            "stride_m": p.stride_m(),
+            "step_width_m": p.step_width_m,
+        })),
+    })
+}
+
+pub fn write(dir: &Path, seed: u64) -> Result<String, String> {
+    let s = demo_session(seed);
+    std::fs::create_dir_all(dir.join("truth")).map_err(|e| format!("{}: {e}", dir.display()))?;
+    let mut toml = String::new();
+    let _ = writeln!(toml, "# gaitlab demo session (synthetic, seed {seed}); see configs/example_session.toml");
+    let _ = writeln!(toml, "[session]\nname = \"demo-seed{seed}\"\n");
+    let _ = writeln!(
+        toml,
+        "[subject]\nid = \"{}\"\nmass_kg = {:.3}\nheight_m = {:.3}\nsex = \"female\"\ncondition = \"healthy\"\n",
+        s.subject_id, s.mass_kg, s.height_m
+    );
+    let _ = writeln!(toml, "[model]\nsource = \"builtin:fullbody\"\nvariant = \"full\"\n");
+    for t in &s.trials {
+        let c3d = format!("{}.c3d", t.name);
+        mocap::c3d::write(dir.join(&c3d), &t.capture, &mocap::c3d::WriteOptions { units: mocap::c3d::LengthUnit::Metre }).map_err(|e| e.to_string())?;
+        let kind = t.kind;
+        let devices: Vec<String> = t.devices.iter().map(|d| format!("\"{d}\"")).collect();
+        let _ = writeln!(
+            toml,
+            "[[trial]]\nname = \"{}\"\nkind = \"{kind}\"\nfiles = [\"{c3d}\"]\ncondition = \"{}\"\ndevice = [{}]",
+            t.name,
+            t.condition,
+            if devices.is_empty() { "\"none\"".to_string() } else { devices.join(", ") }
+        );
+        if let Some(lc) = &t.loadcell {
+            let csv = format!("{}_crutches.csv", t.name);
+            let data = mocap::loadcell::LoadCellData {
+                rate_hz: t.loadcell_rate_hz,
+                time_s: lc.require("time_s").map_err(|e| e.to_string())?.to_vec(),
+                labels: lc.names()[1..].to_vec(),
+                channels: lc.names()[1..].iter().map(|n| lc.get(n).unwrap().to_vec()).collect(),
+                units: Some("V".into()),
+                meta: vec![("rate_hz".into(), format!("{}", t.loadcell_rate_hz)), ("units".into(), "V".into())],
+                blank_cells: 0,
+            };
+            mocap::loadcell::write_loadcell_csv(dir.join(&csv), &data).map_err(|e| e.to_string())?;
+            // The logger clock offset is part of the lab's synchronisation record; the demo
+            // states it as the lab would (measured once), the crutch calibration stage estimates it.
+            let _ = writeln!(
+                toml,
+                "loadcell = {{ file = \"{csv}\", clock_offset_s = {:.4} }}",
+                t.truth.loadcell_clock_offset_s
+            );
+        }
+        toml.push('\n');
+        let tdir = dir.join("truth");
+        parquet_io::write(&tdir.join(format!("{}_foot_grf.parquet", t.name)), &t.truth.foot_grf, &[])
+            .map_err(|e| e.to_string())?;
+        let js = serde_json::to_vec_pretty(&truth_json(t)).expect("json");
+        write_atomic(&tdir.join(format!("{}.json", t.name)), &js)?;
+    }
+    let _ = writeln!(
+        toml,
+        "[sync]\nforce_filter = {{ order = 3, cutoff_hz = 6.0 }}\ngap_max_frames = 10\n\n[events]\nvertical_axis = \"z\"\nplate_threshold_n = 20.0"
+    );
+    write_atomic(&dir.join("session.toml"), toml.as_bytes())?;
+    let readme = "Synthetic gaitlab session. truth/<trial>.json: true event times (s), crutch logger clock offset \
+(logger time + offset = marker time), raw-channel matrix and offset (raw = A * tip force in the crutch frame + b), \
+walking parameters. truth/<trial>_foot_grf.parquet: ground reaction on each foot (N, lab frame, z up) and its centre \
+of pressure (m) at 100 Hz.\n";
+    write_atomic(&dir.join("truth").join("README.txt"), readme.as_bytes())?;
+    Ok(format!("wrote demo session to {} (run: gaitlab run {})", dir.display(), dir.join("session.toml").display()))
+}

@@ -1,0 +1,90 @@
+//! `events`: foot strike / foot off per trial (C3D events when the file has them, otherwise
+//! plate thresholds where a foot is on a plate and marker heights elsewhere).
+
+use gaitlab_mocap::events::{detect, EventOptions};
+use gaitlab_mocap::{Event, MarkerData, PlateData};
+
+use super::{node, section};
+use crate::engine::{Inputs, NodePlan, Outputs, StageDef, StageError};
+use crate::session::Session;
+
+pub struct Events;
+
+impl StageDef<Session> for Events {
+    fn name(&self) -> &'static str {
+        "events"
+    }
+    fn version(&self) -> u32 {
+        1
+    }
+    fn about(&self) -> &'static str {
+        "gait events from plates, marker kinematics or the C3D file"
+    }
+    fn plan(&self, s: &Session) -> Result<Vec<NodePlan>, String> {
+        Ok(s
+            .file
+            .trials
+            .iter()
+            .map(|t| NodePlan {
+                unit: t.name.clone(),
+                files: vec![],
+                deps: vec![node("ingest", &t.name), node("sync", &t.name)],
+                config: section(&s.file.events),
+            })
+            .collect())
+    }
+
+    fn run(&self, s: &Session, inp: &Inputs) -> Result<Outputs, StageError> {
+        let cfg = &s.file.events;
+        let ing = node("ingest", inp.unit());
+        let syn = node("sync", inp.unit());
+        let c3d_events: Vec<Event> =
+            serde_json::from_value(inp.json(&ing, "events")?).map_err(|e| StageError::Internal(e.to_string()))?;
+        let markers = MarkerData::from_table(&inp.table(&syn, "markers")?).map_err(|e| StageError::Internal(e.to_string()))?;
+        // Plate events come from the unfiltered plates at the analog rate: a low-pass smears the
+        // loading onset and would move the threshold crossing earlier.
+        let plates = PlateData::from_table(&inp.table(&ing, "forceplates")?).map_err(|e| StageError::Internal(e.to_string()))?;
+        let geometry = super::ingest::plates_from_json(&inp.json(&ing, "plates")?).map_err(StageError::Internal)?;
+        let opts = EventOptions {
+            plate_threshold_n: cfg.plate_threshold_n,
+            vertical_axis: match cfg.vertical_axis.as_str() {
+                "x" => 0,
+                "y" => 1,
+                _ => 2,
+            },
+            left_heel: cfg.left_heel.clone(),
+            left_toe: cfg.left_toe.clone(),
+            right_heel: cfg.right_heel.clone(),
+            right_toe: cfg.right_toe.clone(),
+            marker_rise_m: cfg.marker_rise_m,
+        };
+        let mut out = Outputs::new();
+        let has_feet = [&cfg.left_heel, &cfg.left_toe, &cfg.right_heel, &cfg.right_toe]
+            .iter()
+            .all(|m| markers.index_of(m).is_some());
+        let detected = if has_feet {
+            detect(&markers, &plates, &geometry, &opts).map_err(|e| StageError::input(format!("trial {}: {e}", inp.unit())))?
+        } else {
+            out.note(format!(
+                "trial {}: foot markers {}/{}/{}/{} not all present; no events detected",
+                inp.unit(),
+                cfg.left_heel,
+                cfg.left_toe,
+                cfg.right_heel,
+                cfg.right_toe
+            ));
+            Vec::new()
+        };
+        let chosen = if cfg.use_c3d_events && !c3d_events.is_empty() { c3d_events.clone() } else { detected.clone() };
+        out.json(
+            "events",
+            serde_json::json!({
+                "events": chosen,
+                "detected": detected,
+                "c3d": c3d_events,
+                "source": if cfg.use_c3d_events && !c3d_events.is_empty() { "c3d" } else { "detected" },
+            }),
+        );
+        Ok(out)
+    }
+}

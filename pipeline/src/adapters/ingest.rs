@@ -1,0 +1,146 @@
+//! `ingest`: capture files (C3D, or TRC + optional MOT) and crutch load-cell CSV to tables in SI
+//! units and the lab frame. Outputs `markers`, `analog`, `forceplates` (Parquet), `plates`
+//! (geometry), `events` (C3D events) and `info` (JSON), and `loadcell` when the trial has one.
+
+use std::path::Path;
+
+use gaitlab_mocap as mocap;
+use gaitlab_mocap::{Capture, ForcePlate};
+
+use super::{section, trial_of};
+use crate::engine::{NodePlan, Outputs, StageDef, StageError};
+use crate::session::Session;
+
+pub struct Ingest;
+
+pub fn plates_json(plates: &[ForcePlate]) -> serde_json::Value {
+    serde_json::Value::Array(
+        plates
+            .iter()
+            .map(|p| {
+                serde_json::json!({
+                    "type": p.plate_type,
+                    "corners_m": p.corners_m,
+                    "origin_m": p.origin_m,
+                    "channels": p.channels,
+                    "cal_matrix": p.cal_matrix,
+                })
+            })
+            .collect(),
+    )
+}
+
+pub fn plates_from_json(v: &serde_json::Value) -> Result<Vec<ForcePlate>, String> {
+    let arr = v.as_array().ok_or("plates.json is not a list")?;
+    let mut out = Vec::new();
+    for p in arr {
+        let corners: Vec<[f64; 3]> = serde_json::from_value(p["corners_m"].clone()).map_err(|e| e.to_string())?;
+        out.push(ForcePlate {
+            plate_type: p["type"].as_u64().unwrap_or(0) as u32,
+            corners_m: corners.try_into().map_err(|_| "a plate needs four corners".to_string())?,
+            origin_m: serde_json::from_value(p["origin_m"].clone()).map_err(|e| e.to_string())?,
+            channels: serde_json::from_value(p["channels"].clone()).map_err(|e| e.to_string())?,
+            cal_matrix: serde_json::from_value(p["cal_matrix"].clone()).map_err(|e| e.to_string())?,
+        });
+    }
+    Ok(out)
+}
+
+fn read_capture(path: &Path) -> Result<Capture, StageError> {
+    let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
+    match ext.as_str() {
+        "c3d" => mocap::c3d::read(path).map_err(StageError::input),
+        "trc" => {
+            let markers = mocap::opensim_io::read_trc(path).map_err(StageError::input)?;
+            Ok(Capture { markers, ..Default::default() })
+        }
+        _ => Err(StageError::input(format!("{}: unsupported capture file", path.display()))),
+    }
+}
+
+impl StageDef<Session> for Ingest {
+    fn name(&self) -> &'static str {
+        "ingest"
+    }
+    fn version(&self) -> u32 {
+        1
+    }
+    fn about(&self) -> &'static str {
+        "read C3D/TRC/MOT and crutch load-cell files into SI tables (lab frame)"
+    }
+    fn plan(&self, s: &Session) -> Result<Vec<NodePlan>, String> {
+        Ok(s
+            .file
+            .trials
+            .iter()
+            .map(|t| {
+                let mut files: Vec<_> = t.files.iter().map(|f| s.resolve(f)).collect();
+                let mut lc = serde_json::Value::Null;
+                if let Some(l) = &t.loadcell {
+                    files.push(s.resolve(&l.file));
+                    lc = serde_json::json!({ "scale": l.scale, "rate_hz": l.rate_hz });
+                }
+                NodePlan {
+                    unit: t.name.clone(),
+                    files,
+                    deps: vec![],
+                    config: serde_json::json!({ "ingest": section(&s.file.ingest), "loadcell": lc }),
+                }
+            })
+            .collect())
+    }
+
+    fn run(&self, s: &Session, inp: &crate::engine::Inputs) -> Result<Outputs, StageError> {
+        let trial = trial_of(s, inp.unit())?;
+        let mut out = Outputs::new();
+        let mut capture: Option<Capture> = None;
+        let mut mot: Option<mocap::opensim_io::Storage> = None;
+        for f in &trial.files {
+            let p = s.resolve(f);
+            let ext = p.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
+            if ext == "mot" {
+                mot = Some(mocap::opensim_io::read_storage(&p).map_err(StageError::input)?);
+            } else if capture.is_some() {
+                return Err(StageError::input(format!("trial {}: more than one marker file", trial.name)));
+            } else {
+                capture = Some(read_capture(&p)?);
+            }
+        }
+        let mut cap = capture.ok_or_else(|| StageError::input(format!("trial {}: no .c3d or .trc file", trial.name)))?;
+        if !cap.plate_data.plates.is_empty() {
+            mocap::forceplate::mask_cop_with(&mut cap.plate_data, &cap.plates, s.file.ingest.cop_threshold_n);
+        }
+        out.table("markers", cap.markers.to_table());
+        out.table("analog", cap.analogs.to_table());
+        out.table("forceplates", cap.plate_data.to_table());
+        out.json("plates", plates_json(&cap.plates));
+        out.json("events", serde_json::to_value(&cap.events).expect("events serialise"));
+        if let Some(m) = mot {
+            out.table("grf_mot", m.table.clone());
+        }
+        if let Some(l) = &trial.loadcell {
+            let p = s.resolve(&l.file);
+            let opts = mocap::loadcell::LoadCellOptions { scale: l.scale, rate_hz: l.rate_hz, ..Default::default() };
+            let lc = mocap::loadcell::read_loadcell_csv(&p, &opts).map_err(StageError::input)?;
+            if lc.blank_cells > 0 {
+                out.note(format!("{}: {} blank cell(s) read as NaN", l.file.display(), lc.blank_cells));
+            }
+            out.table("loadcell", lc.to_table());
+        }
+        let missing: usize = cap.markers.xyz_m.iter().filter(|p| p[0].is_nan()).count();
+        out.json(
+            "info",
+            serde_json::json!({
+                "marker_rate_hz": cap.markers.rate_hz,
+                "frames": cap.markers.n_frames,
+                "markers": cap.markers.labels,
+                "missing_marker_samples": missing,
+                "analog_rate_hz": cap.analogs.rate_hz,
+                "analog_channels": cap.analogs.labels.len(),
+                "plates": cap.plates.len(),
+                "events": cap.events.len(),
+            }),
+        );
+        Ok(out)
+    }
+}

@@ -1,0 +1,74 @@
+//! `sync`: one time base per trial, filtered plates and load cells, filled marker gaps.
+
+use gaitlab_mocap::sync::{synchronise, Lowpass, SyncInput, SyncOptions};
+use gaitlab_mocap::{MarkerData, PlateData};
+
+use super::{node, section, trial_of};
+use crate::engine::{Inputs, NodePlan, Outputs, StageDef, StageError};
+use crate::session::{FilterConfig, Session};
+
+pub struct Sync;
+
+fn lp(f: &Option<FilterConfig>) -> Option<Lowpass> {
+    f.map(|f| Lowpass { order: f.order as usize, cutoff_hz: f.cutoff_hz })
+}
+
+impl StageDef<Session> for Sync {
+    fn name(&self) -> &'static str {
+        "sync"
+    }
+    fn version(&self) -> u32 {
+        1
+    }
+    fn about(&self) -> &'static str {
+        "one time base, zero-phase Butterworth filtering, marker gap filling, crutch clock offset"
+    }
+    fn plan(&self, s: &Session) -> Result<Vec<NodePlan>, String> {
+        Ok(s
+            .file
+            .trials
+            .iter()
+            .map(|t| NodePlan {
+                unit: t.name.clone(),
+                files: vec![],
+                deps: vec![node("ingest", &t.name)],
+                config: serde_json::json!({
+                    "sync": section(&s.file.sync),
+                    "loadcell_clock_offset_s": t.loadcell.as_ref().map(|l| l.clock_offset_s),
+                }),
+            })
+            .collect())
+    }
+
+    fn run(&self, s: &Session, inp: &Inputs) -> Result<Outputs, StageError> {
+        let trial = trial_of(s, inp.unit())?;
+        let up = node("ingest", inp.unit());
+        let markers = MarkerData::from_table(&inp.table(&up, "markers")?).map_err(|e| StageError::Internal(e.to_string()))?;
+        let plates = PlateData::from_table(&inp.table(&up, "forceplates")?).map_err(|e| StageError::Internal(e.to_string()))?;
+        let geometry = super::ingest::plates_from_json(&inp.json(&up, "plates")?).map_err(StageError::Internal)?;
+        let loadcell = if inp.has(&up, "loadcell.parquet") { Some(inp.table(&up, "loadcell")?) } else { None };
+        let cfg = &s.file.sync;
+        let opts = SyncOptions {
+            rate_hz: cfg.rate_hz,
+            force_filter: lp(&cfg.force_filter),
+            marker_filter: lp(&cfg.marker_filter),
+            loadcell_filter: lp(&cfg.loadcell_filter),
+            gap_max_frames: cfg.gap_max_frames,
+            cop_threshold_n: cfg.cop_threshold_n,
+            loadcell_clock_offset_s: trial.loadcell.as_ref().map_or(0.0, |l| l.clock_offset_s),
+        };
+        let input = SyncInput { markers: &markers, plates: &plates, geometry: &geometry, loadcell: loadcell.as_ref() };
+        let r = synchronise(&input, &opts).map_err(|e| StageError::input(format!("trial {}: {e}", trial.name)))?;
+        let mut out = Outputs::new();
+        out.table("markers", r.markers.to_table());
+        out.table("forceplates", r.plates.to_table());
+        if let Some(lc) = r.loadcell {
+            out.table("loadcell", lc);
+        }
+        out.json("report", r.report);
+        for w in r.warnings {
+            out.note(w);
+        }
+        Ok(out)
+    }
+}

@@ -1,0 +1,178 @@
+//! The `gaitlab` command line.
+
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+
+use clap::{Parser, Subcommand};
+
+use crate::engine::{NodeState, RunOptions};
+use crate::engine::store::Store;
+use crate::registry;
+use crate::session::Session;
+
+#[derive(Parser)]
+#[command(name = "gaitlab", version, about = "Gait-lab capture sessions to clean data, dynamically consistent motions and reports")]
+struct Cli {
+    #[command(subcommand)]
+    cmd: Cmd,
+}
+
+#[derive(Subcommand)]
+enum Cmd {
+    /// Run every stale stage of a session (make-like; cached artifacts are reused).
+    Run {
+        session: PathBuf,
+        /// Worker threads for independent trials (default: all cores).
+        #[arg(long, short = 'j', default_value_t = 0)]
+        jobs: usize,
+        /// Rerun this stage even if fresh (repeatable).
+        #[arg(long)]
+        force: Vec<String>,
+        /// Run only this stage (repeatable); its upstream must be fresh.
+        #[arg(long)]
+        only: Vec<String>,
+        /// Print only errors.
+        #[arg(long, short)]
+        quiet: bool,
+    },
+    /// Show every stage x trial as fresh / stale / missing, and why.
+    Status { session: PathBuf },
+    /// Print the paths of a stage's current artifacts: `STAGE` or `STAGE/TRIAL`.
+    Show { session: PathBuf, node: String },
+    /// List the stages in dependency order.
+    Stages,
+    /// C3D utilities.
+    C3d {
+        #[command(subcommand)]
+        cmd: C3dCmd,
+    },
+    /// Write a small synthetic capture session to DIR.
+    Demo {
+        dir: PathBuf,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+    },
+}
+
+#[derive(Subcommand)]
+enum C3dCmd {
+    /// Header, rates, counts, labels, units, plate types and events.
+    Info {
+        file: PathBuf,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Write markers.trc, grf.mot and Parquet/JSON tables of a C3D file.
+    Export {
+        file: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+    },
+}
+
+pub fn main() -> i32 {
+    let cli = Cli::parse();
+    match dispatch(cli.cmd) {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("error: {e}");
+            1
+        }
+    }
+}
+
+fn load(session: &Path) -> Result<(Session, Store), String> {
+    let s = Session::load(session)?;
+    let store = Store::new(s.cache_dir());
+    Ok((s, store))
+}
+
+fn dispatch(cmd: Cmd) -> Result<i32, String> {
+    match cmd {
+        Cmd::Run { session, jobs, force, only, quiet } => {
+            let (s, store) = load(&session)?;
+            let engine = registry::engine();
+            let opts = RunOptions { jobs, force, only, bars: std::io::stderr().is_terminal(), quiet };
+            let t0 = std::time::Instant::now();
+            let sum = engine.run(&s, &store, &s.dir, &opts)?;
+            if !quiet {
+                eprintln!(
+                    "{} ran, {} fresh, {} failed, {} skipped in {:.2} s",
+                    sum.ran.len(),
+                    sum.fresh.len(),
+                    sum.failed.len(),
+                    sum.skipped.len(),
+                    t0.elapsed().as_secs_f64()
+                );
+            }
+            for (n, e) in &sum.failed {
+                eprintln!("error: {n}: {e}");
+            }
+            Ok(if sum.failed.is_empty() { 0 } else { 1 })
+        }
+        Cmd::Status { session } => {
+            let (s, store) = load(&session)?;
+            let engine = registry::engine();
+            let st = engine.status(&s, &store, &s.dir)?;
+            let w = st.iter().map(|n| n.node.to_string().len()).max().unwrap_or(10);
+            for n in st {
+                let (word, why) = match &n.state {
+                    NodeState::Fresh => ("fresh", String::new()),
+                    NodeState::Missing => ("missing", "never run".to_string()),
+                    NodeState::Stale(r) => ("stale", r.join("; ")),
+                    NodeState::Waiting(r) => ("stale", r.clone()),
+                };
+                println!("{:w$}  {:7}  {}", n.node.to_string(), word, why, w = w);
+            }
+            Ok(0)
+        }
+        Cmd::Show { session, node } => {
+            let (s, store) = load(&session)?;
+            let engine = registry::engine();
+            let (stage, unit) = match node.split_once('/') {
+                Some((a, b)) => (a.to_string(), Some(b.to_string())),
+                None => (node.clone(), None),
+            };
+            if !engine.has_stage(&stage) {
+                return Err(format!("unknown stage '{stage}'"));
+            }
+            let st = engine.status(&s, &store, &s.dir)?;
+            let mut any = false;
+            for n in st.iter().filter(|n| n.node.stage == stage && unit.as_ref().is_none_or(|u| *u == n.node.unit)) {
+                any = true;
+                match (&n.state, &n.dir, &n.manifest) {
+                    (NodeState::Fresh, Some(dir), Some(m)) => {
+                        for o in &m.outputs {
+                            println!("{}", dir.join(&o.file).display());
+                        }
+                    }
+                    _ => return Err(format!("{} is not up to date: run `gaitlab run {}` first", n.node, session.display())),
+                }
+            }
+            if !any {
+                return Err(format!("no node {node} in this session"));
+            }
+            Ok(0)
+        }
+        Cmd::Stages => {
+            for s in registry::engine().stages() {
+                println!("{:20} v{}  {}", s.name(), s.version(), s.about());
+            }
+            Ok(0)
+        }
+        Cmd::C3d { cmd } => crate::adapters::c3d_cmd::run(cmd_to(cmd)),
+        Cmd::Demo { dir, seed } => {
+            let summary = crate::adapters::demo::write(&dir, seed)?;
+            println!("{summary}");
+            Ok(0)
+        }
+    }
+}
+
+fn cmd_to(c: C3dCmd) -> crate::adapters::c3d_cmd::C3dCommand {
+    use crate::adapters::c3d_cmd::C3dCommand;
+    match c {
+        C3dCmd::Info { file, json } => C3dCommand::Info { file, json },
+        C3dCmd::Export { file, out } => C3dCommand::Export { file, out },
+    }
+}

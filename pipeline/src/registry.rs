@@ -1,0 +1,13 @@
+//! The one place that knows every stage: registers the adapters in dependency order.
+
+use crate::adapters;
+use crate::engine::Engine;
+use crate::session::Session;
+
+pub fn engine() -> Engine<Session> {
+    let mut e = Engine::new();
+    e.register(Box::new(adapters::ingest::Ingest));
+    e.register(Box::new(adapters::sync::Sync));
+    e.register(Box::new(adapters::events::Events));
+    e
+}

@@ -1,0 +1,452 @@
+//! The session configuration (TOML): subject, model, trials and one table per stage.
+//! See `configs/example_session.toml` for a commented example. Every struct rejects unknown
+//! keys; values are checked after parsing, and every error names the file, the key and why.
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct SessionFile {
+    #[serde(default)]
+    pub session: SessionMeta,
+    pub subject: Subject,
+    #[serde(default)]
+    pub model: ModelRef,
+    #[serde(rename = "trial", default)]
+    pub trials: Vec<Trial>,
+    #[serde(default)]
+    pub ingest: IngestConfig,
+    #[serde(default)]
+    pub sync: SyncConfig,
+    #[serde(default)]
+    pub events: EventsConfig,
+}
+
+#[derive(Clone, Debug, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct SessionMeta {
+    #[serde(default)]
+    pub name: String,
+    /// Cache folder, relative to the session file (default `.gaitlab`).
+    pub cache_dir: Option<PathBuf>,
+}
+
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Subject {
+    pub id: String,
+    pub mass_kg: f64,
+    pub height_m: f64,
+    #[serde(default)]
+    pub sex: Sex,
+    /// Free text: `healthy`, `SCI T10 AIS B`, ...
+    #[serde(default)]
+    pub condition: String,
+}
+
+#[derive(Clone, Copy, Debug, Default, Deserialize, Serialize, PartialEq)]
+#[serde(rename_all = "lowercase")]
+pub enum Sex {
+    Female,
+    Male,
+    #[default]
+    Unspecified,
+}
+
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct ModelRef {
+    /// `builtin:fullbody` or a path to an OpenSim `.osim` file (relative to the session file).
+    #[serde(default = "default_model")]
+    pub source: String,
+    /// Model variant: `full`, `hat`, `crutches:forearm`, `crutches:hand`, `orthoses`.
+    #[serde(default = "default_variant")]
+    pub variant: String,
+}
+
+fn default_model() -> String {
+    "builtin:fullbody".into()
+}
+fn default_variant() -> String {
+    "full".into()
+}
+
+impl Default for ModelRef {
+    fn default() -> Self {
+        ModelRef { source: default_model(), variant: default_variant() }
+    }
+}
+
+#[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum TrialKind {
+    Static,
+    Walk,
+    CrutchCalibration,
+    ContactCalibration,
+}
+
+#[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum Device {
+    None,
+    Crutches,
+    Walker,
+    Orthoses,
+}
+
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(untagged)]
+pub enum OneOrMany<T> {
+    One(T),
+    Many(Vec<T>),
+}
+
+impl<T: Clone> OneOrMany<T> {
+    pub fn to_vec(&self) -> Vec<T> {
+        match self {
+            OneOrMany::One(t) => vec![t.clone()],
+            OneOrMany::Many(v) => v.clone(),
+        }
+    }
+}
+
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Trial {
+    /// Unique name, used in artifact paths and on the CLI: letters, digits, `_`, `-`.
+    pub name: String,
+    pub kind: TrialKind,
+    /// Capture file(s): one `.c3d`, or a `.trc` with an optional `.mot` of plate data.
+    pub files: Vec<PathBuf>,
+    /// Condition label, e.g. `PASS`, `ACT40`, `barefoot`.
+    #[serde(default)]
+    pub condition: String,
+    /// Assistive device(s): `none`, `crutches`, `walker`, `orthoses`, or a list.
+    #[serde(default = "no_device")]
+    pub device: OneOrMany<Device>,
+    /// Instrumented-crutch load cells recorded on their own clock.
+    pub loadcell: Option<LoadCellInput>,
+}
+
+fn no_device() -> OneOrMany<Device> {
+    OneOrMany::One(Device::None)
+}
+
+impl Trial {
+    pub fn devices(&self) -> Vec<Device> {
+        self.device.to_vec().into_iter().filter(|d| *d != Device::None).collect()
+    }
+}
+
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct LoadCellInput {
+    pub file: PathBuf,
+    /// Added to the logger's time to get marker time (s).
+    #[serde(default)]
+    pub clock_offset_s: f64,
+    /// Multiplies every raw value (for files in unknown units).
+    #[serde(default = "one")]
+    pub scale: f64,
+    /// Sample rate when the file has no time column.
+    pub rate_hz: Option<f64>,
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+#[derive(Clone, Debug, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct IngestConfig {
+    /// Vertical-force threshold (N) below which centre of pressure and free moment are NaN.
+    #[serde(default = "cop_threshold")]
+    pub cop_threshold_n: f64,
+}
+
+fn cop_threshold() -> f64 {
+    20.0
+}
+
+#[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct FilterConfig {
+    #[serde(default = "three")]
+    pub order: u32,
+    pub cutoff_hz: f64,
+}
+
+fn three() -> u32 {
+    3
+}
+
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct SyncConfig {
+    /// Common rate (Hz); default: the markers' rate.
+    pub rate_hz: Option<f64>,
+    /// Zero-phase low-pass of plate forces/moments (thesis: 3rd order, 6 Hz).
+    #[serde(default = "force_filter")]
+    pub force_filter: Option<FilterConfig>,
+    /// Optional low-pass of marker trajectories.
+    #[serde(default)]
+    pub marker_filter: Option<FilterConfig>,
+    /// Low-pass of crutch load-cell channels (default: the force filter).
+    #[serde(default)]
+    pub loadcell_filter: Option<FilterConfig>,
+    /// Marker gaps up to this many frames are filled by cubic interpolation.
+    #[serde(default = "gap_max")]
+    pub gap_max_frames: usize,
+    /// Vertical-force threshold (N) below which the resampled CoP is NaN.
+    #[serde(default = "cop_threshold")]
+    pub cop_threshold_n: f64,
+}
+
+fn force_filter() -> Option<FilterConfig> {
+    Some(FilterConfig { order: 3, cutoff_hz: 6.0 })
+}
+fn gap_max() -> usize {
+    10
+}
+
+impl Default for SyncConfig {
+    fn default() -> Self {
+        SyncConfig {
+            rate_hz: None,
+            force_filter: force_filter(),
+            marker_filter: None,
+            loadcell_filter: None,
+            gap_max_frames: gap_max(),
+            cop_threshold_n: cop_threshold(),
+        }
+    }
+}
+
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct EventsConfig {
+    /// Vertical plate force (N) above which a foot is in contact.
+    #[serde(default = "plate_threshold")]
+    pub plate_threshold_n: f64,
+    /// Lab vertical axis of the marker data: `x`, `y` or `z`.
+    #[serde(default = "vertical")]
+    pub vertical_axis: String,
+    #[serde(default = "lhee")]
+    pub left_heel: String,
+    #[serde(default = "ltoe")]
+    pub left_toe: String,
+    #[serde(default = "rhee")]
+    pub right_heel: String,
+    #[serde(default = "rtoe")]
+    pub right_toe: String,
+    /// Height above its standing level (m) that a heel/toe marker must exceed to be in swing.
+    #[serde(default = "rise")]
+    pub marker_rise_m: f64,
+    /// Use EVENT-group events from the C3D when present.
+    #[serde(default = "yes")]
+    pub use_c3d_events: bool,
+}
+
+fn plate_threshold() -> f64 {
+    20.0
+}
+fn vertical() -> String {
+    "z".into()
+}
+fn lhee() -> String {
+    "LHEE".into()
+}
+fn ltoe() -> String {
+    "LTOE".into()
+}
+fn rhee() -> String {
+    "RHEE".into()
+}
+fn rtoe() -> String {
+    "RTOE".into()
+}
+fn rise() -> f64 {
+    0.02
+}
+fn yes() -> bool {
+    true
+}
+
+impl Default for EventsConfig {
+    fn default() -> Self {
+        toml::from_str("").expect("defaults")
+    }
+}
+
+/// A parsed, checked session: absolute paths, the folder it lives in.
+#[derive(Clone, Debug)]
+pub struct Session {
+    pub path: PathBuf,
+    pub dir: PathBuf,
+    pub file: SessionFile,
+}
+
+fn line_col(text: &str, offset: usize) -> (usize, usize) {
+    let before = &text[..offset.min(text.len())];
+    let line = before.matches('\n').count() + 1;
+    let col = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+    (line, col)
+}
+
+impl Session {
+    pub fn load(path: &Path) -> Result<Session, String> {
+        let text = std::fs::read_to_string(path).map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
+        Self::parse(path, &text)
+    }
+
+    pub fn parse(path: &Path, text: &str) -> Result<Session, String> {
+        let shown = path.display();
+        let file: SessionFile = toml::from_str(text).map_err(|e| {
+            let at = e.span().map(|s| line_col(text, s.start));
+            let msg = e.message().trim().replace('\n', " ");
+            match at {
+                Some((l, c)) => format!("{shown}:{l}:{c}: {msg}"),
+                None => format!("{shown}: {msg}"),
+            }
+        })?;
+        let dir = path
+            .parent()
+            .map(|p| if p.as_os_str().is_empty() { Path::new(".") } else { p })
+            .unwrap_or(Path::new("."))
+            .to_path_buf();
+        let dir = std::fs::canonicalize(&dir).unwrap_or(dir);
+        let mut s = Session { path: path.to_path_buf(), dir, file };
+        s.check()?;
+        Ok(s)
+    }
+
+    fn err(&self, key: &str, why: impl std::fmt::Display) -> String {
+        format!("{}: {key}: {why}", self.path.display())
+    }
+
+    pub fn resolve(&self, p: &Path) -> PathBuf {
+        if p.is_absolute() {
+            p.to_path_buf()
+        } else {
+            self.dir.join(p)
+        }
+    }
+
+    pub fn cache_dir(&self) -> PathBuf {
+        self.resolve(self.file.session.cache_dir.as_deref().unwrap_or(Path::new(".gaitlab")))
+    }
+
+    fn check(&mut self) -> Result<(), String> {
+        let f = &self.file;
+        let sub = &f.subject;
+        if !(sub.mass_kg.is_finite() && sub.mass_kg > 0.0 && sub.mass_kg < 500.0) {
+            return Err(self.err("subject.mass_kg", format!("{} kg is impossible (must be in (0, 500))", sub.mass_kg)));
+        }
+        if !(sub.height_m.is_finite() && sub.height_m > 0.3 && sub.height_m < 3.0) {
+            return Err(self.err("subject.height_m", format!("{} m is impossible (must be in (0.3, 3))", sub.height_m)));
+        }
+        if sub.id.trim().is_empty() {
+            return Err(self.err("subject.id", "must not be empty"));
+        }
+        if !f.model.source.starts_with("builtin:") && !self.resolve(Path::new(&f.model.source)).is_file() {
+            return Err(self.err("model.source", format!("file {} does not exist", f.model.source)));
+        }
+        if f.trials.is_empty() {
+            return Err(self.err("trial", "the session has no [[trial]]"));
+        }
+        let mut seen = std::collections::HashSet::new();
+        for (i, t) in f.trials.iter().enumerate() {
+            let key = format!("trial[{i}] ('{}')", t.name);
+            if t.name.is_empty() || !t.name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-') {
+                return Err(self.err(&format!("{key}.name"), "use letters, digits, '_' or '-' only"));
+            }
+            if t.name == "session" {
+                return Err(self.err(&format!("{key}.name"), "'session' is reserved"));
+            }
+            if !seen.insert(t.name.clone()) {
+                return Err(self.err(&format!("{key}.name"), "another trial has this name"));
+            }
+            if t.files.is_empty() {
+                return Err(self.err(&format!("{key}.files"), "no capture file given"));
+            }
+            for (j, p) in t.files.iter().enumerate() {
+                let full = self.resolve(p);
+                if !full.is_file() {
+                    return Err(self.err(&format!("{key}.files[{j}]"), format!("file {} does not exist", p.display())));
+                }
+                let ext = p.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
+                if !matches!(ext.as_str(), "c3d" | "trc" | "mot") {
+                    return Err(self.err(
+                        &format!("{key}.files[{j}]"),
+                        format!("{}: unsupported file type (expected .c3d, .trc or .mot)", p.display()),
+                    ));
+                }
+            }
+            if let Some(lc) = &t.loadcell {
+                if !self.resolve(&lc.file).is_file() {
+                    return Err(self.err(&format!("{key}.loadcell.file"), format!("file {} does not exist", lc.file.display())));
+                }
+                if !(lc.scale.is_finite() && lc.scale != 0.0) {
+                    return Err(self.err(&format!("{key}.loadcell.scale"), "must be a finite non-zero number"));
+                }
+                if let Some(r) = lc.rate_hz {
+                    if !(r.is_finite() && r > 0.0) {
+                        return Err(self.err(&format!("{key}.loadcell.rate_hz"), format!("{r} Hz is impossible")));
+                    }
+                }
+            }
+        }
+        let sy = &f.sync;
+        if let Some(r) = sy.rate_hz {
+            if !(r.is_finite() && r > 0.0) {
+                return Err(self.err("sync.rate_hz", format!("{r} Hz is impossible")));
+            }
+        }
+        for (name, flt) in [
+            ("sync.force_filter", &sy.force_filter),
+            ("sync.marker_filter", &sy.marker_filter),
+            ("sync.loadcell_filter", &sy.loadcell_filter),
+        ] {
+            if let Some(fc) = flt {
+                if !(1..=8).contains(&fc.order) {
+                    return Err(self.err(&format!("{name}.order"), format!("{} is not in 1..=8", fc.order)));
+                }
+                if !(fc.cutoff_hz.is_finite() && fc.cutoff_hz > 0.0) {
+                    return Err(self.err(&format!("{name}.cutoff_hz"), format!("{} Hz is impossible", fc.cutoff_hz)));
+                }
+                if let Some(r) = sy.rate_hz {
+                    if fc.cutoff_hz >= r / 2.0 {
+                        return Err(self.err(
+                            &format!("{name}.cutoff_hz"),
+                            format!("{} Hz is at or above the Nyquist frequency {} Hz of sync.rate_hz", fc.cutoff_hz, r / 2.0),
+                        ));
+                    }
+                }
+            }
+        }
+        if !(f.ingest.cop_threshold_n >= 0.0) {
+            return Err(self.err("ingest.cop_threshold_n", "must be >= 0"));
+        }
+        if !(sy.cop_threshold_n >= 0.0) {
+            return Err(self.err("sync.cop_threshold_n", "must be >= 0"));
+        }
+        let ev = &f.events;
+        if !["x", "y", "z"].contains(&ev.vertical_axis.as_str()) {
+            return Err(self.err("events.vertical_axis", format!("'{}' is not x, y or z", ev.vertical_axis)));
+        }
+        if !(ev.plate_threshold_n > 0.0) {
+            return Err(self.err("events.plate_threshold_n", "must be > 0"));
+        }
+        if !(ev.marker_rise_m > 0.0 && ev.marker_rise_m < 0.5) {
+            return Err(self.err("events.marker_rise_m", "must be in (0, 0.5) m"));
+        }
+        Ok(())
+    }
+
+    pub fn trial(&self, name: &str) -> Option<&Trial> {
+        self.file.trials.iter().find(|t| t.name == name)
+    }
+}

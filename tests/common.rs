@@ -1,0 +1,83 @@
+//! Helpers shared by the end-to-end tests: run the real `gaitlab` binary.
+
+#![allow(dead_code)]
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+pub fn gaitlab() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_gaitlab"))
+}
+
+pub fn run_ok(args: &[&str]) -> Output {
+    let out = gaitlab().args(args).output().expect("spawn gaitlab");
+    assert!(
+        out.status.success(),
+        "gaitlab {args:?} failed:\nstdout: {}\nstderr: {}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
+pub fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).to_string()
+}
+
+pub fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).to_string()
+}
+
+/// A fresh demo session in a temp folder.
+pub fn demo(seed: u64) -> (tempfile::TempDir, PathBuf) {
+    let dir = tempfile::tempdir().expect("tempdir");
+    run_ok(&["demo", dir.path().to_str().unwrap(), "--seed", &seed.to_string()]);
+    let s = dir.path().join("session.toml");
+    (dir, s)
+}
+
+/// Nodes that ran, from the plain log lines of `gaitlab run` (stderr is not a terminal here).
+pub fn ran_nodes(o: &Output) -> Vec<String> {
+    let mut v: Vec<String> = stderr(o)
+        .lines()
+        .filter(|l| l.ends_with(" s") && l.contains("] done in "))
+        .map(|l| l[1..l.find(']').unwrap()].to_string())
+        .collect();
+    v.sort();
+    v
+}
+
+pub fn shared_data() -> Option<PathBuf> {
+    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/data");
+    if p.is_dir() {
+        Some(p)
+    } else if std::env::var_os("CI").is_some() {
+        panic!("../shared/data is missing in CI ({})", p.display());
+    } else {
+        eprintln!("notice: {} not found; test skipped outside CI", p.display());
+        None
+    }
+}
+
+/// Every artifact folder in the cache holds a parseable manifest, and no temp folder is left.
+pub fn assert_cache_consistent(cache: &Path) {
+    let objects = cache.join("objects");
+    if !objects.exists() {
+        return;
+    }
+    for stage in std::fs::read_dir(&objects).unwrap().flatten() {
+        for unit in std::fs::read_dir(stage.path()).unwrap().flatten() {
+            for key in std::fs::read_dir(unit.path()).unwrap().flatten() {
+                let name = key.file_name().to_string_lossy().to_string();
+                assert!(!name.starts_with(".tmp-"), "temp folder left behind: {}", key.path().display());
+                let m = key.path().join("manifest.json");
+                let text = std::fs::read_to_string(&m).unwrap_or_else(|_| panic!("{} has no manifest", key.path().display()));
+                let v: serde_json::Value = serde_json::from_str(&text).expect("manifest parses");
+                for o in v["outputs"].as_array().unwrap() {
+                    let f = key.path().join(o["file"].as_str().unwrap());
+                    assert_eq!(std::fs::metadata(&f).unwrap().len(), o["bytes"].as_u64().unwrap(), "{}", f.display());
+                }
+            }
+        }
+    }
+}
