@@ -320,3 +320,158 @@ impl<C: Sync> Default for Engine<C> {
         Self::new()
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::engine::stage::Outputs;
+    use gaitlab_table::Table;
+    use std::sync::atomic::{AtomicUsize, Ordering};
+
+    /// A toy context: a value per unit, and a switch that makes stage `b` fail or panic.
+    struct Ctx {
+        units: Vec<&'static str>,
+        value: f64,
+        b_mode: &'static str,
+        runs: AtomicUsize,
+    }
+
+    struct A;
+    struct B;
+
+    impl StageDef<Ctx> for A {
+        fn name(&self) -> &'static str {
+            "a"
+        }
+        fn version(&self) -> u32 {
+            1
+        }
+        fn plan(&self, c: &Ctx) -> Result<Vec<NodePlan>, String> {
+            Ok(c.units
+                .iter()
+                .map(|u| NodePlan { unit: u.to_string(), files: vec![], deps: vec![], config: serde_json::json!({"v": c.value}) })
+                .collect())
+        }
+        fn run(&self, c: &Ctx, _i: &Inputs) -> Result<Outputs, StageError> {
+            c.runs.fetch_add(1, Ordering::SeqCst);
+            let mut o = Outputs::new();
+            o.table("t", Table::new().with("x", vec![c.value.round(), 2.0]).unwrap());
+            Ok(o)
+        }
+    }
+
+    impl StageDef<Ctx> for B {
+        fn name(&self) -> &'static str {
+            "b"
+        }
+        fn version(&self) -> u32 {
+            1
+        }
+        fn plan(&self, c: &Ctx) -> Result<Vec<NodePlan>, String> {
+            Ok(c.units
+                .iter()
+                .map(|u| NodePlan {
+                    unit: u.to_string(),
+                    files: vec![],
+                    deps: vec![NodeId::new("a", *u)],
+                    config: serde_json::json!({}),
+                })
+                .collect())
+        }
+        fn run(&self, c: &Ctx, i: &Inputs) -> Result<Outputs, StageError> {
+            c.runs.fetch_add(1, Ordering::SeqCst);
+            let t = i.table(&NodeId::new("a", i.unit()), "t")?;
+            match c.b_mode {
+                "fail" => return Err(StageError::Failed("solver did not converge".into())),
+                "panic" => panic!("boom"),
+                _ => {}
+            }
+            let mut o = Outputs::new();
+            o.json("sum", serde_json::json!(t.get("x").unwrap().iter().sum::<f64>()));
+            Ok(o)
+        }
+    }
+
+    fn engine() -> Engine<Ctx> {
+        let mut e = Engine::new();
+        e.register(Box::new(A));
+        e.register(Box::new(B));
+        e
+    }
+
+    fn ctx(value: f64, b_mode: &'static str) -> Ctx {
+        Ctx { units: vec!["u1", "u2"], value, b_mode, runs: AtomicUsize::new(0) }
+    }
+
+    fn opts() -> RunOptions {
+        RunOptions { jobs: 2, quiet: true, ..Default::default() }
+    }
+
+    #[test]
+    fn failed_and_panicking_nodes_cache_nothing_and_block_dependents_only() {
+        let dir = tempfile::tempdir().unwrap();
+        let store = Store::new(dir.path().join("cache"));
+        let e = engine();
+        for mode in ["fail", "panic"] {
+            let c = ctx(1.0, mode);
+            let s = e.run(&c, &store, dir.path(), &opts()).unwrap();
+            assert_eq!(s.failed.len(), 2, "{mode}");
+            assert!(s.failed[0].1.contains(if mode == "fail" { "did not converge" } else { "boom" }), "{:?}", s.failed);
+            assert!(!dir.path().join("cache/objects/b").exists() || std::fs::read_dir(dir.path().join("cache/objects/b/u1")).unwrap().count() == 0);
+            let st = e.status(&c, &store, dir.path()).unwrap();
+            assert!(st.iter().filter(|n| n.node.stage == "b").all(|n| n.state == NodeState::Missing));
+        }
+        // a good run afterwards computes b, and a's cached result is reused
+        let c = ctx(1.0, "ok");
+        let s = e.run(&c, &store, dir.path(), &opts()).unwrap();
+        assert_eq!(s.ran.len(), 2);
+        assert_eq!(s.fresh.len(), 2);
+    }
+
+    #[test]
+    fn early_cutoff_when_upstream_output_is_unchanged() {
+        let dir = tempfile::tempdir().unwrap();
+        let store = Store::new(dir.path().join("cache"));
+        let e = engine();
+        e.run(&ctx(1.0, "ok"), &store, dir.path(), &opts()).unwrap();
+        // 1.2 rounds to the same output: a reruns, b stays fresh
+        let c = ctx(1.2, "ok");
+        let st = e.status(&c, &store, dir.path()).unwrap();
+        assert!(matches!(&st[0].state, NodeState::Stale(w) if w[0].contains("v 1.0 -> 1.2")), "{:?}", st[0].state);
+        let s = e.run(&c, &store, dir.path(), &opts()).unwrap();
+        assert_eq!(s.ran.len(), 2);
+        assert!(s.ran.iter().all(|(n, _)| n.stage == "a"));
+        assert_eq!(s.fresh.len(), 2);
+        // 2.0 changes a's output: both rerun
+        let s = e.run(&ctx(2.0, "ok"), &store, dir.path(), &opts()).unwrap();
+        assert_eq!(s.ran.len(), 4);
+    }
+
+    #[test]
+    fn only_refuses_to_run_on_stale_upstream() {
+        let dir = tempfile::tempdir().unwrap();
+        let store = Store::new(dir.path().join("cache"));
+        let e = engine();
+        let o = RunOptions { only: vec!["b".into()], ..opts() };
+        let s = e.run(&ctx(1.0, "ok"), &store, dir.path(), &o).unwrap();
+        assert!(s.ran.is_empty());
+        assert_eq!(s.skipped.len(), 4, "{:?}", s.skipped);
+        assert!(s.skipped[0].1.contains("--only"));
+    }
+
+    #[test]
+    fn interrupted_writes_are_invisible_and_cleaned() {
+        let dir = tempfile::tempdir().unwrap();
+        let store = Store::new(dir.path().join("cache"));
+        let e = engine();
+        let c = ctx(1.0, "ok");
+        // simulate a crash mid-write: a temp folder with a partial artifact
+        let tmp = dir.path().join("cache/objects/a/u1/.tmp-deadbeef-1-1");
+        std::fs::create_dir_all(&tmp).unwrap();
+        std::fs::write(tmp.join("t.parquet"), b"PAR1 half").unwrap();
+        let st = e.status(&c, &store, dir.path()).unwrap();
+        assert_eq!(st[0].state, NodeState::Missing);
+        e.run(&c, &store, dir.path(), &opts()).unwrap();
+        assert!(!tmp.exists());
+    }
+}
