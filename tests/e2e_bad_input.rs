@@ -19,7 +19,7 @@ fn unknown_config_key_is_named_with_its_line() {
     std::fs::write(&s, text.replace("gap_max_frames = 10", "gap_max_frames = 10\ngap_max_frame = 3")).unwrap();
     let e = run_fails(&["run", s.to_str().unwrap()]);
     let line = e.lines().find(|l| l.starts_with("error:")).unwrap();
-    assert!(line.contains("session.toml:") && line.contains("unknown field `gap_max_frame`"), "{e}");
+    assert!(line.contains("session.toml:") && line.contains("sync.gap_max_frame: unknown field `gap_max_frame`"), "{e}");
     assert!(!dir.path().join(".gaitlab/objects").exists());
 }
 

@@ -159,16 +159,25 @@ fn one() -> f64 {
     1.0
 }
 
-#[derive(Clone, Debug, Default, Deserialize, Serialize)]
+#[derive(Clone, Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct IngestConfig {
     /// Vertical-force threshold (N) below which centre of pressure and free moment are NaN.
     #[serde(default = "cop_threshold")]
     pub cop_threshold_n: f64,
+    /// Accept a C3D whose data section ends early (read up to its last complete frame).
+    #[serde(default)]
+    pub allow_truncated: bool,
 }
 
 fn cop_threshold() -> f64 {
     20.0
+}
+
+impl Default for IngestConfig {
+    fn default() -> Self {
+        toml::from_str("").expect("defaults")
+    }
 }
 
 #[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq)]
@@ -214,14 +223,7 @@ fn gap_max() -> usize {
 
 impl Default for SyncConfig {
     fn default() -> Self {
-        SyncConfig {
-            rate_hz: None,
-            force_filter: force_filter(),
-            marker_filter: None,
-            loadcell_filter: None,
-            gap_max_frames: gap_max(),
-            cop_threshold_n: cop_threshold(),
-        }
+        toml::from_str("").expect("defaults")
     }
 }
 
@@ -296,6 +298,26 @@ fn line_col(text: &str, offset: usize) -> (usize, usize) {
     (line, col)
 }
 
+/// The dotted key defined on 1-based line `line` (its table header plus the key), if any.
+fn key_at_line(text: &str, line: usize) -> Option<String> {
+    let lines: Vec<&str> = text.lines().collect();
+    let here = lines.get(line.checked_sub(1)?)?.trim();
+    let key = here.split('=').next()?.trim();
+    if key.is_empty() || key.starts_with('[') || key.starts_with('#') || !here.contains('=') {
+        return None;
+    }
+    let table = lines[..line - 1]
+        .iter()
+        .rev()
+        .map(|l| l.trim())
+        .find(|l| l.starts_with('['))
+        .map(|l| l.trim_matches(|c| c == '[' || c == ']').trim().to_string());
+    Some(match table {
+        Some(t) if !t.is_empty() => format!("{t}.{key}"),
+        _ => key.to_string(),
+    })
+}
+
 impl Session {
     pub fn load(path: &Path) -> Result<Session, String> {
         let text = std::fs::read_to_string(path).map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
@@ -308,7 +330,10 @@ impl Session {
             let at = e.span().map(|s| line_col(text, s.start));
             let msg = e.message().trim().replace('\n', " ");
             match at {
-                Some((l, c)) => format!("{shown}:{l}:{c}: {msg}"),
+                Some((l, c)) => match key_at_line(text, l) {
+                    Some(key) => format!("{shown}:{l}:{c}: {key}: {msg}"),
+                    None => format!("{shown}:{l}:{c}: {msg}"),
+                },
                 None => format!("{shown}: {msg}"),
             }
         })?;
@@ -448,5 +473,22 @@ impl Session {
 
     pub fn trial(&self, name: &str) -> Option<&Trial> {
         self.file.trials.iter().find(|t| t.name == name)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn absent_tables_take_the_documented_defaults() {
+        let i = IngestConfig::default();
+        assert_eq!(i.cop_threshold_n, 20.0);
+        assert!(!i.allow_truncated);
+        let s = SyncConfig::default();
+        assert_eq!(s.force_filter, Some(FilterConfig { order: 3, cutoff_hz: 6.0 }));
+        assert_eq!(s.gap_max_frames, 10);
+        let e = EventsConfig::default();
+        assert_eq!((e.vertical_axis.as_str(), e.plate_threshold_n), ("z", 20.0));
     }
 }

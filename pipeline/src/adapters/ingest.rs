@@ -107,6 +107,14 @@ impl StageDef<Session> for Ingest {
             }
         }
         let mut cap = capture.ok_or_else(|| StageError::input(format!("trial {}: no .c3d or .trc file", trial.name)))?;
+        let marker_file = trial.files.iter().map(|f| s.resolve(f)).find(|p| !p.extension().is_some_and(|e| e.eq_ignore_ascii_case("mot")));
+        let shown = marker_file.as_ref().map(|p| p.display().to_string()).unwrap_or_default();
+        for w in &cap.warnings {
+            if w.starts_with("file truncated") && !s.file.ingest.allow_truncated {
+                return Err(StageError::input(format!("{shown}: {w} (set ingest.allow_truncated = true to accept it)")));
+            }
+            out.note(format!("{shown}: {w}"));
+        }
         if !cap.plate_data.plates.is_empty() {
             mocap::forceplate::mask_cop_with(&mut cap.plate_data, &cap.plates, s.file.ingest.cop_threshold_n);
         }

@@ -241,4 +241,6 @@ pub struct Capture {
     /// Plate wrenches computed from `analogs` and `plates` (empty when there are no plates).
     pub plate_data: PlateData,
     pub events: Vec<Event>,
+    /// Reader warnings (e.g. a truncated data section read up to its last complete frame).
+    pub warnings: Vec<String>,
 }

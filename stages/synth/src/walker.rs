@@ -323,7 +323,7 @@ pub fn walk_trial(name: &str, p: &WalkParams, duration_s: f64, noise: &NoisePara
         events.sort_by(|a, b| a.time_s.partial_cmp(&b.time_s).unwrap());
     }
 
-    let capture = Capture { markers, analogs, plates, plate_data: PlateData::default(), events: Vec::new() };
+    let capture = Capture { markers, analogs, plates, plate_data: PlateData::default(), events: Vec::new(), warnings: Vec::new() };
     SynthTrial {
         name: name.into(),
         kind: if standing { "static" } else { "walk" },
