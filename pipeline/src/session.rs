@@ -247,6 +247,13 @@ pub struct EventsConfig {
     /// Height above its standing level (m) that a heel/toe marker must exceed to be in swing.
     #[serde(default = "rise")]
     pub marker_rise_m: f64,
+    /// Plate contacts shorter than this (s) are noise, not steps.
+    #[serde(default = "min_contact")]
+    pub plate_min_contact_s: f64,
+    /// Heel strike confirmed when the heel's horizontal speed is below this fraction of its
+    /// mean (walking) speed.
+    #[serde(default = "strike_speed")]
+    pub strike_speed_fraction: f64,
     /// Use EVENT-group events from the C3D when present.
     #[serde(default = "yes")]
     pub use_c3d_events: bool,
@@ -269,6 +276,12 @@ fn rhee() -> String {
 }
 fn rtoe() -> String {
     "RTOE".into()
+}
+fn strike_speed() -> f64 {
+    0.3
+}
+fn min_contact() -> f64 {
+    0.1
 }
 fn rise() -> f64 {
     0.02
@@ -464,6 +477,12 @@ impl Session {
         }
         if !(ev.plate_threshold_n > 0.0) {
             return Err(self.err("events.plate_threshold_n", "must be > 0"));
+        }
+        if !(ev.plate_min_contact_s >= 0.0 && ev.plate_min_contact_s < 2.0) {
+            return Err(self.err("events.plate_min_contact_s", "must be in [0, 2) s"));
+        }
+        if !(ev.strike_speed_fraction > 0.0 && ev.strike_speed_fraction <= 1.0) {
+            return Err(self.err("events.strike_speed_fraction", "must be in (0, 1]"));
         }
         if !(ev.marker_rise_m > 0.0 && ev.marker_rise_m < 0.5) {
             return Err(self.err("events.marker_rise_m", "must be in (0, 0.5) m"));

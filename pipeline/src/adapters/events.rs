@@ -1,7 +1,7 @@
 //! `events`: foot strike / foot off per trial (C3D events when the file has them, otherwise
 //! plate thresholds where a foot is on a plate and marker heights elsewhere).
 
-use gaitlab_mocap::events::{detect, EventOptions};
+use gaitlab_mocap::events::{detect, marker_events, EventOptions};
 use gaitlab_mocap::{Event, MarkerData, PlateData};
 
 use super::{node, section};
@@ -15,7 +15,9 @@ impl StageDef<Session> for Events {
         "events"
     }
     fn version(&self) -> u32 {
-        1
+        // 4: plate contacts debounced, sign-aware, attributed at strike; swing-based marker
+        // rule with heel check for toe off and heel-speed check for strikes; alternation
+        5
     }
     fn about(&self) -> &'static str {
         "gait events from plates, marker kinematics or the C3D file"
@@ -57,11 +59,14 @@ impl StageDef<Session> for Events {
             right_heel: cfg.right_heel.clone(),
             right_toe: cfg.right_toe.clone(),
             marker_rise_m: cfg.marker_rise_m,
+            plate_min_contact_s: cfg.plate_min_contact_s,
+            strike_speed_fraction: cfg.strike_speed_fraction,
         };
         let mut out = Outputs::new();
         let has_feet = [&cfg.left_heel, &cfg.left_toe, &cfg.right_heel, &cfg.right_toe]
             .iter()
             .all(|m| markers.index_of(m).is_some());
+        let kinematic = if has_feet { marker_events(&markers, &opts).unwrap_or_default() } else { Vec::new() };
         let detected = if has_feet {
             detect(&markers, &plates, &geometry, &opts).map_err(|e| StageError::input(format!("trial {}: {e}", inp.unit())))?
         } else {
@@ -81,6 +86,7 @@ impl StageDef<Session> for Events {
             serde_json::json!({
                 "events": chosen,
                 "detected": detected,
+                "kinematic": kinematic,
                 "c3d": c3d_events,
                 "source": if cfg.use_c3d_events && !c3d_events.is_empty() { "c3d" } else { "detected" },
             }),

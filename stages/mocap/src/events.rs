@@ -3,13 +3,24 @@
 //!
 //! Plate rule: a contact is an interval where the plate-normal force exceeds the threshold;
 //! its start is a foot strike and its end a foot off (times linearly interpolated between
-//! samples), attributed to the foot whose heel marker is horizontally nearest the mean centre
-//! of pressure, provided that heel lies within 15 cm of the plate's outline. Contacts touching
-//! the start or end of the record give only the event that lies inside.
+//! samples; contacts separated by dips shorter than a tenth of `plate_min_contact_s` are merged
+//! and contacts shorter than it dropped, so an unloaded plate's noise is not a step). The
+//! normal force is signed so that loading is positive. A contact is attributed to the foot
+//! whose heel marker is horizontally nearest the mean centre of pressure over the first fifth
+//! of the contact (at foot strike the heel is over the CoP; later the other heel may swing past
+//! above it), provided that heel lies within 15 cm of the plate's outline. Contacts touching the
+//! start or end of the record give only the event that lies inside.
 //!
 //! Marker rule: each marker's standing level is the 5th percentile of its height over the
-//! trial. A foot strike is the instant the heel marker descends through `level + rise`, a foot
-//! off the instant the toe marker climbs through `level + rise` (linear interpolation). A marker
+//! trial. A swing is a run above `level + rise` that peaks above `level + 2·rise`; a foot
+//! strike is the instant the heel marker descends through `level + rise` at the end of a swing,
+//! a foot off the instant the toe marker climbs through it at the start of one (linear
+//! interpolation), moved later to the first frame (within 0.2 s) where the heel's horizontal
+//! speed is below `strike_speed_fraction` of its mean speed (the heel glides in just above the
+//! floor before it stops). Smaller excursions (noise, heel rise in late stance) are ignored. A toe
+//! rise while the heel is still down (foot flat, the second toe hump of terminal swing) is
+//! not a foot off. Finally strikes and offs must alternate per side (duplicates: the plate
+//! event wins, else the earlier). A marker
 //! rule event closer than 0.15 s to a plate event of the same kind and side is replaced by it.
 
 use crate::types::{Event, ForcePlate, MarkerData, PlateData};
@@ -24,6 +35,12 @@ pub struct EventOptions {
     pub right_heel: String,
     pub right_toe: String,
     pub marker_rise_m: f64,
+    /// Plate contacts shorter than this are noise, not steps (after merging contacts separated
+    /// by less than a tenth of it).
+    pub plate_min_contact_s: f64,
+    /// A heel strike is confirmed when the heel's horizontal speed drops below this fraction of
+    /// its mean speed over the trial (the walking speed).
+    pub strike_speed_fraction: f64,
 }
 
 pub const FOOT_STRIKE: &str = "Foot Strike";
@@ -68,19 +85,6 @@ fn crossings(t: &[f64], y: &[f64], level: f64, rising: bool) -> Vec<f64> {
     out
 }
 
-fn normal(plate: &ForcePlate) -> [f64; 3] {
-    let c = &plate.corners_m;
-    let a = [c[1][0] - c[0][0], c[1][1] - c[0][1], c[1][2] - c[0][2]];
-    let b = [c[2][0] - c[1][0], c[2][1] - c[1][1], c[2][2] - c[1][2]];
-    let n = [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]];
-    let l = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
-    if l == 0.0 {
-        [0.0, 0.0, 1.0]
-    } else {
-        [n[0] / l, n[1] / l, n[2] / l]
-    }
-}
-
 /// Horizontal distance from `p` to the plate's rectangle outline (0 inside).
 fn distance_to_plate(p: [f64; 3], plate: &ForcePlate, vertical: usize) -> f64 {
     let h: Vec<usize> = (0..3).filter(|&k| k != vertical).collect();
@@ -117,12 +121,14 @@ pub fn plate_events(markers: &MarkerData, plates: &PlateData, geometry: &[ForceP
     let horiz: Vec<usize> = (0..3).filter(|&k| k != o.vertical_axis).collect();
     for (pi, pw) in plates.plates.iter().enumerate() {
         let Some(geom) = geometry.get(pi) else { continue };
-        let nrm = normal(geom);
-        let fnorm: Vec<f64> = pw
-            .force_n
-            .iter()
-            .map(|f| (f[0] * nrm[0] + f[1] * nrm[1] + f[2] * nrm[2]).abs())
-            .collect();
+        let nrm = crate::sync::plate_frame(geom).0;
+        // Normal force, signed so that loading is positive whatever the file's convention
+        // (reaction on the subject or action on the plate): the sign of the largest sample.
+        // An unloaded plate's offset of the other sign then never looks like a contact.
+        let raw: Vec<f64> = pw.force_n.iter().map(|f| f[0] * nrm[0] + f[1] * nrm[1] + f[2] * nrm[2]).collect();
+        let big = raw.iter().copied().filter(|v| v.is_finite()).fold(0.0f64, |m, v| if v.abs() > m.abs() { v } else { m });
+        let sign = if big < 0.0 { -1.0 } else { 1.0 };
+        let fnorm: Vec<f64> = raw.iter().map(|v| sign * v).collect();
         let on = crossings(&t, &fnorm, o.plate_threshold_n, true);
         let off = crossings(&t, &fnorm, o.plate_threshold_n, false);
         // pair every contact [start, end]; None for an edge of the record
@@ -138,12 +144,37 @@ pub fn plate_events(markers: &MarkerData, plates: &PlateData, geometry: &[ForceP
             }
             intervals.push((Some(s), offs.next()));
         }
+        // Debounce: an unloaded plate's noise can cross a low threshold many times. Merge
+        // contacts separated by short dips, then drop contacts too short to be a step.
+        let min = o.plate_min_contact_s;
+        let mut merged: Vec<(Option<f64>, Option<f64>)> = Vec::new();
+        for iv in intervals {
+            if let (Some(last), Some(s)) = (merged.last_mut(), iv.0) {
+                if let Some(e) = last.1 {
+                    if s - e < 0.1 * min {
+                        last.1 = iv.1;
+                        continue;
+                    }
+                }
+            }
+            merged.push(iv);
+        }
+        let t_first = t.first().copied().unwrap_or(0.0);
+        let t_last = t.last().copied().unwrap_or(0.0);
+        let intervals: Vec<_> = merged
+            .into_iter()
+            .filter(|(s, e)| e.unwrap_or(t_last) - s.unwrap_or(t_first) >= min)
+            .collect();
         for (s, e) in intervals {
             let (a, b) = (s.unwrap_or(t[0]), e.unwrap_or(*t.last().unwrap_or(&0.0)));
-            // mean CoP over the contact (finite samples)
+            // Attribute the contact at its start: at foot strike the striking heel sits over
+            // the early centre of pressure, while later in stance the other foot's heel can
+            // swing past above it. Window: the first fifth of the contact (the whole contact
+            // when it began before the record).
+            let (wa, wb) = if s.is_some() { (a, a + 0.2 * (b - a)) } else { (a, b) };
             let (mut c, mut k) = ([0.0; 3], 0.0);
             for (i, &ti) in t.iter().enumerate() {
-                if ti >= a && ti <= b && pw.cop_m[i].iter().all(|v| v.is_finite()) {
+                if ti >= wa && ti <= wb && pw.cop_m[i].iter().all(|v| v.is_finite()) {
                     for j in 0..3 {
                         c[j] += pw.cop_m[i][j];
                     }
@@ -155,7 +186,7 @@ pub fn plate_events(markers: &MarkerData, plates: &PlateData, geometry: &[ForceP
             } else {
                 c = [c[0] / k, c[1] / k, c[2] / k];
             }
-            let mid = 0.5 * (a + b);
+            let mid = 0.5 * (wa + wb);
             let mut best: Option<(&str, f64)> = None;
             for (side, idx) in heels {
                 let Some(idx) = idx else { continue };
@@ -180,18 +211,121 @@ pub fn plate_events(markers: &MarkerData, plates: &PlateData, geometry: &[ForceP
     out
 }
 
-/// Events from heel (strike) and toe (off) marker heights.
+/// Swing intervals of a marker: maximal runs above `level + rise` (entered and left by linear
+/// crossing of that height) whose peak reaches `level + 2·rise`. Runs that never get that high
+/// are noise or a heel lifting in late stance, not a swing. Returns (start, end) times; `None`
+/// where the run touches the record's edge or a gap.
+fn swings(t: &[f64], y: &[f64], level: f64, rise: f64) -> Vec<(Option<f64>, Option<f64>)> {
+    let hi = level + rise;
+    let mut out = Vec::new();
+    let mut start: Option<Option<f64>> = None; // Some(..) while above hi
+    let mut peak = f64::NEG_INFINITY;
+    let mut prev: Option<(f64, f64)> = None;
+    for (&ti, &yi) in t.iter().zip(y) {
+        if !yi.is_finite() {
+            if start.is_some() {
+                if peak >= level + 2.0 * rise {
+                    out.push((start.unwrap(), None));
+                }
+                start = None;
+            }
+            prev = None;
+            continue;
+        }
+        match (prev, start) {
+            (None, _) if yi >= hi => {
+                start = Some(None);
+                peak = yi;
+            }
+            (Some((tp, yp)), None) if yp < hi && yi >= hi => {
+                start = Some(Some(crossing_time(tp, ti, yp, yi, hi)));
+                peak = yi;
+            }
+            (Some((tp, yp)), Some(s)) if yi < hi => {
+                if peak >= level + 2.0 * rise {
+                    out.push((s, Some(crossing_time(tp, ti, yp, yi, hi))));
+                }
+                start = None;
+            }
+            _ => {
+                if start.is_some() {
+                    peak = peak.max(yi);
+                }
+            }
+        }
+        prev = Some((ti, yi));
+    }
+    if let Some(s) = start {
+        if peak >= level + 2.0 * rise {
+            out.push((s, None));
+        }
+    }
+    out
+}
+
+/// Horizontal speed of a marker per frame (central differences; NaN next to gaps).
+fn horizontal_speed(m: &MarkerData, idx: usize, vertical: usize) -> Vec<f64> {
+    let tr = m.trajectory(idx);
+    let h: Vec<usize> = (0..3).filter(|&k| k != vertical).collect();
+    let n = m.n_frames;
+    (0..n)
+        .map(|f| {
+            let (a, b) = (f.saturating_sub(1), (f + 1).min(n.saturating_sub(1)));
+            if b <= a {
+                return f64::NAN;
+            }
+            let dt = (b - a) as f64 / m.rate_hz;
+            let d2: f64 = h.iter().map(|&k| (tr[k][b] - tr[k][a]).powi(2)).sum();
+            d2.sqrt() / dt
+        })
+        .collect()
+}
+
+fn mean_finite(v: &[f64]) -> f64 {
+    let (s, n) = v.iter().filter(|x| x.is_finite()).fold((0.0, 0.0), |(s, n), x| (s + x, n + 1.0));
+    if n > 0.0 { s / n } else { f64::NAN }
+}
+
+/// Events from heel (strike) and toe (off) marker heights: a foot off is the start of a toe
+/// swing, a foot strike the end of a heel swing (see [`swings`]).
 pub fn marker_events(markers: &MarkerData, o: &EventOptions) -> Result<Vec<Event>, String> {
     let t = markers.times_s();
     let mut out = Vec::new();
     for (side, heel, toe) in [("Left", &o.left_heel, &o.left_toe), ("Right", &o.right_heel, &o.right_toe)] {
-        for (label, name, rising) in [(FOOT_STRIKE, heel, false), (FOOT_OFF, toe, true)] {
+        for (label, name, is_toe) in [(FOOT_STRIKE, heel, false), (FOOT_OFF, toe, true)] {
             let idx = markers
                 .index_of(name)
-                .ok_or_else(|| format!("marker '{name}' (events.{}) is not in the trial", if rising { "toe" } else { "heel" }))?;
+                .ok_or_else(|| format!("marker '{name}' (events.{}) is not in the trial", if is_toe { "toe" } else { "heel" }))?;
             let h = markers.trajectory(idx)[o.vertical_axis].clone();
             let Some(level) = percentile(&h, 0.05) else { continue };
-            for time_s in crossings(&t, &h, level + o.marker_rise_m, rising) {
+            // heel height and level, to confirm a toe off: the heel is already up at toe off,
+            // but down when the toe merely rises again in terminal swing or at foot flat
+            let heel_idx = markers.index_of(heel);
+            let heel_h = heel_idx.map(|i| markers.trajectory(i)[o.vertical_axis].clone());
+            let heel_level = heel_h.as_ref().and_then(|hh| percentile(hh, 0.05));
+            let speed = horizontal_speed(markers, idx, o.vertical_axis);
+            let walking = mean_finite(&speed);
+            for (start, end) in swings(&t, &h, level, o.marker_rise_m) {
+                let at = if is_toe { start } else { end };
+                let Some(mut time_s) = at else { continue };
+                if !is_toe {
+                    // The heel glides in just above the floor before it stops: the strike is
+                    // the first frame within 0.2 s where its horizontal speed falls below
+                    // `strike_speed_fraction` of its mean (walking) speed.
+                    let f0 = ((time_s - markers.start_time_s) * markers.rate_hz).ceil().max(0.0) as usize;
+                    let f1 = (f0 + (0.2 * markers.rate_hz) as usize).min(speed.len());
+                    if let Some(f) = (f0..f1).find(|&f| speed[f].is_finite() && speed[f] < o.strike_speed_fraction * walking) {
+                        time_s = time_s.max(markers.time_s(f));
+                    }
+                }
+                if is_toe {
+                    if let (Some(hh), Some(hl)) = (&heel_h, heel_level) {
+                        let f = ((time_s - markers.start_time_s) * markers.rate_hz).round().max(0.0) as usize;
+                        if hh.get(f).is_some_and(|v| v.is_finite() && *v < hl + o.marker_rise_m) {
+                            continue;
+                        }
+                    }
+                }
                 out.push(Event { label: label.into(), context: side.into(), time_s, source: "kinematic".into() });
             }
         }
@@ -209,7 +343,27 @@ pub fn detect(markers: &MarkerData, plates: &PlateData, geometry: &[ForcePlate],
         }
     }
     ev.sort_by(|a, b| a.time_s.partial_cmp(&b.time_s).unwrap());
-    Ok(ev)
+    Ok(alternate(ev))
+}
+
+/// Per side, strikes and offs must alternate: of two consecutive events with the same label
+/// keep the plate one if there is one, else the earlier.
+fn alternate(ev: Vec<Event>) -> Vec<Event> {
+    let mut out: Vec<Event> = Vec::with_capacity(ev.len());
+    for e in ev {
+        let prev = out.iter().rposition(|p| p.context == e.context && (p.label == FOOT_STRIKE || p.label == FOOT_OFF));
+        if let Some(i) = prev {
+            if out[i].label == e.label {
+                if e.source.starts_with("plate") && !out[i].source.starts_with("plate") {
+                    out.remove(i);
+                } else {
+                    continue;
+                }
+            }
+        }
+        out.push(e);
+    }
+    out
 }
 
 #[cfg(test)]
@@ -226,6 +380,8 @@ mod tests {
             right_heel: "RHEE".into(),
             right_toe: "RTOE".into(),
             marker_rise_m: 0.02,
+            plate_min_contact_s: 0.1,
+            strike_speed_fraction: 0.3,
         }
     }
 

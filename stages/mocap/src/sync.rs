@@ -50,20 +50,11 @@ pub struct SyncOutput {
     pub warnings: Vec<String>,
 }
 
-/// Upward unit normal of a plate surface (from its corners) and its centre.
+/// Upward unit normal of a plate surface (from its corners, pointing to the side where its
+/// largest lab component is positive) and its centre.
 pub fn plate_frame(p: &ForcePlate) -> ([f64; 3], [f64; 3]) {
-    let c = &p.corners_m;
-    let a = sub(c[0], c[2]);
-    let b = sub(c[1], c[3]);
-    let mut n = cross(a, b);
-    let l = dot(n, n).sqrt();
-    if l > 0.0 {
-        n = [n[0] / l, n[1] / l, n[2] / l];
-    } else {
-        n = [0.0, 0.0, 1.0];
-    }
-    // point the normal to the side where the lab's largest-|component| axis is positive
-    let k = (0..3).max_by(|&i, &j| n[i].abs().partial_cmp(&n[j].abs()).unwrap()).unwrap();
+    let mut n = crate::forceplate::plate_normal(p).unwrap_or([0.0, 0.0, 1.0]);
+    let k = crate::forceplate::vertical_axis(p);
     if n[k] < 0.0 {
         n = [-n[0], -n[1], -n[2]];
     }
