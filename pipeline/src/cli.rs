@@ -46,11 +46,39 @@ enum Cmd {
         #[command(subcommand)]
         cmd: C3dCmd,
     },
+    /// Musculoskeletal models: OpenSim `.osim` files or `builtin:fullbody`.
+    Model {
+        #[command(subcommand)]
+        cmd: ModelCmd,
+    },
     /// Write a small synthetic capture session to DIR.
     Demo {
         dir: PathBuf,
         #[arg(long, default_value_t = 1)]
         seed: u64,
+    },
+}
+
+#[derive(Subcommand)]
+enum ModelCmd {
+    /// Bodies, joints, coordinates with ranges, markers, total mass, DOF count.
+    Info {
+        model: String,
+        /// full | hat | crutches:forearm | crutches:hand | orthoses, combined with '+'
+        #[arg(long)]
+        variant: Option<String>,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Model marker positions (lab frame) for every row of an OpenSim motion (.mot/.sto).
+    Markers {
+        model: String,
+        #[arg(long)]
+        variant: Option<String>,
+        #[arg(long)]
+        motion: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
     },
 }
 
@@ -160,6 +188,12 @@ fn dispatch(cmd: Cmd) -> Result<i32, String> {
             }
             Ok(0)
         }
+        Cmd::Model { cmd } => match cmd {
+            ModelCmd::Info { model, variant, json } => crate::adapters::model_cmd::info(&model, variant.as_deref(), json),
+            ModelCmd::Markers { model, variant, motion, out } => {
+                crate::adapters::model_cmd::markers(&model, variant.as_deref(), &motion, &out)
+            }
+        },
         Cmd::C3d { cmd } => crate::adapters::c3d_cmd::run(cmd_to(cmd)),
         Cmd::Demo { dir, seed } => {
             let summary = crate::adapters::demo::write(&dir, seed)?;

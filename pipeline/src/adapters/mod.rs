@@ -5,6 +5,7 @@ pub mod c3d_cmd;
 pub mod demo;
 pub mod events;
 pub mod ingest;
+pub mod model_cmd;
 pub mod sync;
 
 use crate::engine::{NodeId, StageError};

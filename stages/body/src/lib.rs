@@ -1,0 +1,36 @@
+//! # gaitlab-body — musculoskeletal (rigid multibody) model engine
+//!
+//! * [`Model`] — immutable description (bodies, joints, coordinates, couplers, markers,
+//!   contact slots); [`Workspace`] — preallocated scratch (model/data split).
+//! * [`osim`] — OpenSim `.osim` import/export with OpenSim/Simbody joint semantics.
+//! * Algorithms generic over [`Scalar`] (`f64`, `Dual64`, `DualSVec64<N>`): forward
+//!   kinematics, marker Jacobians, inverse dynamics (RNEA), mass matrix, momenta, energy.
+
+pub mod api;
+pub mod builtin;
+pub mod coords;
+pub mod derivatives;
+pub mod error;
+pub mod function;
+pub mod jacobian;
+pub mod kinematics;
+pub mod model;
+pub mod momentum;
+pub mod osim;
+pub mod rnea;
+pub mod scalar;
+pub mod spatial;
+pub mod variant;
+pub mod workspace;
+
+pub use error::{BodyError, Result};
+pub use function::{Function, SimmSpline};
+pub use kinematics::{forward_kinematics, forward_kinematics_acc, forward_kinematics_vel, marker_positions};
+pub use model::*;
+pub use rnea::{coordinate_forces, inverse_dynamics, mass_matrix, ExternalLoad};
+pub use scalar::Scalar;
+pub use workspace::Workspace;
+pub use derivatives::{IdJacobian, IdWrt};
+pub use jacobian::{marker_jacobian, point_jacobian};
+pub use api::{load_model, model_markers_for_motion, MarkerRows};
+pub use variant::{CrutchAttach, CrutchSpec, OrthosisSegment, OrthosisSpec, VariantSpec};

@@ -1,0 +1,49 @@
+//! Scalar type used by every algorithm: `f64`, `num_dual::Dual64` or `num_dual::DualSVec64<N>`.
+
+use nalgebra::RealField;
+use num_dual::{Dual64, DualSVec64};
+
+/// Real-like scalar all kinematics/dynamics routines are generic over.
+///
+/// Implemented for `f64`, [`Dual64`] (one directional derivative) and [`DualSVec64<N>`]
+/// (N directional derivatives at once). All model constants are stored as `f64` and lifted with
+/// [`Scalar::cst`]; branch decisions (spline segment search) use [`Scalar::re`].
+pub trait Scalar: RealField + Copy {
+    /// Lift an `f64` constant (zero derivative part).
+    fn cst(x: f64) -> Self;
+    /// Real (value) part.
+    fn re(&self) -> f64;
+}
+
+impl Scalar for f64 {
+    #[inline(always)]
+    fn cst(x: f64) -> Self {
+        x
+    }
+    #[inline(always)]
+    fn re(&self) -> f64 {
+        *self
+    }
+}
+
+impl Scalar for Dual64 {
+    #[inline(always)]
+    fn cst(x: f64) -> Self {
+        Dual64::from_re(x)
+    }
+    #[inline(always)]
+    fn re(&self) -> f64 {
+        self.re
+    }
+}
+
+impl<const N: usize> Scalar for DualSVec64<N> {
+    #[inline(always)]
+    fn cst(x: f64) -> Self {
+        DualSVec64::<N>::from_re(x)
+    }
+    #[inline(always)]
+    fn re(&self) -> f64 {
+        self.re
+    }
+}
