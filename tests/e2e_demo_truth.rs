@@ -22,8 +22,8 @@ fn plate_forces_after_sync_match_the_truth() {
         let t_sync = plates.get("time_s").unwrap();
         let t_truth = truth.get("time_s").unwrap();
         assert_eq!(t_sync.len(), t_truth.len());
-        // total vertical force on both plates vs the truth of the feet standing on them: the
-        // plates measure the load on the plate (-GRF) in the lab frame.
+        // total vertical force on both plates vs the truth of the feet standing on them (the
+        // plate tables hold the ground reaction on the subject, lab frame, z up)
         let fz: Vec<f64> = (0..t_sync.len()).map(|i| plates.get("fp1.fz").unwrap()[i] + plates.get("fp2.fz").unwrap()[i]).collect();
         let peak = fz.iter().fold(0.0f64, |m, v| m.max(v.abs()));
         assert!(peak > 400.0, "plates saw {peak} N");
@@ -36,7 +36,7 @@ fn plate_forces_after_sync_match_the_truth() {
             if fz[i].abs() > 50.0 {
                 // which foot: the one whose truth force best explains the plate
                 let cand = [lf[i], rf[i], lf[i] + rf[i]];
-                let e = cand.iter().map(|c| (fz[i].abs() - c).abs()).fold(f64::INFINITY, f64::min);
+                let e = cand.iter().map(|c| (fz[i] - c).abs()).fold(f64::INFINITY, f64::min);
                 se += e * e;
                 n += 1.0;
             }

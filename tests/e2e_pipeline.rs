@@ -5,7 +5,10 @@ use common::*;
 
 use std::time::Instant;
 
+/// Per-trial stages that apply to every trial, and the walking-only / session-level nodes.
 const ALL_STAGES: [&str; 3] = ["ingest", "sync", "events"];
+const TRIALS: [&str; 3] = ["static", "walk_normal", "walk_crutch"];
+const WALKS: [&str; 2] = ["walk_normal", "walk_crutch"];
 
 fn nodes(stages: &[&str], trials: &[&str]) -> Vec<String> {
     let mut v: Vec<String> = stages.iter().flat_map(|s| trials.iter().map(move |t| format!("{s}/{t}"))).collect();
@@ -13,22 +16,32 @@ fn nodes(stages: &[&str], trials: &[&str]) -> Vec<String> {
     v
 }
 
-const TRIALS: [&str; 3] = ["static", "walk_normal", "walk_crutch"];
+/// `nodes(stages, trials)` plus the downstream parameters of those walking trials and the report.
+fn with_report(mut v: Vec<String>, walks: &[&str]) -> Vec<String> {
+    v.extend(walks.iter().map(|t| format!("parameters/{t}")));
+    v.push("report/session".into());
+    v.sort();
+    v
+}
+
+fn all_nodes() -> Vec<String> {
+    with_report(nodes(&ALL_STAGES, &TRIALS), &WALKS)
+}
 
 #[test]
 fn unchanged_session_reruns_nothing_quickly() {
     let (dir, s) = demo(3);
     let s = s.to_str().unwrap();
     let first = run_ok(&["run", s]);
-    assert_eq!(ran_nodes(&first), nodes(&ALL_STAGES, &TRIALS));
+    assert_eq!(ran_nodes(&first), all_nodes());
     let t0 = Instant::now();
     let second = run_ok(&["run", s]);
     let wall = t0.elapsed().as_secs_f64();
     assert!(ran_nodes(&second).is_empty(), "{}", stderr(&second));
-    assert!(stderr(&second).contains("0 ran, 9 fresh"), "{}", stderr(&second));
+    assert!(stderr(&second).contains(&format!("0 ran, {} fresh", all_nodes().len())), "{}", stderr(&second));
     assert!(wall < 1.0, "a no-op rerun took {wall} s");
     let st = stdout(&run_ok(&["status", s]));
-    assert_eq!(st.lines().filter(|l| l.contains(" fresh")).count(), 9, "{st}");
+    assert_eq!(st.lines().filter(|l| l.contains(" fresh")).count(), all_nodes().len(), "{st}");
     // a pure timestamp change is not a change: keys hash file contents
     let f = dir.path().join("walk_normal.c3d");
     let bytes = std::fs::read(&f).unwrap();
@@ -44,18 +57,18 @@ fn changing_a_stage_setting_reruns_that_stage_and_its_dependents() {
     run_ok(&["run", sp]);
     let text = std::fs::read_to_string(&s).unwrap();
 
-    // an events setting: only events reruns
+    // an events setting: events reruns, and what reads events (parameters, report)
     std::fs::write(&s, text.replace("plate_threshold_n = 20.0", "plate_threshold_n = 25.0")).unwrap();
     let st = stdout(&run_ok(&["status", sp]));
     assert!(st.contains("config changed: plate_threshold_n 20.0 -> 25.0"), "{st}");
     let o = run_ok(&["run", sp]);
-    assert_eq!(ran_nodes(&o), nodes(&["events"], &TRIALS));
+    assert_eq!(ran_nodes(&o), with_report(nodes(&["events"], &TRIALS), &WALKS));
 
     // a sync setting: sync and, where its output changed, events
     std::fs::write(&s, text.replace("gap_max_frames = 10", "gap_max_frames = 30")).unwrap();
     let o = run_ok(&["run", sp]);
     let ran = ran_nodes(&o);
-    assert!(ran.iter().all(|n| n.starts_with("sync/") || n.starts_with("events/")), "{ran:?}");
+    assert!(ran.iter().all(|n| !n.starts_with("ingest/")), "{ran:?}");
     for t in TRIALS {
         assert!(ran.contains(&format!("sync/{t}")), "{ran:?}");
     }
@@ -76,7 +89,7 @@ fn changing_one_trial_file_reruns_only_that_trials_chain() {
     let st = stdout(&run_ok(&["status", sp]));
     assert!(st.contains("input file changed: walk_normal.c3d"), "{st}");
     let o = run_ok(&["run", sp]);
-    assert_eq!(ran_nodes(&o), nodes(&ALL_STAGES, &["walk_normal"]));
+    assert_eq!(ran_nodes(&o), with_report(nodes(&ALL_STAGES, &["walk_normal"]), &["walk_normal"]));
 }
 
 #[test]
@@ -121,7 +134,7 @@ fn concurrent_runs_do_not_corrupt_the_cache() {
     }
     assert_cache_consistent(&dir.path().join(".gaitlab"));
     let st = stdout(&run_ok(&["status", &sp]));
-    assert_eq!(st.lines().filter(|l| l.contains(" fresh")).count(), 9, "{st}");
+    assert_eq!(st.lines().filter(|l| l.contains(" fresh")).count(), all_nodes().len(), "{st}");
     // exactly one artifact folder per node: later runs found the first run's results
     let objects = dir.path().join(".gaitlab/objects/sync/walk_normal");
     assert_eq!(std::fs::read_dir(objects).unwrap().count(), 1);

@@ -39,6 +39,15 @@ enum Cmd {
     Status { session: PathBuf },
     /// Print the paths of a stage's current artifacts: `STAGE` or `STAGE/TRIAL`.
     Show { session: PathBuf, node: String },
+    /// Build the session's clinical report (through the cached pipeline) and print its path.
+    Report {
+        session: PathBuf,
+        /// Open the report in the default browser (xdg-open).
+        #[arg(long)]
+        open: bool,
+        #[arg(long, short = 'j', default_value_t = 0)]
+        jobs: usize,
+    },
     /// List the stages in dependency order.
     Stages,
     /// C3D utilities.
@@ -181,6 +190,31 @@ fn dispatch(cmd: Cmd) -> Result<i32, String> {
                 return Err(format!("no node {node} in this session"));
             }
             Ok(0)
+        }
+        Cmd::Report { session, open, jobs } => {
+            let (s, store) = load(&session)?;
+            let engine = registry::engine();
+            let opts = RunOptions { jobs, bars: std::io::stderr().is_terminal(), quiet: true, ..Default::default() };
+            let sum = engine.run(&s, &store, &s.dir, &opts)?;
+            for (n, e) in &sum.failed {
+                eprintln!("error: {n}: {e}");
+            }
+            let st = engine.status(&s, &store, &s.dir)?;
+            let node = st
+                .iter()
+                .find(|n| n.node.stage == "report")
+                .ok_or("the session has no walking trial to report on")?;
+            let (Some(dir), NodeState::Fresh) = (&node.dir, &node.state) else {
+                return Err("the report could not be built (see the errors above)".into());
+            };
+            let html = dir.join("report.html");
+            println!("{}", html.display());
+            if open {
+                if let Err(e) = std::process::Command::new("xdg-open").arg(&html).spawn() {
+                    eprintln!("note: could not open a browser ({e}); open the file above");
+                }
+            }
+            Ok(if sum.failed.is_empty() { 0 } else { 1 })
         }
         Cmd::Stages => {
             for s in registry::engine().stages() {

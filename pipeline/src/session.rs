@@ -22,6 +22,12 @@ pub struct SessionFile {
     pub sync: SyncConfig,
     #[serde(default)]
     pub events: EventsConfig,
+    /// Gait parameters (see `gaitlab_report::ParamConfig`); the vertical axis comes from
+    /// `[events]`.
+    #[serde(default)]
+    pub parameters: gaitlab_report::ParamConfig,
+    #[serde(default)]
+    pub report: gaitlab_report::ReportConfig,
 }
 
 #[derive(Clone, Debug, Default, Deserialize, Serialize)]

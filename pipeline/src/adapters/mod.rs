@@ -6,6 +6,8 @@ pub mod demo;
 pub mod events;
 pub mod ingest;
 pub mod model_cmd;
+pub mod parameters;
+pub mod report;
 pub mod sync;
 
 use crate::engine::{NodeId, StageError};

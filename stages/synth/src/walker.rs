@@ -124,8 +124,8 @@ fn stance_grf(p: &WalkParams, f: &FootState) -> ([f64; 3], [f64; 3]) {
 
 /// A rectangular plate, 0.6 m (x) by 0.4 m (y), surface at z = 0, centred at `(cx, cy)`.
 /// Plate axes: x_p = +x, y_p = −y, z_p = −z (into the floor), transducer origin at the surface
-/// centre (ORIGIN = 0). Channels: type 2 (Fx Fy Fz Mx My Mz in the plate frame, of the load
-/// the subject applies to the plate, moment about the transducer origin).
+/// centre (ORIGIN = 0). Channels: type 2 (Fx Fy Fz Mx My Mz in the plate frame: the ground
+/// reaction on the subject and its moment about the transducer origin, as real plates read).
 pub fn plate(cx: f64, cy: f64, first_channel: usize) -> ForcePlate {
     let (hx, hy) = (0.3, 0.2);
     // C3D corner order: (+x_p,+y_p), (−x_p,+y_p), (−x_p,−y_p), (+x_p,−y_p)
@@ -143,10 +143,12 @@ pub fn plate(cx: f64, cy: f64, first_channel: usize) -> ForcePlate {
 /// `cop` (lab, on the surface) with free moment `tz` about the vertical, for [`plate`].
 pub fn type2_channels(pl: &ForcePlate, grf: [f64; 3], cop: [f64; 3], tz: f64) -> [f64; 6] {
     let c = pl.centre_m();
-    // load applied to the plate = −(ground reaction)
-    let f = [-grf[0], -grf[1], -grf[2]];
+    // As real plates' channels read (and ezc3d/gaitlab interpret them): the ground reaction on
+    // the subject and its moment about the transducer origin, in plate axes, so the lab-frame
+    // vertical force comes out positive (upward) during stance.
+    let f = grf;
     let r = if cop[0].is_finite() { [cop[0] - c[0], cop[1] - c[1], cop[2] - c[2]] } else { [0.0; 3] };
-    let m = [r[1] * f[2] - r[2] * f[1], r[2] * f[0] - r[0] * f[2], r[0] * f[1] - r[1] * f[0] - tz];
+    let m = [r[1] * f[2] - r[2] * f[1], r[2] * f[0] - r[0] * f[2], r[0] * f[1] - r[1] * f[0] + tz];
     // lab -> plate axes (x_p = x, y_p = -y, z_p = -z)
     [f[0], -f[1], -f[2], m[0], -m[1], -m[2]]
 }

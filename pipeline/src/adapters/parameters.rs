@@ -1,0 +1,97 @@
+//! `parameters`: spatiotemporal (and, when available, kinematic/kinetic) parameters per walking
+//! trial, from the synchronised markers, the plates and the events.
+
+use gaitlab_mocap::{Event, MarkerData, PlateData};
+use gaitlab_report as report;
+
+use super::{node, section, trial_of};
+use crate::engine::{Inputs, NodePlan, Outputs, StageDef, StageError};
+use crate::session::{Device, Session, TrialKind};
+
+pub struct Parameters;
+
+pub fn motion_type(devices: &[Device]) -> report::MotionType {
+    let crutches = devices.contains(&Device::Crutches);
+    let orthoses = devices.contains(&Device::Orthoses);
+    match (crutches, orthoses) {
+        (true, true) => report::MotionType::CrutchOrthosis,
+        (true, false) => report::MotionType::Crutch,
+        _ => report::MotionType::Normal,
+    }
+}
+
+/// The parameters configuration with the lab's vertical axis taken from `[events]`, so it is
+/// set in one place.
+pub fn param_config(s: &Session) -> report::ParamConfig {
+    let mut cfg = s.file.parameters.clone();
+    cfg.vertical_axis = match s.file.events.vertical_axis.as_str() {
+        "x" => 0,
+        "y" => 1,
+        _ => 2,
+    };
+    cfg
+}
+
+impl StageDef<Session> for Parameters {
+    fn name(&self) -> &'static str {
+        "parameters"
+    }
+    fn version(&self) -> u32 {
+        1
+    }
+    fn about(&self) -> &'static str {
+        "spatiotemporal, kinematic and kinetic parameters per cycle and trial"
+    }
+    fn plan(&self, s: &Session) -> Result<Vec<NodePlan>, String> {
+        Ok(s
+            .file
+            .trials
+            .iter()
+            .filter(|t| t.kind == TrialKind::Walk)
+            .map(|t| NodePlan {
+                unit: t.name.clone(),
+                files: vec![],
+                deps: vec![node("ingest", &t.name), node("sync", &t.name), node("events", &t.name)],
+                config: serde_json::json!({
+                    "parameters": section(&param_config(s)),
+                    "mass_kg": s.file.subject.mass_kg,
+                    "height_m": s.file.subject.height_m,
+                    "condition": t.condition,
+                    "device": section(&t.device),
+                }),
+            })
+            .collect())
+    }
+
+    fn run(&self, s: &Session, inp: &Inputs) -> Result<Outputs, StageError> {
+        let trial = trial_of(s, inp.unit())?;
+        let internal = |e: gaitlab_table::TableError| StageError::Internal(e.to_string());
+        let syn = node("sync", inp.unit());
+        let ing = node("ingest", inp.unit());
+        let markers = MarkerData::from_table(&inp.table(&syn, "markers")?).map_err(internal)?;
+        let plates = PlateData::from_table(&inp.table(&syn, "forceplates")?).map_err(internal)?;
+        let geometry = super::ingest::plates_from_json(&inp.json(&ing, "plates")?).map_err(StageError::Internal)?;
+        let ev = inp.json(&node("events", inp.unit()), "events")?;
+        let events: Vec<Event> = serde_json::from_value(ev["events"].clone()).map_err(|e| StageError::Internal(e.to_string()))?;
+        let data = report::TrialData {
+            name: trial.name.clone(),
+            condition: trial.condition.clone(),
+            motion: motion_type(&trial.devices()),
+            source: "experiment".into(),
+            mass_kg: s.file.subject.mass_kg,
+            height_m: s.file.subject.height_m,
+            markers,
+            events,
+            plates: (!plates.plates.is_empty()).then_some(plates),
+            plate_geometry: geometry,
+            ..Default::default()
+        };
+        let p = report::parameters(&data, &param_config(s))
+            .map_err(|e| StageError::input(format!("trial {}: {e}", trial.name)))?;
+        let mut out = Outputs::new();
+        out.table("parameters", report::parameters_table(&p));
+        out.table("curves", report::curves_table(&p));
+        out.json("parameters", serde_json::to_value(&p).map_err(|e| StageError::Internal(e.to_string()))?);
+        Ok(out)
+    }
+}
