@@ -115,7 +115,11 @@ fn stance_grf(p: &WalkParams, f: &FootState) -> ([f64; 3], [f64; 3]) {
     }
     let bw = p.mass_kg * GRAVITY;
     let s = f.tau;
-    let fz = bw * (0.95 * (PI * s).sin() + 0.25 * (3.0 * PI * s).sin()).max(0.0);
+    // double hump, scaled so that both feet together carry the body weight on average over a
+    // cycle (vertical impulse balance): mean of the shape over stance is 0.95·2/π + 0.25·2/(3π)
+    let shape_mean = 0.95 * 2.0 / PI + 0.25 * 2.0 / (3.0 * PI);
+    let k = 1.0 / (2.0 * p.stance * shape_mean);
+    let fz = k * bw * (0.95 * (PI * s).sin() + 0.25 * (3.0 * PI * s).sin()).max(0.0);
     let fx = -0.18 * bw * (2.0 * PI * s).sin() * (PI * s).sin();
     let fy = if f.heel[1] > 0.0 { -0.04 } else { 0.04 } * bw * (PI * s).sin();
     let cop = [f.heel[0] - 0.02 + 0.24 * s, f.heel[1], 0.0];
@@ -441,8 +445,7 @@ mod tests {
 
     #[test]
     fn vertical_impulse_over_a_cycle_balances_weight() {
-        // the two feet together carry the body weight on average (within 10 %; the profile is
-        // a standard double hump, not an exact balance)
+        // the two feet together carry the body weight on average over a cycle
         let p = WalkParams { speed_m_s: 1.2, cycle_s: 1.1, stance: 0.6, step_width_m: 0.18, swing_lift_m: 0.1, mass_kg: 60.0 };
         let n = 11000;
         let mut imp = 0.0;
@@ -453,6 +456,6 @@ mod tests {
             }
         }
         let bw = p.mass_kg * GRAVITY;
-        assert!((imp / bw - 1.0).abs() < 0.1, "{}", imp / bw);
+        assert!((imp / bw - 1.0).abs() < 1e-3, "{}", imp / bw);
     }
 }
