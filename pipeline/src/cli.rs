@@ -60,6 +60,24 @@ enum Cmd {
         #[command(subcommand)]
         cmd: ModelCmd,
     },
+    /// OpenSim Scale Tool drop-in: `gaitlab scale --setup Setup_Scale.xml`.
+    Scale {
+        #[arg(long)]
+        setup: PathBuf,
+        /// Average left/right scale factors (the thesis does; OpenSim does not).
+        #[arg(long)]
+        symmetric: bool,
+    },
+    /// OpenSim Inverse Kinematics Tool drop-in: `gaitlab ik --setup Setup_IK.xml`.
+    Ik {
+        #[arg(long)]
+        setup: PathBuf,
+    },
+    /// OpenSim Inverse Dynamics Tool drop-in: `gaitlab id --setup Setup_InverseDynamics.xml`.
+    Id {
+        #[arg(long)]
+        setup: PathBuf,
+    },
     /// Write a small synthetic capture session to DIR.
     Demo {
         dir: PathBuf,
@@ -228,6 +246,9 @@ fn dispatch(cmd: Cmd) -> Result<i32, String> {
                 crate::adapters::model_cmd::markers(&model, variant.as_deref(), &motion, &out)
             }
         },
+        Cmd::Scale { setup, symmetric } => crate::adapters::opensim_cmd::scale(&setup, symmetric),
+        Cmd::Ik { setup } => crate::adapters::opensim_cmd::ik(&setup),
+        Cmd::Id { setup } => crate::adapters::opensim_cmd::id(&setup),
         Cmd::C3d { cmd } => crate::adapters::c3d_cmd::run(cmd_to(cmd)),
         Cmd::Demo { dir, seed } => {
             let summary = crate::adapters::demo::write(&dir, seed)?;

@@ -6,6 +6,7 @@ pub mod demo;
 pub mod events;
 pub mod ingest;
 pub mod model_cmd;
+pub mod opensim_cmd;
 pub mod parameters;
 pub mod report;
 pub mod sync;
