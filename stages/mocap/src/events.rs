@@ -54,7 +54,8 @@ fn crossing_time(t0: f64, t1: f64, y0: f64, y1: f64, level: f64) -> f64 {
     }
 }
 
-fn percentile(v: &[f64], p: f64) -> Option<f64> {
+/// The `p` quantile (0..1, nearest rank) of the finite values.
+pub fn percentile(v: &[f64], p: f64) -> Option<f64> {
     let mut s: Vec<f64> = v.iter().copied().filter(|x| x.is_finite()).collect();
     if s.is_empty() {
         return None;
@@ -64,8 +65,9 @@ fn percentile(v: &[f64], p: f64) -> Option<f64> {
     Some(s[i])
 }
 
-/// Upward (`rising = true`) or downward crossings of `level`, skipping NaN samples.
-fn crossings(t: &[f64], y: &[f64], level: f64, rising: bool) -> Vec<f64> {
+/// Upward (`rising = true`) or downward crossings of `level` (linear interpolation; NaN
+/// samples break the run).
+pub fn crossings(t: &[f64], y: &[f64], level: f64, rising: bool) -> Vec<f64> {
     let mut out = Vec::new();
     let mut prev: Option<(f64, f64)> = None;
     for (&ti, &yi) in t.iter().zip(y) {

@@ -89,34 +89,7 @@ pub fn in_contact(iv: &[(f64, f64)], t: f64) -> bool {
     iv.iter().any(|&(a, b)| t >= a && t <= b)
 }
 
-fn percentile(v: &[f64], p: f64) -> Option<f64> {
-    let mut s: Vec<f64> = v.iter().copied().filter(|x| x.is_finite()).collect();
-    if s.is_empty() {
-        return None;
-    }
-    s.sort_by(|a, b| a.partial_cmp(b).unwrap());
-    Some(s[((s.len() - 1) as f64 * p).round() as usize])
-}
-
-/// Upward or downward crossings of `level` (linear interpolation; NaN samples break the run).
-pub fn crossings(t: &[f64], y: &[f64], level: f64, rising: bool) -> Vec<f64> {
-    let mut out = Vec::new();
-    let mut prev: Option<(f64, f64)> = None;
-    for (&ti, &yi) in t.iter().zip(y) {
-        if !yi.is_finite() {
-            prev = None;
-            continue;
-        }
-        if let Some((tp, yp)) = prev {
-            let hit = if rising { yp < level && yi >= level } else { yp >= level && yi < level };
-            if hit {
-                out.push(if yi == yp { tp } else { tp + (level - yp) / (yi - yp) * (ti - tp) });
-            }
-        }
-        prev = Some((ti, yi));
-    }
-    out
-}
+pub use gaitlab_mocap::events::{crossings, percentile};
 
 /// Crutch strike / off from tip marker heights: the standing level is the 5th percentile of
 /// the tip height; strike when the tip descends through level + `rise_m`, off when it climbs

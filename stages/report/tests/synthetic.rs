@@ -75,11 +75,14 @@ fn spatiotemporal_parameters_match_the_generator_truth() {
         assert_eq!(r.si_formula, "100*(R-L)/(0.5*(R+L))");
         // main cycles LHS -> LHS
         assert!(r.cycles.iter().all(|c| c.event == "LHS"));
-        // peak vertical foot force in %BW: the generator's profile 0.95 sin(πs) + 0.25 sin(3πs)
-        // over stance fraction s has its maximum 0.853 BW near s = 0.27
+        // peak vertical foot force in %BW: the generator's profile k·(0.95 sin(πs) + 0.25 sin(3πs))
+        // over stance fraction s, with k = 1 / (2·stance·(0.95·2/π + 0.25·2/(3π))) so that both
+        // feet carry body weight on average over a cycle
+        let pi = std::f64::consts::PI;
+        let k = 1.0 / (2.0 * p.stance * (0.95 * 2.0 / pi + 0.25 * 2.0 / (3.0 * pi)));
         let truth_peak = (0..=10000).map(|i| {
             let s = i as f64 / 10000.0;
-            0.95 * (std::f64::consts::PI * s).sin() + 0.25 * (3.0 * std::f64::consts::PI * s).sin()
+            k * (0.95 * (pi * s).sin() + 0.25 * (3.0 * pi * s).sin())
         }).fold(0.0, f64::max) * 100.0;
         let pk = get("peak_force_foot");
         println!("  peak foot force truth {truth_peak:.2} %BW");
