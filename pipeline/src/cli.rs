@@ -78,6 +78,36 @@ enum Cmd {
         #[arg(long)]
         setup: PathBuf,
     },
+    /// Dynamically consistent tracking of a motion (like OpenSim's RRA): writes
+    /// DIR/solution.sto and DIR/summary.json; exits 1 when the solver did not converge.
+    Track {
+        #[arg(long)]
+        model: String,
+        /// Coordinates (.mot/.sto), e.g. IK output.
+        #[arg(long)]
+        coordinates: PathBuf,
+        /// OpenSim ExternalLoads .xml (its datafile is the GRF .mot).
+        #[arg(long)]
+        loads: PathBuf,
+        /// GRF .mot overriding the XML's datafile.
+        #[arg(long)]
+        grf: Option<PathBuf>,
+        #[arg(long)]
+        start: f64,
+        #[arg(long)]
+        end: f64,
+        /// A1, A2, B1, B2, C1, C2, D1, D2 (METHODS P4.1).
+        #[arg(long, default_value = "D2")]
+        formulation: String,
+        /// Mesh intervals.
+        #[arg(long)]
+        nodes: Option<usize>,
+        /// full (±5 % of the experimental residual RMS) or half (±50 %).
+        #[arg(long, default_value = "full")]
+        residual_reduction: String,
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Write a small synthetic capture session to DIR.
     Demo {
         dir: PathBuf,
@@ -249,6 +279,31 @@ fn dispatch(cmd: Cmd) -> Result<i32, String> {
         Cmd::Scale { setup, symmetric } => crate::adapters::opensim_cmd::scale(&setup, symmetric),
         Cmd::Ik { setup } => crate::adapters::opensim_cmd::ik(&setup),
         Cmd::Id { setup } => crate::adapters::opensim_cmd::id(&setup),
+        Cmd::Track { model, coordinates, loads, grf, start, end, formulation, nodes, residual_reduction, out } => {
+            let args = gaitlab_gait::TrackArgs {
+                model,
+                coordinates,
+                loads,
+                grf,
+                start,
+                end,
+                formulation,
+                nodes,
+                residual_reduction,
+                out: out.clone(),
+            };
+            let s = gaitlab_gait::run_track_command(&args).map_err(|e| e.to_string())?;
+            println!("{}", out.join("summary.json").display());
+            let status = s.json["status"].as_str().unwrap_or("failed").to_string();
+            eprintln!(
+                "track {}: {} in {} iterations, {:.1} s",
+                args.formulation,
+                status,
+                s.json["iterations"],
+                s.json["solve_s"].as_f64().unwrap_or(f64::NAN)
+            );
+            Ok(if status == "converged" { 0 } else { 1 })
+        }
         Cmd::C3d { cmd } => crate::adapters::c3d_cmd::run(cmd_to(cmd)),
         Cmd::Demo { dir, seed } => {
             let summary = crate::adapters::demo::write(&dir, seed)?;

@@ -1,0 +1,37 @@
+//! One subject01 (Gait2354) DC tracking solve.
+//! `cargo run --release -p gaitlab-gait --example subject01 -- [FORMULATION] [INTERVALS] [T0] [T1] [full|half] [OUTDIR]`
+use gaitlab_gait::*;
+use std::path::PathBuf;
+
+fn main() {
+    let a: Vec<String> = std::env::args().collect();
+    let data = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data");
+    let args = TrackArgs {
+        model: data.join("opensim-reference/gait2354_subject01/subject01_simbody.osim").display().to_string(),
+        coordinates: data.join("opensim-reference/gait2354_subject01/subject01_walk1_ik.mot"),
+        loads: data.join("opensim-models/Pipelines/Gait2354_Simbody/subject01_walk1_grf.xml"),
+        grf: None,
+        formulation: a.get(1).cloned().unwrap_or("D2".into()),
+        nodes: Some(a.get(2).map(|s| s.parse().unwrap()).unwrap_or(50)),
+        start: a.get(3).map(|s| s.parse().unwrap()).unwrap_or(0.6183),
+        end: a.get(4).map(|s| s.parse().unwrap()).unwrap_or(1.6),
+        residual_reduction: a.get(5).cloned().unwrap_or("full".into()),
+        out: PathBuf::from(a.get(6).cloned().unwrap_or("/tmp/gait_track".into())),
+    };
+    if std::env::var("GN").is_ok() {
+        // Variant: residual curvature dropped from the Hessian.
+        let (model, _) = gaitlab_body::load_model(&args.model).unwrap();
+        let r = load_opensim_reference(&model, &args.coordinates, Some(&args.loads), None, args.start, args.end, &LoadOptions::default()).unwrap();
+        let cfg = TrackConfig { formulation: Formulation::parse(&args.formulation).unwrap(), intervals: args.nodes.unwrap(), residual_hessian: false, reduction: Reduction::parse(&args.residual_reduction).unwrap(), ..Default::default() };
+        let res = track(&model, &r, &cfg).unwrap();
+        println!("{}", serde_json::to_string_pretty(&write_outputs(&res, &args.out).unwrap()).unwrap());
+        return;
+    }
+    match run_track_command(&args) {
+        Ok(s) => println!("{}", serde_json::to_string_pretty(&s.json).unwrap()),
+        Err(e) => {
+            eprintln!("error: {e}");
+            std::process::exit(1)
+        }
+    }
+}

@@ -1,0 +1,132 @@
+//! `gaitlab track …`: OpenSim inputs → solve → `solution.sto` + `summary.json`.
+
+use std::path::{Path, PathBuf};
+
+use gaitlab_body::load_model;
+use gaitlab_mocap::opensim_io::{write_storage, Storage};
+use gaitlab_table::Table;
+use serde_json::json;
+
+use crate::reference::{load_opensim_reference, LoadOptions};
+use crate::track::{track, Formulation, Reduction, TrackConfig, TrackResult};
+use crate::GaitError;
+
+/// Arguments of `gaitlab track`.
+#[derive(Debug, Clone)]
+pub struct TrackArgs {
+    /// `.osim` path or `builtin:…` spec (see `gaitlab_body::load_model`).
+    pub model: String,
+    /// Coordinates `.mot`/`.sto` (e.g. IK output).
+    pub coordinates: PathBuf,
+    /// ExternalLoads `.xml` (its `<datafile>` names the GRF `.mot`, relative to the XML).
+    pub loads: PathBuf,
+    /// Explicit GRF `.mot` overriding the XML's datafile.
+    pub grf: Option<PathBuf>,
+    pub start: f64,
+    pub end: f64,
+    /// `A1` … `D2` (default D2).
+    pub formulation: String,
+    /// Mesh intervals (default 50).
+    pub nodes: Option<usize>,
+    /// `full` (default) or `half`.
+    pub residual_reduction: String,
+    pub out: PathBuf,
+}
+
+/// What `run_track_command` reports (also written as `summary.json`).
+#[derive(Debug, Clone)]
+pub struct TrackSummary {
+    pub json: serde_json::Value,
+    pub result: TrackResult,
+}
+
+/// Load, solve, write `DIR/solution.sto` and `DIR/summary.json`. A failed solve still writes
+/// both (with `status = "failed"`) and returns `Ok`; callers must check `result.converged`.
+pub fn run_track_command(args: &TrackArgs) -> Result<TrackSummary, GaitError> {
+    let (model, _warn) = load_model(&args.model).map_err(|e| GaitError::Body(e.to_string()))?;
+    let reference = load_opensim_reference(
+        &model,
+        &args.coordinates,
+        Some(&args.loads),
+        args.grf.as_deref(),
+        args.start,
+        args.end,
+        &LoadOptions::default(),
+    )?;
+    let mut cfg = TrackConfig { formulation: Formulation::parse(&args.formulation)?, ..TrackConfig::default() };
+    cfg.reduction = Reduction::parse(&args.residual_reduction)?;
+    if let Some(n) = args.nodes {
+        cfg.intervals = n;
+    }
+    let result = track(&model, &reference, &cfg)?;
+    let json = write_outputs(&result, &args.out)?;
+    Ok(TrackSummary { json, result })
+}
+
+/// Summary JSON of a result.
+pub fn summary_json(r: &TrackResult) -> serde_json::Value {
+    let status = if r.converged { "converged".to_string() } else { "failed".to_string() };
+    json!({
+        "formulation": r.formulation,
+        "status": status,
+        "solver_status": r.status,
+        "iterations": r.iterations,
+        "solve_s": r.solve_s,
+        "total_s": r.total_s,
+        "objective": r.objective,
+        "n_variables": r.n_variables,
+        "n_nodes": r.time.len(),
+        "t0": r.time.first(),
+        "tf": r.time.last(),
+        "residual_rms_before": r.residual_rms_before,
+        "residual_rms_after": r.residual_rms_after,
+        "residual_reduction_percent_mean": r.mean_reduction_percent(),
+        "rmse_deg_mean": r.rmse_deg_mean,
+        "rmse_cm_mean": r.rmse_cm_mean,
+        "rmse_marker_cm_mean": r.rmse_marker_cm_mean,
+        "rmse_grf_n_mean": r.rmse_grf_n_mean,
+        "rmse_grm_nm_mean": r.rmse_grm_nm_mean,
+        "rmse_per_dof": r.dof_names.iter().zip(&r.rmse_dof).map(|(n, v)| (n.clone(), json!(v))).collect::<serde_json::Map<_, _>>(),
+    })
+}
+
+/// Write `solution.sto` (radians/metres; q, q̇, q̈, τ, ground reactions) and `summary.json`.
+pub fn write_outputs(r: &TrackResult, dir: &Path) -> Result<serde_json::Value, GaitError> {
+    std::fs::create_dir_all(dir).map_err(|e| GaitError::Io(format!("{}: {e}", dir.display())))?;
+    let io = |e: gaitlab_table::TableError| GaitError::Io(format!("{e:?}"));
+    let mut t = Table::new();
+    t.push("time_s", r.time.clone()).map_err(io)?;
+    for (i, n) in r.dof_names.iter().enumerate() {
+        t.push(format!("{n}"), r.q[i].clone()).map_err(io)?;
+    }
+    for (i, n) in r.dof_names.iter().enumerate() {
+        t.push(format!("{n}_u"), r.qd[i].clone()).map_err(io)?;
+    }
+    for (i, n) in r.dof_names.iter().enumerate() {
+        t.push(format!("{n}_udot"), r.qdd[i].clone()).map_err(io)?;
+    }
+    for (i, n) in r.dof_names.iter().enumerate() {
+        let suffix = if i < 6 { "residual" } else { "moment" };
+        t.push(format!("{n}_{suffix}"), r.tau[i].clone()).map_err(io)?;
+    }
+    for (f, b) in r.grf_bodies.iter().enumerate() {
+        for (c, l) in ["force_x", "force_y", "force_z", "moment_x", "moment_y", "moment_z"].iter().enumerate() {
+            t.push(format!("{b}_grf_{l}"), r.grf[f].iter().map(|w| w[c]).collect()).map_err(io)?;
+        }
+    }
+    let st = Storage {
+        name: "gaitlab_track_solution".into(),
+        header: vec![
+            ("version".into(), "1".into()),
+            ("".into(), format!("formulation {} status {}", r.formulation, r.status)),
+            ("".into(), "ground reactions: force and moment about the body origin, ground frame".into()),
+        ],
+        in_degrees: Some(false),
+        table: t,
+    };
+    write_storage(dir.join("solution.sto"), &st).map_err(|e| GaitError::Io(e.to_string()))?;
+    let js = summary_json(r);
+    std::fs::write(dir.join("summary.json"), serde_json::to_string_pretty(&js).unwrap())
+        .map_err(|e| GaitError::Io(e.to_string()))?;
+    Ok(js)
+}

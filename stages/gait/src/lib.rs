@@ -1,0 +1,52 @@
+//! # gaitlab-gait — dynamically consistent tracking of gait cycles
+//!
+//! Direct-collocation tracking (METHODS §4, problem P4.1): formulations A1–D2 (track markers
+//! or coordinates, with measured or adjusted ground reactions, accelerations or jerks as
+//! controls), residual reduction to ±5 % / ±50 % of the experimental residual RMS, bounds from
+//! the experimental ranges (App. C), fixed initial and final times. Built on `gaitlab-ocp`
+//! (transcription, ripopt) and `gaitlab-body` (inverse dynamics, markers); see [`bridge`] for
+//! how body functions are differentiated with ocp's dual types.
+//!
+//! Entry points: [`track`] (pure: model + reference + config → result) and
+//! [`run_track_command`] (OpenSim files → `solution.sto` + `summary.json`).
+
+pub mod bridge;
+pub mod command;
+pub mod reference;
+pub mod track;
+
+pub use command::{run_track_command, write_outputs, TrackArgs, TrackSummary};
+pub use reference::{load_opensim_reference, FootGrf, LoadOptions, MarkerReference, Spline, TrackingReference};
+pub use track::{track, Formulation, Reduction, TrackConfig, TrackResult, Tracked};
+
+/// Errors of this crate.
+#[derive(Debug)]
+pub enum GaitError {
+    /// Bad input (files, sizes, names, options).
+    Input(String),
+    /// The optimal-control layer rejected the problem.
+    Ocp(gaitlab_ocp::OcpError),
+    /// Model loading or evaluation.
+    Body(String),
+    /// Writing outputs.
+    Io(String),
+}
+
+impl std::fmt::Display for GaitError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            GaitError::Input(s) => write!(f, "track input: {s}"),
+            GaitError::Ocp(e) => write!(f, "track problem: {e}"),
+            GaitError::Body(s) => write!(f, "track model: {s}"),
+            GaitError::Io(s) => write!(f, "track output: {s}"),
+        }
+    }
+}
+
+impl std::error::Error for GaitError {}
+
+impl From<gaitlab_ocp::OcpError> for GaitError {
+    fn from(e: gaitlab_ocp::OcpError) -> Self {
+        GaitError::Ocp(e)
+    }
+}
