@@ -25,6 +25,8 @@ pub struct SessionFile {
     /// Gait parameters (see `gaitlab_report::ParamConfig`); the vertical axis comes from
     /// `[events]`.
     #[serde(default)]
+    pub ik: IkConfig,
+    #[serde(default)]
     pub parameters: gaitlab_report::ParamConfig,
     #[serde(default)]
     pub report: gaitlab_report::ReportConfig,
@@ -302,6 +304,32 @@ impl Default for EventsConfig {
     }
 }
 
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct IkConfig {
+    /// Run inverse kinematics on the session model (needs the model's markers in the captures).
+    #[serde(default)]
+    pub enabled: bool,
+    /// Weight of every model marker present in the capture, unless listed in `weights`.
+    #[serde(default = "one")]
+    pub default_weight: f64,
+    #[serde(default)]
+    pub weights: std::collections::BTreeMap<String, f64>,
+    /// Model markers left out of the fit.
+    #[serde(default)]
+    pub exclude: Vec<String>,
+    /// Coordinate tasks: weight of keeping a coordinate at its model default value (as
+    /// OpenSim's `IKCoordinateTask` with `default_value`), e.g. `subtalar_angle_r = 1000`.
+    #[serde(default)]
+    pub coordinate_weights: std::collections::BTreeMap<String, f64>,
+}
+
+impl Default for IkConfig {
+    fn default() -> Self {
+        toml::from_str("").expect("defaults")
+    }
+}
+
 /// A parsed, checked session: absolute paths, the folder it lives in.
 #[derive(Clone, Debug)]
 pub struct Session {
@@ -476,6 +504,9 @@ impl Session {
         }
         if !(sy.cop_threshold_n >= 0.0) {
             return Err(self.err("sync.cop_threshold_n", "must be >= 0"));
+        }
+        if !(f.ik.default_weight >= 0.0) || f.ik.weights.values().any(|w| !(*w >= 0.0)) {
+            return Err(self.err("ik.weights", "marker weights must be >= 0"));
         }
         let ev = &f.events;
         if !["x", "y", "z"].contains(&ev.vertical_axis.as_str()) {
