@@ -62,6 +62,28 @@ pub struct Truth {
     pub loadcell_matrix: [[f64; 3]; 3],
     pub loadcell_offset: [f64; 3],
     pub params: Option<WalkParams>,
+    // ---- model-driven generator ([`crate::model_session`]); empty for the kinematic walker
+    /// Built-in model the truth kinematics belong to (`builtin:fullbody?variant=...`).
+    pub model: String,
+    /// `p_lab = lab_from_model · p_model` (model: OpenSim y up; lab: z up).
+    pub lab_from_model: [[f64; 3]; 3],
+    /// Generalised coordinates, speeds, accelerations at the marker frames (`time_s` + the
+    /// model's DOF names; rad, m).
+    pub q: Table,
+    pub qd: Table,
+    pub qdd: Table,
+    /// Loads per contact element (`left_foot`, `right_foot`, `left_crutch`, `right_crutch`) at
+    /// the marker frames, lab frame: `<e>.fx|fy|fz` ground reaction on the subject (N),
+    /// `<e>.px|py|pz` centre of pressure / tip contact point (m, NaN off contact),
+    /// `<e>.mx|my|mz` free moment (N·m), `<e>.plate` plate number carrying it (0: none).
+    pub loads: Table,
+    pub motion: Option<crate::motion::MotionParams>,
+    pub load_stats: Option<crate::loads::LoadStats>,
+    /// Per-crutch load-cell transforms (right first); `loadcell_matrix/offset` repeat the right one.
+    pub crutch_cells: Vec<crate::session::CrutchCell>,
+    /// Calibration trial: crutch pose per frame (`<c>.rIJ` crutch-to-lab rotation, `<c>.ox|oy|oz` tip origin).
+    pub crutch_pose: Table,
+    pub crutch_height_m: f64,
 }
 
 #[derive(Clone, Debug)]
