@@ -7,9 +7,7 @@ use common::*;
 
 use gaitlab_pipeline::engine::parquet_io;
 
-#[test]
-fn ik_stage_matches_opensim_on_subject01() {
-    let Some(data) = shared_data() else { return };
+fn subject01_session(data: &std::path::Path) -> (tempfile::TempDir, std::path::PathBuf) {
     let pipe = data.join("opensim-models/Pipelines/Gait2354_Simbody");
     let setup = std::fs::read_to_string(pipe.join("subject01_Setup_IK.xml")).unwrap();
     let mut weights = String::new();
@@ -49,6 +47,7 @@ variant = "none"
 name = "walk1"
 kind = "walk"
 files = ["{}"]
+external_loads = "{}"
 
 [events]
 vertical_axis = "y"
@@ -62,18 +61,30 @@ enabled = true
 default_weight = 0.0
 exclude = [{}]
 
+[id]
+enabled = true
+lowpass_hz = 6.0
+
 [ik.weights]
 {weights}
 [ik.coordinate_weights]
 {coords}"#,
             pipe.join("OutputReference/subject01_simbody.osim").display(),
             pipe.join("subject01_walk1.trc").display(),
+            pipe.join("subject01_walk1_grf.xml").display(),
             exclude.join(", ")
         ),
     )
     .unwrap();
-    // only the stages this check needs (the gait parameters would want this lab's marker names)
-    run_ok(&["run", s.to_str().unwrap(), "--only", "ingest", "--only", "sync", "--only", "ik"]);
+    // only the stages these checks need (the gait parameters would want this lab's marker names)
+    run_ok(&["run", s.to_str().unwrap(), "--only", "ingest", "--only", "sync", "--only", "ik", "--only", "events", "--only", "id"]);
+    (dir, s)
+}
+
+#[test]
+fn ik_stage_matches_opensim_on_subject01() {
+    let Some(data) = shared_data() else { return };
+    let (_dir, s) = subject01_session(&data);
     let q = stdout(&run_ok(&["show", s.to_str().unwrap(), "ik/walk1"]));
     let qpath = q.lines().find(|l| l.ends_with("q.parquet")).unwrap();
     let ours = parquet_io::read(std::path::Path::new(qpath)).unwrap();
@@ -107,4 +118,44 @@ exclude = [{}]
         }
     }
     assert!(worst.1 < 0.2, "worst coordinate {}: {:.4} (deg or mm) RMS", worst.0, worst.1);
+}
+
+/// The `id` stage on the same trial, with the trial's OpenSim ExternalLoads file, agrees with
+/// OpenSim 4.6's ID tool run on OpenSim's IK of the same model (`id_ref_inputs.sto`), away from
+/// the filter's edges (our IK spans the whole capture, OpenSim's 0.4-1.6 s).
+#[test]
+fn id_stage_matches_opensim_on_subject01() {
+    let Some(data) = shared_data() else { return };
+    let (_dir, s) = subject01_session(&data);
+    let tau = stdout(&run_ok(&["show", s.to_str().unwrap(), "id/walk1"]));
+    let tpath = tau.lines().find(|l| l.ends_with("tau.parquet")).unwrap();
+    let ours = parquet_io::read(std::path::Path::new(tpath)).unwrap();
+    let theirs = gaitlab_mocap::opensim_io::read_storage(data.join("opensim-reference/gait2354_subject01/id_ref_inputs.sto")).unwrap();
+    let t_ours = ours.get("time_s").unwrap();
+    let t_ref = theirs.table.get("time_s").unwrap();
+    let mut worst = (String::new(), 0.0f64);
+    for (name, col) in theirs.table.columns() {
+        if name == "time_s" {
+            continue;
+        }
+        let mine = ours.get(name).unwrap_or_else(|| panic!("id lacks {name}"));
+        let (mut ss, mut n) = (0.0, 0.0);
+        for (k, &t) in t_ref.iter().enumerate() {
+            if !(0.6..=1.4).contains(&t) {
+                continue;
+            }
+            let i = (0..t_ours.len()).min_by(|&a, &b| (t_ours[a] - t).abs().partial_cmp(&(t_ours[b] - t).abs()).unwrap()).unwrap();
+            if (t_ours[i] - t).abs() > 0.006 {
+                continue;
+            }
+            ss += (mine[i] - col[k]).powi(2);
+            n += 1.0;
+        }
+        let rms = (ss / n).sqrt();
+        if rms > worst.1 {
+            worst = (name.to_string(), rms);
+        }
+    }
+    eprintln!("worst ID column {}: {:.3} RMS", worst.0, worst.1);
+    assert!(worst.1 < 1.0, "worst ID column {}: {:.3} N·m (or N) RMS", worst.0, worst.1);
 }

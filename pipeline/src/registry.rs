@@ -10,6 +10,7 @@ pub fn engine() -> Engine<Session> {
     e.register(Box::new(adapters::sync::Sync));
     e.register(Box::new(adapters::events::Events));
     e.register(Box::new(adapters::ik::Ik));
+    e.register(Box::new(adapters::id::Id));
     e.register(Box::new(adapters::parameters::Parameters));
     e.register(Box::new(adapters::report::Report));
     e

@@ -27,6 +27,8 @@ pub struct SessionFile {
     #[serde(default)]
     pub ik: IkConfig,
     #[serde(default)]
+    pub id: IdConfig,
+    #[serde(default)]
     pub parameters: gaitlab_report::ParamConfig,
     #[serde(default)]
     pub report: gaitlab_report::ReportConfig,
@@ -137,6 +139,9 @@ pub struct Trial {
     pub device: OneOrMany<Device>,
     /// Instrumented-crutch load cells recorded on their own clock.
     pub loadcell: Option<LoadCellInput>,
+    /// OpenSim ExternalLoads XML for this trial (for `.trc`/`.mot` trials); without it `id`
+    /// applies the plates to the feet found on them.
+    pub external_loads: Option<PathBuf>,
 }
 
 fn no_device() -> OneOrMany<Device> {
@@ -324,6 +329,43 @@ pub struct IkConfig {
     pub coordinate_weights: std::collections::BTreeMap<String, f64>,
 }
 
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct IdConfig {
+    /// Run inverse dynamics on walking trials (needs `[ik] enabled`).
+    #[serde(default)]
+    pub enabled: bool,
+    /// Low-pass cut-off (Hz) of the coordinates before differentiation (OpenSim's ID tool
+    /// option; none = unfiltered). Thesis: 6 Hz.
+    #[serde(default = "six")]
+    pub lowpass_hz: Option<f64>,
+    /// Model bodies that receive the left / right foot's plate wrench.
+    #[serde(default = "calcn_l")]
+    pub left_foot: String,
+    #[serde(default = "calcn_r")]
+    pub right_foot: String,
+    /// Reproduce OpenSim's numbers exactly (Simbody's velocity term for function-based joints);
+    /// false = exact physics (they differ only for joints whose coordinate drives several axes).
+    #[serde(default)]
+    pub opensim_compatible: bool,
+}
+
+fn six() -> Option<f64> {
+    Some(6.0)
+}
+fn calcn_l() -> String {
+    "calcn_l".into()
+}
+fn calcn_r() -> String {
+    "calcn_r".into()
+}
+
+impl Default for IdConfig {
+    fn default() -> Self {
+        toml::from_str("").expect("defaults")
+    }
+}
+
 impl Default for IkConfig {
     fn default() -> Self {
         toml::from_str("").expect("defaults")
@@ -457,6 +499,11 @@ impl Session {
                     ));
                 }
             }
+            if let Some(x) = &t.external_loads {
+                if !self.resolve(x).is_file() {
+                    return Err(self.err(&format!("{key}.external_loads"), format!("file {} does not exist", x.display())));
+                }
+            }
             if let Some(lc) = &t.loadcell {
                 if !self.resolve(&lc.file).is_file() {
                     return Err(self.err(&format!("{key}.loadcell.file"), format!("file {} does not exist", lc.file.display())));
@@ -507,6 +554,11 @@ impl Session {
         }
         if !(f.ik.default_weight >= 0.0) || f.ik.weights.values().any(|w| !(*w >= 0.0)) {
             return Err(self.err("ik.weights", "marker weights must be >= 0"));
+        }
+        if let Some(fc) = f.id.lowpass_hz {
+            if !(fc.is_finite() && fc > 0.0) {
+                return Err(self.err("id.lowpass_hz", format!("{fc} Hz is impossible")));
+            }
         }
         let ev = &f.events;
         if !["x", "y", "z"].contains(&ev.vertical_axis.as_str()) {

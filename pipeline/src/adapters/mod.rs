@@ -4,6 +4,7 @@
 pub mod c3d_cmd;
 pub mod demo;
 pub mod events;
+pub mod id;
 pub mod ik;
 pub mod ingest;
 pub mod model_cmd;

@@ -1,0 +1,175 @@
+//! `id`: inverse dynamics per walking trial from the `ik` coordinates and the external loads:
+//! an OpenSim ExternalLoads XML given with the trial (`external_loads`), or the synchronised
+//! plates, each assigned to the foot the `events` stage found on it (plate events) and applied
+//! to that foot's body at the centre of pressure, with the free moment about the plate normal.
+//! Coordinates are low-pass filtered (`[id] lowpass_hz`) and differentiated with quintic GCV
+//! splines as OpenSim's ID tool does (`gaitlab-fit`).
+
+use gaitlab_fit as fit;
+use gaitlab_mocap::{Event, PlateData};
+
+use super::ik::{lab_to_model, load_model, model_files};
+use super::{node, section, trial_of};
+use crate::engine::{Inputs, NodePlan, Outputs, StageDef, StageError};
+use crate::session::{Session, TrialKind};
+
+pub struct Id;
+
+/// Plate wrenches as an OpenSim-style load series (model frame) with one ExternalForce per
+/// plate, applied to the foot body of the side whose plate events cover it; zero outside the
+/// contacts. Plates with no foot contact are left out (returned in the notes).
+fn plate_loads(
+    s: &Session,
+    plates: &PlateData,
+    events: &[Event],
+) -> (Vec<fit::ExternalForceDef>, fit::filter::Series, Vec<String>) {
+    let n = plates.n_samples();
+    let time: Vec<f64> = (0..n).map(|i| plates.start_time_s + i as f64 / plates.rate_hz).collect();
+    let mut defs = Vec::new();
+    let mut names = Vec::new();
+    let mut cols = Vec::new();
+    let mut notes = Vec::new();
+    let vertical = match s.file.events.vertical_axis.as_str() {
+        "x" => 0,
+        "y" => 1,
+        _ => 2,
+    };
+    for (pi, p) in plates.plates.iter().enumerate() {
+        let src = format!("plate{}", pi + 1);
+        let mine: Vec<&Event> = events.iter().filter(|e| e.source == src).collect();
+        let Some(side) = mine.first().map(|e| e.context.clone()) else {
+            notes.push(format!("{src}: no foot contact attributed to it; its load is not applied"));
+            continue;
+        };
+        // contact intervals of this plate from its strike/off events
+        let mut intervals = Vec::new();
+        let mut start: Option<f64> = None;
+        for e in &mine {
+            if e.label == gaitlab_mocap::events::FOOT_STRIKE {
+                start = Some(e.time_s);
+            } else if e.label == gaitlab_mocap::events::FOOT_OFF {
+                intervals.push((start.unwrap_or(f64::NEG_INFINITY), e.time_s));
+                start = None;
+            }
+        }
+        if let Some(t0) = start {
+            intervals.push((t0, f64::INFINITY));
+        }
+        let body = if side == "Left" { s.file.id.left_foot.clone() } else { s.file.id.right_foot.clone() };
+        let prefix = format!("fp{}_", pi + 1);
+        let mut fc = vec![vec![0.0; n]; 9];
+        for i in 0..n {
+            let on = intervals.iter().any(|(a, b)| time[i] >= *a && time[i] <= *b);
+            let cop = p.cop_m[i];
+            if !on || cop.iter().any(|v| !v.is_finite()) {
+                continue;
+            }
+            let f = lab_to_model(s, p.force_n[i]);
+            let c = lab_to_model(s, cop);
+            let mut up = [0.0; 3];
+            up[vertical] = p.tz_nm[i];
+            let tq = lab_to_model(s, up);
+            for k in 0..3 {
+                fc[k][i] = f[k];
+                fc[3 + k][i] = c[k];
+                fc[6 + k][i] = if tq[k].is_finite() { tq[k] } else { 0.0 };
+            }
+        }
+        for (k, suffix) in ["force_vx", "force_vy", "force_vz", "point_px", "point_py", "point_pz", "torque_x", "torque_y", "torque_z"].iter().enumerate() {
+            names.push(format!("{prefix}{suffix}"));
+            cols.push(fc[k].clone());
+        }
+        defs.push(fit::ExternalForceDef {
+            name: format!("{src}_{}", side.to_lowercase()),
+            applied_to_body: body,
+            force_expressed_in_body: "ground".into(),
+            point_expressed_in_body: "ground".into(),
+            force_identifier: format!("{prefix}force_v"),
+            point_identifier: format!("{prefix}point_p"),
+            torque_identifier: format!("{prefix}torque_"),
+        });
+    }
+    (defs, fit::filter::Series { time, names, cols }, notes)
+}
+
+impl StageDef<Session> for Id {
+    fn name(&self) -> &'static str {
+        "id"
+    }
+    fn version(&self) -> u32 {
+        1
+    }
+    fn about(&self) -> &'static str {
+        "inverse dynamics (RNEA) with plate or ExternalLoads wrenches; pelvis residuals first"
+    }
+    fn plan(&self, s: &Session) -> Result<Vec<NodePlan>, String> {
+        if !(s.file.ik.enabled && s.file.id.enabled) {
+            return Ok(vec![]);
+        }
+        Ok(s
+            .file
+            .trials
+            .iter()
+            .filter(|t| t.kind == TrialKind::Walk)
+            .map(|t| {
+                let mut files = model_files(s);
+                if let Some(x) = &t.external_loads {
+                    files.push(s.resolve(x));
+                }
+                NodePlan {
+                    unit: t.name.clone(),
+                    files,
+                    deps: vec![node("ik", &t.name), node("sync", &t.name), node("events", &t.name)],
+                    config: serde_json::json!({
+                        "id": section(&s.file.id),
+                        "model": section(&s.file.model),
+                        "vertical_axis": s.file.events.vertical_axis,
+                        "external_loads": t.external_loads,
+                    }),
+                }
+            })
+            .collect())
+    }
+
+    fn run(&self, s: &Session, inp: &Inputs) -> Result<Outputs, StageError> {
+        let trial = trial_of(s, inp.unit())?;
+        let model = load_model(s)?;
+        let q = inp.table(&node("ik", inp.unit()), "q")?;
+        let names: Vec<String> = q.names()[1..].to_vec();
+        let coords = fit::filter::Series {
+            time: q.require("time_s").map_err(|e| StageError::Internal(e.to_string()))?.to_vec(),
+            cols: names.iter().map(|n| q.get(n).unwrap().to_vec()).collect(),
+            names,
+        };
+        let mut out = Outputs::new();
+        let loads = match &trial.external_loads {
+            Some(x) => fit::setup::read_external_loads(&s.resolve(x)).map_err(|e| StageError::input(e.to_string()))?,
+            None => {
+                let plates = PlateData::from_table(&inp.table(&node("sync", inp.unit()), "forceplates")?)
+                    .map_err(|e| StageError::Internal(e.to_string()))?;
+                let ev = inp.json(&node("events", inp.unit()), "events")?;
+                let events: Vec<Event> =
+                    serde_json::from_value(ev["events"].clone()).map_err(|e| StageError::Internal(e.to_string()))?;
+                let (defs, series, notes) = plate_loads(s, &plates, &events);
+                for n in notes {
+                    out.note(format!("trial {}: {n}", trial.name));
+                }
+                fit::ExternalLoadsData::new(defs, &series, &trial.files[0]).map_err(|e| StageError::input(e.to_string()))?
+            }
+        };
+        let cfg = &s.file.id;
+        let opts = fit::IdOptions {
+            lowpass_hz: cfg.lowpass_hz.unwrap_or(-1.0),
+            time_range: [f64::NEG_INFINITY, f64::INFINITY],
+            simbody_hdot: cfg.opensim_compatible,
+        };
+        let r = fit::inverse_dynamics_trial(&model, &coords, false, Some(&loads), &opts)
+            .map_err(|e| StageError::input(format!("trial {}: {e}", trial.name)))?;
+        let tau = super::ik::coordinates_table(&r.times, &r.labels, &r.forces);
+        out.table("tau", tau);
+        let res: serde_json::Map<String, serde_json::Value> =
+            r.residual_rms().into_iter().map(|(n, v)| (n, serde_json::json!(v))).collect();
+        out.json("summary", serde_json::json!({ "residual_rms": res, "frames": r.times.len(), "loads": loads.forces.len() }));
+        Ok(out)
+    }
+}
