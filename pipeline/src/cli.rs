@@ -113,6 +113,10 @@ enum Cmd {
         dir: PathBuf,
         #[arg(long, default_value_t = 1)]
         seed: u64,
+        /// `kinematic` (parametric marker walker) or `model` (built-in full-body model,
+        /// dynamically consistent loads; the session then runs ik and id).
+        #[arg(long, default_value = "kinematic")]
+        generator: String,
     },
 }
 
@@ -305,8 +309,14 @@ fn dispatch(cmd: Cmd) -> Result<i32, String> {
             Ok(if status == "converged" { 0 } else { 1 })
         }
         Cmd::C3d { cmd } => crate::adapters::c3d_cmd::run(cmd_to(cmd)),
-        Cmd::Demo { dir, seed } => {
-            let summary = crate::adapters::demo::write(&dir, seed)?;
+        Cmd::Demo { dir, seed, generator } => {
+            use crate::adapters::demo::Generator;
+            let g = match generator.as_str() {
+                "kinematic" => Generator::Kinematic,
+                "model" => Generator::Model,
+                other => return Err(format!("--generator {other}: expected kinematic or model")),
+            };
+            let summary = crate::adapters::demo::write(&dir, seed, g)?;
             println!("{summary}");
             Ok(0)
         }

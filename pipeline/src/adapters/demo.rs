@@ -5,7 +5,7 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use gaitlab_mocap as mocap;
-use gaitlab_synth::{demo_session, SynthTrial};
+use gaitlab_synth::{demo_session, model_session, SessionSpec, SynthSession, SynthTrial, TrialKind, TrialSpec};
 
 use crate::engine::parquet_io;
 use crate::engine::store::write_atomic;
@@ -17,6 +17,8 @@ fn truth_json(t: &SynthTrial) -> serde_json::Value {
         "loadcell_clock_offset_s": tr.loadcell_clock_offset_s,
         "loadcell_matrix": tr.loadcell_matrix,
         "loadcell_offset": tr.loadcell_offset,
+        "model": tr.model,
+        "lab_from_model": tr.lab_from_model,
         "walk": tr.params.as_ref().map(|p| serde_json::json!({
             "speed_m_s": p.speed_m_s,
             "cycle_s": p.cycle_s,
@@ -27,8 +29,36 @@ fn truth_json(t: &SynthTrial) -> serde_json::Value {
     })
 }
 
-pub fn write(dir: &Path, seed: u64) -> Result<String, String> {
-    let s = demo_session(seed);
+/// Which generator writes the demo.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Generator {
+    /// Parametric marker walker (kinematic), the default until the model-driven generator
+    /// covers every trial of the thesis session.
+    Kinematic,
+    /// Built-in full-body model: contact-constrained motion, dynamically consistent loads,
+    /// crutch markers and load cells; the session runs `ik` and `id`.
+    Model,
+}
+
+/// The model-driven demo: static, crutch calibration, four-point crutch walking, normal walking.
+pub fn model_spec() -> SessionSpec {
+    use gaitlab_synth::motion::{GaitPattern, MotionParams};
+    let walk = |name: &str, cond: &str, p: MotionParams, d: f64| TrialSpec { name: name.into(), condition: cond.into(), kind: TrialKind::Walk(p), duration_s: d };
+    let mut spec = SessionSpec::thesis();
+    spec.trials = vec![
+        TrialSpec { name: "static".into(), condition: "standing".into(), kind: TrialKind::Static, duration_s: 2.0 },
+        TrialSpec { name: "crutch_cal".into(), condition: "calibration".into(), kind: TrialKind::CrutchCalibration { holds: 6 }, duration_s: 0.0 },
+        walk("walk_crutch", "4pt", MotionParams::crutch(GaitPattern::FourPointAlternating), 6.0),
+        walk("walk_normal", "shoes", MotionParams::normal(), 3.0),
+    ];
+    spec
+}
+
+pub fn write(dir: &Path, seed: u64, generator: Generator) -> Result<String, String> {
+    let s: SynthSession = match generator {
+        Generator::Kinematic => demo_session(seed),
+        Generator::Model => model_session(seed, &model_spec()).map_err(|e| format!("demo generator: {e:?}"))?,
+    };
     std::fs::create_dir_all(dir.join("truth")).map_err(|e| format!("{}: {e}", dir.display()))?;
     let mut toml = String::new();
     let _ = writeln!(toml, "# gaitlab demo session (synthetic, seed {seed}); see configs/example_session.toml");
@@ -39,6 +69,10 @@ pub fn write(dir: &Path, seed: u64) -> Result<String, String> {
         s.subject_id, s.mass_kg, s.height_m
     );
     let _ = writeln!(toml, "[model]\nsource = \"builtin:fullbody\"\nvariant = \"full\"\n");
+    if generator == Generator::Model {
+        // the captures come from the built-in model: fit it and compute joint torques
+        let _ = writeln!(toml, "[ik]\nenabled = true\n\n[id]\nenabled = true\nlowpass_hz = 6.0\n");
+    }
     for t in &s.trials {
         let c3d = format!("{}.c3d", t.name);
         mocap::c3d::write(dir.join(&c3d), &t.capture, &mocap::c3d::WriteOptions { units: mocap::c3d::LengthUnit::Metre }).map_err(|e| e.to_string())?;
@@ -75,6 +109,11 @@ pub fn write(dir: &Path, seed: u64) -> Result<String, String> {
         let tdir = dir.join("truth");
         parquet_io::write(&tdir.join(format!("{}_foot_grf.parquet", t.name)), &t.truth.foot_grf, &[])
             .map_err(|e| e.to_string())?;
+        for (name, table) in [("q", &t.truth.q), ("loads", &t.truth.loads)] {
+            if table.n_cols() > 0 {
+                parquet_io::write(&tdir.join(format!("{}_{name}.parquet", t.name)), table, &[]).map_err(|e| e.to_string())?;
+            }
+        }
         let js = serde_json::to_vec_pretty(&truth_json(t)).expect("json");
         write_atomic(&tdir.join(format!("{}.json", t.name)), &js)?;
     }

@@ -66,6 +66,8 @@ impl StageDef<Session> for Ik {
             .file
             .trials
             .iter()
+            // a crutch calibration capture has crutch markers only
+            .filter(|t| t.kind != crate::session::TrialKind::CrutchCalibration)
             .map(|t| NodePlan {
                 unit: t.name.clone(),
                 files: model_files(s),

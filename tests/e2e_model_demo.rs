@@ -1,0 +1,37 @@
+//! End-to-end on the model-driven demo (`gaitlab demo --generator model`): every stage runs,
+//! `ik` fits the built-in model to the generated markers and `id` gives the pelvis residuals.
+//!
+//! Not asserted yet (see the issue note): IK joint angles against the generator's truth. The
+//! generator currently drives the ankles past the model's range (44° dorsiflexion vs the 30°
+//! bound), which IK rightly refuses, so the foot chain cannot match there.
+
+mod common;
+use common::*;
+
+use gaitlab_pipeline::engine::parquet_io;
+
+#[test]
+fn model_driven_demo_runs_ik_and_id() {
+    let dir = tempfile::tempdir().unwrap();
+    run_ok(&["demo", dir.path().to_str().unwrap(), "--seed", "5", "--generator", "model"]);
+    let s = dir.path().join("session.toml");
+    let sp = s.to_str().unwrap();
+    run_ok(&["run", sp]);
+    let st = stdout(&run_ok(&["status", sp]));
+    assert!(st.lines().all(|l| l.contains(" fresh")), "{st}");
+    for trial in ["walk_crutch", "walk_normal"] {
+        let ik = stdout(&run_ok(&["show", sp, &format!("ik/{trial}")]));
+        let q = parquet_io::read(std::path::Path::new(ik.lines().find(|l| l.ends_with("q.parquet")).unwrap())).unwrap();
+        let truth = parquet_io::read(&dir.path().join(format!("truth/{trial}_q.parquet"))).unwrap();
+        assert_eq!(q.n_rows(), truth.n_rows(), "one IK frame per generated frame");
+        // the pelvis position is recovered to a few millimetres (lab z-up -> model y-up)
+        for c in ["pelvis_tx", "pelvis_ty", "pelvis_tz"] {
+            let (a, b) = (q.get(c).unwrap(), truth.get(c).unwrap());
+            let rms = (a.iter().zip(b).map(|(x, y)| (x - y).powi(2)).sum::<f64>() / a.len() as f64).sqrt();
+            assert!(rms < 0.01, "{trial} {c}: {rms} m RMS from the truth");
+        }
+        let id = stdout(&run_ok(&["show", sp, &format!("id/{trial}")]));
+        let tau = parquet_io::read(std::path::Path::new(id.lines().find(|l| l.ends_with("tau.parquet")).unwrap())).unwrap();
+        assert_eq!(&tau.names()[1..7], ["pelvis_tilt_moment", "pelvis_list_moment", "pelvis_rotation_moment", "pelvis_tx_force", "pelvis_ty_force", "pelvis_tz_force"]);
+    }
+}
