@@ -9,6 +9,8 @@ pub fn engine() -> Engine<Session> {
     e.register(Box::new(adapters::ingest::Ingest));
     e.register(Box::new(adapters::sync::Sync));
     e.register(Box::new(adapters::events::Events));
+    e.register(Box::new(adapters::crutch::CrutchCalibration));
+    e.register(Box::new(adapters::crutch::CrutchForces));
     e.register(Box::new(adapters::ik::Ik));
     e.register(Box::new(adapters::id::Id));
     e.register(Box::new(adapters::parameters::Parameters));

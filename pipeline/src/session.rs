@@ -25,6 +25,8 @@ pub struct SessionFile {
     /// Gait parameters (see `gaitlab_report::ParamConfig`); the vertical axis comes from
     /// `[events]`.
     #[serde(default)]
+    pub crutches: CrutchesConfig,
+    #[serde(default)]
     pub ik: IkConfig,
     #[serde(default)]
     pub id: IdConfig,
@@ -158,9 +160,9 @@ impl Trial {
 #[serde(deny_unknown_fields)]
 pub struct LoadCellInput {
     pub file: PathBuf,
-    /// Added to the logger's time to get marker time (s).
-    #[serde(default)]
-    pub clock_offset_s: f64,
+    /// Added to the logger's time to get marker time (s). When absent, `crutch_calibration`
+    /// estimates it (cross-correlation with the plates) and `sync` assumes 0.
+    pub clock_offset_s: Option<f64>,
     /// Multiplies every raw value (for files in unknown units).
     #[serde(default = "one")]
     pub scale: f64,
@@ -327,6 +329,17 @@ pub struct IkConfig {
     /// OpenSim's `IKCoordinateTask` with `default_value`), e.g. `subtalar_angle_r = 1000`.
     #[serde(default)]
     pub coordinate_weights: std::collections::BTreeMap<String, f64>,
+}
+
+/// Instrumented crutches: one entry per crutch (markers defining its frame, tip, load-cell
+/// channels), and optional calibration / force settings (defaults of `gaitlab-crutch`).
+#[derive(Clone, Debug, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct CrutchesConfig {
+    #[serde(default)]
+    pub crutch: Vec<gaitlab_crutch::CrutchDef>,
+    pub calibration: Option<gaitlab_crutch::CalibrationConfig>,
+    pub forces: Option<gaitlab_crutch::ForcesConfig>,
 }
 
 #[derive(Clone, Debug, Deserialize, Serialize)]

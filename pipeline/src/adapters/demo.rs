@@ -72,6 +72,13 @@ pub fn write(dir: &Path, seed: u64, generator: Generator) -> Result<String, Stri
     if generator == Generator::Model {
         // the captures come from the built-in model: fit it and compute joint torques
         let _ = writeln!(toml, "[ik]\nenabled = true\n\n[id]\nenabled = true\nlowpass_hz = 6.0\n");
+        // the instrumented crutches: three frame markers up the shaft, a tip marker, 3 channels
+        for (side, s, c) in [("Right", "R", "r_crutch"), ("Left", "L", "l_crutch")] {
+            let _ = writeln!(
+                toml,
+                "[[crutches.crutch]]\nname = \"{c}\"\nside = \"{side}\"\nmarkers = [\"{s}CR1\", \"{s}CR2\", \"{s}CR3\"]\ntip = {{ Marker = \"{s}CRUTCH_TIP\" }}\nchannels = [\"{c}.ch1\", \"{c}.ch2\", \"{c}.ch3\"]\n"
+            );
+        }
     }
     for t in &s.trials {
         let c3d = format!("{}.c3d", t.name);

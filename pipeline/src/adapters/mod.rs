@@ -2,6 +2,7 @@
 //! converts between artifacts and the science crates' plain types.
 
 pub mod c3d_cmd;
+pub mod crutch;
 pub mod demo;
 pub mod events;
 pub mod id;

@@ -34,7 +34,7 @@ impl StageDef<Session> for Sync {
                 deps: vec![node("ingest", &t.name)],
                 config: serde_json::json!({
                     "sync": section(&s.file.sync),
-                    "loadcell_clock_offset_s": t.loadcell.as_ref().map(|l| l.clock_offset_s),
+                    "loadcell_clock_offset_s": t.loadcell.as_ref().and_then(|l| l.clock_offset_s),
                 }),
             })
             .collect())
@@ -55,7 +55,7 @@ impl StageDef<Session> for Sync {
             loadcell_filter: lp(&cfg.loadcell_filter),
             gap_max_frames: cfg.gap_max_frames,
             cop_threshold_n: cfg.cop_threshold_n,
-            loadcell_clock_offset_s: trial.loadcell.as_ref().map_or(0.0, |l| l.clock_offset_s),
+            loadcell_clock_offset_s: trial.loadcell.as_ref().and_then(|l| l.clock_offset_s).unwrap_or(0.0),
         };
         let input = SyncInput { markers: &markers, plates: &plates, geometry: &geometry, loadcell: loadcell.as_ref() };
         let r = synchronise(&input, &opts).map_err(|e| StageError::input(format!("trial {}: {e}", trial.name)))?;

@@ -93,8 +93,8 @@ pub struct CrutchCal {
     pub clock_offset_s: f64,
     /// Offsets of every pooled trial, in input order.
     pub trial_clock_offsets_s: Vec<f64>,
-    /// Correlation at the clock-offset peak per trial (NaN when the offset was given).
-    pub clock_correlation: Vec<f64>,
+    /// Correlation at the clock-offset peak per trial (None when the offset was given).
+    pub clock_correlation: Vec<Option<f64>>,
     /// Marker template: each crutch marker's crutch-frame position (m).
     pub template_m: Vec<[f64; 3]>,
     /// Tip position in the crutch frame (m).
@@ -398,7 +398,7 @@ fn calibrate_one(trials: &[&CalibrationTrial], cfg: &CalibrationConfig) -> Resul
     for t in trials {
         if let Some(o) = cfg.clock_offset_s {
             offsets.push(o);
-            corrs.push(f64::NAN);
+            corrs.push(None);
             continue;
         }
         let (lt, chans) = logger_channels(t)?;
@@ -406,7 +406,7 @@ fn calibrate_one(trials: &[&CalibrationTrial], cfg: &CalibrationConfig) -> Resul
         let co = estimate_clock_offset(t.markers.start_time_s, t.markers.rate_hz, &refm, lt, &chans, &cfg.clock)
             .map_err(|e| CrutchError::Clock(format!("crutch {name}: {e}")))?;
         offsets.push(co.offset_s);
-        corrs.push(co.correlation);
+        corrs.push(Some(co.correlation));
     }
     let collect = |offsets: &[f64]| -> Result<(Vec<Vector3<f64>>, Vec<Vector3<f64>>), CrutchError> {
         let (mut s, mut y) = (Vec::new(), Vec::new());
@@ -439,7 +439,7 @@ fn calibrate_one(trials: &[&CalibrationTrial], cfg: &CalibrationConfig) -> Resul
             match estimate_clock_offset(t.markers.start_time_s, t.markers.rate_hz, &refm, lt, &[&mag], &cfg.clock) {
                 Ok(co) => {
                     new_offsets.push(co.offset_s);
-                    corrs[i] = co.correlation;
+                    corrs[i] = Some(co.correlation);
                 }
                 Err(_) => new_offsets.push(offsets[i]),
             }

@@ -32,7 +32,7 @@ fn calibration_recovers_truth() {
         let dt = (c.clock_offset_s - tr.offset_s).abs();
         println!(
             "seed {seed}: |A-A0|/|A0| = {:.4}%, |b-b0| = {:.2} N, clock offset {:.4} s (true {:.4}, error {:.2} ms = {:.3} marker samples, corr {:.3}), fit RMS {:.2} N, axis RMS {:?}, cond {:.2}, n {}",
-            100.0 * err_a, err_b, c.clock_offset_s, tr.offset_s, 1e3 * dt, dt * RATE, c.clock_correlation[0], c.fit_rms_n, c.residual_rms_n, c.condition_number, c.n_samples
+            100.0 * err_a, err_b, c.clock_offset_s, tr.offset_s, 1e3 * dt, dt * RATE, c.clock_correlation[0].unwrap_or(f64::NAN), c.fit_rms_n, c.residual_rms_n, c.condition_number, c.n_samples
         );
         assert!(err_a < 0.01, "seed {seed}: A error {err_a}");
         assert!(dt < 1.0 / LOGGER_RATE, "seed {seed}: clock error {dt}");

@@ -1,0 +1,139 @@
+//! Instrumented crutches (`gaitlab-crutch`): `crutch_calibration` fits each crutch's load-cell
+//! transform from the session's crutch-calibration trials; `crutch_forces` applies it to every
+//! walking trial with load cells: tip forces in the lab frame, crutch events, and the plates
+//! with the crutch loads removed (the feet's wrenches).
+
+use gaitlab_crutch as crutch;
+use gaitlab_mocap::{MarkerData, PlateData};
+
+use super::{node, section};
+use crate::engine::{Inputs, NodePlan, Outputs, StageDef, StageError};
+use crate::session::{Session, TrialKind};
+
+pub struct CrutchCalibration;
+pub struct CrutchForces;
+
+pub const UNIT: &str = "session";
+
+fn internal(e: impl std::fmt::Display) -> StageError {
+    StageError::Internal(e.to_string())
+}
+
+fn cal_trials(s: &Session) -> Vec<&crate::session::Trial> {
+    s.file.trials.iter().filter(|t| t.kind == TrialKind::CrutchCalibration && t.loadcell.is_some()).collect()
+}
+
+impl StageDef<Session> for CrutchCalibration {
+    fn name(&self) -> &'static str {
+        "crutch_calibration"
+    }
+    fn version(&self) -> u32 {
+        1
+    }
+    fn about(&self) -> &'static str {
+        "fit each crutch's load-cell transform (clock offset, 3x3 + offset) against the plates"
+    }
+    fn plan(&self, s: &Session) -> Result<Vec<NodePlan>, String> {
+        let trials = cal_trials(s);
+        if trials.is_empty() || s.file.crutches.crutch.is_empty() {
+            return Ok(vec![]);
+        }
+        let deps = trials.iter().flat_map(|t| [node("ingest", &t.name), node("sync", &t.name)]).collect();
+        Ok(vec![NodePlan { unit: UNIT.into(), files: vec![], deps, config: section(&s.file.crutches) }])
+    }
+    fn run(&self, s: &Session, inp: &Inputs) -> Result<Outputs, StageError> {
+        let mut data = Vec::new();
+        for t in cal_trials(s) {
+            let (ing, syn) = (node("ingest", &t.name), node("sync", &t.name));
+            let markers = MarkerData::from_table(&inp.table(&syn, "markers")?).map_err(internal)?;
+            let plates = PlateData::from_table(&inp.table(&syn, "forceplates")?).map_err(internal)?;
+            let geometry = super::ingest::plates_from_json(&inp.json(&ing, "plates")?).map_err(StageError::Internal)?;
+            let loadcell = inp.table(&ing, "loadcell")?;
+            data.push((markers, plates, geometry, loadcell));
+        }
+        let mut trials = Vec::new();
+        for def in &s.file.crutches.crutch {
+            for (m, p, g, l) in &data {
+                trials.push(crutch::CalibrationTrial { crutch: def.clone(), markers: m, plates: g, plate_data: p, loadcell: l });
+            }
+        }
+        let mut cfg = s.file.crutches.calibration.clone().unwrap_or_default();
+        // a known logger clock offset (one calibration trial) is used as given
+        let offsets: Vec<f64> = cal_trials(s).iter().filter_map(|t| t.loadcell.as_ref().and_then(|l| l.clock_offset_s)).collect();
+        if cfg.clock_offset_s.is_none() && offsets.len() == 1 && cal_trials(s).len() == 1 {
+            cfg.clock_offset_s = Some(offsets[0]);
+        }
+        let cal = crutch::calibrate(&crutch::CalibrationInput { trials }, &cfg).map_err(StageError::input)?;
+        let mut out = Outputs::new();
+        out.json("calibration", cal.to_json());
+        Ok(out)
+    }
+}
+
+impl StageDef<Session> for CrutchForces {
+    fn name(&self) -> &'static str {
+        "crutch_forces"
+    }
+    fn version(&self) -> u32 {
+        1
+    }
+    fn about(&self) -> &'static str {
+        "crutch tip forces in the lab frame, crutch events, plates with crutch loads removed"
+    }
+    fn plan(&self, s: &Session) -> Result<Vec<NodePlan>, String> {
+        if cal_trials(s).is_empty() || s.file.crutches.crutch.is_empty() {
+            return Ok(vec![]);
+        }
+        Ok(s
+            .file
+            .trials
+            .iter()
+            .filter(|t| t.kind == TrialKind::Walk && t.loadcell.is_some())
+            .map(|t| NodePlan {
+                unit: t.name.clone(),
+                files: vec![],
+                deps: vec![node("ingest", &t.name), node("sync", &t.name), node("crutch_calibration", UNIT)],
+                config: serde_json::json!({
+                    "crutches": section(&s.file.crutches),
+                    "clock_offset_s": t.loadcell.as_ref().and_then(|l| l.clock_offset_s),
+                }),
+            })
+            .collect())
+    }
+    fn run(&self, s: &Session, inp: &Inputs) -> Result<Outputs, StageError> {
+        let trial = super::trial_of(s, inp.unit())?;
+        let (ing, syn) = (node("ingest", inp.unit()), node("sync", inp.unit()));
+        let markers = MarkerData::from_table(&inp.table(&syn, "markers")?).map_err(internal)?;
+        let plates = PlateData::from_table(&inp.table(&syn, "forceplates")?).map_err(internal)?;
+        let geometry = super::ingest::plates_from_json(&inp.json(&ing, "plates")?).map_err(StageError::Internal)?;
+        let loadcell = inp.table(&ing, "loadcell")?;
+        let cal: crutch::CrutchCalibration =
+            serde_json::from_value(inp.json(&node("crutch_calibration", UNIT), "calibration")?).map_err(internal)?;
+        let offset = trial.loadcell.as_ref().and_then(|l| l.clock_offset_s).unwrap_or(0.0);
+        let streams = s
+            .file
+            .crutches
+            .crutch
+            .iter()
+            .map(|c| crutch::CrutchStream { crutch: &c.name, loadcell: &loadcell, clock_offset_s: offset })
+            .collect();
+        let input = crutch::WalkingInput { markers: &markers, streams, plates: &geometry, plate_data: (!plates.plates.is_empty()).then_some(&plates) };
+        let cfg = s.file.crutches.forces.clone().unwrap_or_default();
+        let f = crutch::crutch_forces(&input, &cal, &cfg).map_err(|e| StageError::input(format!("trial {}: {e}", trial.name)))?;
+        let mut out = Outputs::new();
+        out.table("crutch_forces", f.to_table());
+        if let Some(fp) = &f.foot_plates {
+            out.table("foot_plates", fp.to_table());
+        }
+        let events: Vec<_> = f.crutches.iter().flat_map(|c| c.events.clone()).collect();
+        out.json("events", serde_json::to_value(&events).map_err(internal)?);
+        out.json("flags", serde_json::to_value(&f.flags).map_err(internal)?);
+        for w in f.warnings {
+            out.note(w);
+        }
+        if !f.flags.is_empty() {
+            out.note(format!("trial {}: {} frame(s) where foot and crutch share a plate but cannot be separated", trial.name, f.flags.len()));
+        }
+        Ok(out)
+    }
+}
