@@ -139,3 +139,16 @@ fn concurrent_runs_do_not_corrupt_the_cache() {
     let objects = dir.path().join(".gaitlab/objects/sync/walk_normal");
     assert_eq!(std::fs::read_dir(objects).unwrap().count(), 1);
 }
+
+/// The commented example in `configs/` stays valid: every key it documents parses and checks
+/// (run against a demo session placed where its paths point).
+#[test]
+fn example_session_config_is_valid() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::create_dir_all(dir.path().join("configs")).unwrap();
+    let example = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs/example_session.toml");
+    std::fs::copy(&example, dir.path().join("configs/example_session.toml")).unwrap();
+    run_ok(&["demo", dir.path().join("data/demo").to_str().unwrap()]);
+    let st = stdout(&run_ok(&["status", dir.path().join("configs/example_session.toml").to_str().unwrap()]));
+    assert!(st.contains("ingest/pass1"), "{st}");
+}
