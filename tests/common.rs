@@ -69,13 +69,23 @@ pub fn assert_cache_consistent(cache: &Path) {
         for unit in std::fs::read_dir(stage.path()).unwrap().flatten() {
             for key in std::fs::read_dir(unit.path()).unwrap().flatten() {
                 let name = key.file_name().to_string_lossy().to_string();
-                assert!(!name.starts_with(".tmp-"), "temp folder left behind: {}", key.path().display());
+                assert!(
+                    !name.starts_with(".tmp-"),
+                    "temp folder left behind: {}",
+                    key.path().display()
+                );
                 let m = key.path().join("manifest.json");
-                let text = std::fs::read_to_string(&m).unwrap_or_else(|_| panic!("{} has no manifest", key.path().display()));
+                let text =
+                    std::fs::read_to_string(&m).unwrap_or_else(|_| panic!("{} has no manifest", key.path().display()));
                 let v: serde_json::Value = serde_json::from_str(&text).expect("manifest parses");
                 for o in v["outputs"].as_array().unwrap() {
                     let f = key.path().join(o["file"].as_str().unwrap());
-                    assert_eq!(std::fs::metadata(&f).unwrap().len(), o["bytes"].as_u64().unwrap(), "{}", f.display());
+                    assert_eq!(
+                        std::fs::metadata(&f).unwrap().len(),
+                        o["bytes"].as_u64().unwrap(),
+                        "{}",
+                        f.display()
+                    );
                 }
             }
         }

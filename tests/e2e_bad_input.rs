@@ -16,10 +16,17 @@ fn run_fails(args: &[&str]) -> String {
 fn unknown_config_key_is_named_with_its_line() {
     let (dir, s) = demo(11);
     let text = std::fs::read_to_string(&s).unwrap();
-    std::fs::write(&s, text.replace("gap_max_frames = 10", "gap_max_frames = 10\ngap_max_frame = 3")).unwrap();
+    std::fs::write(
+        &s,
+        text.replace("gap_max_frames = 10", "gap_max_frames = 10\ngap_max_frame = 3"),
+    )
+    .unwrap();
     let e = run_fails(&["run", s.to_str().unwrap()]);
     let line = e.lines().find(|l| l.starts_with("error:")).unwrap();
-    assert!(line.contains("session.toml:") && line.contains("sync.gap_max_frame: unknown field `gap_max_frame`"), "{e}");
+    assert!(
+        line.contains("session.toml:") && line.contains("sync.gap_max_frame: unknown field `gap_max_frame`"),
+        "{e}"
+    );
     assert!(!dir.path().join(".gaitlab/objects").exists());
 }
 
@@ -29,7 +36,11 @@ fn impossible_values_and_missing_files_are_rejected() {
     let text = std::fs::read_to_string(&s).unwrap();
     for (from, to, expect) in [
         ("mass_kg = ", "mass_kg = -", "subject.mass_kg"),
-        ("files = [\"walk_normal.c3d\"]", "files = [\"nope.c3d\"]", "nope.c3d does not exist"),
+        (
+            "files = [\"walk_normal.c3d\"]",
+            "files = [\"nope.c3d\"]",
+            "nope.c3d does not exist",
+        ),
         ("cutoff_hz = 6.0 }", "cutoff_hz = 60.0 }\nrate_hz = 100.0", "Nyquist"),
         ("kind = \"walk\"", "kind = \"walking\"", "unknown variant `walking`"),
     ] {
@@ -62,7 +73,10 @@ fn corrupt_and_run(seed: u64, edit: impl Fn(&mut Vec<u8>), expect: &[&str]) {
     let o = gaitlab().args(["run", sp]).output().unwrap();
     assert!(!o.status.success());
     let e = stderr(&o);
-    let line = e.lines().find(|l| l.starts_with("error: ingest/walk_normal")).unwrap_or_else(|| panic!("{e}"));
+    let line = e
+        .lines()
+        .find(|l| l.starts_with("error: ingest/walk_normal"))
+        .unwrap_or_else(|| panic!("{e}"));
     for x in expect {
         assert!(line.contains(x), "expected '{x}' in: {line}");
     }
@@ -105,7 +119,10 @@ Frame#\tTime\tRHEE\t\t\tLHEE\n\
     )
     .unwrap();
     let e = run_fails(&["run", s.to_str().unwrap()]);
-    let line = e.lines().find(|l| l.starts_with("error: ingest/w")).unwrap_or_else(|| panic!("{e}"));
+    let line = e
+        .lines()
+        .find(|l| l.starts_with("error: ingest/w"))
+        .unwrap_or_else(|| panic!("{e}"));
     assert!(line.contains("walk.trc"), "{line}");
     assert!(!dir.path().join(".gaitlab/objects/ingest").exists());
 }

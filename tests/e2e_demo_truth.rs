@@ -9,7 +9,10 @@ use std::path::Path;
 
 fn show(session: &Path, node: &str, file: &str) -> std::path::PathBuf {
     let out = stdout(&run_ok(&["show", session.to_str().unwrap(), node]));
-    out.lines().find(|l| l.ends_with(file)).unwrap_or_else(|| panic!("{node} has no {file}")).into()
+    out.lines()
+        .find(|l| l.ends_with(file))
+        .unwrap_or_else(|| panic!("{node} has no {file}"))
+        .into()
 }
 
 #[test]
@@ -24,7 +27,9 @@ fn plate_forces_after_sync_match_the_truth() {
         assert_eq!(t_sync.len(), t_truth.len());
         // total vertical force on both plates vs the truth of the feet standing on them (the
         // plate tables hold the ground reaction on the subject, lab frame, z up)
-        let fz: Vec<f64> = (0..t_sync.len()).map(|i| plates.get("fp1.fz").unwrap()[i] + plates.get("fp2.fz").unwrap()[i]).collect();
+        let fz: Vec<f64> = (0..t_sync.len())
+            .map(|i| plates.get("fp1.fz").unwrap()[i] + plates.get("fp2.fz").unwrap()[i])
+            .collect();
         let peak = fz.iter().fold(0.0f64, |m, v| m.max(v.abs()));
         assert!(peak > 400.0, "plates saw {peak} N");
         // truth restricted to feet on plates: wherever the plates are loaded, the loaded foot's
@@ -43,7 +48,10 @@ fn plate_forces_after_sync_match_the_truth() {
         }
         let rms = (se / n).sqrt();
         // the 6 Hz zero-phase filter rounds the loading onset; the rest is plate noise
-        assert!(rms / peak < 0.03, "seed {seed}: vertical force RMS error {rms:.1} N of peak {peak:.0} N");
+        assert!(
+            rms / peak < 0.03,
+            "seed {seed}: vertical force RMS error {rms:.1} N of peak {peak:.0} N"
+        );
     }
 }
 
@@ -51,10 +59,16 @@ fn plate_forces_after_sync_match_the_truth() {
 fn plate_events_are_within_one_frame_of_the_truth() {
     let (dir, s) = demo(23);
     run_ok(&["run", s.to_str().unwrap()]);
-    let ev: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(show(&s, "events/walk_normal", "events.json")).unwrap()).unwrap();
-    let truth: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.path().join("truth/walk_normal.json")).unwrap()).unwrap();
-    let plate_ev: Vec<&serde_json::Value> =
-        ev["events"].as_array().unwrap().iter().filter(|e| e["source"].as_str().unwrap().starts_with("plate")).collect();
+    let ev: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(show(&s, "events/walk_normal", "events.json")).unwrap()).unwrap();
+    let truth: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("truth/walk_normal.json")).unwrap()).unwrap();
+    let plate_ev: Vec<&serde_json::Value> = ev["events"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|e| e["source"].as_str().unwrap().starts_with("plate"))
+        .collect();
     assert_eq!(plate_ev.len(), 4, "{ev}");
     for e in plate_ev {
         let t = e["time_s"].as_f64().unwrap();
@@ -92,15 +106,27 @@ fn crutch_channels_are_put_on_the_marker_clock() {
             continue;
         }
         let to = e["time_s"].as_f64().unwrap();
-        let Some(fs) = ev[k..].iter().find(|x| x["label"] == "Foot Strike" && x["context"] == "Left") else { continue };
+        let Some(fs) = ev[k..]
+            .iter()
+            .find(|x| x["label"] == "Foot Strike" && x["context"] == "Left")
+        else {
+            continue;
+        };
         let fs = fs["time_s"].as_f64().unwrap();
         if to < 0.3 || fs > t[t.len() - 1] - 0.3 {
             continue;
         }
-        let (i0, i1) = (t.iter().position(|&x| x >= to).unwrap(), t.iter().position(|&x| x >= fs).unwrap());
+        let (i0, i1) = (
+            t.iter().position(|&x| x >= to).unwrap(),
+            t.iter().position(|&x| x >= fs).unwrap(),
+        );
         let ipk = (i0..i1).max_by(|&a, &b| ch3[a].partial_cmp(&ch3[b]).unwrap()).unwrap();
         let mid = 0.5 * (to + fs);
-        assert!((t[ipk] - mid).abs() <= 0.0101, "peak at {} vs swing middle {mid}", t[ipk]);
+        assert!(
+            (t[ipk] - mid).abs() <= 0.0101,
+            "peak at {} vs swing middle {mid}",
+            t[ipk]
+        );
         checked += 1;
     }
     assert!(checked >= 2, "{checked}");

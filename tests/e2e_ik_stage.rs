@@ -14,8 +14,16 @@ fn subject01_session(data: &std::path::Path) -> (tempfile::TempDir, std::path::P
     let mut exclude = Vec::new();
     for block in setup.split("<IKMarkerTask").skip(1) {
         let name = block.split('"').nth(1).unwrap();
-        let apply = block.split("<apply>").nth(1).is_none_or(|s| s.trim_start().starts_with("true"));
-        let w: f64 = block.split("<weight>").nth(1).and_then(|s| s.split('<').next()).and_then(|s| s.trim().parse().ok()).unwrap_or(1.0);
+        let apply = block
+            .split("<apply>")
+            .nth(1)
+            .is_none_or(|s| s.trim_start().starts_with("true"));
+        let w: f64 = block
+            .split("<weight>")
+            .nth(1)
+            .and_then(|s| s.split('<').next())
+            .and_then(|s| s.trim().parse().ok())
+            .unwrap_or(1.0);
         if apply {
             weights.push_str(&format!("\"{name}\" = {w}\n"));
         } else {
@@ -25,8 +33,16 @@ fn subject01_session(data: &std::path::Path) -> (tempfile::TempDir, std::path::P
     let mut coords = String::new();
     for block in setup.split("<IKCoordinateTask").skip(1) {
         let name = block.split('"').nth(1).unwrap();
-        let w: f64 = block.split("<weight>").nth(1).and_then(|s| s.split('<').next()).and_then(|s| s.trim().parse().ok()).unwrap();
-        assert!(block.contains("default_value"), "{name}: only default-value coordinate tasks are used here");
+        let w: f64 = block
+            .split("<weight>")
+            .nth(1)
+            .and_then(|s| s.split('<').next())
+            .and_then(|s| s.trim().parse().ok())
+            .unwrap();
+        assert!(
+            block.contains("default_value"),
+            "{name}: only default-value coordinate tasks are used here"
+        );
         coords.push_str(&format!("\"{name}\" = {w}\n"));
     }
     let dir = tempfile::tempdir().unwrap();
@@ -77,7 +93,20 @@ lowpass_hz = 6.0
     )
     .unwrap();
     // only the stages these checks need (the gait parameters would want this lab's marker names)
-    run_ok(&["run", s.to_str().unwrap(), "--only", "ingest", "--only", "sync", "--only", "ik", "--only", "events", "--only", "id"]);
+    run_ok(&[
+        "run",
+        s.to_str().unwrap(),
+        "--only",
+        "ingest",
+        "--only",
+        "sync",
+        "--only",
+        "ik",
+        "--only",
+        "events",
+        "--only",
+        "id",
+    ]);
     (dir, s)
 }
 
@@ -88,19 +117,28 @@ fn ik_stage_matches_opensim_on_subject01() {
     let q = stdout(&run_ok(&["show", s.to_str().unwrap(), "ik/walk1"]));
     let qpath = q.lines().find(|l| l.ends_with("q.parquet")).unwrap();
     let ours = parquet_io::read(std::path::Path::new(qpath)).unwrap();
-    let theirs = gaitlab_mocap::opensim_io::read_storage(data.join("opensim-reference/gait2354_subject01/subject01_walk1_ik_refmodel.mot")).unwrap();
+    let theirs = gaitlab_mocap::opensim_io::read_storage(
+        data.join("opensim-reference/gait2354_subject01/subject01_walk1_ik_refmodel.mot"),
+    )
+    .unwrap();
     let t_ours = ours.get("time_s").unwrap();
     let t_ref = theirs.table.get("time_s").unwrap();
     let rows: Vec<usize> = t_ref
         .iter()
-        .map(|t| (0..t_ours.len()).min_by(|&a, &b| (t_ours[a] - t).abs().partial_cmp(&(t_ours[b] - t).abs()).unwrap()).unwrap())
+        .map(|t| {
+            (0..t_ours.len())
+                .min_by(|&a, &b| (t_ours[a] - t).abs().partial_cmp(&(t_ours[b] - t).abs()).unwrap())
+                .unwrap()
+        })
         .collect();
     let mut worst = (String::new(), 0.0f64);
     for (name, col) in theirs.table.columns() {
         if name == "time_s" {
             continue;
         }
-        let Some(mine) = ours.get(name) else { panic!("ik lacks {name}") };
+        let Some(mine) = ours.get(name) else {
+            panic!("ik lacks {name}")
+        };
         let translational = name.ends_with("_tx") || name.ends_with("_ty") || name.ends_with("_tz");
         let rms = (col
             .iter()
@@ -117,7 +155,12 @@ fn ik_stage_matches_opensim_on_subject01() {
             worst = (name.to_string(), rms);
         }
     }
-    assert!(worst.1 < 0.2, "worst coordinate {}: {:.4} (deg or mm) RMS", worst.0, worst.1);
+    assert!(
+        worst.1 < 0.2,
+        "worst coordinate {}: {:.4} (deg or mm) RMS",
+        worst.0,
+        worst.1
+    );
 }
 
 /// The `id` stage on the same trial, with the trial's OpenSim ExternalLoads file, agrees with
@@ -130,7 +173,9 @@ fn id_stage_matches_opensim_on_subject01() {
     let tau = stdout(&run_ok(&["show", s.to_str().unwrap(), "id/walk1"]));
     let tpath = tau.lines().find(|l| l.ends_with("tau.parquet")).unwrap();
     let ours = parquet_io::read(std::path::Path::new(tpath)).unwrap();
-    let theirs = gaitlab_mocap::opensim_io::read_storage(data.join("opensim-reference/gait2354_subject01/id_ref_inputs.sto")).unwrap();
+    let theirs =
+        gaitlab_mocap::opensim_io::read_storage(data.join("opensim-reference/gait2354_subject01/id_ref_inputs.sto"))
+            .unwrap();
     let t_ours = ours.get("time_s").unwrap();
     let t_ref = theirs.table.get("time_s").unwrap();
     let mut worst = (String::new(), 0.0f64);
@@ -144,7 +189,9 @@ fn id_stage_matches_opensim_on_subject01() {
             if !(0.6..=1.4).contains(&t) {
                 continue;
             }
-            let i = (0..t_ours.len()).min_by(|&a, &b| (t_ours[a] - t).abs().partial_cmp(&(t_ours[b] - t).abs()).unwrap()).unwrap();
+            let i = (0..t_ours.len())
+                .min_by(|&a, &b| (t_ours[a] - t).abs().partial_cmp(&(t_ours[b] - t).abs()).unwrap())
+                .unwrap();
             if (t_ours[i] - t).abs() > 0.006 {
                 continue;
             }
@@ -157,5 +204,10 @@ fn id_stage_matches_opensim_on_subject01() {
         }
     }
     eprintln!("worst ID column {}: {:.3} RMS", worst.0, worst.1);
-    assert!(worst.1 < 1.0, "worst ID column {}: {:.3} N·m (or N) RMS", worst.0, worst.1);
+    assert!(
+        worst.1 < 1.0,
+        "worst ID column {}: {:.3} N·m (or N) RMS",
+        worst.0,
+        worst.1
+    );
 }

@@ -49,7 +49,11 @@ fn model_markers_reproduce_opensims_ik_marker_errors() {
     let mut tasks = Vec::new();
     for block in setup.split("<IKMarkerTask").skip(1) {
         let name = block.split('"').nth(1).unwrap().to_string();
-        let apply = block.split("<apply>").nth(1).map(|s| s.trim_start().starts_with("true")).unwrap_or(true);
+        let apply = block
+            .split("<apply>")
+            .nth(1)
+            .map(|s| s.trim_start().starts_with("true"))
+            .unwrap_or(true);
         if apply {
             tasks.push(name);
         }
@@ -63,11 +67,16 @@ fn model_markers_reproduce_opensims_ik_marker_errors() {
     let exp_t = exp_times.get("time_s").unwrap();
     let mut worst: f64 = 0.0;
     for (k, &te) in t_err.iter().enumerate() {
-        let f = times.iter().position(|t| (t - te).abs() < 1e-6).unwrap_or_else(|| panic!("no model row at {te}"));
+        let f = times
+            .iter()
+            .position(|t| (t - te).abs() < 1e-6)
+            .unwrap_or_else(|| panic!("no model row at {te}"));
         let fe = exp_t.iter().position(|t| (t - te).abs() < 1e-6).unwrap();
         let (mut ss, mut n) = (0.0, 0.0);
         for name in &tasks {
-            let (Some(i), Some(j)) = (model.index_of(name), exp.index_of(name)) else { continue };
+            let (Some(i), Some(j)) = (model.index_of(name), exp.index_of(name)) else {
+                continue;
+            };
             let (a, b) = (model.get(f, i), exp.get(fe, j));
             if b.iter().any(|v| v.is_nan()) {
                 continue;
@@ -78,5 +87,8 @@ fn model_markers_reproduce_opensims_ik_marker_errors() {
         let rms = (ss / n).sqrt();
         worst = worst.max((rms - rms_ref[k]).abs());
     }
-    assert!(worst < 1e-6, "per-frame marker RMS differs from OpenSim's by up to {worst} m");
+    assert!(
+        worst < 1e-6,
+        "per-frame marker RMS differs from OpenSim's by up to {worst} m"
+    );
 }

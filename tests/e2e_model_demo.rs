@@ -13,7 +13,14 @@ use gaitlab_pipeline::engine::parquet_io;
 #[test]
 fn model_driven_demo_runs_ik_and_id() {
     let dir = tempfile::tempdir().unwrap();
-    run_ok(&["demo", dir.path().to_str().unwrap(), "--seed", "5", "--generator", "model"]);
+    run_ok(&[
+        "demo",
+        dir.path().to_str().unwrap(),
+        "--seed",
+        "5",
+        "--generator",
+        "model",
+    ]);
     let s = dir.path().join("session.toml");
     let sp = s.to_str().unwrap();
     run_ok(&["run", sp]);
@@ -21,7 +28,10 @@ fn model_driven_demo_runs_ik_and_id() {
     assert!(st.lines().all(|l| l.contains(" fresh")), "{st}");
     for trial in ["walk_crutch", "walk_normal"] {
         let ik = stdout(&run_ok(&["show", sp, &format!("ik/{trial}")]));
-        let q = parquet_io::read(std::path::Path::new(ik.lines().find(|l| l.ends_with("q.parquet")).unwrap())).unwrap();
+        let q = parquet_io::read(std::path::Path::new(
+            ik.lines().find(|l| l.ends_with("q.parquet")).unwrap(),
+        ))
+        .unwrap();
         let truth = parquet_io::read(&dir.path().join(format!("truth/{trial}_q.parquet"))).unwrap();
         assert_eq!(q.n_rows(), truth.n_rows(), "one IK frame per generated frame");
         // the pelvis position is recovered to a few millimetres (lab z-up -> model y-up)
@@ -31,8 +41,21 @@ fn model_driven_demo_runs_ik_and_id() {
             assert!(rms < 0.01, "{trial} {c}: {rms} m RMS from the truth");
         }
         let id = stdout(&run_ok(&["show", sp, &format!("id/{trial}")]));
-        let tau = parquet_io::read(std::path::Path::new(id.lines().find(|l| l.ends_with("tau.parquet")).unwrap())).unwrap();
-        assert_eq!(&tau.names()[1..7], ["pelvis_tilt_moment", "pelvis_list_moment", "pelvis_rotation_moment", "pelvis_tx_force", "pelvis_ty_force", "pelvis_tz_force"]);
+        let tau = parquet_io::read(std::path::Path::new(
+            id.lines().find(|l| l.ends_with("tau.parquet")).unwrap(),
+        ))
+        .unwrap();
+        assert_eq!(
+            &tau.names()[1..7],
+            [
+                "pelvis_tilt_moment",
+                "pelvis_list_moment",
+                "pelvis_rotation_moment",
+                "pelvis_tx_force",
+                "pelvis_ty_force",
+                "pelvis_tz_force"
+            ]
+        );
     }
 }
 
@@ -45,12 +68,22 @@ fn model_driven_demo_runs_ik_and_id() {
 #[test]
 fn crutch_forces_match_the_generators_truth() {
     let dir = tempfile::tempdir().unwrap();
-    run_ok(&["demo", dir.path().to_str().unwrap(), "--seed", "6", "--generator", "model"]);
+    run_ok(&[
+        "demo",
+        dir.path().to_str().unwrap(),
+        "--seed",
+        "6",
+        "--generator",
+        "model",
+    ]);
     let s = dir.path().join("session.toml");
     let sp = s.to_str().unwrap();
     run_ok(&["run", sp]);
     let f = stdout(&run_ok(&["show", sp, "crutch_forces/walk_crutch"]));
-    let ours = parquet_io::read(std::path::Path::new(f.lines().find(|l| l.ends_with("crutch_forces.parquet")).unwrap())).unwrap();
+    let ours = parquet_io::read(std::path::Path::new(
+        f.lines().find(|l| l.ends_with("crutch_forces.parquet")).unwrap(),
+    ))
+    .unwrap();
     let truth = parquet_io::read(&dir.path().join("truth/walk_crutch_loads.parquet")).unwrap();
     assert_eq!(ours.n_rows(), truth.n_rows());
     for (mine, theirs) in [("r_crutch", "right_crutch"), ("l_crutch", "left_crutch")] {
@@ -72,7 +105,10 @@ fn crutch_forces_match_the_generators_truth() {
             let rms = (ss / n).sqrt();
             eprintln!("{mine}.{a}: RMS {rms:.2} N of peak {peak:.0} N ({} samples)", n);
             assert!(n > 0.8 * t.len() as f64, "{mine}.{a}: too few finite samples");
-            assert!(rms < 0.03 * peak, "{mine}.{a}: RMS {rms:.2} N is over 3 % of the peak {peak:.0} N");
+            assert!(
+                rms < 0.03 * peak,
+                "{mine}.{a}: RMS {rms:.2} N is over 3 % of the peak {peak:.0} N"
+            );
         }
     }
 }

@@ -30,7 +30,11 @@ fn scale_ik_id_chain_matches_opensim() {
     )
     .unwrap();
     let run = |tool: &str, setup: &str| {
-        let o = gaitlab().current_dir(dir.path()).args([tool, "--setup", setup]).output().unwrap();
+        let o = gaitlab()
+            .current_dir(dir.path())
+            .args([tool, "--setup", setup])
+            .output()
+            .unwrap();
         assert!(o.status.success(), "gaitlab {tool}: {}", stderr(&o));
         o
     };
@@ -54,7 +58,12 @@ fn scale_ik_id_chain_matches_opensim() {
     }
     // Marker placement differs by up to 1 cm on the torso markers (OpenSim's optimiser stops
     // early there; see stages/fit/RESULTS.md), which moves lumbar angles by a fraction of a degree.
-    assert!(worst.1 < 1.0, "worst IK coordinate {} differs by {:.3} (deg or m) RMS", worst.0, worst.1);
+    assert!(
+        worst.1 < 1.0,
+        "worst IK coordinate {} differs by {:.3} (deg or m) RMS",
+        worst.0,
+        worst.1
+    );
     let id = read_storage(dir.path().join("ResultsInverseDynamics/inverse_dynamics.sto")).unwrap();
     assert_eq!(id.table.names()[1], "pelvis_tilt_moment", "pelvis residuals first");
 }

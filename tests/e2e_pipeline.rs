@@ -11,7 +11,10 @@ const TRIALS: [&str; 3] = ["static", "walk_normal", "walk_crutch"];
 const WALKS: [&str; 2] = ["walk_normal", "walk_crutch"];
 
 fn nodes(stages: &[&str], trials: &[&str]) -> Vec<String> {
-    let mut v: Vec<String> = stages.iter().flat_map(|s| trials.iter().map(move |t| format!("{s}/{t}"))).collect();
+    let mut v: Vec<String> = stages
+        .iter()
+        .flat_map(|s| trials.iter().map(move |t| format!("{s}/{t}")))
+        .collect();
     v.sort();
     v
 }
@@ -38,10 +41,18 @@ fn unchanged_session_reruns_nothing_quickly() {
     let second = run_ok(&["run", s]);
     let wall = t0.elapsed().as_secs_f64();
     assert!(ran_nodes(&second).is_empty(), "{}", stderr(&second));
-    assert!(stderr(&second).contains(&format!("0 ran, {} fresh", all_nodes().len())), "{}", stderr(&second));
+    assert!(
+        stderr(&second).contains(&format!("0 ran, {} fresh", all_nodes().len())),
+        "{}",
+        stderr(&second)
+    );
     assert!(wall < 1.0, "a no-op rerun took {wall} s");
     let st = stdout(&run_ok(&["status", s]));
-    assert_eq!(st.lines().filter(|l| l.contains(" fresh")).count(), all_nodes().len(), "{st}");
+    assert_eq!(
+        st.lines().filter(|l| l.contains(" fresh")).count(),
+        all_nodes().len(),
+        "{st}"
+    );
     // a pure timestamp change is not a change: keys hash file contents
     let f = dir.path().join("walk_normal.c3d");
     let bytes = std::fs::read(&f).unwrap();
@@ -89,7 +100,10 @@ fn changing_one_trial_file_reruns_only_that_trials_chain() {
     let st = stdout(&run_ok(&["status", sp]));
     assert!(st.contains("input file changed: walk_normal.c3d"), "{st}");
     let o = run_ok(&["run", sp]);
-    assert_eq!(ran_nodes(&o), with_report(nodes(&ALL_STAGES, &["walk_normal"]), &["walk_normal"]));
+    assert_eq!(
+        ran_nodes(&o),
+        with_report(nodes(&ALL_STAGES, &["walk_normal"]), &["walk_normal"])
+    );
 }
 
 #[test]
@@ -116,7 +130,15 @@ fn show_prints_loadable_artifact_paths() {
     run_ok(&["run", sp]);
     let paths = stdout(&run_ok(&["show", sp, "sync/walk_crutch"]));
     let names: Vec<&str> = paths.lines().map(|l| l.rsplit('/').next().unwrap()).collect();
-    assert_eq!(names, ["forceplates.parquet", "loadcell.parquet", "markers.parquet", "report.json"]);
+    assert_eq!(
+        names,
+        [
+            "forceplates.parquet",
+            "loadcell.parquet",
+            "markers.parquet",
+            "report.json"
+        ]
+    );
     for p in paths.lines() {
         assert!(std::path::Path::new(p).is_file(), "{p}");
     }
@@ -128,13 +150,19 @@ fn show_prints_loadable_artifact_paths() {
 fn concurrent_runs_do_not_corrupt_the_cache() {
     let (dir, s) = demo(9);
     let sp = s.to_str().unwrap().to_string();
-    let kids: Vec<_> = (0..3).map(|_| gaitlab().args(["run", &sp, "-q"]).spawn().unwrap()).collect();
+    let kids: Vec<_> = (0..3)
+        .map(|_| gaitlab().args(["run", &sp, "-q"]).spawn().unwrap())
+        .collect();
     for mut k in kids {
         assert!(k.wait().unwrap().success());
     }
     assert_cache_consistent(&dir.path().join(".gaitlab"));
     let st = stdout(&run_ok(&["status", &sp]));
-    assert_eq!(st.lines().filter(|l| l.contains(" fresh")).count(), all_nodes().len(), "{st}");
+    assert_eq!(
+        st.lines().filter(|l| l.contains(" fresh")).count(),
+        all_nodes().len(),
+        "{st}"
+    );
     // exactly one artifact folder per node: later runs found the first run's results
     let objects = dir.path().join(".gaitlab/objects/sync/walk_normal");
     assert_eq!(std::fs::read_dir(objects).unwrap().count(), 1);
@@ -149,6 +177,9 @@ fn example_session_config_is_valid() {
     let example = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs/example_session.toml");
     std::fs::copy(&example, dir.path().join("configs/example_session.toml")).unwrap();
     run_ok(&["demo", dir.path().join("data/demo").to_str().unwrap()]);
-    let st = stdout(&run_ok(&["status", dir.path().join("configs/example_session.toml").to_str().unwrap()]));
+    let st = stdout(&run_ok(&[
+        "status",
+        dir.path().join("configs/example_session.toml").to_str().unwrap(),
+    ]));
     assert!(st.contains("ingest/pass1"), "{st}");
 }

@@ -66,7 +66,9 @@ fn c3d_events_are_used_when_the_file_has_them() {
     assert_eq!(list.len(), labels.len());
     for (i, l) in labels.iter().enumerate() {
         let t = times[0][i].as_f64().unwrap() * 60.0 + times[1][i].as_f64().unwrap();
-        let found = list.iter().any(|e| e["label"] == *l && (e["time_s"].as_f64().unwrap() - t).abs() < 1e-6);
+        let found = list
+            .iter()
+            .any(|e| e["label"] == *l && (e["time_s"].as_f64().unwrap() - t).abs() < 1e-6);
         assert!(found, "event {l} at {t} s not reported: {list:?}");
     }
 }
@@ -79,11 +81,17 @@ fn plate_events_on_a_real_trial_are_plausible_and_consistent_with_the_plates() {
     let ev = events(&s, "walking2");
     assert_eq!(ev["source"], "detected");
     let list = ev["events"].as_array().unwrap();
-    let plate: Vec<&serde_json::Value> = list.iter().filter(|e| e["source"].as_str().unwrap().starts_with("plate")).collect();
+    let plate: Vec<&serde_json::Value> = list
+        .iter()
+        .filter(|e| e["source"].as_str().unwrap().starts_with("plate"))
+        .collect();
     // Plate 1 carries one complete right stance. On plate 2 only the left forefoot lands (the
     // left heel stays 15 cm behind the plate), so its load is not a foot strike: no events.
     assert_eq!(plate.len(), 2, "{list:?}");
-    assert!(plate.iter().all(|e| e["source"] == "plate1" && e["context"] == "Right"), "{plate:?}");
+    assert!(
+        plate.iter().all(|e| e["source"] == "plate1" && e["context"] == "Right"),
+        "{plate:?}"
+    );
     let stance = plate[1]["time_s"].as_f64().unwrap() - plate[0]["time_s"].as_f64().unwrap();
     assert_eq!(plate[0]["label"], "Foot Strike");
     assert!((0.45..0.9).contains(&stance), "stance {stance} s");
@@ -93,7 +101,11 @@ fn plate_events_on_a_real_trial_are_plausible_and_consistent_with_the_plates() {
         for w in ev.windows(2) {
             assert_ne!(w[0]["label"], w[1]["label"], "{side}: {ev:?}");
         }
-        let fs: Vec<f64> = ev.iter().filter(|e| e["label"] == "Foot Strike").map(|e| e["time_s"].as_f64().unwrap()).collect();
+        let fs: Vec<f64> = ev
+            .iter()
+            .filter(|e| e["label"] == "Foot Strike")
+            .map(|e| e["time_s"].as_f64().unwrap())
+            .collect();
         assert!(fs.len() >= 2, "{side}: {ev:?}");
         for w in fs.windows(2) {
             assert!((0.85..1.3).contains(&(w[1] - w[0])), "{side} cycle {} s", w[1] - w[0]);
@@ -121,6 +133,16 @@ fn plate_events_on_a_real_trial_are_plausible_and_consistent_with_the_plates() {
     let k = (1..fz.len() - n_hold)
         .find(|&k| fz[k - 1].abs() < 20.0 && fz[k..k + n_hold].iter().all(|v| v.abs() >= 20.0))
         .unwrap();
-    let fs1 = plate.iter().find(|e| e["source"] == "plate1" && e["label"] == "Foot Strike").unwrap()["time_s"].as_f64().unwrap();
-    assert!(fs1 >= time[k - 1] && fs1 <= time[k], "{fs1} not in [{}, {}]", time[k - 1], time[k]);
+    let fs1 = plate
+        .iter()
+        .find(|e| e["source"] == "plate1" && e["label"] == "Foot Strike")
+        .unwrap()["time_s"]
+        .as_f64()
+        .unwrap();
+    assert!(
+        fs1 >= time[k - 1] && fs1 <= time[k],
+        "{fs1} not in [{}, {}]",
+        time[k - 1],
+        time[k]
+    );
 }

@@ -21,25 +21,56 @@ fn report_is_built_cached_and_matches_the_truth() {
     let out = run_ok(&["report", sp]);
     let html = std::path::PathBuf::from(stdout(&out).trim());
     let text = std::fs::read_to_string(&html).unwrap();
-    for needle in ["Clinical gait report", "Stride length", "Cadence", "Step width", "<svg", "@page"] {
+    for needle in [
+        "Clinical gait report",
+        "Stride length",
+        "Cadence",
+        "Step width",
+        "<svg",
+        "@page",
+    ] {
         assert!(text.contains(needle), "report lacks {needle}");
     }
     // no network resources (SVG namespaces are names, not loads)
-    for bad in ["src=\"http", "href=\"http", "url(http", "@import", "<script src", "<link "] {
-        assert!(!text.contains(bad), "the report must not load network resources ({bad})");
+    for bad in [
+        "src=\"http",
+        "href=\"http",
+        "url(http",
+        "@import",
+        "<script src",
+        "<link ",
+    ] {
+        assert!(
+            !text.contains(bad),
+            "the report must not load network resources ({bad})"
+        );
     }
     let csv = std::fs::read_to_string(html.with_file_name("parameters.csv")).unwrap();
     let truth: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.path().join("truth/walk_normal.json")).unwrap()).unwrap();
     let w = &truth["walk"];
     let stride = csv_value(&csv, "walk_normal", "stride_length", "both");
-    assert!((stride / w["stride_m"].as_f64().unwrap() - 1.0).abs() < 0.01, "stride {stride} vs {}", w["stride_m"]);
+    assert!(
+        (stride / w["stride_m"].as_f64().unwrap() - 1.0).abs() < 0.01,
+        "stride {stride} vs {}",
+        w["stride_m"]
+    );
     let width = csv_value(&csv, "walk_normal", "step_width", "both");
-    assert!((width / w["step_width_m"].as_f64().unwrap() - 1.0).abs() < 0.01, "step width {width}");
+    assert!(
+        (width / w["step_width_m"].as_f64().unwrap() - 1.0).abs() < 0.01,
+        "step width {width}"
+    );
     let cycle = csv_value(&csv, "walk_normal", "cycle_time", "both");
-    assert!((cycle - w["cycle_s"].as_f64().unwrap()).abs() <= 0.01, "cycle {cycle} vs {}", w["cycle_s"]);
+    assert!(
+        (cycle - w["cycle_s"].as_f64().unwrap()).abs() <= 0.01,
+        "cycle {cycle} vs {}",
+        w["cycle_s"]
+    );
     let speed = csv_value(&csv, "walk_normal", "speed", "both");
-    assert!((speed / w["speed_m_s"].as_f64().unwrap() - 1.0).abs() < 0.01, "speed {speed}");
+    assert!(
+        (speed / w["speed_m_s"].as_f64().unwrap() - 1.0).abs() < 0.01,
+        "speed {speed}"
+    );
     // a second call reuses every artifact
     let again = gaitlab().args(["run", sp]).output().unwrap();
     assert!(ran_nodes(&again).is_empty(), "{}", stderr(&again));

@@ -36,12 +36,32 @@ fn track_command_writes_solution_and_summary() {
     assert!(o.status.success(), "{}", stderr(&o));
     let s: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.path().join("summary.json")).unwrap()).unwrap();
-    for k in ["status", "iterations", "solve_s", "residual_rms_before", "residual_rms_after", "rmse_deg_mean", "rmse_cm_mean", "rmse_grf_n_mean", "rmse_grm_nm_mean"] {
+    for k in [
+        "status",
+        "iterations",
+        "solve_s",
+        "residual_rms_before",
+        "residual_rms_after",
+        "rmse_deg_mean",
+        "rmse_cm_mean",
+        "rmse_grf_n_mean",
+        "rmse_grm_nm_mean",
+    ] {
         assert!(!s[k].is_null(), "summary.json lacks {k}");
     }
     assert_eq!(s["status"], "converged");
-    let before: Vec<f64> = s["residual_rms_before"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
-    let after: Vec<f64> = s["residual_rms_after"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+    let before: Vec<f64> = s["residual_rms_before"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    let after: Vec<f64> = s["residual_rms_after"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
     assert_eq!(before.len(), 6);
     for (b, a) in before.iter().zip(&after) {
         // full reduction: within 5 % of the experimental residual RMS (a little slack for the

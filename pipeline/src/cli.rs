@@ -5,13 +5,17 @@ use std::path::{Path, PathBuf};
 
 use clap::{Parser, Subcommand};
 
-use crate::engine::{NodeState, RunOptions};
 use crate::engine::store::Store;
+use crate::engine::{NodeState, RunOptions};
 use crate::registry;
 use crate::session::Session;
 
 #[derive(Parser)]
-#[command(name = "gaitlab", version, about = "Gait-lab capture sessions to clean data, dynamically consistent motions and reports")]
+#[command(
+    name = "gaitlab",
+    version,
+    about = "Gait-lab capture sessions to clean data, dynamically consistent motions and reports"
+)]
 struct Cli {
     #[command(subcommand)]
     cmd: Cmd,
@@ -178,10 +182,22 @@ fn load(session: &Path) -> Result<(Session, Store), String> {
 
 fn dispatch(cmd: Cmd) -> Result<i32, String> {
     match cmd {
-        Cmd::Run { session, jobs, force, only, quiet } => {
+        Cmd::Run {
+            session,
+            jobs,
+            force,
+            only,
+            quiet,
+        } => {
             let (s, store) = load(&session)?;
             let engine = registry::engine();
-            let opts = RunOptions { jobs, force, only, bars: std::io::stderr().is_terminal(), quiet };
+            let opts = RunOptions {
+                jobs,
+                force,
+                only,
+                bars: std::io::stderr().is_terminal(),
+                quiet,
+            };
             let t0 = std::time::Instant::now();
             let sum = engine.run(&s, &store, &s.dir, &opts)?;
             if !quiet {
@@ -227,7 +243,10 @@ fn dispatch(cmd: Cmd) -> Result<i32, String> {
             }
             let st = engine.status(&s, &store, &s.dir)?;
             let mut any = false;
-            for n in st.iter().filter(|n| n.node.stage == stage && unit.as_ref().is_none_or(|u| *u == n.node.unit)) {
+            for n in st
+                .iter()
+                .filter(|n| n.node.stage == stage && unit.as_ref().is_none_or(|u| *u == n.node.unit))
+            {
                 any = true;
                 match (&n.state, &n.dir, &n.manifest) {
                     (NodeState::Fresh, Some(dir), Some(m)) => {
@@ -235,7 +254,13 @@ fn dispatch(cmd: Cmd) -> Result<i32, String> {
                             println!("{}", dir.join(&o.file).display());
                         }
                     }
-                    _ => return Err(format!("{} is not up to date: run `gaitlab run {}` first", n.node, session.display())),
+                    _ => {
+                        return Err(format!(
+                            "{} is not up to date: run `gaitlab run {}` first",
+                            n.node,
+                            session.display()
+                        ))
+                    }
                 }
             }
             if !any {
@@ -246,7 +271,12 @@ fn dispatch(cmd: Cmd) -> Result<i32, String> {
         Cmd::Report { session, open, jobs } => {
             let (s, store) = load(&session)?;
             let engine = registry::engine();
-            let opts = RunOptions { jobs, bars: std::io::stderr().is_terminal(), quiet: true, ..Default::default() };
+            let opts = RunOptions {
+                jobs,
+                bars: std::io::stderr().is_terminal(),
+                quiet: true,
+                ..Default::default()
+            };
             let sum = engine.run(&s, &store, &s.dir, &opts)?;
             for (n, e) in &sum.failed {
                 eprintln!("error: {n}: {e}");
@@ -275,15 +305,31 @@ fn dispatch(cmd: Cmd) -> Result<i32, String> {
             Ok(0)
         }
         Cmd::Model { cmd } => match cmd {
-            ModelCmd::Info { model, variant, json } => crate::adapters::model_cmd::info(&model, variant.as_deref(), json),
-            ModelCmd::Markers { model, variant, motion, out } => {
-                crate::adapters::model_cmd::markers(&model, variant.as_deref(), &motion, &out)
+            ModelCmd::Info { model, variant, json } => {
+                crate::adapters::model_cmd::info(&model, variant.as_deref(), json)
             }
+            ModelCmd::Markers {
+                model,
+                variant,
+                motion,
+                out,
+            } => crate::adapters::model_cmd::markers(&model, variant.as_deref(), &motion, &out),
         },
         Cmd::Scale { setup, symmetric } => crate::adapters::opensim_cmd::scale(&setup, symmetric),
         Cmd::Ik { setup } => crate::adapters::opensim_cmd::ik(&setup),
         Cmd::Id { setup } => crate::adapters::opensim_cmd::id(&setup),
-        Cmd::Track { model, coordinates, loads, grf, start, end, formulation, nodes, residual_reduction, out } => {
+        Cmd::Track {
+            model,
+            coordinates,
+            loads,
+            grf,
+            start,
+            end,
+            formulation,
+            nodes,
+            residual_reduction,
+            out,
+        } => {
             let args = gaitlab_gait::TrackArgs {
                 model,
                 coordinates,

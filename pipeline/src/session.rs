@@ -87,7 +87,10 @@ fn default_variant() -> String {
 
 impl Default for ModelRef {
     fn default() -> Self {
-        ModelRef { source: default_model(), variant: default_variant() }
+        ModelRef {
+            source: default_model(),
+            variant: default_variant(),
+        }
     }
 }
 
@@ -152,7 +155,11 @@ fn no_device() -> OneOrMany<Device> {
 
 impl Trial {
     pub fn devices(&self) -> Vec<Device> {
-        self.device.to_vec().into_iter().filter(|d| *d != Device::None).collect()
+        self.device
+            .to_vec()
+            .into_iter()
+            .filter(|d| *d != Device::None)
+            .collect()
     }
 }
 
@@ -230,7 +237,10 @@ pub struct SyncConfig {
 }
 
 fn force_filter() -> Option<FilterConfig> {
-    Some(FilterConfig { order: 3, cutoff_hz: 6.0 })
+    Some(FilterConfig {
+        order: 3,
+        cutoff_hz: 6.0,
+    })
 }
 fn gap_max() -> usize {
     10
@@ -445,7 +455,11 @@ impl Session {
             .unwrap_or(Path::new("."))
             .to_path_buf();
         let dir = std::fs::canonicalize(&dir).unwrap_or(dir);
-        let mut s = Session { path: path.to_path_buf(), dir, file };
+        let mut s = Session {
+            path: path.to_path_buf(),
+            dir,
+            file,
+        };
         s.check()?;
         Ok(s)
     }
@@ -470,10 +484,16 @@ impl Session {
         let f = &self.file;
         let sub = &f.subject;
         if !(sub.mass_kg.is_finite() && sub.mass_kg > 0.0 && sub.mass_kg < 500.0) {
-            return Err(self.err("subject.mass_kg", format!("{} kg is impossible (must be in (0, 500))", sub.mass_kg)));
+            return Err(self.err(
+                "subject.mass_kg",
+                format!("{} kg is impossible (must be in (0, 500))", sub.mass_kg),
+            ));
         }
         if !(sub.height_m.is_finite() && sub.height_m > 0.3 && sub.height_m < 3.0) {
-            return Err(self.err("subject.height_m", format!("{} m is impossible (must be in (0.3, 3))", sub.height_m)));
+            return Err(self.err(
+                "subject.height_m",
+                format!("{} m is impossible (must be in (0.3, 3))", sub.height_m),
+            ));
         }
         if sub.id.trim().is_empty() {
             return Err(self.err("subject.id", "must not be empty"));
@@ -487,7 +507,12 @@ impl Session {
         let mut seen = std::collections::HashSet::new();
         for (i, t) in f.trials.iter().enumerate() {
             let key = format!("trial[{i}] ('{}')", t.name);
-            if t.name.is_empty() || !t.name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-') {
+            if t.name.is_empty()
+                || !t
+                    .name
+                    .chars()
+                    .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
+            {
                 return Err(self.err(&format!("{key}.name"), "use letters, digits, '_' or '-' only"));
             }
             if t.name == "session" {
@@ -502,9 +527,16 @@ impl Session {
             for (j, p) in t.files.iter().enumerate() {
                 let full = self.resolve(p);
                 if !full.is_file() {
-                    return Err(self.err(&format!("{key}.files[{j}]"), format!("file {} does not exist", p.display())));
+                    return Err(self.err(
+                        &format!("{key}.files[{j}]"),
+                        format!("file {} does not exist", p.display()),
+                    ));
                 }
-                let ext = p.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
+                let ext = p
+                    .extension()
+                    .and_then(|e| e.to_str())
+                    .unwrap_or("")
+                    .to_ascii_lowercase();
                 if !matches!(ext.as_str(), "c3d" | "trc" | "mot") {
                     return Err(self.err(
                         &format!("{key}.files[{j}]"),
@@ -514,12 +546,18 @@ impl Session {
             }
             if let Some(x) = &t.external_loads {
                 if !self.resolve(x).is_file() {
-                    return Err(self.err(&format!("{key}.external_loads"), format!("file {} does not exist", x.display())));
+                    return Err(self.err(
+                        &format!("{key}.external_loads"),
+                        format!("file {} does not exist", x.display()),
+                    ));
                 }
             }
             if let Some(lc) = &t.loadcell {
                 if !self.resolve(&lc.file).is_file() {
-                    return Err(self.err(&format!("{key}.loadcell.file"), format!("file {} does not exist", lc.file.display())));
+                    return Err(self.err(
+                        &format!("{key}.loadcell.file"),
+                        format!("file {} does not exist", lc.file.display()),
+                    ));
                 }
                 if !(lc.scale.is_finite() && lc.scale != 0.0) {
                     return Err(self.err(&format!("{key}.loadcell.scale"), "must be a finite non-zero number"));
@@ -547,13 +585,20 @@ impl Session {
                     return Err(self.err(&format!("{name}.order"), format!("{} is not in 1..=8", fc.order)));
                 }
                 if !(fc.cutoff_hz.is_finite() && fc.cutoff_hz > 0.0) {
-                    return Err(self.err(&format!("{name}.cutoff_hz"), format!("{} Hz is impossible", fc.cutoff_hz)));
+                    return Err(self.err(
+                        &format!("{name}.cutoff_hz"),
+                        format!("{} Hz is impossible", fc.cutoff_hz),
+                    ));
                 }
                 if let Some(r) = sy.rate_hz {
                     if fc.cutoff_hz >= r / 2.0 {
                         return Err(self.err(
                             &format!("{name}.cutoff_hz"),
-                            format!("{} Hz is at or above the Nyquist frequency {} Hz of sync.rate_hz", fc.cutoff_hz, r / 2.0),
+                            format!(
+                                "{} Hz is at or above the Nyquist frequency {} Hz of sync.rate_hz",
+                                fc.cutoff_hz,
+                                r / 2.0
+                            ),
                         ));
                     }
                 }
@@ -575,7 +620,10 @@ impl Session {
         }
         let ev = &f.events;
         if !["x", "y", "z"].contains(&ev.vertical_axis.as_str()) {
-            return Err(self.err("events.vertical_axis", format!("'{}' is not x, y or z", ev.vertical_axis)));
+            return Err(self.err(
+                "events.vertical_axis",
+                format!("'{}' is not x, y or z", ev.vertical_axis),
+            ));
         }
         if !(ev.plate_threshold_n > 0.0) {
             return Err(self.err("events.plate_threshold_n", "must be > 0"));
@@ -607,7 +655,13 @@ mod tests {
         assert_eq!(i.cop_threshold_n, 20.0);
         assert!(!i.allow_truncated);
         let s = SyncConfig::default();
-        assert_eq!(s.force_filter, Some(FilterConfig { order: 3, cutoff_hz: 6.0 }));
+        assert_eq!(
+            s.force_filter,
+            Some(FilterConfig {
+                order: 3,
+                cutoff_hz: 6.0
+            })
+        );
         assert_eq!(s.gap_max_frames, 10);
         let e = EventsConfig::default();
         assert_eq!((e.vertical_axis.as_str(), e.plate_threshold_n), ("z", 20.0));

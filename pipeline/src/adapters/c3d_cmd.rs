@@ -59,12 +59,19 @@ fn print_info(v: &serde_json::Value) {
         match v {
             serde_json::Value::Object(m) => {
                 for (k, x) in m {
-                    let p = if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") };
+                    let p = if prefix.is_empty() {
+                        k.clone()
+                    } else {
+                        format!("{prefix}.{k}")
+                    };
                     walk(&p, x);
                 }
             }
             serde_json::Value::Array(a) if a.iter().all(|x| !x.is_object()) => {
-                let items: Vec<String> = a.iter().map(|x| x.as_str().map(String::from).unwrap_or_else(|| x.to_string())).collect();
+                let items: Vec<String> = a
+                    .iter()
+                    .map(|x| x.as_str().map(String::from).unwrap_or_else(|| x.to_string()))
+                    .collect();
                 println!("{prefix}: {}", items.join(", "));
             }
             serde_json::Value::Array(a) => {

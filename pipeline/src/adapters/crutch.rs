@@ -20,7 +20,11 @@ fn internal(e: impl std::fmt::Display) -> StageError {
 }
 
 fn cal_trials(s: &Session) -> Vec<&crate::session::Trial> {
-    s.file.trials.iter().filter(|t| t.kind == TrialKind::CrutchCalibration && t.loadcell.is_some()).collect()
+    s.file
+        .trials
+        .iter()
+        .filter(|t| t.kind == TrialKind::CrutchCalibration && t.loadcell.is_some())
+        .collect()
 }
 
 impl StageDef<Session> for CrutchCalibration {
@@ -38,8 +42,16 @@ impl StageDef<Session> for CrutchCalibration {
         if trials.is_empty() || s.file.crutches.crutch.is_empty() {
             return Ok(vec![]);
         }
-        let deps = trials.iter().flat_map(|t| [node("ingest", &t.name), node("sync", &t.name)]).collect();
-        Ok(vec![NodePlan { unit: UNIT.into(), files: vec![], deps, config: section(&s.file.crutches) }])
+        let deps = trials
+            .iter()
+            .flat_map(|t| [node("ingest", &t.name), node("sync", &t.name)])
+            .collect();
+        Ok(vec![NodePlan {
+            unit: UNIT.into(),
+            files: vec![],
+            deps,
+            config: section(&s.file.crutches),
+        }])
     }
     fn run(&self, s: &Session, inp: &Inputs) -> Result<Outputs, StageError> {
         let mut data = Vec::new();
@@ -54,12 +66,21 @@ impl StageDef<Session> for CrutchCalibration {
         let mut trials = Vec::new();
         for def in &s.file.crutches.crutch {
             for (m, p, g, l) in &data {
-                trials.push(crutch::CalibrationTrial { crutch: def.clone(), markers: m, plates: g, plate_data: p, loadcell: l });
+                trials.push(crutch::CalibrationTrial {
+                    crutch: def.clone(),
+                    markers: m,
+                    plates: g,
+                    plate_data: p,
+                    loadcell: l,
+                });
             }
         }
         let mut cfg = s.file.crutches.calibration.clone().unwrap_or_default();
         // a known logger clock offset (one calibration trial) is used as given
-        let offsets: Vec<f64> = cal_trials(s).iter().filter_map(|t| t.loadcell.as_ref().and_then(|l| l.clock_offset_s)).collect();
+        let offsets: Vec<f64> = cal_trials(s)
+            .iter()
+            .filter_map(|t| t.loadcell.as_ref().and_then(|l| l.clock_offset_s))
+            .collect();
         if cfg.clock_offset_s.is_none() && offsets.len() == 1 && cal_trials(s).len() == 1 {
             cfg.clock_offset_s = Some(offsets[0]);
         }
@@ -84,15 +105,18 @@ impl StageDef<Session> for CrutchForces {
         if cal_trials(s).is_empty() || s.file.crutches.crutch.is_empty() {
             return Ok(vec![]);
         }
-        Ok(s
-            .file
+        Ok(s.file
             .trials
             .iter()
             .filter(|t| t.kind == TrialKind::Walk && t.loadcell.is_some())
             .map(|t| NodePlan {
                 unit: t.name.clone(),
                 files: vec![],
-                deps: vec![node("ingest", &t.name), node("sync", &t.name), node("crutch_calibration", UNIT)],
+                deps: vec![
+                    node("ingest", &t.name),
+                    node("sync", &t.name),
+                    node("crutch_calibration", UNIT),
+                ],
                 config: serde_json::json!({
                     "crutches": section(&s.file.crutches),
                     "clock_offset_s": t.loadcell.as_ref().and_then(|l| l.clock_offset_s),
@@ -115,11 +139,21 @@ impl StageDef<Session> for CrutchForces {
             .crutches
             .crutch
             .iter()
-            .map(|c| crutch::CrutchStream { crutch: &c.name, loadcell: &loadcell, clock_offset_s: offset })
+            .map(|c| crutch::CrutchStream {
+                crutch: &c.name,
+                loadcell: &loadcell,
+                clock_offset_s: offset,
+            })
             .collect();
-        let input = crutch::WalkingInput { markers: &markers, streams, plates: &geometry, plate_data: (!plates.plates.is_empty()).then_some(&plates) };
+        let input = crutch::WalkingInput {
+            markers: &markers,
+            streams,
+            plates: &geometry,
+            plate_data: (!plates.plates.is_empty()).then_some(&plates),
+        };
         let cfg = s.file.crutches.forces.clone().unwrap_or_default();
-        let f = crutch::crutch_forces(&input, &cal, &cfg).map_err(|e| StageError::input(format!("trial {}: {e}", trial.name)))?;
+        let f = crutch::crutch_forces(&input, &cal, &cfg)
+            .map_err(|e| StageError::input(format!("trial {}: {e}", trial.name)))?;
         let mut out = Outputs::new();
         out.table("crutch_forces", f.to_table());
         if let Some(fp) = &f.foot_plates {
@@ -132,7 +166,11 @@ impl StageDef<Session> for CrutchForces {
             out.note(w);
         }
         if !f.flags.is_empty() {
-            out.note(format!("trial {}: {} frame(s) where foot and crutch share a plate but cannot be separated", trial.name, f.flags.len()));
+            out.note(format!(
+                "trial {}: {} frame(s) where foot and crutch share a plate but cannot be separated",
+                trial.name,
+                f.flags.len()
+            ));
         }
         Ok(out)
     }

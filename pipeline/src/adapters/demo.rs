@@ -43,12 +43,32 @@ pub enum Generator {
 /// The model-driven demo: static, crutch calibration, four-point crutch walking, normal walking.
 pub fn model_spec() -> SessionSpec {
     use gaitlab_synth::motion::{GaitPattern, MotionParams};
-    let walk = |name: &str, cond: &str, p: MotionParams, d: f64| TrialSpec { name: name.into(), condition: cond.into(), kind: TrialKind::Walk(p), duration_s: d };
+    let walk = |name: &str, cond: &str, p: MotionParams, d: f64| TrialSpec {
+        name: name.into(),
+        condition: cond.into(),
+        kind: TrialKind::Walk(p),
+        duration_s: d,
+    };
     let mut spec = SessionSpec::thesis();
     spec.trials = vec![
-        TrialSpec { name: "static".into(), condition: "standing".into(), kind: TrialKind::Static, duration_s: 2.0 },
-        TrialSpec { name: "crutch_cal".into(), condition: "calibration".into(), kind: TrialKind::CrutchCalibration { holds: 6 }, duration_s: 0.0 },
-        walk("walk_crutch", "4pt", MotionParams::crutch(GaitPattern::FourPointAlternating), 6.0),
+        TrialSpec {
+            name: "static".into(),
+            condition: "standing".into(),
+            kind: TrialKind::Static,
+            duration_s: 2.0,
+        },
+        TrialSpec {
+            name: "crutch_cal".into(),
+            condition: "calibration".into(),
+            kind: TrialKind::CrutchCalibration { holds: 6 },
+            duration_s: 0.0,
+        },
+        walk(
+            "walk_crutch",
+            "4pt",
+            MotionParams::crutch(GaitPattern::FourPointAlternating),
+            6.0,
+        ),
         walk("walk_normal", "shoes", MotionParams::normal(), 3.0),
     ];
     spec
@@ -61,7 +81,10 @@ pub fn write(dir: &Path, seed: u64, generator: Generator) -> Result<String, Stri
     };
     std::fs::create_dir_all(dir.join("truth")).map_err(|e| format!("{}: {e}", dir.display()))?;
     let mut toml = String::new();
-    let _ = writeln!(toml, "# gaitlab demo session (synthetic, seed {seed}); see configs/example_session.toml");
+    let _ = writeln!(
+        toml,
+        "# gaitlab demo session (synthetic, seed {seed}); see configs/example_session.toml"
+    );
     let _ = writeln!(toml, "[session]\nname = \"demo-seed{seed}\"\n");
     let _ = writeln!(
         toml,
@@ -82,7 +105,14 @@ pub fn write(dir: &Path, seed: u64, generator: Generator) -> Result<String, Stri
     }
     for t in &s.trials {
         let c3d = format!("{}.c3d", t.name);
-        mocap::c3d::write(dir.join(&c3d), &t.capture, &mocap::c3d::WriteOptions { units: mocap::c3d::LengthUnit::Metre }).map_err(|e| e.to_string())?;
+        mocap::c3d::write(
+            dir.join(&c3d),
+            &t.capture,
+            &mocap::c3d::WriteOptions {
+                units: mocap::c3d::LengthUnit::Metre,
+            },
+        )
+        .map_err(|e| e.to_string())?;
         let kind = t.kind;
         let devices: Vec<String> = t.devices.iter().map(|d| format!("\"{d}\"")).collect();
         let _ = writeln!(
@@ -90,7 +120,11 @@ pub fn write(dir: &Path, seed: u64, generator: Generator) -> Result<String, Stri
             "[[trial]]\nname = \"{}\"\nkind = \"{kind}\"\nfiles = [\"{c3d}\"]\ncondition = \"{}\"\ndevice = [{}]",
             t.name,
             t.condition,
-            if devices.is_empty() { "\"none\"".to_string() } else { devices.join(", ") }
+            if devices.is_empty() {
+                "\"none\"".to_string()
+            } else {
+                devices.join(", ")
+            }
         );
         if let Some(lc) = &t.loadcell {
             let csv = format!("{}_crutches.csv", t.name);
@@ -100,7 +134,10 @@ pub fn write(dir: &Path, seed: u64, generator: Generator) -> Result<String, Stri
                 labels: lc.names()[1..].to_vec(),
                 channels: lc.names()[1..].iter().map(|n| lc.get(n).unwrap().to_vec()).collect(),
                 units: Some("V".into()),
-                meta: vec![("rate_hz".into(), format!("{}", t.loadcell_rate_hz)), ("units".into(), "V".into())],
+                meta: vec![
+                    ("rate_hz".into(), format!("{}", t.loadcell_rate_hz)),
+                    ("units".into(), "V".into()),
+                ],
                 blank_cells: 0,
             };
             mocap::loadcell::write_loadcell_csv(dir.join(&csv), &data).map_err(|e| e.to_string())?;
@@ -114,11 +151,16 @@ pub fn write(dir: &Path, seed: u64, generator: Generator) -> Result<String, Stri
         }
         toml.push('\n');
         let tdir = dir.join("truth");
-        parquet_io::write(&tdir.join(format!("{}_foot_grf.parquet", t.name)), &t.truth.foot_grf, &[])
-            .map_err(|e| e.to_string())?;
+        parquet_io::write(
+            &tdir.join(format!("{}_foot_grf.parquet", t.name)),
+            &t.truth.foot_grf,
+            &[],
+        )
+        .map_err(|e| e.to_string())?;
         for (name, table) in [("q", &t.truth.q), ("loads", &t.truth.loads)] {
             if table.n_cols() > 0 {
-                parquet_io::write(&tdir.join(format!("{}_{name}.parquet", t.name)), table, &[]).map_err(|e| e.to_string())?;
+                parquet_io::write(&tdir.join(format!("{}_{name}.parquet", t.name)), table, &[])
+                    .map_err(|e| e.to_string())?;
             }
         }
         let js = serde_json::to_vec_pretty(&truth_json(t)).expect("json");
@@ -134,5 +176,9 @@ pub fn write(dir: &Path, seed: u64, generator: Generator) -> Result<String, Stri
 walking parameters. truth/<trial>_foot_grf.parquet: ground reaction on each foot (N, lab frame, z up) and its centre \
 of pressure (m) at 100 Hz.\n";
     write_atomic(&dir.join("truth").join("README.txt"), readme.as_bytes())?;
-    Ok(format!("wrote demo session to {} (run: gaitlab run {})", dir.display(), dir.join("session.toml").display()))
+    Ok(format!(
+        "wrote demo session to {} (run: gaitlab run {})",
+        dir.display(),
+        dir.join("session.toml").display()
+    ))
 }

@@ -23,8 +23,7 @@ impl StageDef<Session> for Events {
         "gait events from plates, marker kinematics or the C3D file"
     }
     fn plan(&self, s: &Session) -> Result<Vec<NodePlan>, String> {
-        Ok(s
-            .file
+        Ok(s.file
             .trials
             .iter()
             .map(|t| NodePlan {
@@ -42,10 +41,12 @@ impl StageDef<Session> for Events {
         let syn = node("sync", inp.unit());
         let c3d_events: Vec<Event> =
             serde_json::from_value(inp.json(&ing, "events")?).map_err(|e| StageError::Internal(e.to_string()))?;
-        let markers = MarkerData::from_table(&inp.table(&syn, "markers")?).map_err(|e| StageError::Internal(e.to_string()))?;
+        let markers =
+            MarkerData::from_table(&inp.table(&syn, "markers")?).map_err(|e| StageError::Internal(e.to_string()))?;
         // Plate events come from the unfiltered plates at the analog rate: a low-pass smears the
         // loading onset and would move the threshold crossing earlier.
-        let plates = PlateData::from_table(&inp.table(&ing, "forceplates")?).map_err(|e| StageError::Internal(e.to_string()))?;
+        let plates =
+            PlateData::from_table(&inp.table(&ing, "forceplates")?).map_err(|e| StageError::Internal(e.to_string()))?;
         let geometry = super::ingest::plates_from_json(&inp.json(&ing, "plates")?).map_err(StageError::Internal)?;
         let opts = EventOptions {
             plate_threshold_n: cfg.plate_threshold_n,
@@ -66,9 +67,14 @@ impl StageDef<Session> for Events {
         let has_feet = [&cfg.left_heel, &cfg.left_toe, &cfg.right_heel, &cfg.right_toe]
             .iter()
             .all(|m| markers.index_of(m).is_some());
-        let kinematic = if has_feet { marker_events(&markers, &opts).unwrap_or_default() } else { Vec::new() };
+        let kinematic = if has_feet {
+            marker_events(&markers, &opts).unwrap_or_default()
+        } else {
+            Vec::new()
+        };
         let detected = if has_feet {
-            detect(&markers, &plates, &geometry, &opts).map_err(|e| StageError::input(format!("trial {}: {e}", inp.unit())))?
+            detect(&markers, &plates, &geometry, &opts)
+                .map_err(|e| StageError::input(format!("trial {}: {e}", inp.unit())))?
         } else {
             out.note(format!(
                 "trial {}: foot markers {}/{}/{}/{} not all present; no events detected",
@@ -80,7 +86,11 @@ impl StageDef<Session> for Events {
             ));
             Vec::new()
         };
-        let chosen = if cfg.use_c3d_events && !c3d_events.is_empty() { c3d_events.clone() } else { detected.clone() };
+        let chosen = if cfg.use_c3d_events && !c3d_events.is_empty() {
+            c3d_events.clone()
+        } else {
+            detected.clone()
+        };
         out.json(
             "events",
             serde_json::json!({

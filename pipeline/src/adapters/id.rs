@@ -24,7 +24,9 @@ fn plate_loads(
     events: &[Event],
 ) -> (Vec<fit::ExternalForceDef>, fit::filter::Series, Vec<String>) {
     let n = plates.n_samples();
-    let time: Vec<f64> = (0..n).map(|i| plates.start_time_s + i as f64 / plates.rate_hz).collect();
+    let time: Vec<f64> = (0..n)
+        .map(|i| plates.start_time_s + i as f64 / plates.rate_hz)
+        .collect();
     let mut defs = Vec::new();
     let mut names = Vec::new();
     let mut cols = Vec::new();
@@ -38,7 +40,9 @@ fn plate_loads(
         let src = format!("plate{}", pi + 1);
         let mine: Vec<&Event> = events.iter().filter(|e| e.source == src).collect();
         let Some(side) = mine.first().map(|e| e.context.clone()) else {
-            notes.push(format!("{src}: no foot contact attributed to it; its load is not applied"));
+            notes.push(format!(
+                "{src}: no foot contact attributed to it; its load is not applied"
+            ));
             continue;
         };
         // contact intervals of this plate from its strike/off events
@@ -55,7 +59,11 @@ fn plate_loads(
         if let Some(t0) = start {
             intervals.push((t0, f64::INFINITY));
         }
-        let body = if side == "Left" { s.file.id.left_foot.clone() } else { s.file.id.right_foot.clone() };
+        let body = if side == "Left" {
+            s.file.id.left_foot.clone()
+        } else {
+            s.file.id.right_foot.clone()
+        };
         let prefix = format!("fp{}_", pi + 1);
         let mut fc = vec![vec![0.0; n]; 9];
         for i in 0..n {
@@ -75,7 +83,12 @@ fn plate_loads(
                 fc[6 + k][i] = if tq[k].is_finite() { tq[k] } else { 0.0 };
             }
         }
-        for (k, suffix) in ["force_vx", "force_vy", "force_vz", "point_px", "point_py", "point_pz", "torque_x", "torque_y", "torque_z"].iter().enumerate() {
+        for (k, suffix) in [
+            "force_vx", "force_vy", "force_vz", "point_px", "point_py", "point_pz", "torque_x", "torque_y", "torque_z",
+        ]
+        .iter()
+        .enumerate()
+        {
             names.push(format!("{prefix}{suffix}"));
             cols.push(fc[k].clone());
         }
@@ -106,8 +119,7 @@ impl StageDef<Session> for Id {
         if !(s.file.ik.enabled && s.file.id.enabled) {
             return Ok(vec![]);
         }
-        Ok(s
-            .file
+        Ok(s.file
             .trials
             .iter()
             .filter(|t| t.kind == TrialKind::Walk)
@@ -137,7 +149,10 @@ impl StageDef<Session> for Id {
         let q = inp.table(&node("ik", inp.unit()), "q")?;
         let names: Vec<String> = q.names()[1..].to_vec();
         let coords = fit::filter::Series {
-            time: q.require("time_s").map_err(|e| StageError::Internal(e.to_string()))?.to_vec(),
+            time: q
+                .require("time_s")
+                .map_err(|e| StageError::Internal(e.to_string()))?
+                .to_vec(),
             cols: names.iter().map(|n| q.get(n).unwrap().to_vec()).collect(),
             names,
         };
@@ -154,7 +169,8 @@ impl StageDef<Session> for Id {
                 for n in notes {
                     out.note(format!("trial {}: {n}", trial.name));
                 }
-                fit::ExternalLoadsData::new(defs, &series, &trial.files[0]).map_err(|e| StageError::input(e.to_string()))?
+                fit::ExternalLoadsData::new(defs, &series, &trial.files[0])
+                    .map_err(|e| StageError::input(e.to_string()))?
             }
         };
         let cfg = &s.file.id;
@@ -167,9 +183,15 @@ impl StageDef<Session> for Id {
             .map_err(|e| StageError::input(format!("trial {}: {e}", trial.name)))?;
         let tau = super::ik::coordinates_table(&r.times, &r.labels, &r.forces);
         out.table("tau", tau);
-        let res: serde_json::Map<String, serde_json::Value> =
-            r.residual_rms().into_iter().map(|(n, v)| (n, serde_json::json!(v))).collect();
-        out.json("summary", serde_json::json!({ "residual_rms": res, "frames": r.times.len(), "loads": loads.forces.len() }));
+        let res: serde_json::Map<String, serde_json::Value> = r
+            .residual_rms()
+            .into_iter()
+            .map(|(n, v)| (n, serde_json::json!(v)))
+            .collect();
+        out.json(
+            "summary",
+            serde_json::json!({ "residual_rms": res, "frames": r.times.len(), "loads": loads.forces.len() }),
+        );
         Ok(out)
     }
 }

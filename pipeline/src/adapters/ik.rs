@@ -25,9 +25,19 @@ pub fn lab_to_model(s: &Session, p: [f64; 3]) -> Vector3<f64> {
 
 pub fn load_model(s: &Session) -> Result<body::Model, StageError> {
     let m = &s.file.model;
-    let base = if m.source.starts_with("builtin:") { m.source.clone() } else { s.resolve(std::path::Path::new(&m.source)).display().to_string() };
-    let spec = if m.variant.is_empty() || m.variant == "none" { base } else { format!("{base}?variant={}", m.variant) };
-    body::load_model(&spec).map(|(m, _)| m).map_err(|e| StageError::input(format!("model {}: {e}", m.source)))
+    let base = if m.source.starts_with("builtin:") {
+        m.source.clone()
+    } else {
+        s.resolve(std::path::Path::new(&m.source)).display().to_string()
+    };
+    let spec = if m.variant.is_empty() || m.variant == "none" {
+        base
+    } else {
+        format!("{base}?variant={}", m.variant)
+    };
+    body::load_model(&spec)
+        .map(|(m, _)| m)
+        .map_err(|e| StageError::input(format!("model {}: {e}", m.source)))
 }
 
 pub fn model_files(s: &Session) -> Vec<std::path::PathBuf> {
@@ -43,7 +53,8 @@ pub fn coordinates_table(times: &[f64], names: &[String], rows: &[Vec<f64>]) -> 
     let mut t = Table::new();
     t.push("time_s", times.to_vec()).expect("fresh");
     for (k, n) in names.iter().enumerate() {
-        t.push(n.clone(), rows.iter().map(|r| r[k]).collect()).expect("same length");
+        t.push(n.clone(), rows.iter().map(|r| r[k]).collect())
+            .expect("same length");
     }
     t
 }
@@ -62,8 +73,7 @@ impl StageDef<Session> for Ik {
         if !s.file.ik.enabled {
             return Ok(vec![]);
         }
-        Ok(s
-            .file
+        Ok(s.file
             .trials
             .iter()
             // a crutch calibration capture has crutch markers only
@@ -90,7 +100,9 @@ impl StageDef<Session> for Ik {
         let frames = fit::MarkerFrames {
             times: md.times_s(),
             names: md.labels.clone(),
-            xyz: (0..md.n_frames).map(|f| (0..nm).map(|k| lab_to_model(s, md.get(f, k))).collect()).collect(),
+            xyz: (0..md.n_frames)
+                .map(|f| (0..nm).map(|k| lab_to_model(s, md.get(f, k))).collect())
+                .collect(),
             source: trial.files[0].clone(),
         };
         let cfg = &s.file.ik;
@@ -98,7 +110,10 @@ impl StageDef<Session> for Ik {
             .marker_names()
             .iter()
             .filter(|n| md.index_of(n).is_some() && !cfg.exclude.iter().any(|e| e == *n))
-            .map(|n| fit::MarkerTask { name: n.to_string(), weight: cfg.weights.get(*n).copied().unwrap_or(cfg.default_weight) })
+            .map(|n| fit::MarkerTask {
+                name: n.to_string(),
+                weight: cfg.weights.get(*n).copied().unwrap_or(cfg.default_weight),
+            })
             .collect();
         if tasks.len() < 4 {
             return Err(StageError::input(format!(
@@ -114,18 +129,33 @@ impl StageDef<Session> for Ik {
         let coord_tasks: Vec<fit::CoordinateTask> = cfg
             .coordinate_weights
             .iter()
-            .map(|(n, w)| fit::CoordinateTask { name: n.clone(), weight: *w, target: fit::CoordinateTarget::Default })
+            .map(|(n, w)| fit::CoordinateTask {
+                name: n.clone(),
+                weight: *w,
+                target: fit::CoordinateTarget::Default,
+            })
             .collect();
-        let r = fit::inverse_kinematics(&model, &frames, &tasks, &coord_tasks, (0, md.n_frames - 1), fit::IkOptions::default(), None)
-            .map_err(|e| StageError::input(e.to_string()))?;
+        let r = fit::inverse_kinematics(
+            &model,
+            &frames,
+            &tasks,
+            &coord_tasks,
+            (0, md.n_frames - 1),
+            fit::IkOptions::default(),
+            None,
+        )
+        .map_err(|e| StageError::input(e.to_string()))?;
         let mut out = Outputs::new();
         out.table("q", coordinates_table(&r.times, &r.coordinate_names, &r.coordinates));
         let mut err = Table::new();
         err.push("time_s", r.times.clone()).expect("fresh");
-        err.push("rms_m", r.frames.iter().map(|f| f.rms).collect()).expect("len");
-        err.push("max_m", r.frames.iter().map(|f| f.max).collect()).expect("len");
+        err.push("rms_m", r.frames.iter().map(|f| f.rms).collect())
+            .expect("len");
+        err.push("max_m", r.frames.iter().map(|f| f.max).collect())
+            .expect("len");
         for (k, n) in r.marker_names.iter().enumerate() {
-            err.push(format!("{n}_m"), r.frames.iter().map(|f| f.marker_error[k]).collect()).expect("len");
+            err.push(format!("{n}_m"), r.frames.iter().map(|f| f.marker_error[k]).collect())
+                .expect("len");
         }
         out.table("marker_errors", err);
         // OpenSim motion file (degrees for rotations), as OpenSim's IK writes it
@@ -134,8 +164,14 @@ impl StageDef<Session> for Ik {
         for (k, n) in r.coordinate_names.iter().enumerate() {
             let c = model.coordinate(k);
             let deg = c.def.motion != body::MotionType::Translational;
-            mot.push(n.clone(), r.coordinates.iter().map(|row| if deg { row[k].to_degrees() } else { row[k] }).collect())
-                .expect("len");
+            mot.push(
+                n.clone(),
+                r.coordinates
+                    .iter()
+                    .map(|row| if deg { row[k].to_degrees() } else { row[k] })
+                    .collect(),
+            )
+            .expect("len");
         }
         let st = gaitlab_mocap::opensim_io::Storage::new("ik", Some(true), mot);
         let tmp = std::env::temp_dir().join(format!("gaitlab-ik-{}-{}.mot", std::process::id(), inp.unit()));
@@ -152,7 +188,11 @@ impl StageDef<Session> for Ik {
             .collect();
         out.json("summary", serde_json::json!({ "marker_rms_m": rms, "marker_max_m": mx, "worst_markers": worst, "tasks": tasks.len() }));
         if mx > 0.05 {
-            out.note(format!("trial {}: largest marker error {:.1} mm", trial.name, mx * 1000.0));
+            out.note(format!(
+                "trial {}: largest marker error {:.1} mm",
+                trial.name,
+                mx * 1000.0
+            ));
         }
         Ok(out)
     }

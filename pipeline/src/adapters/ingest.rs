@@ -37,7 +37,9 @@ pub fn plates_from_json(v: &serde_json::Value) -> Result<Vec<ForcePlate>, String
         let corners: Vec<[f64; 3]> = serde_json::from_value(p["corners_m"].clone()).map_err(|e| e.to_string())?;
         out.push(ForcePlate {
             plate_type: p["type"].as_u64().unwrap_or(0) as u32,
-            corners_m: corners.try_into().map_err(|_| "a plate needs four corners".to_string())?,
+            corners_m: corners
+                .try_into()
+                .map_err(|_| "a plate needs four corners".to_string())?,
             origin_m: serde_json::from_value(p["origin_m"].clone()).map_err(|e| e.to_string())?,
             channels: serde_json::from_value(p["channels"].clone()).map_err(|e| e.to_string())?,
             cal_matrix: serde_json::from_value(p["cal_matrix"].clone()).map_err(|e| e.to_string())?,
@@ -47,14 +49,24 @@ pub fn plates_from_json(v: &serde_json::Value) -> Result<Vec<ForcePlate>, String
 }
 
 fn read_capture(path: &Path) -> Result<Capture, StageError> {
-    let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .unwrap_or("")
+        .to_ascii_lowercase();
     match ext.as_str() {
         "c3d" => mocap::c3d::read(path).map_err(StageError::input),
         "trc" => {
             let markers = mocap::opensim_io::read_trc(path).map_err(StageError::input)?;
-            Ok(Capture { markers, ..Default::default() })
+            Ok(Capture {
+                markers,
+                ..Default::default()
+            })
         }
-        _ => Err(StageError::input(format!("{}: unsupported capture file", path.display()))),
+        _ => Err(StageError::input(format!(
+            "{}: unsupported capture file",
+            path.display()
+        ))),
     }
 }
 
@@ -69,8 +81,7 @@ impl StageDef<Session> for Ingest {
         "read C3D/TRC/MOT and crutch load-cell files into SI tables (lab frame)"
     }
     fn plan(&self, s: &Session) -> Result<Vec<NodePlan>, String> {
-        Ok(s
-            .file
+        Ok(s.file
             .trials
             .iter()
             .map(|t| {
@@ -97,21 +108,38 @@ impl StageDef<Session> for Ingest {
         let mut mot: Option<mocap::opensim_io::Storage> = None;
         for f in &trial.files {
             let p = s.resolve(f);
-            let ext = p.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
+            let ext = p
+                .extension()
+                .and_then(|e| e.to_str())
+                .unwrap_or("")
+                .to_ascii_lowercase();
             if ext == "mot" {
                 mot = Some(mocap::opensim_io::read_storage(&p).map_err(StageError::input)?);
             } else if capture.is_some() {
-                return Err(StageError::input(format!("trial {}: more than one marker file", trial.name)));
+                return Err(StageError::input(format!(
+                    "trial {}: more than one marker file",
+                    trial.name
+                )));
             } else {
                 capture = Some(read_capture(&p)?);
             }
         }
-        let mut cap = capture.ok_or_else(|| StageError::input(format!("trial {}: no .c3d or .trc file", trial.name)))?;
-        let marker_file = trial.files.iter().map(|f| s.resolve(f)).find(|p| !p.extension().is_some_and(|e| e.eq_ignore_ascii_case("mot")));
-        let shown = marker_file.as_ref().map(|p| p.display().to_string()).unwrap_or_default();
+        let mut cap =
+            capture.ok_or_else(|| StageError::input(format!("trial {}: no .c3d or .trc file", trial.name)))?;
+        let marker_file = trial
+            .files
+            .iter()
+            .map(|f| s.resolve(f))
+            .find(|p| !p.extension().is_some_and(|e| e.eq_ignore_ascii_case("mot")));
+        let shown = marker_file
+            .as_ref()
+            .map(|p| p.display().to_string())
+            .unwrap_or_default();
         for w in &cap.warnings {
             if w.starts_with("file truncated") && !s.file.ingest.allow_truncated {
-                return Err(StageError::input(format!("{shown}: {w} (set ingest.allow_truncated = true to accept it)")));
+                return Err(StageError::input(format!(
+                    "{shown}: {w} (set ingest.allow_truncated = true to accept it)"
+                )));
             }
             out.note(format!("{shown}: {w}"));
         }
@@ -128,10 +156,18 @@ impl StageDef<Session> for Ingest {
         }
         if let Some(l) = &trial.loadcell {
             let p = s.resolve(&l.file);
-            let opts = mocap::loadcell::LoadCellOptions { scale: l.scale, rate_hz: l.rate_hz, ..Default::default() };
+            let opts = mocap::loadcell::LoadCellOptions {
+                scale: l.scale,
+                rate_hz: l.rate_hz,
+                ..Default::default()
+            };
             let lc = mocap::loadcell::read_loadcell_csv(&p, &opts).map_err(StageError::input)?;
             if lc.blank_cells > 0 {
-                out.note(format!("{}: {} blank cell(s) read as NaN", l.file.display(), lc.blank_cells));
+                out.note(format!(
+                    "{}: {} blank cell(s) read as NaN",
+                    l.file.display(),
+                    lc.blank_cells
+                ));
             }
             out.table("loadcell", lc.to_table());
         }

@@ -23,7 +23,8 @@ pub fn section<T: serde::Serialize>(v: &T) -> serde_json::Value {
 }
 
 pub fn trial_of<'a>(s: &'a Session, unit: &str) -> Result<&'a Trial, StageError> {
-    s.trial(unit).ok_or_else(|| StageError::Internal(format!("no trial {unit}")))
+    s.trial(unit)
+        .ok_or_else(|| StageError::Internal(format!("no trial {unit}")))
 }
 
 pub fn node(stage: &str, unit: &str) -> NodeId {

@@ -40,8 +40,11 @@ pub fn markers(spec: &str, variant: Option<&str>, motion: &Path, out: &Path) -> 
     let in_degrees = st.in_degrees.unwrap_or(true);
     let names: Vec<String> = st.table.names().to_vec();
     let n = st.table.n_rows();
-    let rows: Vec<Vec<f64>> = (0..n).map(|r| st.table.columns().map(|(_, c)| c[r]).collect()).collect();
-    let mr = body::model_markers_for_motion(&m, &names, in_degrees, &rows).map_err(|e| format!("{}: {e}", motion.display()))?;
+    let rows: Vec<Vec<f64>> = (0..n)
+        .map(|r| st.table.columns().map(|(_, c)| c[r]).collect())
+        .collect();
+    let mr = body::model_markers_for_motion(&m, &names, in_degrees, &rows)
+        .map_err(|e| format!("{}: {e}", motion.display()))?;
     if !mr.missing_coordinates.is_empty() {
         eprintln!(
             "warning: {}: no column for {} (held at their defaults)",
@@ -49,8 +52,15 @@ pub fn markers(spec: &str, variant: Option<&str>, motion: &Path, out: &Path) -> 
             mr.missing_coordinates.join(", ")
         );
     }
-    let time = st.table.get("time_s").ok_or_else(|| format!("{}: no time column", motion.display()))?;
-    let rate = if n > 1 { (n - 1) as f64 / (time[n - 1] - time[0]) } else { 1.0 };
+    let time = st
+        .table
+        .get("time_s")
+        .ok_or_else(|| format!("{}: no time column", motion.display()))?;
+    let rate = if n > 1 {
+        (n - 1) as f64 / (time[n - 1] - time[0])
+    } else {
+        1.0
+    };
     let nm = mr.marker_names.len();
     let mut xyz = Vec::with_capacity(n * nm);
     for r in &mr.rows {
@@ -67,7 +77,10 @@ pub fn markers(spec: &str, variant: Option<&str>, motion: &Path, out: &Path) -> 
     };
     // keep the motion's own time column (OpenSim files often carry rounded times)
     let trc = mocap::opensim_io::TrcFile {
-        name: out.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_default(),
+        name: out
+            .file_name()
+            .map(|n| n.to_string_lossy().to_string())
+            .unwrap_or_default(),
         data_rate_hz: rate,
         camera_rate_hz: rate,
         units: mocap::opensim_io::LengthUnit::Mm,

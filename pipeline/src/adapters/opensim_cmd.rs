@@ -23,7 +23,11 @@ pub fn ik(setup: &Path) -> Result<i32, String> {
         s.wall_s
     );
     for (name, mean, max) in s.worst_markers.iter().take(3) {
-        eprintln!("  worst marker {name}: mean {:.2} mm, max {:.2} mm", mean * 1000.0, max * 1000.0);
+        eprintln!(
+            "  worst marker {name}: mean {:.2} mm, max {:.2} mm",
+            mean * 1000.0,
+            max * 1000.0
+        );
     }
     println!("{}", s.motion_file.display());
     if let Some(e) = &s.errors_file {

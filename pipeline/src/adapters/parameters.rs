@@ -43,8 +43,7 @@ impl StageDef<Session> for Parameters {
         "spatiotemporal, kinematic and kinetic parameters per cycle and trial"
     }
     fn plan(&self, s: &Session) -> Result<Vec<NodePlan>, String> {
-        Ok(s
-            .file
+        Ok(s.file
             .trials
             .iter()
             .filter(|t| t.kind == TrialKind::Walk)
@@ -72,7 +71,8 @@ impl StageDef<Session> for Parameters {
         let plates = PlateData::from_table(&inp.table(&syn, "forceplates")?).map_err(internal)?;
         let geometry = super::ingest::plates_from_json(&inp.json(&ing, "plates")?).map_err(StageError::Internal)?;
         let ev = inp.json(&node("events", inp.unit()), "events")?;
-        let events: Vec<Event> = serde_json::from_value(ev["events"].clone()).map_err(|e| StageError::Internal(e.to_string()))?;
+        let events: Vec<Event> =
+            serde_json::from_value(ev["events"].clone()).map_err(|e| StageError::Internal(e.to_string()))?;
         let data = report::TrialData {
             name: trial.name.clone(),
             condition: trial.condition.clone(),
@@ -91,7 +91,10 @@ impl StageDef<Session> for Parameters {
         let mut out = Outputs::new();
         out.table("parameters", report::parameters_table(&p));
         out.table("curves", report::curves_table(&p));
-        out.json("parameters", serde_json::to_value(&p).map_err(|e| StageError::Internal(e.to_string()))?);
+        out.json(
+            "parameters",
+            serde_json::to_value(&p).map_err(|e| StageError::Internal(e.to_string()))?,
+        );
         Ok(out)
     }
 }

@@ -22,8 +22,13 @@ impl StageDef<Session> for Report {
         "clinical HTML report (SVG plots, print stylesheet) and CSV for the session"
     }
     fn plan(&self, s: &Session) -> Result<Vec<NodePlan>, String> {
-        let deps: Vec<_> =
-            s.file.trials.iter().filter(|t| t.kind == TrialKind::Walk).map(|t| node("parameters", &t.name)).collect();
+        let deps: Vec<_> = s
+            .file
+            .trials
+            .iter()
+            .filter(|t| t.kind == TrialKind::Walk)
+            .map(|t| node("parameters", &t.name))
+            .collect();
         if deps.is_empty() {
             return Ok(vec![]);
         }
@@ -57,10 +62,16 @@ impl StageDef<Session> for Report {
             notes: vec![
                 format!("Session file: {}", s.path.display()),
                 match &s.file.sync.force_filter {
-                    Some(f) => format!("Forces: zero-phase Butterworth low-pass, order {}, {} Hz", f.order, f.cutoff_hz),
+                    Some(f) => format!(
+                        "Forces: zero-phase Butterworth low-pass, order {}, {} Hz",
+                        f.order, f.cutoff_hz
+                    ),
                     None => "Forces: unfiltered".into(),
                 },
-                format!("Events: [events] plate threshold {} N, marker rise {} m", s.file.events.plate_threshold_n, s.file.events.marker_rise_m),
+                format!(
+                    "Events: [events] plate threshold {} N, marker rise {} m",
+                    s.file.events.plate_threshold_n, s.file.events.marker_rise_m
+                ),
             ],
         };
         let html = report::render_html(&meta, &params, &s.file.report);

@@ -10,7 +10,10 @@ use crate::session::{FilterConfig, Session};
 pub struct Sync;
 
 fn lp(f: &Option<FilterConfig>) -> Option<Lowpass> {
-    f.map(|f| Lowpass { order: f.order as usize, cutoff_hz: f.cutoff_hz })
+    f.map(|f| Lowpass {
+        order: f.order as usize,
+        cutoff_hz: f.cutoff_hz,
+    })
 }
 
 impl StageDef<Session> for Sync {
@@ -24,8 +27,7 @@ impl StageDef<Session> for Sync {
         "one time base, zero-phase Butterworth filtering, marker gap filling, crutch clock offset"
     }
     fn plan(&self, s: &Session) -> Result<Vec<NodePlan>, String> {
-        Ok(s
-            .file
+        Ok(s.file
             .trials
             .iter()
             .map(|t| NodePlan {
@@ -43,10 +45,16 @@ impl StageDef<Session> for Sync {
     fn run(&self, s: &Session, inp: &Inputs) -> Result<Outputs, StageError> {
         let trial = trial_of(s, inp.unit())?;
         let up = node("ingest", inp.unit());
-        let markers = MarkerData::from_table(&inp.table(&up, "markers")?).map_err(|e| StageError::Internal(e.to_string()))?;
-        let plates = PlateData::from_table(&inp.table(&up, "forceplates")?).map_err(|e| StageError::Internal(e.to_string()))?;
+        let markers =
+            MarkerData::from_table(&inp.table(&up, "markers")?).map_err(|e| StageError::Internal(e.to_string()))?;
+        let plates =
+            PlateData::from_table(&inp.table(&up, "forceplates")?).map_err(|e| StageError::Internal(e.to_string()))?;
         let geometry = super::ingest::plates_from_json(&inp.json(&up, "plates")?).map_err(StageError::Internal)?;
-        let loadcell = if inp.has(&up, "loadcell.parquet") { Some(inp.table(&up, "loadcell")?) } else { None };
+        let loadcell = if inp.has(&up, "loadcell.parquet") {
+            Some(inp.table(&up, "loadcell")?)
+        } else {
+            None
+        };
         let cfg = &s.file.sync;
         let opts = SyncOptions {
             rate_hz: cfg.rate_hz,
@@ -57,7 +65,12 @@ impl StageDef<Session> for Sync {
             cop_threshold_n: cfg.cop_threshold_n,
             loadcell_clock_offset_s: trial.loadcell.as_ref().and_then(|l| l.clock_offset_s).unwrap_or(0.0),
         };
-        let input = SyncInput { markers: &markers, plates: &plates, geometry: &geometry, loadcell: loadcell.as_ref() };
+        let input = SyncInput {
+            markers: &markers,
+            plates: &plates,
+            geometry: &geometry,
+            loadcell: loadcell.as_ref(),
+        };
         let r = synchronise(&input, &opts).map_err(|e| StageError::input(format!("trial {}: {e}", trial.name)))?;
         let mut out = Outputs::new();
         out.table("markers", r.markers.to_table());

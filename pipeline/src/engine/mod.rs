@@ -10,5 +10,5 @@ pub mod run;
 pub mod stage;
 pub mod store;
 
-pub use run::{Engine, RunOptions, RunSummary, NodeState, NodeStatus};
+pub use run::{Engine, NodeState, NodeStatus, RunOptions, RunSummary};
 pub use stage::{Artifact, Inputs, NodeId, NodePlan, Outputs, StageDef, StageError};

@@ -29,8 +29,11 @@ fn err(path: &Path, e: impl std::fmt::Display) -> ParquetError {
 
 /// Write `table` to `path` (the caller is responsible for atomicity: write into a temp folder).
 pub fn write(path: &Path, table: &Table, metadata: &[(String, String)]) -> Result<(), ParquetError> {
-    let fields: Vec<Field> =
-        table.names().iter().map(|n| Field::new(n, DataType::Float64, true)).collect();
+    let fields: Vec<Field> = table
+        .names()
+        .iter()
+        .map(|n| Field::new(n, DataType::Float64, true))
+        .collect();
     let meta: std::collections::HashMap<String, String> = metadata.iter().cloned().collect();
     let schema = Arc::new(Schema::new_with_metadata(fields, meta));
     let arrays: Vec<ArrayRef> = table
@@ -74,7 +77,11 @@ pub fn read(path: &Path) -> Result<Table, ParquetError> {
             } else {
                 return Err(err(
                     path,
-                    format!("column '{}' has type {}, expected numbers", schema.field(i).name(), col.data_type()),
+                    format!(
+                        "column '{}' has type {}, expected numbers",
+                        schema.field(i).name(),
+                        col.data_type()
+                    ),
                 ));
             }
         }

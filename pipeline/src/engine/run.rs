@@ -136,7 +136,10 @@ impl<C: Sync> Engine<C> {
         let mut deps = Vec::new();
         for d in &p.plan.deps {
             match dep_hash(d) {
-                Some(h) => deps.push(DepInput { node: d.to_string(), output_hash: h }),
+                Some(h) => deps.push(DepInput {
+                    node: d.to_string(),
+                    output_hash: h,
+                }),
                 None => return Ok(Err(format!("upstream {d} is not up to date"))),
             }
         }
@@ -160,7 +163,12 @@ impl<C: Sync> Engine<C> {
         for p in &planned {
             let parts = self.key_parts(p, base, &hashes, &|d| fresh.get(d).cloned())?;
             let st = match parts {
-                Err(why) => NodeStatus { node: p.node.clone(), state: NodeState::Waiting(why), dir: None, manifest: None },
+                Err(why) => NodeStatus {
+                    node: p.node.clone(),
+                    state: NodeState::Waiting(why),
+                    dir: None,
+                    manifest: None,
+                },
                 Ok(parts) => {
                     let key = parts.key();
                     match store.lookup(&p.node, &key) {
@@ -178,7 +186,12 @@ impl<C: Sync> Engine<C> {
                                 Some(last) => NodeState::Stale(parts.diff(&last.inputs)),
                                 None => NodeState::Missing,
                             };
-                            NodeStatus { node: p.node.clone(), state, dir: None, manifest: None }
+                            NodeStatus {
+                                node: p.node.clone(),
+                                state,
+                                dir: None,
+                                manifest: None,
+                            }
                         }
                     }
                 }
@@ -214,8 +227,9 @@ impl<C: Sync> Engine<C> {
         let mut summary = RunSummary::default();
         let mut pending: Vec<&Planned> = planned.iter().collect();
         while !pending.is_empty() {
-            let (ready, rest): (Vec<&Planned>, Vec<&Planned>) =
-                pending.into_iter().partition(|p| p.plan.deps.iter().all(|d| done.contains_key(d)));
+            let (ready, rest): (Vec<&Planned>, Vec<&Planned>) = pending
+                .into_iter()
+                .partition(|p| p.plan.deps.iter().all(|d| done.contains_key(d)));
             pending = rest;
             if ready.is_empty() {
                 return Err("dependency cycle among stages".into());
@@ -230,7 +244,9 @@ impl<C: Sync> Engine<C> {
                     continue;
                 }
                 let parts = self
-                    .key_parts(p, base, &hashes, &|d| done.get(d).and_then(|r| r.as_ref().ok()).map(|x| x.0.clone()))?
+                    .key_parts(p, base, &hashes, &|d| {
+                        done.get(d).and_then(|r| r.as_ref().ok()).map(|x| x.0.clone())
+                    })?
                     .expect("deps are resolved");
                 let key = parts.key();
                 let forced = opts.force.iter().any(|s| *s == p.node.stage);
@@ -295,7 +311,11 @@ impl<C: Sync> Engine<C> {
             .iter()
             .map(|d| (d.clone(), done[d].as_ref().expect("deps ok").1.clone()))
             .collect();
-        let inputs = Inputs { node: &p.node, plan: &p.plan, upstream };
+        let inputs = Inputs {
+            node: &p.node,
+            plan: &p.plan,
+            upstream,
+        };
         let t0 = Instant::now();
         let stage = &self.stages[p.stage];
         let out = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| stage.run(ctx, &inputs)))
@@ -349,7 +369,12 @@ mod tests {
         fn plan(&self, c: &Ctx) -> Result<Vec<NodePlan>, String> {
             Ok(c.units
                 .iter()
-                .map(|u| NodePlan { unit: u.to_string(), files: vec![], deps: vec![], config: serde_json::json!({"v": c.value}) })
+                .map(|u| NodePlan {
+                    unit: u.to_string(),
+                    files: vec![],
+                    deps: vec![],
+                    config: serde_json::json!({"v": c.value}),
+                })
                 .collect())
         }
         fn run(&self, c: &Ctx, _i: &Inputs) -> Result<Outputs, StageError> {
@@ -400,11 +425,20 @@ mod tests {
     }
 
     fn ctx(value: f64, b_mode: &'static str) -> Ctx {
-        Ctx { units: vec!["u1", "u2"], value, b_mode, runs: AtomicUsize::new(0) }
+        Ctx {
+            units: vec!["u1", "u2"],
+            value,
+            b_mode,
+            runs: AtomicUsize::new(0),
+        }
     }
 
     fn opts() -> RunOptions {
-        RunOptions { jobs: 2, quiet: true, ..Default::default() }
+        RunOptions {
+            jobs: 2,
+            quiet: true,
+            ..Default::default()
+        }
     }
 
     #[test]
@@ -416,10 +450,25 @@ mod tests {
             let c = ctx(1.0, mode);
             let s = e.run(&c, &store, dir.path(), &opts()).unwrap();
             assert_eq!(s.failed.len(), 2, "{mode}");
-            assert!(s.failed[0].1.contains(if mode == "fail" { "did not converge" } else { "boom" }), "{:?}", s.failed);
-            assert!(!dir.path().join("cache/objects/b").exists() || std::fs::read_dir(dir.path().join("cache/objects/b/u1")).unwrap().count() == 0);
+            assert!(
+                s.failed[0]
+                    .1
+                    .contains(if mode == "fail" { "did not converge" } else { "boom" }),
+                "{:?}",
+                s.failed
+            );
+            assert!(
+                !dir.path().join("cache/objects/b").exists()
+                    || std::fs::read_dir(dir.path().join("cache/objects/b/u1"))
+                        .unwrap()
+                        .count()
+                        == 0
+            );
             let st = e.status(&c, &store, dir.path()).unwrap();
-            assert!(st.iter().filter(|n| n.node.stage == "b").all(|n| n.state == NodeState::Missing));
+            assert!(st
+                .iter()
+                .filter(|n| n.node.stage == "b")
+                .all(|n| n.state == NodeState::Missing));
         }
         // a good run afterwards computes b, and a's cached result is reused
         let c = ctx(1.0, "ok");
@@ -437,7 +486,11 @@ mod tests {
         // 1.2 rounds to the same output: a reruns, b stays fresh
         let c = ctx(1.2, "ok");
         let st = e.status(&c, &store, dir.path()).unwrap();
-        assert!(matches!(&st[0].state, NodeState::Stale(w) if w[0].contains("v 1.0 -> 1.2")), "{:?}", st[0].state);
+        assert!(
+            matches!(&st[0].state, NodeState::Stale(w) if w[0].contains("v 1.0 -> 1.2")),
+            "{:?}",
+            st[0].state
+        );
         let s = e.run(&c, &store, dir.path(), &opts()).unwrap();
         assert_eq!(s.ran.len(), 2);
         assert!(s.ran.iter().all(|(n, _)| n.stage == "a"));
@@ -452,7 +505,10 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let store = Store::new(dir.path().join("cache"));
         let e = engine();
-        let o = RunOptions { only: vec!["b".into()], ..opts() };
+        let o = RunOptions {
+            only: vec!["b".into()],
+            ..opts()
+        };
         let s = e.run(&ctx(1.0, "ok"), &store, dir.path(), &o).unwrap();
         assert!(s.ran.is_empty());
         assert_eq!(s.skipped.len(), 4, "{:?}", s.skipped);

@@ -15,7 +15,10 @@ pub struct NodeId {
 
 impl NodeId {
     pub fn new(stage: impl Into<String>, unit: impl Into<String>) -> Self {
-        NodeId { stage: stage.into(), unit: unit.into() }
+        NodeId {
+            stage: stage.into(),
+            unit: unit.into(),
+        }
     }
 }
 
@@ -137,9 +140,10 @@ impl<'a> Inputs<'a> {
     }
 
     fn dir(&self, dep: &NodeId) -> Result<&Path, StageError> {
-        self.upstream.get(dep).map(|p| p.as_path()).ok_or_else(|| {
-            StageError::Internal(format!("{} read {dep}, which it did not declare", self.node))
-        })
+        self.upstream
+            .get(dep)
+            .map(|p| p.as_path())
+            .ok_or_else(|| StageError::Internal(format!("{} read {dep}, which it did not declare", self.node)))
     }
 
     /// Path of an upstream artifact file (e.g. `name.parquet`), checked to exist.

@@ -50,7 +50,11 @@ pub struct KeyParts {
 impl KeyParts {
     pub fn key(&self) -> String {
         let files: Vec<String> = self.files.iter().map(|f| format!("{}={}", f.path, f.hash)).collect();
-        let deps: Vec<String> = self.deps.iter().map(|d| format!("{}={}", d.node, d.output_hash)).collect();
+        let deps: Vec<String> = self
+            .deps
+            .iter()
+            .map(|d| format!("{}={}", d.node, d.output_hash))
+            .collect();
         let v = self.stage_version.to_string();
         let (f, d) = (files.join("\n"), deps.join("\n"));
         hash::parts([
@@ -109,7 +113,11 @@ fn diff_json(prefix: &str, a: &serde_json::Value, b: &serde_json::Value, out: &m
     match (a, b) {
         (Object(ma), Object(mb)) => {
             for (k, va) in ma {
-                let p = if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") };
+                let p = if prefix.is_empty() {
+                    k.clone()
+                } else {
+                    format!("{prefix}.{k}")
+                };
                 match mb.get(k) {
                     Some(vb) => diff_json(&p, va, vb, out),
                     None => out.push(format!("{p} removed")),
@@ -117,12 +125,21 @@ fn diff_json(prefix: &str, a: &serde_json::Value, b: &serde_json::Value, out: &m
             }
             for (k, vb) in mb {
                 if !ma.contains_key(k) {
-                    let p = if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") };
+                    let p = if prefix.is_empty() {
+                        k.clone()
+                    } else {
+                        format!("{prefix}.{k}")
+                    };
                     out.push(format!("{p} = {vb}"));
                 }
             }
         }
-        _ if a != b => out.push(format!("{} {} -> {}", if prefix.is_empty() { "value" } else { prefix }, a, b)),
+        _ if a != b => out.push(format!(
+            "{} {} -> {}",
+            if prefix.is_empty() { "value" } else { prefix },
+            a,
+            b
+        )),
         _ => {}
     }
 }
@@ -169,7 +186,10 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), String> {
 fn unique() -> u64 {
     use std::sync::atomic::{AtomicU64, Ordering};
     static N: AtomicU64 = AtomicU64::new(0);
-    let t = SystemTime::now().duration_since(UNIX_EPOCH).map(|d| d.subsec_nanos() as u64).unwrap_or(0);
+    let t = SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map(|d| d.subsec_nanos() as u64)
+        .unwrap_or(0);
     (N.fetch_add(1, Ordering::Relaxed) << 32) ^ t
 }
 
@@ -183,7 +203,10 @@ impl Store {
     }
 
     fn last_path(&self, node: &NodeId) -> PathBuf {
-        self.root.join("last").join(&node.stage).join(format!("{}.json", node.unit))
+        self.root
+            .join("last")
+            .join(&node.stage)
+            .join(format!("{}.json", node.unit))
     }
 
     /// The manifest of a complete node folder for `key`, if present.
@@ -200,13 +223,7 @@ impl Store {
     }
 
     /// Write a node's outputs: into a temp folder, then renamed to its key folder.
-    pub fn commit(
-        &self,
-        node: &NodeId,
-        inputs: KeyParts,
-        outputs: &Outputs,
-        wall_s: f64,
-    ) -> Result<Manifest, String> {
+    pub fn commit(&self, node: &NodeId, inputs: KeyParts, outputs: &Outputs, wall_s: f64) -> Result<Manifest, String> {
         let key = inputs.key();
         let final_dir = self.node_dir(node, &key);
         let parent = final_dir.parent().expect("node dir has a parent").to_path_buf();
@@ -258,7 +275,12 @@ impl Store {
             }
             let h = hash::file(&p).map_err(|e| io_err(&p, e))?;
             let bytes = std::fs::metadata(&p).map(|m| m.len()).unwrap_or(0);
-            files.push(OutputFile { name: name.clone(), file, hash: h, bytes });
+            files.push(OutputFile {
+                name: name.clone(),
+                file,
+                hash: h,
+                bytes,
+            });
         }
         let output_hash = hash::parts(files.iter().map(|f| (f.file.as_str(), f.hash.as_str())));
         let manifest = Manifest {
@@ -269,7 +291,10 @@ impl Store {
             notes: outputs.notes.clone(),
             tool: "gaitlab".into(),
             tool_version: env!("CARGO_PKG_VERSION").into(),
-            created_unix_s: SystemTime::now().duration_since(UNIX_EPOCH).map(|d| d.as_secs()).unwrap_or(0),
+            created_unix_s: SystemTime::now()
+                .duration_since(UNIX_EPOCH)
+                .map(|d| d.as_secs())
+                .unwrap_or(0),
             wall_s,
         };
         let p = dir.join("manifest.json");
@@ -283,11 +308,17 @@ impl Store {
     /// Remove temp folders left by interrupted runs (call under the lock).
     pub fn clean_temps(&self) {
         let objects = self.root.join("objects");
-        let Ok(stages) = std::fs::read_dir(&objects) else { return };
+        let Ok(stages) = std::fs::read_dir(&objects) else {
+            return;
+        };
         for s in stages.flatten() {
-            let Ok(units) = std::fs::read_dir(s.path()) else { continue };
+            let Ok(units) = std::fs::read_dir(s.path()) else {
+                continue;
+            };
             for u in units.flatten() {
-                let Ok(keys) = std::fs::read_dir(u.path()) else { continue };
+                let Ok(keys) = std::fs::read_dir(u.path()) else {
+                    continue;
+                };
                 for k in keys.flatten() {
                     let name = k.file_name().to_string_lossy().to_string();
                     if name.starts_with(".tmp-") || name.starts_with(".old-") {

@@ -40,13 +40,22 @@ fn bench_model(tag: &str, m: &Model, osim: Option<(f64, f64)>) -> Row {
         s ^= s << 17;
         (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
     };
-    let q: Vec<f64> = m.dof_ranges().iter().map(|r| (r[0].max(-1.0) + r[1].min(1.0)) * 0.5 + 0.2 * rnd()).collect();
+    let q: Vec<f64> = m
+        .dof_ranges()
+        .iter()
+        .map(|r| (r[0].max(-1.0) + r[1].min(1.0)) * 0.5 + 0.2 * rnd())
+        .collect();
     let qd: Vec<f64> = (0..n).map(|_| 2.0 * rnd()).collect();
     let qdd: Vec<f64> = (0..n).map(|_| 10.0 * rnd()).collect();
     let loads: Vec<ExternalLoad<f64>> = ["calcn_r", "calcn_l"]
         .iter()
         .filter_map(|b| m.body_index(b))
-        .map(|b| ExternalLoad { body: b, force: Vector3::new(50., 700., 10.), point: Vector3::new(0.1, 0.0, 0.1), torque: Vector3::new(0., 2., 0.) })
+        .map(|b| ExternalLoad {
+            body: b,
+            force: Vector3::new(50., 700., 10.),
+            point: Vector3::new(0.1, 0.0, 0.1),
+            torque: Vector3::new(0., 2., 0.),
+        })
         .collect();
     let mut ws = Workspace::<f64>::new(m);
     let mut tau = vec![0.0; n];
@@ -75,12 +84,28 @@ fn bench_model(tag: &str, m: &Model, osim: Option<(f64, f64)>) -> Row {
     let mut jqd = DMatrix::zeros(n, n);
     let idjac = time_us(
         || {
-            dj.id_jacobian(m, black_box(&q), &qd, &qdd, &loads, &[IdWrt::Q, IdWrt::Qd], &mut tau, &mut [&mut jq, &mut jqd]);
+            dj.id_jacobian(
+                m,
+                black_box(&q),
+                &qd,
+                &qdd,
+                &loads,
+                &[IdWrt::Q, IdWrt::Qd],
+                &mut tau,
+                &mut [&mut jq, &mut jqd],
+            );
             black_box(&jq);
         },
         500,
     );
-    Row { model: tag.into(), ndof: n, id, mjac, idjac, osim }
+    Row {
+        model: tag.into(),
+        ndof: n,
+        id,
+        mjac,
+        idjac,
+        osim,
+    }
 }
 
 fn osim_timing(tag: &str) -> Option<(f64, f64)> {
@@ -97,7 +122,10 @@ fn main() {
     let shared = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data");
     for (tag, rel) in [
         ("rajagopal2016", "opensim-models/Models/Rajagopal/Rajagopal2016.osim"),
-        ("gait2354", "opensim-models/Models/Gait2354_Simbody/gait2354_simbody.osim"),
+        (
+            "gait2354",
+            "opensim-models/Models/Gait2354_Simbody/gait2354_simbody.osim",
+        ),
     ] {
         let p = shared.join(rel);
         if let Ok((d, _)) = osim::read_osim(&p) {
@@ -112,6 +140,9 @@ fn main() {
             Some((s, _)) => (format!("{s:.2}"), format!("{:.1}×", s / r.id)),
             None => ("–".into(), "–".into()),
         };
-        println!("| {} | {} | {:.2} | {:.2} | {:.1} | {} | {} |", r.model, r.ndof, r.id, r.mjac, r.idjac, os, ratio);
+        println!(
+            "| {} | {} | {:.2} | {:.2} | {:.1} | {} | {} |",
+            r.model, r.ndof, r.id, r.mjac, r.idjac, os, ratio
+        );
     }
 }

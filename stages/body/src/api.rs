@@ -18,7 +18,11 @@ pub fn load_model(spec: &str) -> Result<(Model, Vec<String>)> {
             for kv in q.split('&') {
                 match kv.split_once('=') {
                     Some(("variant", val)) => v = Some(val.to_string()),
-                    _ => return Err(BodyError::Input(format!("unknown model option '{kv}' (only variant=...)"))),
+                    _ => {
+                        return Err(BodyError::Input(format!(
+                            "unknown model option '{kv}' (only variant=...)"
+                        )))
+                    }
                 }
             }
             (b, v)
@@ -28,7 +32,9 @@ pub fn load_model(spec: &str) -> Result<(Model, Vec<String>)> {
     let (model, warnings) = if base == "builtin:fullbody" {
         (crate::builtin::fullbody(), vec![])
     } else if let Some(rest) = base.strip_prefix("builtin:") {
-        return Err(BodyError::Input(format!("unknown builtin model '{rest}' (available: builtin:fullbody)")));
+        return Err(BodyError::Input(format!(
+            "unknown builtin model '{rest}' (available: builtin:fullbody)"
+        )));
     } else {
         let (def, w) = crate::osim::read_osim(std::path::Path::new(base))?;
         (Model::new(def)?, w)
@@ -104,13 +110,22 @@ impl Model {
             self.total_mass()
         );
         for (i, j) in d.joints.iter().enumerate() {
-            s += &format!("  {:<22} {:<14} {} -> {} ({:.3} kg)\n", j.name, j.joint_type.osim_name(), j.parent, j.child, d.bodies[i].mass);
+            s += &format!(
+                "  {:<22} {:<14} {} -> {} ({:.3} kg)\n",
+                j.name,
+                j.joint_type.osim_name(),
+                j.parent,
+                j.child,
+                d.bodies[i].mass
+            );
             for c in &j.coordinates {
                 let ci = self.coord_index[&c.name];
                 let k = match &self.coords[ci].kind {
                     CoordKind::Free(g) => format!("dof {g}"),
                     CoordKind::Locked(v) => format!("locked at {v}"),
-                    CoordKind::Coupled { independent, .. } => format!("coupled to {}", self.coords[*independent].def.name),
+                    CoordKind::Coupled { independent, .. } => {
+                        format!("coupled to {}", self.coords[*independent].def.name)
+                    }
                 };
                 let (lo, hi, u) = if c.motion == MotionType::Translational {
                     (c.range[0], c.range[1], "m")
@@ -149,7 +164,12 @@ fn coordinate_of_column(c: &str) -> &str {
 
 /// Marker positions for every row of a coordinate table (`names` = column names, rows in
 /// degrees for rotational coordinates when `in_degrees`). Unknown columns are ignored.
-pub fn model_markers_for_motion(model: &Model, names: &[String], in_degrees: bool, rows: &[Vec<f64>]) -> Result<MarkerRows> {
+pub fn model_markers_for_motion(
+    model: &Model,
+    names: &[String],
+    in_degrees: bool,
+    rows: &[Vec<f64>],
+) -> Result<MarkerRows> {
     let mut map: Vec<Option<(usize, bool)>> = vec![];
     let mut seen = vec![false; model.ndof()];
     let mut ignored = vec![];
@@ -168,16 +188,25 @@ pub fn model_markers_for_motion(model: &Model, names: &[String], in_degrees: boo
         }
     }
     if !seen.iter().any(|s| *s) {
-        return Err(BodyError::Input("no column matches a generalised coordinate of the model".into()));
+        return Err(BodyError::Input(
+            "no column matches a generalised coordinate of the model".into(),
+        ));
     }
-    let missing = (0..model.ndof()).filter(|g| !seen[*g]).map(|g| model.dof_names()[g].to_string()).collect();
+    let missing = (0..model.ndof())
+        .filter(|g| !seen[*g])
+        .map(|g| model.dof_names()[g].to_string())
+        .collect();
     let mut ws = Workspace::<f64>::new(model);
     let mut q = model.default_q();
     let mut mk = vec![Vector3::zeros(); model.n_markers()];
     let mut out = Vec::with_capacity(rows.len());
     for (r, row) in rows.iter().enumerate() {
         if row.len() != names.len() {
-            return Err(BodyError::Input(format!("row {r} has {} values, expected {}", row.len(), names.len())));
+            return Err(BodyError::Input(format!(
+                "row {r} has {} values, expected {}",
+                row.len(),
+                names.len()
+            )));
         }
         for (k, m) in map.iter().enumerate() {
             if let Some((g, deg)) = m {

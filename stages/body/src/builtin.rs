@@ -49,16 +49,66 @@ struct Seg {
     cm_pct: f64,
     r: [f64; 3],
 }
-const HEAD: Seg = Seg { len_mm: 203.3, mass_pct: 6.94, cm_pct: 59.76, r: [36.2, 37.6, 31.2] };
-const UPT: Seg = Seg { len_mm: 170.7, mass_pct: 15.96, cm_pct: 29.99, r: [71.6, 45.4, 65.9] };
-const MPT: Seg = Seg { len_mm: 215.5, mass_pct: 16.33, cm_pct: 45.02, r: [48.2, 38.3, 46.8] };
-const LPT: Seg = Seg { len_mm: 145.7, mass_pct: 11.17, cm_pct: 61.15, r: [61.5, 55.1, 58.7] };
-const UARM: Seg = Seg { len_mm: 281.7, mass_pct: 2.71, cm_pct: 57.72, r: [28.5, 26.9, 15.8] };
-const FARM: Seg = Seg { len_mm: 268.9, mass_pct: 1.62, cm_pct: 45.74, r: [27.6, 26.5, 12.1] };
-const HAND: Seg = Seg { len_mm: 86.2, mass_pct: 0.61, cm_pct: 79.00, r: [62.8, 51.3, 40.1] };
-const THIGH: Seg = Seg { len_mm: 422.2, mass_pct: 14.16, cm_pct: 40.95, r: [32.9, 32.9, 14.9] };
-const SHANK: Seg = Seg { len_mm: 434.0, mass_pct: 4.33, cm_pct: 44.59, r: [25.5, 24.9, 10.3] };
-const FOOT: Seg = Seg { len_mm: 258.1, mass_pct: 1.37, cm_pct: 44.15, r: [25.7, 24.5, 12.4] };
+const HEAD: Seg = Seg {
+    len_mm: 203.3,
+    mass_pct: 6.94,
+    cm_pct: 59.76,
+    r: [36.2, 37.6, 31.2],
+};
+const UPT: Seg = Seg {
+    len_mm: 170.7,
+    mass_pct: 15.96,
+    cm_pct: 29.99,
+    r: [71.6, 45.4, 65.9],
+};
+const MPT: Seg = Seg {
+    len_mm: 215.5,
+    mass_pct: 16.33,
+    cm_pct: 45.02,
+    r: [48.2, 38.3, 46.8],
+};
+const LPT: Seg = Seg {
+    len_mm: 145.7,
+    mass_pct: 11.17,
+    cm_pct: 61.15,
+    r: [61.5, 55.1, 58.7],
+};
+const UARM: Seg = Seg {
+    len_mm: 281.7,
+    mass_pct: 2.71,
+    cm_pct: 57.72,
+    r: [28.5, 26.9, 15.8],
+};
+const FARM: Seg = Seg {
+    len_mm: 268.9,
+    mass_pct: 1.62,
+    cm_pct: 45.74,
+    r: [27.6, 26.5, 12.1],
+};
+const HAND: Seg = Seg {
+    len_mm: 86.2,
+    mass_pct: 0.61,
+    cm_pct: 79.00,
+    r: [62.8, 51.3, 40.1],
+};
+const THIGH: Seg = Seg {
+    len_mm: 422.2,
+    mass_pct: 14.16,
+    cm_pct: 40.95,
+    r: [32.9, 32.9, 14.9],
+};
+const SHANK: Seg = Seg {
+    len_mm: 434.0,
+    mass_pct: 4.33,
+    cm_pct: 44.59,
+    r: [25.5, 24.9, 10.3],
+};
+const FOOT: Seg = Seg {
+    len_mm: 258.1,
+    mass_pct: 1.37,
+    cm_pct: 44.15,
+    r: [25.7, 24.5, 12.4],
+};
 
 impl Seg {
     fn len(&self) -> f64 {
@@ -86,11 +136,21 @@ fn mirror_pt(p: [f64; 3]) -> [f64; 3] {
 }
 
 fn body(name: &str, mass: f64, com: [f64; 3], inertia: Matrix3<f64>) -> BodyDef {
-    BodyDef { name: name.into(), mass, com: Vector3::from(com), inertia }
+    BodyDef {
+        name: name.into(),
+        mass,
+        com: Vector3::from(com),
+        inertia,
+    }
 }
 
 fn marker(name: &str, body: &str, p: [f64; 3]) -> MarkerDef {
-    MarkerDef { name: name.into(), body: body.into(), offset: Vector3::from(p), fixed: false }
+    MarkerDef {
+        name: name.into(),
+        body: body.into(),
+        offset: Vector3::from(p),
+        fixed: false,
+    }
 }
 
 fn rot3(
@@ -145,7 +205,8 @@ fn rd(name: &str, lo: f64, hi: f64) -> CoordinateDef {
 /// Build the generic full-body description.
 pub fn fullbody_def() -> ModelDef {
     let mut d = ModelDef::new("gaitlab_fullbody");
-    d.notes.push("builtin:fullbody — 75 kg, 1.70 m generic male; de Leva (1996) inertial parameters".into());
+    d.notes
+        .push("builtin:fullbody — 75 kg, 1.70 m generic male; de Leva (1996) inertial parameters".into());
 
     // ---------------- pelvis
     let hip_r = [-0.056, -0.078, 0.077];
@@ -169,7 +230,11 @@ pub fn fullbody_def() -> ModelDef {
             ([1., 0., 0.], Some(rd("pelvis_list", -90., 90.))),
             ([0., 1., 0.], Some(rd("pelvis_rotation", -90., 90.))),
         ],
-        [([1., 0., 0.], Some(tx)), ([0., 1., 0.], Some(ty)), ([0., 0., 1.], Some(tz))],
+        [
+            ([1., 0., 0.], Some(tx)),
+            ([0., 1., 0.], Some(ty)),
+            ([0., 0., 1.], Some(tz)),
+        ],
     );
     for c in ground_pelvis.coordinates.iter_mut() {
         c.clamped = false;
@@ -199,7 +264,11 @@ pub fn fullbody_def() -> ModelDef {
         "torso",
         lumbar,
         [[0., 0., 1.], [1., 0., 0.], [0., 1., 0.]],
-        [rd("lumbar_extension", -90., 90.), rd("lumbar_bending", -90., 90.), rd("lumbar_rotation", -90., 90.)],
+        [
+            rd("lumbar_extension", -90., 90.),
+            rd("lumbar_bending", -90., 90.),
+            rd("lumbar_rotation", -90., 90.),
+        ],
     ));
 
     // ---------------- legs
@@ -210,23 +279,53 @@ pub fn fullbody_def() -> ModelDef {
         let a = |v: [f64; 3]| if right { v } else { mirror_axis(v) };
         let n = |s: &str| format!("{s}_{side}");
         let (femur, tibia, talus, calcn, toes) = (n("femur"), n("tibia"), n("talus"), n("calcn"), n("toes"));
-        d.bodies.push(body(&femur, THIGH.mass(), [0.0, -THIGH.cm_pct * 0.01 * THIGH.len(), 0.0], THIGH.inertia(1.0)));
+        d.bodies.push(body(
+            &femur,
+            THIGH.mass(),
+            [0.0, -THIGH.cm_pct * 0.01 * THIGH.len(), 0.0],
+            THIGH.inertia(1.0),
+        ));
         d.joints.push(rot3(
             &n("hip"),
             "pelvis",
             &femur,
             p(hip_r),
             [a([0., 0., 1.]), a([1., 0., 0.]), a([0., 1., 0.])],
-            [rd(&n("hip_flexion"), -30., 120.), rd(&n("hip_adduction"), -50., 30.), rd(&n("hip_rotation"), -40., 40.)],
+            [
+                rd(&n("hip_flexion"), -30., 120.),
+                rd(&n("hip_adduction"), -50., 30.),
+                rd(&n("hip_rotation"), -40., 40.),
+            ],
         ));
-        d.bodies.push(body(&tibia, SHANK.mass(), [0.0, -SHANK.cm_pct * 0.01 * SHANK.len(), 0.0], SHANK.inertia(1.0)));
-        d.joints.push(hinge(&n("knee"), &femur, &tibia, [0.0, -THIGH.len(), 0.0], [0., 0., -1.], rd(&n("knee_angle"), 0., 120.)));
-        d.bodies.push(body(&talus, FOOT.mass() * 0.1, [0.0, 0.0, 0.0], foot_i(0.1)));
-        d.joints.push(hinge(&n("ankle"), &tibia, &talus, [0.0, -SHANK.len(), 0.0], [0., 0., 1.], rd(&n("ankle_angle"), -40., 30.)));
+        d.bodies.push(body(
+            &tibia,
+            SHANK.mass(),
+            [0.0, -SHANK.cm_pct * 0.01 * SHANK.len(), 0.0],
+            SHANK.inertia(1.0),
+        ));
+        d.joints.push(hinge(
+            &n("knee"),
+            &femur,
+            &tibia,
+            [0.0, -THIGH.len(), 0.0],
+            [0., 0., -1.],
+            rd(&n("knee_angle"), 0., 120.),
+        ));
+        d.bodies
+            .push(body(&talus, FOOT.mass() * 0.1, [0.0, 0.0, 0.0], foot_i(0.1)));
+        d.joints.push(hinge(
+            &n("ankle"),
+            &tibia,
+            &talus,
+            [0.0, -SHANK.len(), 0.0],
+            [0., 0., 1.],
+            rd(&n("ankle_angle"), -40., 30.),
+        ));
         // calcn origin: subtalar centre, 4.5 cm behind and 4 cm below the ankle; sole 2 cm below it
         let heel_x = -0.01;
         let foot_cm_x = heel_x + FOOT.cm_pct * 0.01 * FOOT.len();
-        d.bodies.push(body(&calcn, FOOT.mass() * 0.7, [foot_cm_x, 0.01, 0.0], foot_i(0.7)));
+        d.bodies
+            .push(body(&calcn, FOOT.mass() * 0.7, [foot_cm_x, 0.01, 0.0], foot_i(0.7)));
         d.joints.push(hinge(
             &n("subtalar"),
             &talus,
@@ -235,8 +334,16 @@ pub fn fullbody_def() -> ModelDef {
             a([0.78718, 0.604747, -0.120949]),
             rd(&n("subtalar_angle"), -20., 20.),
         ));
-        d.bodies.push(body(&toes, FOOT.mass() * 0.2, [0.03, -0.005, 0.0], foot_i(0.2)));
-        d.joints.push(hinge(&n("mtp"), &calcn, &toes, [0.18, -0.002, 0.0], [0., 0., 1.], rd(&n("mtp_angle"), -30., 30.)));
+        d.bodies
+            .push(body(&toes, FOOT.mass() * 0.2, [0.03, -0.005, 0.0], foot_i(0.2)));
+        d.joints.push(hinge(
+            &n("mtp"),
+            &calcn,
+            &toes,
+            [0.18, -0.002, 0.0],
+            [0., 0., 1.],
+            rd(&n("mtp_angle"), -30., 30.),
+        ));
 
         // contact slots (heel and forefoot spheres)
         d.contacts.push(ContactDef {
@@ -282,28 +389,60 @@ pub fn fullbody_def() -> ModelDef {
         let a = |v: [f64; 3]| if right { v } else { mirror_axis(v) };
         let n = |s: &str| format!("{s}_{side}");
         let (hum, uln, rad, hand) = (n("humerus"), n("ulna"), n("radius"), n("hand"));
-        d.bodies.push(body(&hum, UARM.mass(), [0.0, -UARM.cm_pct * 0.01 * UARM.len(), 0.0], UARM.inertia(1.0)));
+        d.bodies.push(body(
+            &hum,
+            UARM.mass(),
+            [0.0, -UARM.cm_pct * 0.01 * UARM.len(), 0.0],
+            UARM.inertia(1.0),
+        ));
         d.joints.push(rot3(
             &n("acromial"),
             "torso",
             &hum,
             p(shoulder),
             [a([0., 0., 1.]), a([1., 0., 0.]), a([0., 1., 0.])],
-            [rd(&n("arm_flex"), -90., 150.), rd(&n("arm_add"), -120., 90.), rd(&n("arm_rot"), -90., 90.)],
+            [
+                rd(&n("arm_flex"), -90., 150.),
+                rd(&n("arm_add"), -120., 90.),
+                rd(&n("arm_rot"), -90., 90.),
+            ],
         ));
         let fcm = [0.0, -FARM.cm_pct * 0.01 * FARM.len(), 0.0];
         d.bodies.push(body(&uln, FARM.mass() * 0.5, fcm, FARM.inertia(0.5)));
-        d.joints.push(hinge(&n("elbow"), &hum, &uln, [0.0, -UARM.len(), 0.0], [0., 0., 1.], rd(&n("elbow_flex"), 0., 150.)));
+        d.joints.push(hinge(
+            &n("elbow"),
+            &hum,
+            &uln,
+            [0.0, -UARM.len(), 0.0],
+            [0., 0., 1.],
+            rd(&n("elbow_flex"), 0., 150.),
+        ));
         d.bodies.push(body(&rad, FARM.mass() * 0.5, fcm, FARM.inertia(0.5)));
-        d.joints.push(hinge(&n("radioulnar"), &uln, &rad, [0.0, 0.0, 0.0], a([0., 1., 0.]), rd(&n("pro_sup"), -90., 90.)));
-        d.bodies.push(body(&hand, HAND.mass(), [0.0, -HAND.cm_pct * 0.01 * HAND.len(), 0.0], HAND.inertia(1.0)));
+        d.joints.push(hinge(
+            &n("radioulnar"),
+            &uln,
+            &rad,
+            [0.0, 0.0, 0.0],
+            a([0., 1., 0.]),
+            rd(&n("pro_sup"), -90., 90.),
+        ));
+        d.bodies.push(body(
+            &hand,
+            HAND.mass(),
+            [0.0, -HAND.cm_pct * 0.01 * HAND.len(), 0.0],
+            HAND.inertia(1.0),
+        ));
         let mut wrist = rot3(
             &n("radius_hand"),
             &rad,
             &hand,
             [0.0, -FARM.len(), 0.0],
             [a([0., 0., 1.]), a([1., 0., 0.]), a([0., 1., 0.])],
-            [rd(&n("wrist_flex"), -70., 70.), rd(&n("wrist_dev"), -25., 35.), rd("unused", 0., 0.)],
+            [
+                rd(&n("wrist_flex"), -70., 70.),
+                rd(&n("wrist_dev"), -25., 35.),
+                rd("unused", 0., 0.),
+            ],
         );
         wrist.coordinates.pop();
         wrist.axes[2] = AxisDef::fixed(a([0., 1., 0.]), 0.0);

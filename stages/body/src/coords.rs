@@ -31,7 +31,12 @@ pub fn expand<T: Scalar>(model: &Model, ws: &mut Workspace<T>, q: &[T], qd: Opti
         }
     }
     for (ci, c) in model.coords.iter().enumerate() {
-        if let CoordKind::Coupled { independent, ref function, scale } = c.kind {
+        if let CoordKind::Coupled {
+            independent,
+            ref function,
+            scale,
+        } = c.kind
+        {
             let s = T::cst(scale);
             let (v, d1, d2) = function.eval(ws.cq[independent]);
             let (qi, qdi, qddi) = (ws.cq[independent], ws.cqd[independent], ws.cqdd[independent]);

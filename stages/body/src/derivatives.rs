@@ -89,7 +89,15 @@ impl<const N: usize> IdJacobian<N> {
                 self.qd[i] = seed(qd[i], dir(IdWrt::Qd));
                 self.qdd[i] = seed(qdd[i], dir(IdWrt::Qdd));
             }
-            inverse_dynamics(model, &mut self.ws, &self.q, &self.qd, &self.qdd, &self.loads, &mut self.tau);
+            inverse_dynamics(
+                model,
+                &mut self.ws,
+                &self.q,
+                &self.qd,
+                &self.qdd,
+                &self.loads,
+                &mut self.tau,
+            );
             for k in 0..N.min(total - start) {
                 let global = start + k;
                 let (b, col) = (global / n, global % n);

@@ -48,7 +48,14 @@ impl SimmSpline {
             return Err("spline needs at least 2 points".into());
         }
         let (b, c, d) = simm_coefficients(&x, &y);
-        Ok(SimmSpline { x, y, b, c, d, xml_name: "SimmSpline".into() })
+        Ok(SimmSpline {
+            x,
+            y,
+            b,
+            c,
+            d,
+            xml_name: "SimmSpline".into(),
+        })
     }
 
     #[inline]
@@ -160,7 +167,10 @@ fn simm_coefficients(x: &[f64], y: &[f64]) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
 impl Function {
     /// Identity `f(x) = x`.
     pub fn identity() -> Self {
-        Function::Linear { slope: 1.0, intercept: 0.0 }
+        Function::Linear {
+            slope: 1.0,
+            intercept: 0.0,
+        }
     }
 
     /// True when the function does not depend on its argument.
@@ -211,13 +221,18 @@ impl Function {
     pub fn scaled(&self, s: f64) -> Function {
         match self {
             Function::Constant(v) => Function::Constant(v * s),
-            Function::Linear { slope, intercept } => {
-                Function::Linear { slope: slope * s, intercept: intercept * s }
-            }
-            Function::Multiplier { scale, inner } => {
-                Function::Multiplier { scale: scale * s, inner: inner.clone() }
-            }
-            f => Function::Multiplier { scale: s, inner: Box::new(f.clone()) },
+            Function::Linear { slope, intercept } => Function::Linear {
+                slope: slope * s,
+                intercept: intercept * s,
+            },
+            Function::Multiplier { scale, inner } => Function::Multiplier {
+                scale: scale * s,
+                inner: inner.clone(),
+            },
+            f => Function::Multiplier {
+                scale: s,
+                inner: Box::new(f.clone()),
+            },
         }
     }
 }
@@ -230,7 +245,9 @@ mod tests {
     #[test]
     fn spline_derivatives_match_duals_and_fd() {
         let s = SimmSpline::new(
-            vec![-2.0944, -1.74533, -1.39626, -1.0472, -0.698132, -0.349066, -0.174533, 0.197344],
+            vec![
+                -2.0944, -1.74533, -1.39626, -1.0472, -0.698132, -0.349066, -0.174533, 0.197344,
+            ],
             vec![-0.0032, 0.00179, 0.00411, 0.0041, 0.00212, -0.001, -0.0031, -0.005227],
         )
         .unwrap();

@@ -9,7 +9,14 @@ use nalgebra::{DMatrix, Vector3};
 
 /// Add the Jacobian of the ground point `p` (rigidly fixed on body `b`) into rows
 /// `row..row+3` of `out` (ndof columns). `out` is not cleared.
-pub fn add_point_jacobian<T: Scalar>(model: &Model, ws: &Workspace<T>, b: usize, p: &Vector3<T>, row: usize, out: &mut DMatrix<T>) {
+pub fn add_point_jacobian<T: Scalar>(
+    model: &Model,
+    ws: &Workspace<T>,
+    b: usize,
+    p: &Vector3<T>,
+    row: usize,
+    out: &mut DMatrix<T>,
+) {
     let mut cur = Some(b);
     while let Some(j) = cur {
         let jt = &model.joints[j];
@@ -27,7 +34,13 @@ pub fn add_point_jacobian<T: Scalar>(model: &Model, ws: &Workspace<T>, b: usize,
 }
 
 /// Jacobian of a point given in body `b`'s frame.
-pub fn point_jacobian<T: Scalar>(model: &Model, ws: &Workspace<T>, b: usize, local: &Vector3<f64>, out: &mut DMatrix<T>) {
+pub fn point_jacobian<T: Scalar>(
+    model: &Model,
+    ws: &Workspace<T>,
+    b: usize,
+    local: &Vector3<f64>,
+    out: &mut DMatrix<T>,
+) {
     assert_eq!(out.shape(), (3, model.ndof()));
     out.fill(T::zero());
     let p = ws.pos[b] + ws.rot[b] * lift_v::<T>(local);

@@ -61,7 +61,11 @@ pub(crate) fn run<T: Scalar>(model: &Model, ws: &mut Workspace<T>, level: u8) {
         let r12 = r1 * r2;
         let w = [a0, r1 * a1, r12 * a2];
         let r_fm = r12 * r3;
-        let b = [lift_v::<T>(&j.axes[3].axis), lift_v::<T>(&j.axes[4].axis), lift_v::<T>(&j.axes[5].axis)];
+        let b = [
+            lift_v::<T>(&j.axes[3].axis),
+            lift_v::<T>(&j.axes[4].axis),
+            lift_v::<T>(&j.axes[5].axis),
+        ];
         let p = b[0] * val[3] + b[1] * val[4] + b[2] * val[5];
 
         // --- parent frame F

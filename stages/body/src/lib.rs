@@ -23,14 +23,14 @@ pub mod spatial;
 pub mod variant;
 pub mod workspace;
 
+pub use api::{load_model, model_markers_for_motion, MarkerRows};
+pub use derivatives::{IdJacobian, IdWrt};
 pub use error::{BodyError, Result};
 pub use function::{Function, SimmSpline};
+pub use jacobian::{marker_jacobian, point_jacobian};
 pub use kinematics::{forward_kinematics, forward_kinematics_acc, forward_kinematics_vel, marker_positions};
 pub use model::*;
 pub use rnea::{coordinate_forces, inverse_dynamics, mass_matrix, ExternalLoad};
 pub use scalar::Scalar;
-pub use workspace::Workspace;
-pub use derivatives::{IdJacobian, IdWrt};
-pub use jacobian::{marker_jacobian, point_jacobian};
-pub use api::{load_model, model_markers_for_motion, MarkerRows};
 pub use variant::{CrutchAttach, CrutchSpec, OrthosisSegment, OrthosisSpec, VariantSpec};
+pub use workspace::Workspace;

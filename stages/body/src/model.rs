@@ -42,11 +42,19 @@ pub struct OffsetFrame {
 impl OffsetFrame {
     /// Identity offset.
     pub fn identity(name: &str) -> Self {
-        OffsetFrame { name: name.into(), translation: Vector3::zeros(), orientation: Vector3::zeros() }
+        OffsetFrame {
+            name: name.into(),
+            translation: Vector3::zeros(),
+            orientation: Vector3::zeros(),
+        }
     }
     /// Offset with translation only.
     pub fn at(name: &str, t: [f64; 3]) -> Self {
-        OffsetFrame { name: name.into(), translation: Vector3::from(t), orientation: Vector3::zeros() }
+        OffsetFrame {
+            name: name.into(),
+            translation: Vector3::from(t),
+            orientation: Vector3::zeros(),
+        }
     }
 }
 
@@ -92,11 +100,19 @@ pub struct AxisDef {
 impl AxisDef {
     /// Constant (unused) axis.
     pub fn fixed(axis: [f64; 3], value: f64) -> Self {
-        AxisDef { axis: Vector3::from(axis), function: Function::Constant(value), coordinate: None }
+        AxisDef {
+            axis: Vector3::from(axis),
+            function: Function::Constant(value),
+            coordinate: None,
+        }
     }
     /// Axis driven by the identity function of `coord`.
     pub fn coord(axis: [f64; 3], coord: &str) -> Self {
-        AxisDef { axis: Vector3::from(axis), function: Function::identity(), coordinate: Some(coord.into()) }
+        AxisDef {
+            axis: Vector3::from(axis),
+            function: Function::identity(),
+            coordinate: Some(coord.into()),
+        }
     }
 }
 
@@ -138,7 +154,11 @@ impl CoordinateDef {
     }
     /// Translational coordinate.
     pub fn trans(name: &str, lo: f64, hi: f64) -> Self {
-        CoordinateDef { motion: MotionType::Translational, clamped: false, ..Self::rot(name, lo, hi) }
+        CoordinateDef {
+            motion: MotionType::Translational,
+            clamped: false,
+            ..Self::rot(name, lo, hi)
+        }
     }
 }
 
@@ -162,7 +182,11 @@ pub struct JointDef {
 impl JointDef {
     /// Standard OpenSim translation axes (x, y, z) set to constants 0.
     fn zero_trans() -> [AxisDef; 3] {
-        [AxisDef::fixed([1., 0., 0.], 0.), AxisDef::fixed([0., 1., 0.], 0.), AxisDef::fixed([0., 0., 1.], 0.)]
+        [
+            AxisDef::fixed([1., 0., 0.], 0.),
+            AxisDef::fixed([0., 1., 0.], 0.),
+            AxisDef::fixed([0., 0., 1.], 0.),
+        ]
     }
 
     /// Weld joint.
@@ -260,10 +284,14 @@ pub struct MarkerDef {
 /// Contact geometry slot (kept for the contact stage; not used by the dynamics here).
 #[derive(Debug, Clone, PartialEq)]
 pub enum ContactShape {
-    Sphere { radius: f64 },
+    Sphere {
+        radius: f64,
+    },
     HalfSpace,
     /// A crutch tip: contact point with a sphere radius.
-    Point { radius: f64 },
+    Point {
+        radius: f64,
+    },
 }
 
 /// Contact geometry attached to a body.
@@ -314,7 +342,11 @@ pub enum CoordKind {
     /// Held at this value.
     Locked(f64),
     /// `q = scale * f(q[independent])` (independent: model coordinate index).
-    Coupled { independent: usize, function: Function, scale: f64 },
+    Coupled {
+        independent: usize,
+        function: Function,
+        scale: f64,
+    },
 }
 
 /// Resolved coordinate.
@@ -381,7 +413,10 @@ impl Model {
         let mut seen = HashMap::new();
         for (i, b) in def.bodies.iter().enumerate() {
             if b.name == GROUND || seen.insert(b.name.clone(), i).is_some() {
-                return Err(BodyError::Model(format!("duplicate or reserved body name '{}'", b.name)));
+                return Err(BodyError::Model(format!(
+                    "duplicate or reserved body name '{}'",
+                    b.name
+                )));
             }
             if !(b.mass >= 0.0) {
                 return Err(BodyError::Model(format!("body '{}' has negative mass", b.name)));
@@ -391,10 +426,16 @@ impl Model {
         let mut joint_of: HashMap<&str, usize> = HashMap::new();
         for (j, jd) in def.joints.iter().enumerate() {
             if !seen.contains_key(&jd.child) {
-                return Err(BodyError::Model(format!("joint '{}': unknown child body '{}'", jd.name, jd.child)));
+                return Err(BodyError::Model(format!(
+                    "joint '{}': unknown child body '{}'",
+                    jd.name, jd.child
+                )));
             }
             if jd.parent != GROUND && !seen.contains_key(&jd.parent) {
-                return Err(BodyError::Model(format!("joint '{}': unknown parent body '{}'", jd.name, jd.parent)));
+                return Err(BodyError::Model(format!(
+                    "joint '{}': unknown parent body '{}'",
+                    jd.name, jd.parent
+                )));
             }
             if joint_of.insert(jd.child.as_str(), j).is_some() {
                 return Err(BodyError::Model(format!(
@@ -423,7 +464,9 @@ impl Model {
                 }
             }
             if !progressed {
-                return Err(BodyError::Model("joint graph has a cycle or is disconnected from ground".into()));
+                return Err(BodyError::Model(
+                    "joint graph has a cycle or is disconnected from ground".into(),
+                ));
             }
         }
         let joints_sorted: Vec<JointDef> = order.iter().map(|&j| def.joints[j].clone()).collect();
@@ -433,8 +476,12 @@ impl Model {
             .collect();
         def.joints = joints_sorted;
         def.bodies = bodies_sorted;
-        let body_index: HashMap<String, usize> =
-            def.bodies.iter().enumerate().map(|(i, b)| (b.name.clone(), i)).collect();
+        let body_index: HashMap<String, usize> = def
+            .bodies
+            .iter()
+            .enumerate()
+            .map(|(i, b)| (b.name.clone(), i))
+            .collect();
 
         // --- coordinates
         let mut coords: Vec<Coordinate> = vec![];
@@ -444,7 +491,11 @@ impl Model {
                 if coord_index.insert(c.name.clone(), coords.len()).is_some() {
                     return Err(BodyError::Model(format!("duplicate coordinate '{}'", c.name)));
                 }
-                coords.push(Coordinate { def: c.clone(), joint: j, kind: CoordKind::Locked(c.default_value) });
+                coords.push(Coordinate {
+                    def: c.clone(),
+                    joint: j,
+                    kind: CoordKind::Locked(c.default_value),
+                });
             }
         }
         // couplers
@@ -454,10 +505,16 @@ impl Model {
                 BodyError::Model(format!("coupler '{}': unknown dependent '{}'", cp.name, cp.dependent))
             })?;
             let i = *coord_index.get(&cp.independent).ok_or_else(|| {
-                BodyError::Model(format!("coupler '{}': unknown independent '{}'", cp.name, cp.independent))
+                BodyError::Model(format!(
+                    "coupler '{}': unknown independent '{}'",
+                    cp.name, cp.independent
+                ))
             })?;
             if d == i || coupled.insert(d, (i, cp.function.clone(), cp.scale)).is_some() {
-                return Err(BodyError::Model(format!("coupler '{}': bad or repeated dependent", cp.name)));
+                return Err(BodyError::Model(format!(
+                    "coupler '{}': bad or repeated dependent",
+                    cp.name
+                )));
             }
         }
         for (d, (i, _, _)) in &coupled {
@@ -471,7 +528,11 @@ impl Model {
         let mut gen = vec![];
         for ci in 0..coords.len() {
             if let Some((i, f, s)) = coupled.get(&ci) {
-                coords[ci].kind = CoordKind::Coupled { independent: *i, function: f.clone(), scale: *s };
+                coords[ci].kind = CoordKind::Coupled {
+                    independent: *i,
+                    function: f.clone(),
+                    scale: *s,
+                };
             } else if coords[ci].def.locked {
                 coords[ci].kind = CoordKind::Locked(coords[ci].def.default_value);
             } else {
@@ -485,7 +546,11 @@ impl Model {
         // --- resolved joints
         let mut joints = vec![];
         for jd in &def.joints {
-            let parent = if jd.parent == GROUND { None } else { Some(body_index[&jd.parent]) };
+            let parent = if jd.parent == GROUND {
+                None
+            } else {
+                Some(body_index[&jd.parent])
+            };
             let mut jcoords = vec![];
             for c in &jd.coordinates {
                 jcoords.push(coord_index[&c.name]);
@@ -499,12 +564,20 @@ impl Model {
                     None => (None, None),
                     Some(cn) => {
                         let l = jd.coordinates.iter().position(|c| &c.name == cn).ok_or_else(|| {
-                            BodyError::Model(format!("joint '{}': axis uses coordinate '{}' it does not own", jd.name, cn))
+                            BodyError::Model(format!(
+                                "joint '{}': axis uses coordinate '{}' it does not own",
+                                jd.name, cn
+                            ))
                         })?;
                         (Some(coord_index[cn]), Some(l))
                     }
                 };
-                Ok(Axis { axis: a.axis / n, function: a.function.clone(), coord, local })
+                Ok(Axis {
+                    axis: a.axis / n,
+                    function: a.function.clone(),
+                    coord,
+                    local,
+                })
             };
             let axes = [
                 mk(&jd.axes[0])?,
@@ -531,27 +604,50 @@ impl Model {
             let body = if m.body == GROUND {
                 None
             } else {
-                Some(*body_index.get(&m.body).ok_or_else(|| {
-                    BodyError::Model(format!("marker '{}' on unknown body '{}'", m.name, m.body))
-                })?)
+                Some(
+                    *body_index
+                        .get(&m.body)
+                        .ok_or_else(|| BodyError::Model(format!("marker '{}' on unknown body '{}'", m.name, m.body)))?,
+                )
             };
             if marker_index.insert(m.name.clone(), markers.len()).is_some() {
                 return Err(BodyError::Model(format!("duplicate marker '{}'", m.name)));
             }
-            markers.push(Marker { name: m.name.clone(), body, offset: m.offset });
+            markers.push(Marker {
+                name: m.name.clone(),
+                body,
+                offset: m.offset,
+            });
         }
         for c in &def.contacts {
             if c.body != GROUND && !body_index.contains_key(&c.body) {
-                return Err(BodyError::Model(format!("contact '{}' on unknown body '{}'", c.name, c.body)));
+                return Err(BodyError::Model(format!(
+                    "contact '{}' on unknown body '{}'",
+                    c.name, c.body
+                )));
             }
         }
         // floating base: first joint from ground with 6 free coordinates that come first
         let root_free = (0..joints.len()).find(|&j| {
             joints[j].parent.is_none()
                 && joints[j].coords.len() == 6
-                && joints[j].coords.iter().enumerate().all(|(k, &c)| coords[c].kind == CoordKind::Free(k))
+                && joints[j]
+                    .coords
+                    .iter()
+                    .enumerate()
+                    .all(|(k, &c)| coords[c].kind == CoordKind::Free(k))
         });
-        Ok(Model { def, joints, coords, gen, markers, body_index, coord_index, marker_index, root_free })
+        Ok(Model {
+            def,
+            joints,
+            coords,
+            gen,
+            markers,
+            body_index,
+            coord_index,
+            marker_index,
+            root_free,
+        })
     }
 
     /// The (topologically sorted) description.

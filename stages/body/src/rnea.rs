@@ -1,7 +1,7 @@
 //! Inverse dynamics by recursive Newton–Euler (outward kinematics, inward wrench sums).
 
-use crate::kinematics::{forward_kinematics_acc, run};
 use crate::coords::expand;
+use crate::kinematics::{forward_kinematics_acc, run};
 use crate::model::Model;
 use crate::scalar::Scalar;
 use crate::spatial::{lift_m, lift_v};
@@ -21,7 +21,12 @@ pub struct ExternalLoad<T: Scalar> {
 impl<T: Scalar> ExternalLoad<T> {
     /// Lift an f64 load to another scalar type.
     pub fn lift(l: &ExternalLoad<f64>) -> Self {
-        ExternalLoad { body: l.body, force: lift_v(&l.force), point: lift_v(&l.point), torque: lift_v(&l.torque) }
+        ExternalLoad {
+            body: l.body,
+            force: lift_v(&l.force),
+            point: lift_v(&l.point),
+            torque: lift_v(&l.torque),
+        }
     }
 }
 
@@ -50,9 +55,19 @@ pub fn coordinate_forces<T: Scalar>(ws: &Workspace<T>) -> &[T] {
 }
 
 /// Inward pass; assumes level-3 kinematics in `ws`.
-pub(crate) fn backward<T: Scalar>(model: &Model, ws: &mut Workspace<T>, loads: &[ExternalLoad<T>], gravity: bool, tau: &mut [T]) {
+pub(crate) fn backward<T: Scalar>(
+    model: &Model,
+    ws: &mut Workspace<T>,
+    loads: &[ExternalLoad<T>],
+    gravity: bool,
+    tau: &mut [T],
+) {
     assert_eq!(tau.len(), model.ndof(), "tau has wrong length");
-    let g: Vector3<T> = if gravity { lift_v(&model.def.gravity) } else { Vector3::zeros() };
+    let g: Vector3<T> = if gravity {
+        lift_v(&model.def.gravity)
+    } else {
+        Vector3::zeros()
+    };
     for (i, b) in model.def.bodies.iter().enumerate() {
         let r = ws.rot[i];
         let rc = r * lift_v::<T>(&b.com);

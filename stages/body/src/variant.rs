@@ -38,7 +38,13 @@ pub struct CrutchSpec {
 impl CrutchSpec {
     /// Defaults for an attachment.
     pub fn new(attach: CrutchAttach) -> Self {
-        CrutchSpec { attach, mass: 0.6, height: 1.0, tip_radius: 0.02, pose: None }
+        CrutchSpec {
+            attach,
+            mass: 0.6,
+            height: 1.0,
+            tip_radius: 0.02,
+            pose: None,
+        }
     }
 }
 
@@ -63,8 +69,16 @@ impl Default for OrthosisSpec {
     /// segments, lateral uprights 6 cm from the bone axis.
     fn default() -> Self {
         OrthosisSpec {
-            thigh: OrthosisSegment { mass: 1.1, com: [0.0, -0.2, 0.06], inertia: [0.016, 0.001, 0.016, 0.0, 0.0, 0.0] },
-            shank_foot: OrthosisSegment { mass: 1.5, com: [0.02, -0.3, 0.04], inertia: [0.025, 0.002, 0.025, 0.0, 0.0, 0.0] },
+            thigh: OrthosisSegment {
+                mass: 1.1,
+                com: [0.0, -0.2, 0.06],
+                inertia: [0.016, 0.001, 0.016, 0.0, 0.0, 0.0],
+            },
+            shank_foot: OrthosisSegment {
+                mass: 1.5,
+                com: [0.02, -0.3, 0.04],
+                inertia: [0.025, 0.002, 0.025, 0.0, 0.0, 0.0],
+            },
         }
     }
 }
@@ -92,15 +106,15 @@ impl VariantSpec {
                 "crutches:forearm" => v.crutches = Some(CrutchSpec::new(CrutchAttach::Forearm)),
                 "crutches:hand" | "crutches" => v.crutches = Some(CrutchSpec::new(CrutchAttach::Hand)),
                 "orthoses" => v.orthoses = Some(OrthosisSpec::default()),
-                t => {
-                    return Err(BodyError::Variant(format!(
-                        "unknown variant '{t}' (use hat, full, crutches:forearm, crutches:hand, orthoses, joined by '+')"
-                    )))
-                }
+                t => return Err(BodyError::Variant(format!(
+                    "unknown variant '{t}' (use hat, full, crutches:forearm, crutches:hand, orthoses, joined by '+')"
+                ))),
             }
         }
         if v.hat && v.crutches.is_some() {
-            return Err(BodyError::Variant("hat has no arms: cannot be combined with crutches".into()));
+            return Err(BodyError::Variant(
+                "hat has no arms: cannot be combined with crutches".into(),
+            ));
         }
         Ok(v)
     }
@@ -115,7 +129,8 @@ fn remove_bodies(d: &mut ModelDef, gone: &[String]) {
         .flat_map(|j| j.coordinates.iter().map(|c| c.name.clone()))
         .collect();
     d.joints.retain(|j| !gone.contains(&j.child));
-    d.couplers.retain(|c| !dead_coords.contains(&c.dependent) && !dead_coords.contains(&c.independent));
+    d.couplers
+        .retain(|c| !dead_coords.contains(&c.dependent) && !dead_coords.contains(&c.independent));
     d.markers.retain(|m| !gone.contains(&m.body));
     d.contacts.retain(|c| !gone.contains(&c.body));
 }
@@ -166,7 +181,8 @@ impl Model {
                 .map(|j| j.child.clone())
                 .collect();
             remove_bodies(&mut d, &gone);
-            d.notes.push(format!("variant full: all coordinates unlocked; removed {gone:?}"));
+            d.notes
+                .push(format!("variant full: all coordinates unlocked; removed {gone:?}"));
         }
         if spec.hat {
             let m = Model::new(d.clone())?;
@@ -195,17 +211,24 @@ impl Model {
             }
             let mt: f64 = items.iter().map(|i| i.0).sum();
             let ct = items.iter().fold(Vector3::zeros(), |a, i| a + i.1 * i.0) / mt;
-            let it = items.iter().fold(Matrix3::zeros(), |a, i| a + parallel_axis(&i.2, i.0, &(i.1 - ct)));
+            let it = items
+                .iter()
+                .fold(Matrix3::zeros(), |a, i| a + parallel_axis(&i.2, i.0, &(i.1 - ct)));
             let tdef = d.bodies.iter_mut().find(|b| b.name == "torso").unwrap();
             tdef.mass = mt;
             tdef.com = ct;
             tdef.inertia = it;
             remove_bodies(&mut d, &gone);
-            d.notes.push(format!("variant hat: merged {gone:?} into torso (default pose, parallel-axis theorem)"));
+            d.notes.push(format!(
+                "variant hat: merged {gone:?} into torso (default pose, parallel-axis theorem)"
+            ));
         }
         if let Some(o) = &spec.orthoses {
             for side in ["r", "l"] {
-                for (seg, parent) in [(&o.thigh, format!("femur_{side}")), (&o.shank_foot, format!("tibia_{side}"))] {
+                for (seg, parent) in [
+                    (&o.thigh, format!("femur_{side}")),
+                    (&o.shank_foot, format!("tibia_{side}")),
+                ] {
                     if !d.bodies.iter().any(|b| b.name == parent) {
                         return Err(BodyError::Variant(format!("orthoses: no body '{parent}'")));
                     }
@@ -216,7 +239,14 @@ impl Model {
                         i6[4] = -i6[4];
                         i6[5] = -i6[5];
                     }
-                    let name = format!("orthosis_{}_{side}", if parent.starts_with("femur") { "thigh" } else { "shank_foot" });
+                    let name = format!(
+                        "orthosis_{}_{side}",
+                        if parent.starts_with("femur") {
+                            "thigh"
+                        } else {
+                            "shank_foot"
+                        }
+                    );
                     d.bodies.push(BodyDef {
                         name: name.clone(),
                         mass: seg.mass,
@@ -233,9 +263,12 @@ impl Model {
                 }
             }
             set_lock(&mut d, |n| {
-                ["ankle_angle_", "subtalar_angle_", "mtp_angle_"].iter().any(|p| n.starts_with(p))
+                ["ankle_angle_", "subtalar_angle_", "mtp_angle_"]
+                    .iter()
+                    .any(|p| n.starts_with(p))
             });
-            d.notes.push("variant orthoses: 4 welded KAFO segments; ankle, subtalar, MTP locked at 0".into());
+            d.notes
+                .push("variant orthoses: 4 welded KAFO segments; ankle, subtalar, MTP locked at 0".into());
         }
         if let Some(c) = &spec.crutches {
             let host = match c.attach {
@@ -243,7 +276,11 @@ impl Model {
                 CrutchAttach::Forearm => "ulna",
             };
             if c.attach == CrutchAttach::Forearm {
-                set_lock(&mut d, |n| ["pro_sup_", "wrist_flex_", "wrist_dev_"].iter().any(|p| n.starts_with(p)));
+                set_lock(&mut d, |n| {
+                    ["pro_sup_", "wrist_flex_", "wrist_dev_"]
+                        .iter()
+                        .any(|p| n.starts_with(p))
+                });
                 // keep the default value of the locked coordinates at 0 (neutral)
             }
             for side in ["r", "l"] {
@@ -277,7 +314,11 @@ impl Model {
                     &format!("{name}_weld"),
                     &parent,
                     &name,
-                    OffsetFrame { name: format!("{parent}_crutch_offset"), translation: Vector3::from(t), orientation: Vector3::from(e) },
+                    OffsetFrame {
+                        name: format!("{parent}_crutch_offset"),
+                        translation: Vector3::from(t),
+                        orientation: Vector3::from(e),
+                    },
                     OffsetFrame::identity(&format!("{name}_offset")),
                 ));
                 d.contacts.push(ContactDef {
@@ -294,7 +335,10 @@ impl Model {
                     fixed: true,
                 });
             }
-            d.notes.push(format!("variant crutches:{:?}: m={} kg, h={} m, tip radius {} m", c.attach, c.mass, c.height, c.tip_radius));
+            d.notes.push(format!(
+                "variant crutches:{:?}: m={} kg, h={} m, tip radius {} m",
+                c.attach, c.mass, c.height, c.tip_radius
+            ));
         }
         Model::new(d)
     }

@@ -7,16 +7,50 @@ use gaitlab_body::*;
 use nalgebra::Vector3;
 
 const THESIS_DOFS: [&str; 37] = [
-    "pelvis_tilt", "pelvis_list", "pelvis_rotation", "pelvis_tx", "pelvis_ty", "pelvis_tz",
-    "lumbar_extension", "lumbar_bending", "lumbar_rotation",
-    "hip_flexion_r", "hip_adduction_r", "hip_rotation_r", "knee_angle_r", "ankle_angle_r", "subtalar_angle_r", "mtp_angle_r",
-    "hip_flexion_l", "hip_adduction_l", "hip_rotation_l", "knee_angle_l", "ankle_angle_l", "subtalar_angle_l", "mtp_angle_l",
-    "arm_flex_r", "arm_add_r", "arm_rot_r", "elbow_flex_r", "pro_sup_r", "wrist_flex_r", "wrist_dev_r",
-    "arm_flex_l", "arm_add_l", "arm_rot_l", "elbow_flex_l", "pro_sup_l", "wrist_flex_l", "wrist_dev_l",
+    "pelvis_tilt",
+    "pelvis_list",
+    "pelvis_rotation",
+    "pelvis_tx",
+    "pelvis_ty",
+    "pelvis_tz",
+    "lumbar_extension",
+    "lumbar_bending",
+    "lumbar_rotation",
+    "hip_flexion_r",
+    "hip_adduction_r",
+    "hip_rotation_r",
+    "knee_angle_r",
+    "ankle_angle_r",
+    "subtalar_angle_r",
+    "mtp_angle_r",
+    "hip_flexion_l",
+    "hip_adduction_l",
+    "hip_rotation_l",
+    "knee_angle_l",
+    "ankle_angle_l",
+    "subtalar_angle_l",
+    "mtp_angle_l",
+    "arm_flex_r",
+    "arm_add_r",
+    "arm_rot_r",
+    "elbow_flex_r",
+    "pro_sup_r",
+    "wrist_flex_r",
+    "wrist_dev_r",
+    "arm_flex_l",
+    "arm_add_l",
+    "arm_rot_l",
+    "elbow_flex_l",
+    "pro_sup_l",
+    "wrist_flex_l",
+    "wrist_dev_l",
 ];
 
 fn random_q(m: &Model, rng: &mut Rng) -> Vec<f64> {
-    m.dof_ranges().iter().map(|r| rng.uniform(r[0].max(-2.0), r[1].min(2.0))).collect()
+    m.dof_ranges()
+        .iter()
+        .map(|r| rng.uniform(r[0].max(-2.0), r[1].min(2.0)))
+        .collect()
 }
 
 #[test]
@@ -43,7 +77,12 @@ fn builtin_fullbody_layout() {
     assert!(p("C7").y > 1.35 && p("C7").y < 1.55, "C7 {}", p("C7").y);
     let c = com(&m, &ws);
     assert!(c.y > 0.85 && c.y < 1.05, "COM height {}", c.y);
-    println!("builtin:fullbody: {} markers, COM height {:.3} m, C7 {:.3} m", m.n_markers(), c.y, p("C7").y);
+    println!(
+        "builtin:fullbody: {} markers, COM height {:.3} m, C7 {:.3} m",
+        m.n_markers(),
+        c.y,
+        p("C7").y
+    );
     // flexion signs: hip flexion moves the knee forward, knee flexion moves the ankle back
     let mut q = m.default_q();
     q[m.dof_index("hip_flexion_r").unwrap()] = 0.5;
@@ -82,7 +121,11 @@ fn variants_dofs_and_mass() {
     let mut wh = Workspace::<f64>::new(&hat);
     forward_kinematics(&hat, &mut wh, &hat.default_q());
     let c_hat = com(&hat, &wh);
-    assert!((c_hat - c_full).norm() < 1e-12, "HAT COM moved {:e}", (c_hat - c_full).norm());
+    assert!(
+        (c_hat - c_full).norm() < 1e-12,
+        "HAT COM moved {:e}",
+        (c_hat - c_full).norm()
+    );
     assert!(VariantSpec::parse("hat+crutches:hand").is_err());
     assert!(VariantSpec::parse("wings").is_err());
     // crutch: COM at half height, tip contact slot
@@ -140,13 +183,21 @@ fn osim_round_trip() {
         ("builtin_fullbody".to_string(), builtin::fullbody()),
         (
             "builtin_crutches_orthoses".to_string(),
-            builtin::fullbody().variant(&VariantSpec::parse("crutches:hand+orthoses").unwrap()).unwrap(),
+            builtin::fullbody()
+                .variant(&VariantSpec::parse("crutches:hand+orthoses").unwrap())
+                .unwrap(),
         ),
     ];
     for (tag, rel) in [
-        ("gait2354", "opensim-models/Models/Gait2354_Simbody/gait2354_simbody.osim"),
+        (
+            "gait2354",
+            "opensim-models/Models/Gait2354_Simbody/gait2354_simbody.osim",
+        ),
         ("rajagopal2016", "opensim-models/Models/Rajagopal/Rajagopal2016.osim"),
-        ("moco3d", "opensim-core/OpenSim/Examples/Moco/example3DWalking/subject_walk_scaled.osim"),
+        (
+            "moco3d",
+            "opensim-core/OpenSim/Examples/Moco/example3DWalking/subject_walk_scaled.osim",
+        ),
     ] {
         if let Some(p) = shared(rel) {
             models.push((tag.to_string(), load_model(&p.display().to_string()).unwrap().0));
@@ -166,10 +217,16 @@ fn osim_round_trip() {
 #[test]
 fn markers_for_motion_rows() {
     let m = builtin::fullbody();
-    let names: Vec<String> = ["time", "pelvis_ty", "/jointset/hip_r/hip_flexion_r/value", "knee_angle_r", "bogus"]
-        .iter()
-        .map(|s| s.to_string())
-        .collect();
+    let names: Vec<String> = [
+        "time",
+        "pelvis_ty",
+        "/jointset/hip_r/hip_flexion_r/value",
+        "knee_angle_r",
+        "bogus",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
     let rows = vec![vec![0.0, 0.95, 30.0, 45.0, 1.0], vec![0.01, 0.96, 31.0, 44.0, 1.0]];
     let out = model_markers_for_motion(&m, &names, true, &rows).unwrap();
     assert_eq!(out.rows.len(), 2);

@@ -13,10 +13,22 @@ struct Case {
 }
 
 const CASES: &[Case] = &[
-    Case { tag: "gait2354", rel: "opensim-models/Models/Gait2354_Simbody/gait2354_simbody.osim" },
-    Case { tag: "rajagopal2016", rel: "opensim-models/Models/Rajagopal/Rajagopal2016.osim" },
-    Case { tag: "gait2354_subject01_scaled", rel: "opensim-reference/gait2354_subject01/subject01_simbody.osim" },
-    Case { tag: "rajagopal_walk_scaled", rel: "opensim-reference/rajagopal_walk/subject_scaled_walk.osim" },
+    Case {
+        tag: "gait2354",
+        rel: "opensim-models/Models/Gait2354_Simbody/gait2354_simbody.osim",
+    },
+    Case {
+        tag: "rajagopal2016",
+        rel: "opensim-models/Models/Rajagopal/Rajagopal2016.osim",
+    },
+    Case {
+        tag: "gait2354_subject01_scaled",
+        rel: "opensim-reference/gait2354_subject01/subject01_simbody.osim",
+    },
+    Case {
+        tag: "rajagopal_walk_scaled",
+        rel: "opensim-reference/rajagopal_walk/subject_scaled_walk.osim",
+    },
     Case {
         tag: "moco_subject_walk_scaled",
         rel: "opensim-core/OpenSim/Examples/Moco/example3DWalking/subject_walk_scaled.osim",
@@ -44,7 +56,11 @@ fn gen_from(model: &Model, names: &[String], vals: &serde_json::Value) -> Vec<f6
 }
 
 fn names(v: &serde_json::Value) -> Vec<String> {
-    v.as_array().unwrap().iter().map(|s| s.as_str().unwrap().to_string()).collect()
+    v.as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s.as_str().unwrap().to_string())
+        .collect()
 }
 
 fn fk_case(case: &Case) -> Option<(f64, f64, usize)> {
@@ -69,7 +85,13 @@ fn fk_case(case: &Case) -> Option<(f64, f64, usize)> {
             em = em.max((mk[i] - v3(&p["markers"][k])).norm());
         }
     }
-    println!("{}: FK {} poses, max body-origin error {:.3e} m, max marker error {:.3e} m", case.tag, poses.len(), eb, em);
+    println!(
+        "{}: FK {} poses, max body-origin error {:.3e} m, max marker error {:.3e} m",
+        case.tag,
+        poses.len(),
+        eb,
+        em
+    );
     Some((eb, em, poses.len()))
 }
 

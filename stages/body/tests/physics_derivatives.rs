@@ -9,9 +9,15 @@ use nalgebra::{DMatrix, Vector3};
 fn models() -> Vec<(String, Model)> {
     let mut out = vec![];
     for (tag, rel) in [
-        ("gait2354", "opensim-models/Models/Gait2354_Simbody/gait2354_simbody.osim"),
+        (
+            "gait2354",
+            "opensim-models/Models/Gait2354_Simbody/gait2354_simbody.osim",
+        ),
         ("rajagopal2016", "opensim-models/Models/Rajagopal/Rajagopal2016.osim"),
-        ("subject01", "opensim-reference/gait2354_subject01/subject01_simbody.osim"),
+        (
+            "subject01",
+            "opensim-reference/gait2354_subject01/subject01_simbody.osim",
+        ),
     ] {
         if let Some(p) = shared(rel) {
             let (d, _) = osim::read_osim(&p).unwrap();
@@ -30,7 +36,11 @@ fn random_state(model: &Model, rng: &mut Rng) -> (Vec<f64>, Vec<f64>, Vec<f64>) 
     for g in 0..n {
         let c = model.coordinate(model.gen_coordinate(g));
         let rot = c.def.motion != MotionType::Translational;
-        let (lo, hi) = if rot { (r[g][0].max(-3.0), r[g][1].min(3.0)) } else { (r[g][0].max(-1.0), r[g][1].min(1.0)) };
+        let (lo, hi) = if rot {
+            (r[g][0].max(-3.0), r[g][1].min(3.0))
+        } else {
+            (r[g][0].max(-1.0), r[g][1].min(1.0))
+        };
         q[g] = rng.uniform(lo, hi);
         qd[g] = rng.uniform(-3.0, 3.0);
         qdd[g] = rng.uniform(-20.0, 20.0);
@@ -44,8 +54,13 @@ fn loads(model: &Model, ws: &Workspace<f64>, rng: &mut Rng) -> Vec<ExternalLoad<
         .filter_map(|b| model.body_index(b))
         .map(|b| ExternalLoad {
             body: b,
-            force: Vector3::new(rng.uniform(-200., 200.), rng.uniform(100., 900.), rng.uniform(-100., 100.)),
-            point: ws.body_position(b) + Vector3::new(rng.uniform(-0.1, 0.1), rng.uniform(-0.1, 0.1), rng.uniform(-0.1, 0.1)),
+            force: Vector3::new(
+                rng.uniform(-200., 200.),
+                rng.uniform(100., 900.),
+                rng.uniform(-100., 100.),
+            ),
+            point: ws.body_position(b)
+                + Vector3::new(rng.uniform(-0.1, 0.1), rng.uniform(-0.1, 0.1), rng.uniform(-0.1, 0.1)),
             torque: Vector3::new(rng.uniform(-10., 10.), rng.uniform(-10., 10.), rng.uniform(-10., 10.)),
         })
         .collect()
@@ -225,7 +240,16 @@ fn id_jacobians_match_fd() {
             let mut jqd = DMatrix::zeros(n, n);
             let mut jqdd = DMatrix::zeros(n, n);
             let mut tau = vec![0.0; n];
-            dj.id_jacobian(&m, &q, &qd, &qdd, &ld, &[IdWrt::Q, IdWrt::Qd, IdWrt::Qdd], &mut tau, &mut [&mut jq, &mut jqd, &mut jqdd]);
+            dj.id_jacobian(
+                &m,
+                &q,
+                &qd,
+                &qdd,
+                &ld,
+                &[IdWrt::Q, IdWrt::Qd, IdWrt::Qdd],
+                &mut tau,
+                &mut [&mut jq, &mut jqd, &mut jqdd],
+            );
             let mut t_ref = vec![0.0; n];
             inverse_dynamics(&m, &mut ws, &q, &qd, &qdd, &ld, &mut t_ref);
             assert!(tau.iter().zip(&t_ref).all(|(a, b)| (a - b).abs() < 1e-10));
@@ -249,7 +273,10 @@ fn id_jacobians_match_fd() {
                 worst[blk] = worst[blk].max(rel_err(jac, &fd));
             }
         }
-        println!("{tag}: ID Jacobian vs central FD, relative: dq {:.2e}, dqd {:.2e}, dqdd {:.2e}", worst[0], worst[1], worst[2]);
+        println!(
+            "{tag}: ID Jacobian vs central FD, relative: dq {:.2e}, dqd {:.2e}, dqdd {:.2e}",
+            worst[0], worst[1], worst[2]
+        );
         assert!(worst.iter().all(|w| *w < 1e-6));
     }
 }

@@ -144,7 +144,12 @@ struct Prepared {
     plate_of: Vec<Option<usize>>,
 }
 
-fn prepare(t: &CalibrationTrial, template: &[V3], tip_local: V3, cfg: &CalibrationConfig) -> Result<Prepared, CrutchError> {
+fn prepare(
+    t: &CalibrationTrial,
+    template: &[V3],
+    tip_local: V3,
+    cfg: &CalibrationConfig,
+) -> Result<Prepared, CrutchError> {
     let name = &t.crutch.name;
     let md = t.markers;
     if t.plate_data.plates.len() != t.plates.len() {
@@ -155,7 +160,9 @@ fn prepare(t: &CalibrationTrial, template: &[V3], tip_local: V3, cfg: &Calibrati
         )));
     }
     if t.plates.is_empty() {
-        return Err(CrutchError::Input(format!("crutch {name}: calibration trial without force plates")));
+        return Err(CrutchError::Input(format!(
+            "crutch {name}: calibration trial without force plates"
+        )));
     }
     if t.plate_data.n_samples() != md.n_frames || (t.plate_data.rate_hz - md.rate_hz).abs() > 1e-6 * md.rate_hz {
         return Err(CrutchError::Input(format!(
@@ -176,13 +183,21 @@ fn prepare(t: &CalibrationTrial, template: &[V3], tip_local: V3, cfg: &Calibrati
             (0..t.plates.len()).find(|&p| {
                 let w = &t.plate_data.plates[p];
                 let fz = v(w.force_n[f]).dot(&v(normals[p].0));
-                if !(fz >= cfg.min_plate_force_n) || !on_plate(&t.plates[p], tip, cfg.plate_margin_m, cfg.max_tip_height_m) {
+                if !(fz >= cfg.min_plate_force_n)
+                    || !on_plate(&t.plates[p], tip, cfg.plate_margin_m, cfg.max_tip_height_m)
+                {
                     return false;
                 }
                 match cfg.max_cop_tip_distance_m {
                     None => true,
                     Some(dmax) => {
-                        let (cop, _) = gaitlab_mocap::sync::cop_from_wrench(w.force_n[f], w.moment_nm[f], normals[p].0, normals[p].1, 1.0);
+                        let (cop, _) = gaitlab_mocap::sync::cop_from_wrench(
+                            w.force_n[f],
+                            w.moment_nm[f],
+                            normals[p].0,
+                            normals[p].1,
+                            1.0,
+                        );
                         // compare in the plate plane
                         let d = v(cop) - v(tip);
                         let n = v(normals[p].0);
@@ -204,7 +219,13 @@ struct Fit {
     excitation: Vec<(String, f64)>,
 }
 
-fn fit(name: &str, chans: &[String], s: &[Vector3<f64>], y: &[Vector3<f64>], cfg: &CalibrationConfig) -> Result<Fit, CrutchError> {
+fn fit(
+    name: &str,
+    chans: &[String],
+    s: &[Vector3<f64>],
+    y: &[Vector3<f64>],
+    cfg: &CalibrationConfig,
+) -> Result<Fit, CrutchError> {
     let n = s.len();
     if n < cfg.min_samples.max(4) {
         return Err(CrutchError::Fit(format!(
@@ -238,13 +259,21 @@ fn fit(name: &str, chans: &[String], s: &[Vector3<f64>], y: &[Vector3<f64>], cfg
             let dir = if vec[ax].abs() > 0.95 {
                 String::new()
             } else {
-                format!(" (direction [{:.2}, {:.2}, {:.2}] in the crutch frame)", vec[0], vec[1], vec[2])
+                format!(
+                    " (direction [{:.2}, {:.2}, {:.2}] in the crutch frame)",
+                    vec[0], vec[1], vec[2]
+                )
             };
-            weak.push(format!("the crutch {} axis{dir} (singular value ratio {ratio:.1e})", AXES[ax]));
+            weak.push(format!(
+                "the crutch {} axis{dir} (singular value ratio {ratio:.1e})",
+                AXES[ax]
+            ));
         }
     }
     if smax == 0.0 {
-        return Err(CrutchError::Unexcited(format!("crutch {name}: the calibration loads do not vary at all")));
+        return Err(CrutchError::Unexcited(format!(
+            "crutch {name}: the calibration loads do not vary at all"
+        )));
     }
     if !weak.is_empty() {
         weak.reverse();
@@ -285,7 +314,11 @@ fn fit(name: &str, chans: &[String], s: &[Vector3<f64>], y: &[Vector3<f64>], cfg
             imin = i;
         }
     }
-    let cond = if sv[imin] > 0.0 { sv[imax] / sv[imin] } else { f64::INFINITY };
+    let cond = if sv[imin] > 0.0 {
+        sv[imax] / sv[imin]
+    } else {
+        f64::INFINITY
+    };
     let x: DMatrix<f64> = match cfg.ridge {
         None => {
             if !(cond <= cfg.max_condition) {
@@ -297,7 +330,8 @@ fn fit(name: &str, chans: &[String], s: &[Vector3<f64>], y: &[Vector3<f64>], cfg
                     cfg.max_condition, chans[ch]
                 )));
             }
-            svd.solve(&yc, 1e-14).map_err(|e| CrutchError::Fit(format!("crutch {name}: least squares failed: {e}")))?
+            svd.solve(&yc, 1e-14)
+                .map_err(|e| CrutchError::Fit(format!("crutch {name}: least squares failed: {e}")))?
         }
         Some(lam) => {
             let mut nm = d.transpose() * &d;
@@ -307,7 +341,11 @@ fn fit(name: &str, chans: &[String], s: &[Vector3<f64>], y: &[Vector3<f64>], cfg
             }
             let rhs = d.transpose() * &yc;
             nm.cholesky()
-                .ok_or_else(|| CrutchError::Fit(format!("crutch {name}: regularised normal equations not positive definite")))?
+                .ok_or_else(|| {
+                    CrutchError::Fit(format!(
+                        "crutch {name}: regularised normal equations not positive definite"
+                    ))
+                })?
                 .solve(&rhs)
         }
     };
@@ -328,7 +366,14 @@ fn fit(name: &str, chans: &[String], s: &[Vector3<f64>], y: &[Vector3<f64>], cfg
     }
     let axis_rms = [(se[0] / nf).sqrt(), (se[1] / nf).sqrt(), (se[2] / nf).sqrt()];
     let rms = ((se[0] + se[1] + se[2]) / nf).sqrt();
-    Ok(Fit { a, b, rms, axis_rms, cond, excitation })
+    Ok(Fit {
+        a,
+        b,
+        rms,
+        axis_rms,
+        cond,
+        excitation,
+    })
 }
 
 /// Calibrate every crutch of `input` (steps in the crate docs and README of this crate):
@@ -385,12 +430,17 @@ fn calibrate_one(trials: &[&CalibrationTrial], cfg: &CalibrationConfig) -> Resul
                 }
             }
             if n == 0 {
-                return Err(CrutchError::Input(format!("crutch {name}: tip marker '{m}' never visible with the crutch pose")));
+                return Err(CrutchError::Input(format!(
+                    "crutch {name}: tip marker '{m}' never visible with the crutch pose"
+                )));
             }
             a3(&(s / n as f64))
         }
     };
-    let preps: Vec<Prepared> = trials.iter().map(|t| prepare(t, &template, tip_local, cfg)).collect::<Result<_, _>>()?;
+    let preps: Vec<Prepared> = trials
+        .iter()
+        .map(|t| prepare(t, &template, tip_local, cfg))
+        .collect::<Result<_, _>>()?;
 
     // pass 1 offsets: raw channels vs plate force magnitude (sum over plates)
     let mut offsets = Vec::new();
@@ -411,10 +461,18 @@ fn calibrate_one(trials: &[&CalibrationTrial], cfg: &CalibrationConfig) -> Resul
     let collect = |offsets: &[f64]| -> Result<(Vec<Vector3<f64>>, Vec<Vector3<f64>>), CrutchError> {
         let (mut s, mut y) = (Vec::new(), Vec::new());
         for ((t, p), &off) in trials.iter().zip(&preps).zip(offsets) {
-            let raw = resample_channels(t.loadcell, &def.channels, off, &t.markers.times_s(), cfg.max_gap_fill_samples)
-                .map_err(|e| CrutchError::Input(format!("crutch {name}: {e}")))?;
+            let raw = resample_channels(
+                t.loadcell,
+                &def.channels,
+                off,
+                &t.markers.times_s(),
+                cfg.max_gap_fill_samples,
+            )
+            .map_err(|e| CrutchError::Input(format!("crutch {name}: {e}")))?;
             for f in 0..t.markers.n_frames {
-                let (Some(pose), Some(pl)) = (p.idx_ok[f], p.plate_of[f]) else { continue };
+                let (Some(pose), Some(pl)) = (p.idx_ok[f], p.plate_of[f]) else {
+                    continue;
+                };
                 let sk = Vector3::new(raw[0][f], raw[1][f], raw[2][f]);
                 let fp = v(t.plate_data.plates[pl].force_n[f]);
                 if sk.iter().chain(fp.iter()).all(|x| x.is_finite()) {
@@ -436,7 +494,14 @@ fn calibrate_one(trials: &[&CalibrationTrial], cfg: &CalibrationConfig) -> Resul
                 .map(|k| (ft.a * Vector3::new(chans[0][k], chans[1][k], chans[2][k]) + ft.b).norm())
                 .collect();
             let refm = plate_magnitude(t.plate_data);
-            match estimate_clock_offset(t.markers.start_time_s, t.markers.rate_hz, &refm, lt, &[&mag], &cfg.clock) {
+            match estimate_clock_offset(
+                t.markers.start_time_s,
+                t.markers.rate_hz,
+                &refm,
+                lt,
+                &[&mag],
+                &cfg.clock,
+            ) {
                 Ok(co) => {
                     new_offsets.push(co.offset_s);
                     corrs[i] = Some(co.correlation);
@@ -479,7 +544,10 @@ fn logger_channels<'t>(t: &'t CalibrationTrial) -> Result<(&'t [f64], Vec<&'t [f
         .iter()
         .map(|c| {
             t.loadcell.get(c).ok_or_else(|| {
-                CrutchError::Input(format!("crutch {name}: load-cell table has no channel '{c}' (has: {})", t.loadcell.names().join(", ")))
+                CrutchError::Input(format!(
+                    "crutch {name}: load-cell table has no channel '{c}' (has: {})",
+                    t.loadcell.names().join(", ")
+                ))
             })
         })
         .collect::<Result<Vec<_>, _>>()?;

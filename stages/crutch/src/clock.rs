@@ -22,7 +22,11 @@ pub struct ClockConfig {
 
 impl Default for ClockConfig {
     fn default() -> Self {
-        ClockConfig { max_offset_s: 10.0, min_correlation: 0.5, min_overlap_fraction: 0.3 }
+        ClockConfig {
+            max_offset_s: 10.0,
+            min_correlation: 0.5,
+            min_overlap_fraction: 0.3,
+        }
     }
 }
 
@@ -43,8 +47,12 @@ pub struct ClockOffset {
 /// Linear interpolation over the finite samples of `(t, y)` (NaN cells are bridged), NaN
 /// outside `[first finite, last finite]`.
 pub(crate) fn interp_bridged(t: &[f64], y: &[f64], at: &[f64]) -> Vec<f64> {
-    let (ts, ys): (Vec<f64>, Vec<f64>) =
-        t.iter().zip(y).filter(|(a, b)| a.is_finite() && b.is_finite()).map(|(a, b)| (*a, *b)).unzip();
+    let (ts, ys): (Vec<f64>, Vec<f64>) = t
+        .iter()
+        .zip(y)
+        .filter(|(a, b)| a.is_finite() && b.is_finite())
+        .map(|(a, b)| (*a, *b))
+        .unzip();
     at.iter()
         .map(|&x| {
             if ts.is_empty() || !(x >= ts[0] && x <= ts[ts.len() - 1]) {
@@ -112,17 +120,25 @@ pub fn estimate_clock_offset(
         )));
     }
     if channels.is_empty() || channels.iter().any(|c| c.len() != logger_time_s.len()) {
-        return Err(CrutchError::Clock("clock offset: channels missing or not as long as the logger time column".into()));
+        return Err(CrutchError::Clock(
+            "clock offset: channels missing or not as long as the logger time column".into(),
+        ));
     }
     let tl: Vec<f64> = logger_time_s.iter().copied().filter(|t| t.is_finite()).collect();
     if tl.len() < 10 {
-        return Err(CrutchError::Clock(format!("clock offset: only {} finite logger times", tl.len())));
+        return Err(CrutchError::Clock(format!(
+            "clock offset: only {} finite logger times",
+            tl.len()
+        )));
     }
     let dt = 1.0 / ref_rate_hz;
     let (l0, l1) = (tl[0], tl[tl.len() - 1]);
     let nu = ((l1 - l0) / dt).floor() as usize + 1;
     let grid: Vec<f64> = (0..nu).map(|i| l0 + i as f64 * dt).collect();
-    let chans: Vec<Vec<f64>> = channels.iter().map(|c| interp_bridged(logger_time_s, c, &grid)).collect();
+    let chans: Vec<Vec<f64>> = channels
+        .iter()
+        .map(|c| interp_bridged(logger_time_s, c, &grid))
+        .collect();
     let nr = reference.len();
     let base = ref_start_s - l0;
     let kmin = ((-cfg.max_offset_s - base) / dt).ceil() as i64;
@@ -187,7 +203,11 @@ pub fn estimate_clock_offset(
     };
     let _ = ib;
     let den = cm - 2.0 * best.1 + cp;
-    let delta = if den < 0.0 { (0.5 * (cm - cp) / den).clamp(-0.5, 0.5) } else { 0.0 };
+    let delta = if den < 0.0 {
+        (0.5 * (cm - cp) / den).clamp(-0.5, 0.5)
+    } else {
+        0.0
+    };
     Ok(ClockOffset {
         offset_s: base + (best.0 as f64 + delta) * dt,
         correlation: corr,
@@ -202,7 +222,13 @@ pub fn estimate_clock_offset(
 /// `max_gap_fill` logger samples are first filled (cubic, `gaitlab_mocap::signal::fill_gaps_cubic`),
 /// then not-a-knot cubic per run of finite samples (NaN in longer gaps and outside the
 /// recording). Non-finite or non-increasing logger times are refused with the row number.
-pub fn resample_channels(table: &Table, labels: &[String], offset_s: f64, t_dst: &[f64], max_gap_fill: usize) -> Result<Vec<Vec<f64>>, CrutchError> {
+pub fn resample_channels(
+    table: &Table,
+    labels: &[String],
+    offset_s: f64,
+    t_dst: &[f64],
+    max_gap_fill: usize,
+) -> Result<Vec<Vec<f64>>, CrutchError> {
     let t = table
         .require("time_s")
         .map_err(|e| CrutchError::Input(format!("load-cell table: {e}")))?;
@@ -210,9 +236,12 @@ pub fn resample_channels(table: &Table, labels: &[String], offset_s: f64, t_dst:
     labels
         .iter()
         .map(|l| {
-            let y = table
-                .get(l)
-                .ok_or_else(|| CrutchError::Input(format!("load-cell table has no channel '{l}' (has: {})", table.names().join(", "))))?;
+            let y = table.get(l).ok_or_else(|| {
+                CrutchError::Input(format!(
+                    "load-cell table has no channel '{l}' (has: {})",
+                    table.names().join(", ")
+                ))
+            })?;
             let mut y = y.to_vec();
             if max_gap_fill > 0 {
                 gaitlab_mocap::signal::gaps::fill_gaps_cubic(&mut y, max_gap_fill);

@@ -141,8 +141,14 @@ impl CrutchForces {
             for (k, a) in ["x", "y", "z"].iter().enumerate() {
                 let _ = t.push(format!("{}.tip{a}", c.name), c.tip_m.iter().map(|f| f[k]).collect());
             }
-            let _ = t.push(format!("{}.contact", c.name), c.contact.iter().map(|&b| b as u8 as f64).collect());
-            let _ = t.push(format!("{}.plate", c.name), c.plate.iter().map(|p| p.map_or(0.0, |i| (i + 1) as f64)).collect());
+            let _ = t.push(
+                format!("{}.contact", c.name),
+                c.contact.iter().map(|&b| b as u8 as f64).collect(),
+            );
+            let _ = t.push(
+                format!("{}.plate", c.name),
+                c.plate.iter().map(|p| p.map_or(0.0, |i| (i + 1) as f64)).collect(),
+            );
         }
         t
     }
@@ -196,12 +202,24 @@ pub fn detect_contact(mag: &[f64], rate_hz: f64, cfg: &ForcesConfig) -> Vec<bool
     c
 }
 
-fn track(input: &WalkingInput, cal: &CrutchCal, stream: &CrutchStream, cfg: &ForcesConfig, warnings: &mut Vec<String>) -> Result<CrutchTrack, CrutchError> {
+fn track(
+    input: &WalkingInput,
+    cal: &CrutchCal,
+    stream: &CrutchStream,
+    cfg: &ForcesConfig,
+    warnings: &mut Vec<String>,
+) -> Result<CrutchTrack, CrutchError> {
     let md = input.markers;
     let name = &cal.crutch.name;
     let t = md.times_s();
-    let mut raw = resample_channels(stream.loadcell, &cal.crutch.channels, stream.clock_offset_s, &t, cfg.max_gap_fill_samples)
-        .map_err(|e| CrutchError::Input(format!("crutch {name}: {e}")))?;
+    let mut raw = resample_channels(
+        stream.loadcell,
+        &cal.crutch.channels,
+        stream.clock_offset_s,
+        &t,
+        cfg.max_gap_fill_samples,
+    )
+    .map_err(|e| CrutchError::Input(format!("crutch {name}: {e}")))?;
     if let Some(lp) = cfg.lowpass {
         let bw = Butterworth::lowpass(lp.order, lp.cutoff_hz, md.rate_hz)
             .map_err(|e| CrutchError::Input(format!("crutch {name}: low-pass {lp:?}: {e}")))?;
@@ -226,11 +244,16 @@ fn track(input: &WalkingInput, cal: &CrutchCal, stream: &CrutchStream, cfg: &For
         force[f] = a3(&(p.rot * (a * s + b)));
     }
     if n_missing > 0 {
-        warnings.push(format!("crutch {name}: no pose (fewer than 3 crutch markers) in {n_missing} of {} frames", md.n_frames));
+        warnings.push(format!(
+            "crutch {name}: no pose (fewer than 3 crutch markers) in {n_missing} of {} frames",
+            md.n_frames
+        ));
     }
     let n_nan = force.iter().filter(|x| !finite3(**x)).count() - n_missing;
     if n_nan > 0 {
-        warnings.push(format!("crutch {name}: no load-cell data (outside the logger recording or blank cells) in {n_nan} frames"));
+        warnings.push(format!(
+            "crutch {name}: no load-cell data (outside the logger recording or blank cells) in {n_nan} frames"
+        ));
     }
     let mag: Vec<f64> = force.iter().map(|x| v(*x).norm()).collect();
     let contact = detect_contact(&mag, md.rate_hz, cfg);
@@ -250,10 +273,19 @@ fn track(input: &WalkingInput, cal: &CrutchCal, stream: &CrutchStream, cfg: &For
             if !finite3(force[f]) {
                 return None;
             }
-            (0..input.plates.len()).find(|&p| on_plate(&input.plates[p], tip[f], cfg.plate_margin_m, cfg.max_tip_height_m))
+            (0..input.plates.len())
+                .find(|&p| on_plate(&input.plates[p], tip[f], cfg.plate_margin_m, cfg.max_tip_height_m))
         })
         .collect();
-    Ok(CrutchTrack { name: name.clone(), side: cal.crutch.side.clone(), force_n: force, tip_m: tip, contact, plate, events })
+    Ok(CrutchTrack {
+        name: name.clone(),
+        side: cal.crutch.side.clone(),
+        force_n: force,
+        tip_m: tip,
+        contact,
+        plate,
+        events,
+    })
 }
 
 fn filter_runs(x: &mut [f64], bw: &Butterworth) {
@@ -281,7 +313,11 @@ fn filter_runs(x: &mut [f64], bw: &Butterworth) {
 /// lab frame), then the foot CoP / free moment are recomputed. Frames where foot and crutch
 /// share a plate but the foot normal force is below `−negative_tolerance_n`, or the foot CoP
 /// falls outside the plate, are flagged (values kept as computed).
-pub fn crutch_forces(input: &WalkingInput, cal: &CrutchCalibration, cfg: &ForcesConfig) -> Result<CrutchForces, CrutchError> {
+pub fn crutch_forces(
+    input: &WalkingInput,
+    cal: &CrutchCalibration,
+    cfg: &ForcesConfig,
+) -> Result<CrutchForces, CrutchError> {
     let md = input.markers;
     let mut warnings = Vec::new();
     if let Some(pd) = input.plate_data {
@@ -308,7 +344,11 @@ pub fn crutch_forces(input: &WalkingInput, cal: &CrutchCalibration, cfg: &Forces
             CrutchError::Input(format!(
                 "walking trial: no calibration for crutch '{}' (calibrated: {})",
                 s.crutch,
-                cal.crutches.iter().map(|c| c.crutch.name.as_str()).collect::<Vec<_>>().join(", ")
+                cal.crutches
+                    .iter()
+                    .map(|c| c.crutch.name.as_str())
+                    .collect::<Vec<_>>()
+                    .join(", ")
             ))
         })?;
         crutches.push(track(input, c, s, cfg, &mut warnings)?);
@@ -379,7 +419,16 @@ pub fn crutch_forces(input: &WalkingInput, cal: &CrutchCalibration, cfg: &Forces
         out
     });
     if !flags.is_empty() {
-        warnings.push(format!("{} frames where a foot and a crutch share a plate could not be separated", flags.len()));
+        warnings.push(format!(
+            "{} frames where a foot and a crutch share a plate could not be separated",
+            flags.len()
+        ));
     }
-    Ok(CrutchForces { time_s: md.times_s(), crutches, foot_plates, flags, warnings })
+    Ok(CrutchForces {
+        time_s: md.times_s(),
+        crutches,
+        foot_plates,
+        flags,
+        warnings,
+    })
 }

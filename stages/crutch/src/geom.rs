@@ -83,7 +83,10 @@ pub(crate) fn frame3(p0: V3, p1: V3, p2: V3) -> Option<Pose> {
     let w = b - o;
     let x = (w - z * w.dot(&z)).try_normalize(1e-9)?;
     let y = z.cross(&x);
-    Some(Pose { rot: Matrix3::from_columns(&[x, y, z]), pos: o })
+    Some(Pose {
+        rot: Matrix3::from_columns(&[x, y, z]),
+        pos: o,
+    })
 }
 
 /// Least-squares rigid fit (Kabsch) of `local` points onto `lab` points (finite pairs only;
@@ -115,7 +118,10 @@ pub(crate) fn kabsch(local: &[V3], lab: &[V3]) -> Option<Pose> {
     }
     let d = (u * vt).determinant().signum();
     let rot = u * Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, d)) * vt;
-    Some(Pose { rot, pos: cg - rot * cl })
+    Some(Pose {
+        rot,
+        pos: cg - rot * cl,
+    })
 }
 
 /// Marker template in the crutch frame: mean crutch-frame coordinates (3-marker frame) over the
@@ -191,11 +197,17 @@ pub(crate) fn on_plate(p: &ForcePlate, point: V3, margin_m: f64, max_height_m: f
 
 /// Rotation matrix as rows.
 pub(crate) fn rows(m: &Matrix3<f64>) -> [[f64; 3]; 3] {
-    [[m[(0, 0)], m[(0, 1)], m[(0, 2)]], [m[(1, 0)], m[(1, 1)], m[(1, 2)]], [m[(2, 0)], m[(2, 1)], m[(2, 2)]]]
+    [
+        [m[(0, 0)], m[(0, 1)], m[(0, 2)]],
+        [m[(1, 0)], m[(1, 1)], m[(1, 2)]],
+        [m[(2, 0)], m[(2, 1)], m[(2, 2)]],
+    ]
 }
 
 pub(crate) fn from_rows(r: &[[f64; 3]; 3]) -> Matrix3<f64> {
-    Matrix3::new(r[0][0], r[0][1], r[0][2], r[1][0], r[1][1], r[1][2], r[2][0], r[2][1], r[2][2])
+    Matrix3::new(
+        r[0][0], r[0][1], r[0][2], r[1][0], r[1][1], r[1][2], r[2][0], r[2][1], r[2][2],
+    )
 }
 
 #[allow(dead_code)]
@@ -229,7 +241,13 @@ pub fn rigid_fit(local: &[V3], lab: &[V3]) -> Option<crate::weld::Transform> {
 }
 
 /// Per-frame lab transform of a calibrated crutch from markers (its template, Kabsch).
-pub fn crutch_transforms(md: &MarkerData, cal: &crate::calib::CrutchCal) -> Result<Vec<Option<crate::weld::Transform>>, CrutchError> {
+pub fn crutch_transforms(
+    md: &MarkerData,
+    cal: &crate::calib::CrutchCal,
+) -> Result<Vec<Option<crate::weld::Transform>>, CrutchError> {
     let idx = marker_indices(md, &cal.crutch)?;
-    Ok(poses(md, &idx, &cal.template_m).iter().map(|p| p.as_ref().map(to_transform)).collect())
+    Ok(poses(md, &idx, &cal.template_m)
+        .iter()
+        .map(|p| p.as_ref().map(to_transform))
+        .collect())
 }

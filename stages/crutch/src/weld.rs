@@ -82,7 +82,9 @@ pub fn mean_weld_pose(parent_lab: &[Transform], crutch_lab: &[Transform]) -> Res
     }
     let n = ts.len();
     if n == 0 {
-        return Err(CrutchError::Input("weld: no frame with finite parent and crutch transforms".into()));
+        return Err(CrutchError::Input(
+            "weld: no frame with finite parent and crutch transforms".into(),
+        ));
     }
     let tm = ts.iter().fold(Vector3::zeros(), |a, b| a + b) / n as f64;
     let mut mq = Matrix4::zeros();
@@ -91,7 +93,9 @@ pub fn mean_weld_pose(parent_lab: &[Transform], crutch_lab: &[Transform]) -> Res
         mq += c * c.transpose();
     }
     let eig = SymmetricEigen::new(mq);
-    let i = (0..4).max_by(|&a, &b| eig.eigenvalues[a].total_cmp(&eig.eigenvalues[b])).unwrap();
+    let i = (0..4)
+        .max_by(|&a, &b| eig.eigenvalues[a].total_cmp(&eig.eigenvalues[b]))
+        .unwrap();
     let e = eig.eigenvectors.column(i);
     let mut q = UnitQuaternion::from_quaternion(Quaternion::new(e[3], e[0], e[1], e[2]));
     if q.w < 0.0 {
@@ -110,7 +114,11 @@ pub fn mean_weld_pose(parent_lab: &[Transform], crutch_lab: &[Transform]) -> Res
     let rrms = (qs.iter().map(|x| x.angle_to(&q).powi(2)).sum::<f64>() / n as f64).sqrt();
     Ok(WeldPose {
         translation_m: [tm.x, tm.y, tm.z],
-        rotation: [[rm[(0, 0)], rm[(0, 1)], rm[(0, 2)]], [rm[(1, 0)], rm[(1, 1)], rm[(1, 2)]], [rm[(2, 0)], rm[(2, 1)], rm[(2, 2)]]],
+        rotation: [
+            [rm[(0, 0)], rm[(0, 1)], rm[(0, 2)]],
+            [rm[(1, 0)], rm[(1, 1)], rm[(1, 2)]],
+            [rm[(2, 0)], rm[(2, 1)], rm[(2, 2)]],
+        ],
         quaternion_wxyz: [q.w, q.i, q.j, q.k],
         orientation_xyz_rad: ang,
         coordinate_mean_xyz_rad: cm,

@@ -13,7 +13,11 @@ pub enum FitError {
     /// Input data (TRC, MOT, model) lack something the task needs, or have bad values.
     Data { file: PathBuf, item: String, msg: String },
     /// The requested time range does not overlap the data.
-    TimeRange { file: PathBuf, requested: [f64; 2], available: [f64; 2] },
+    TimeRange {
+        file: PathBuf,
+        requested: [f64; 2],
+        available: [f64; 2],
+    },
     /// A model could not be built or imported.
     Model { file: PathBuf, msg: String },
     /// Numerical failure (non-finite values, singular systems).
@@ -22,16 +26,30 @@ pub enum FitError {
 
 impl FitError {
     pub(crate) fn io(path: &Path, e: impl fmt::Display) -> Self {
-        FitError::Io { path: path.to_path_buf(), msg: e.to_string() }
+        FitError::Io {
+            path: path.to_path_buf(),
+            msg: e.to_string(),
+        }
     }
     pub(crate) fn setup(file: &Path, item: impl Into<String>, msg: impl Into<String>) -> Self {
-        FitError::Setup { file: file.to_path_buf(), item: item.into(), msg: msg.into() }
+        FitError::Setup {
+            file: file.to_path_buf(),
+            item: item.into(),
+            msg: msg.into(),
+        }
     }
     pub(crate) fn data(file: &Path, item: impl Into<String>, msg: impl Into<String>) -> Self {
-        FitError::Data { file: file.to_path_buf(), item: item.into(), msg: msg.into() }
+        FitError::Data {
+            file: file.to_path_buf(),
+            item: item.into(),
+            msg: msg.into(),
+        }
     }
     pub(crate) fn model(file: &Path, msg: impl fmt::Display) -> Self {
-        FitError::Model { file: file.to_path_buf(), msg: msg.to_string() }
+        FitError::Model {
+            file: file.to_path_buf(),
+            msg: msg.to_string(),
+        }
     }
 }
 
@@ -41,7 +59,11 @@ impl fmt::Display for FitError {
             FitError::Io { path, msg } => write!(f, "{}: {msg}", path.display()),
             FitError::Setup { file, item, msg } => write!(f, "{}: <{item}>: {msg}", file.display()),
             FitError::Data { file, item, msg } => write!(f, "{}: '{item}': {msg}", file.display()),
-            FitError::TimeRange { file, requested, available } => write!(
+            FitError::TimeRange {
+                file,
+                requested,
+                available,
+            } => write!(
                 f,
                 "{}: time range [{}, {}] is outside the data, which span [{}, {}]",
                 file.display(),

@@ -26,7 +26,10 @@ impl Series {
     }
     /// Column by name.
     pub fn col(&self, name: &str) -> Option<&[f64]> {
-        self.names.iter().position(|n| n == name).map(|k| self.cols[k].as_slice())
+        self.names
+            .iter()
+            .position(|n| n == name)
+            .map(|k| self.cols[k].as_slice())
     }
 }
 
@@ -96,7 +99,11 @@ pub fn resample(st: &Series, dt: f64, degree: usize) -> Result<Series, String> {
         let s = GcvSpline::new(degree, &st.time, c).map_err(|e| format!("column '{}': {e}", st.names[k]))?;
         cols.push(grid.iter().map(|&t| s.eval(0, t)).collect());
     }
-    Ok(Series { time: grid, names: st.names.clone(), cols })
+    Ok(Series {
+        time: grid,
+        names: st.names.clone(),
+        cols,
+    })
 }
 
 /// `Signal::LowpassIIR`: 3rd-order Butterworth (bilinear transform with pre-warping), applied
@@ -150,7 +157,11 @@ pub fn lowpass_iir(st: &Series, fc: f64) -> Result<Series, String> {
         return Err("time column is not strictly increasing: cannot resample for filtering".into());
     }
     let avg = (st.time[size - 1] - st.time[0]) / (size - 1) as f64;
-    let mut out = if avg - dtmin > f64::EPSILON { resample(st, dtmin, 5)? } else { st.clone() };
+    let mut out = if avg - dtmin > f64::EPSILON {
+        resample(st, dtmin, 5)?
+    } else {
+        st.clone()
+    };
     if out.len() < 4 {
         return Ok(out);
     }

@@ -33,11 +33,18 @@ impl GcvSpline {
             return Err(format!("{} knots but {} values", n, y.len()));
         }
         if n < 2 * m {
-            return Err(format!("a degree-{degree} spline needs at least {} points, got {n}", 2 * m));
+            return Err(format!(
+                "a degree-{degree} spline needs at least {} points, got {n}",
+                2 * m
+            ));
         }
         for i in 1..n {
             if !(x[i] > x[i - 1]) {
-                return Err(format!("knots not strictly increasing at index {i} ({} after {})", x[i], x[i - 1]));
+                return Err(format!(
+                    "knots not strictly increasing at index {i} ({} after {})",
+                    x[i],
+                    x[i - 1]
+                ));
             }
         }
         if let Some(k) = y.iter().position(|v| !v.is_finite()) {
@@ -271,7 +278,11 @@ fn splder(ider: usize, m: usize, n: usize, t: f64, x: &[f64], c: &[f64], lref: &
     let mut ii = ni - m2;
     let mut ml = -l;
     for j in jl..=ju {
-        q[qi(j + ml)] = if j >= mp1 && j <= npm { c[(j - mi_ - 1) as usize] } else { 0.0 };
+        q[qi(j + ml)] = if j >= mp1 && j <= npm {
+            c[(j - mi_ - 1) as usize]
+        } else {
+            0.0
+        };
     }
     if ider > 0 {
         jl -= m2;
@@ -371,7 +382,10 @@ mod tests {
                 }
             }
             for (i, &t) in x.iter().enumerate() {
-                assert!((s.eval(0, t) - y[i]).abs() < 1e-10, "interpolation deg {deg} at knot {i}");
+                assert!(
+                    (s.eval(0, t) - y[i]).abs() < 1e-10,
+                    "interpolation deg {deg} at knot {i}"
+                );
             }
         }
     }

@@ -47,22 +47,45 @@ impl ExternalLoadsData {
         let mut splines = vec![];
         for f in &forces {
             let mut three: [Option<[GcvSpline; 3]>; 3] = [None, None, None];
-            for (slot, id) in [&f.force_identifier, &f.point_identifier, &f.torque_identifier].into_iter().enumerate() {
+            for (slot, id) in [&f.force_identifier, &f.point_identifier, &f.torque_identifier]
+                .into_iter()
+                .enumerate()
+            {
                 let id = id.trim();
                 if id.is_empty() || id == "Unassigned" {
                     continue;
                 }
                 // Storage::getColumnIndicesForIdentifier: columns whose label starts with
                 // the identifier, in file order; the first three are x, y, z.
-                let cols: Vec<usize> = data.names.iter().enumerate().filter(|(_, n)| n.starts_with(id)).map(|(k, _)| k).collect();
+                let cols: Vec<usize> = data
+                    .names
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, n)| n.starts_with(id))
+                    .map(|(k, _)| k)
+                    .collect();
                 if cols.len() < 3 {
-                    return Err(FitError::data(source, id, format!("ExternalForce '{}': {} column(s) start with this identifier, 3 needed", f.name, cols.len())));
+                    return Err(FitError::data(
+                        source,
+                        id,
+                        format!(
+                            "ExternalForce '{}': {} column(s) start with this identifier, 3 needed",
+                            f.name,
+                            cols.len()
+                        ),
+                    ));
                 }
                 let mut axes = vec![];
                 for &k in &cols[..3] {
                     let col = &data.names[k];
                     let v = &data.cols[k];
-                    let (t, y): (Vec<f64>, Vec<f64>) = data.time.iter().zip(v).filter(|(_, y)| y.is_finite()).map(|(t, y)| (*t, *y)).unzip();
+                    let (t, y): (Vec<f64>, Vec<f64>) = data
+                        .time
+                        .iter()
+                        .zip(v)
+                        .filter(|(_, y)| y.is_finite())
+                        .map(|(t, y)| (*t, *y))
+                        .unzip();
                     axes.push(GcvSpline::new(3, &t, &y).map_err(|e| FitError::data(source, col, e))?);
                 }
                 let [a, b, c]: [GcvSpline; 3] = axes.try_into().unwrap();
@@ -70,23 +93,40 @@ impl ExternalLoadsData {
             }
             splines.push(three);
         }
-        Ok(ExternalLoadsData { forces, splines, source: source.to_path_buf() })
+        Ok(ExternalLoadsData {
+            forces,
+            splines,
+            source: source.to_path_buf(),
+        })
     }
 
     /// Loads at time `t` in the ground frame, for the pose already in `ws` (positions needed
     /// when a force or point is expressed in a body frame). Unknown bodies are an error.
     pub fn loads_at(&self, model: &Model, ws: &Workspace<f64>, t: f64) -> Result<Vec<ExternalLoad<f64>>> {
         let mut out = vec![];
-        let ev = |s: &Option<[GcvSpline; 3]>| s.as_ref().map(|s| Vector3::new(s[0].eval(0, t), s[1].eval(0, t), s[2].eval(0, t)));
+        let ev = |s: &Option<[GcvSpline; 3]>| {
+            s.as_ref()
+                .map(|s| Vector3::new(s[0].eval(0, t), s[1].eval(0, t), s[2].eval(0, t)))
+        };
         for (f, sp) in self.forces.iter().zip(&self.splines) {
-            let body = model
-                .body_index(&f.applied_to_body)
-                .ok_or_else(|| FitError::data(&self.source, &f.applied_to_body, format!("ExternalForce '{}': body not in the model", f.name)))?;
+            let body = model.body_index(&f.applied_to_body).ok_or_else(|| {
+                FitError::data(
+                    &self.source,
+                    &f.applied_to_body,
+                    format!("ExternalForce '{}': body not in the model", f.name),
+                )
+            })?;
             let frame_rot = |name: &str| -> Result<Option<usize>> {
                 if name.is_empty() || name == "ground" {
                     Ok(None)
                 } else {
-                    model.body_index(name).map(Some).ok_or_else(|| FitError::data(&self.source, name, format!("ExternalForce '{}': frame not in the model", f.name)))
+                    model.body_index(name).map(Some).ok_or_else(|| {
+                        FitError::data(
+                            &self.source,
+                            name,
+                            format!("ExternalForce '{}': frame not in the model", f.name),
+                        )
+                    })
                 }
             };
             let fb = frame_rot(&f.force_expressed_in_body)?;
@@ -104,7 +144,12 @@ impl ExternalLoadsData {
                     Some(b) => ws.body_position(b) + ws.body_rotation(b) * p,
                 },
             };
-            out.push(ExternalLoad { body, force, point, torque });
+            out.push(ExternalLoad {
+                body,
+                force,
+                point,
+                torque,
+            });
         }
         Ok(out)
     }
@@ -122,7 +167,11 @@ pub struct IdOptions {
 
 impl Default for IdOptions {
     fn default() -> Self {
-        IdOptions { lowpass_hz: -1.0, time_range: [f64::NEG_INFINITY, f64::INFINITY], simbody_hdot: true }
+        IdOptions {
+            lowpass_hz: -1.0,
+            time_range: [f64::NEG_INFINITY, f64::INFINITY],
+            simbody_hdot: true,
+        }
     }
 }
 
@@ -144,12 +193,17 @@ impl IdResult {
     /// RMS over frames of every column.
     pub fn rms(&self) -> Vec<f64> {
         let n = self.forces.len().max(1) as f64;
-        (0..self.labels.len()).map(|k| (self.forces.iter().map(|r| r[k] * r[k]).sum::<f64>() / n).sqrt()).collect()
+        (0..self.labels.len())
+            .map(|k| (self.forces.iter().map(|r| r[k] * r[k]).sum::<f64>() / n).sqrt())
+            .collect()
     }
     /// (label, RMS) of the floating-base residuals.
     pub fn residual_rms(&self) -> Vec<(String, f64)> {
         let r = self.rms();
-        self.residual_columns.iter().map(|&k| (self.labels[k].clone(), r[k])).collect()
+        self.residual_columns
+            .iter()
+            .map(|&k| (self.labels[k].clone(), r[k]))
+            .collect()
     }
 }
 
@@ -200,11 +254,20 @@ fn find_index(t: &[f64], x: f64) -> usize {
 
 /// Inverse dynamics of a trial. `coords`: coordinate columns named like the model's
 /// coordinates (missing ones held at their default), `in_degrees` as the file says.
-pub fn inverse_dynamics_trial(model: &Model, coords: &Series, in_degrees: bool, loads: Option<&ExternalLoadsData>, opts: &IdOptions) -> Result<IdResult> {
+pub fn inverse_dynamics_trial(
+    model: &Model,
+    coords: &Series,
+    in_degrees: bool,
+    loads: Option<&ExternalLoadsData>,
+    opts: &IdOptions,
+) -> Result<IdResult> {
     let idm = id_model(model)?;
     let st = prepare_coordinates(&idm, coords, in_degrees, opts.lowpass_hz)?;
     if st.len() < 6 {
-        return Err(FitError::Numeric(format!("only {} coordinate samples: quintic splines need 6", st.len())));
+        return Err(FitError::Numeric(format!(
+            "only {} coordinate samples: quintic splines need 6",
+            st.len()
+        )));
     }
     // splines per model coordinate
     let nc = idm.n_coordinates();
@@ -212,25 +275,53 @@ pub fn inverse_dynamics_trial(model: &Model, coords: &Series, in_degrees: bool, 
     for c in 0..nc {
         let name = &idm.coordinate(c).def.name;
         if let Some(col) = st.col(name) {
-            spl[c] = Some(GcvSpline::new(5, &st.time, col).map_err(|e| FitError::Numeric(format!("coordinate '{name}': {e}")))?);
+            spl[c] = Some(
+                GcvSpline::new(5, &st.time, col).map_err(|e| FitError::Numeric(format!("coordinate '{name}': {e}")))?,
+            );
         }
     }
     let first = st.time[0];
     let last = *st.time.last().unwrap();
-    let t0 = if first > opts.time_range[0] { first } else { opts.time_range[0] };
-    let t1 = if last < opts.time_range[1] { last } else { opts.time_range[1] };
+    let t0 = if first > opts.time_range[0] {
+        first
+    } else {
+        opts.time_range[0]
+    };
+    let t1 = if last < opts.time_range[1] {
+        last
+    } else {
+        opts.time_range[1]
+    };
     if t0 > t1 {
-        return Err(FitError::Numeric(format!("time range [{}, {}] does not overlap the coordinates [{first}, {last}]", opts.time_range[0], opts.time_range[1])));
+        return Err(FitError::Numeric(format!(
+            "time range [{}, {}] does not overlap the coordinates [{first}, {last}]",
+            opts.time_range[0], opts.time_range[1]
+        )));
     }
     let (i0, i1) = (find_index(&st.time, t0), find_index(&st.time, t1));
     let order = tree_order(&idm);
     let mt = motion_types(&idm);
     let labels: Vec<String> = order
         .iter()
-        .map(|&c| format!("{}_{}", idm.coordinate(c).def.name, if mt[c] == OsimMotion::Rotational { "moment" } else { "force" }))
+        .map(|&c| {
+            format!(
+                "{}_{}",
+                idm.coordinate(c).def.name,
+                if mt[c] == OsimMotion::Rotational {
+                    "moment"
+                } else {
+                    "force"
+                }
+            )
+        })
         .collect();
     let residual_columns = match idm.floating_base() {
-        Some(j) => order.iter().enumerate().filter(|(_, &c)| idm.coordinate(c).joint == j).map(|(k, _)| k).collect(),
+        Some(j) => order
+            .iter()
+            .enumerate()
+            .filter(|(_, &c)| idm.coordinate(c).joint == j)
+            .map(|(k, _)| k)
+            .collect(),
         None => vec![],
     };
     // every coordinate is free in the ID model: gen index g = model coordinate index order
@@ -238,7 +329,13 @@ pub fn inverse_dynamics_trial(model: &Model, coords: &Series, in_degrees: bool, 
     let mut ws = Workspace::<f64>::new(&idm);
     ws.set_simbody_hdot(opts.simbody_hdot);
     let (mut q, mut qd, mut qdd, mut tau) = (vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]);
-    let mut out = IdResult { times: vec![], labels, coordinates: order.clone(), forces: vec![], residual_columns };
+    let mut out = IdResult {
+        times: vec![],
+        labels,
+        coordinates: order.clone(),
+        forces: vec![],
+        residual_columns,
+    };
     for i in i0..=i1 {
         let t = st.time[i];
         for g in 0..n {
@@ -282,7 +379,14 @@ pub fn wrench_about(load: &ExternalLoad<f64>, new_point: Vector3<f64>) -> (Vecto
 /// Loads of every frame re-expressed about the origin (+ `offset` in body frame) of the
 /// body each force is applied to, using the coordinates of the ID result's frames.
 /// Columns per force: `<name>_force_v{x,y,z}`, `<name>_force_p{x,y,z}`, `<name>_torque_{x,y,z}`.
-pub fn loads_about_bodies(model: &Model, coords: &Series, in_degrees: bool, loads: &ExternalLoadsData, opts: &IdOptions, offset: Vector3<f64>) -> Result<Series> {
+pub fn loads_about_bodies(
+    model: &Model,
+    coords: &Series,
+    in_degrees: bool,
+    loads: &ExternalLoadsData,
+    opts: &IdOptions,
+    offset: Vector3<f64>,
+) -> Result<Series> {
     let idm = id_model(model)?;
     let st = prepare_coordinates(&idm, coords, in_degrees, opts.lowpass_hz)?;
     let nc = idm.n_coordinates();
@@ -316,7 +420,9 @@ pub fn loads_about_bodies(model: &Model, coords: &Series, in_degrees: bool, load
         let t = st.time[i];
         for (g, qg) in q.iter_mut().enumerate() {
             let c = idm.gen_coordinate(g);
-            *qg = spl[c].as_ref().map_or(idm.coordinate(c).def.default_value, |s| s.eval(0, t));
+            *qg = spl[c]
+                .as_ref()
+                .map_or(idm.coordinate(c).def.default_value, |s| s.eval(0, t));
         }
         forward_kinematics(&idm, &mut ws, &q);
         let ls = loads.loads_at(&idm, &ws, t)?;
@@ -331,5 +437,9 @@ pub fn loads_about_bodies(model: &Model, coords: &Series, in_degrees: bool, load
         }
         times.push(t);
     }
-    Ok(Series { time: times, names, cols })
+    Ok(Series {
+        time: times,
+        names,
+        cols,
+    })
 }

@@ -40,7 +40,12 @@ impl MarkerFrames {
         let xyz = (0..md.n_frames)
             .map(|f| (0..nm).map(|k| Vector3::from(md.get(f, k))).collect())
             .collect();
-        Ok(MarkerFrames { times: trc.times_s.clone(), names: md.labels.clone(), xyz, source: path.to_path_buf() })
+        Ok(MarkerFrames {
+            times: trc.times_s.clone(),
+            names: md.labels.clone(),
+            xyz,
+            source: path.to_path_buf(),
+        })
     }
     /// Index of a marker by name.
     pub fn index_of(&self, name: &str) -> Option<usize> {
@@ -61,11 +66,22 @@ impl MarkerFrames {
     /// OpenSim does).
     pub fn frame_range(&self, range: [f64; 2]) -> Result<(usize, usize)> {
         let (t0, t1) = (self.times[0], *self.times.last().unwrap());
-        let half = if self.times.len() > 1 { 0.5 * (t1 - t0) / (self.times.len() - 1) as f64 } else { 0.0 };
+        let half = if self.times.len() > 1 {
+            0.5 * (t1 - t0) / (self.times.len() - 1) as f64
+        } else {
+            0.0
+        };
         if !(range[0] <= range[1]) || range[0] > t1 + half || range[1] < t0 - half {
-            return Err(FitError::TimeRange { file: self.source.clone(), requested: range, available: [t0, t1] });
+            return Err(FitError::TimeRange {
+                file: self.source.clone(),
+                requested: range,
+                available: [t0, t1],
+            });
         }
-        Ok((self.nearest_frame(range[0].max(t0)), self.nearest_frame(range[1].min(t1))))
+        Ok((
+            self.nearest_frame(range[0].max(t0)),
+            self.nearest_frame(range[1].min(t1)),
+        ))
     }
 }
 
@@ -107,7 +123,11 @@ pub struct IkOptions {
 
 impl Default for IkOptions {
     fn default() -> Self {
-        IkOptions { step_tolerance: 1e-10, objective_tolerance: 1e-14, max_iterations: 200 }
+        IkOptions {
+            step_tolerance: 1e-10,
+            objective_tolerance: 1e-14,
+            max_iterations: 200,
+        }
     }
 }
 
@@ -155,20 +175,29 @@ pub struct FrameFit {
 
 impl<'m> IkSolver<'m> {
     /// Build the problem. Errors name the missing marker / coordinate.
-    pub fn new(model: &'m Model, markers: &[MarkerTask], coords: &[CoordinateTask], opts: IkOptions) -> std::result::Result<Self, String> {
+    pub fn new(
+        model: &'m Model,
+        markers: &[MarkerTask],
+        coords: &[CoordinateTask],
+        opts: IkOptions,
+    ) -> std::result::Result<Self, String> {
         let mut mk = vec![];
         let mut names = vec![];
         for t in markers {
             if t.weight <= 0.0 {
                 continue;
             }
-            let i = model.marker_index(&t.name).ok_or_else(|| format!("marker '{}' is not in model '{}'", t.name, model.name()))?;
+            let i = model
+                .marker_index(&t.name)
+                .ok_or_else(|| format!("marker '{}' is not in model '{}'", t.name, model.name()))?;
             mk.push((i, t.weight));
             names.push(t.name.clone());
         }
         let mut cs = vec![];
         for (k, c) in coords.iter().enumerate() {
-            let ci = model.coordinate_index(&c.name).ok_or_else(|| format!("coordinate '{}' is not in model '{}'", c.name, model.name()))?;
+            let ci = model
+                .coordinate_index(&c.name)
+                .ok_or_else(|| format!("coordinate '{}' is not in model '{}'", c.name, model.name()))?;
             if let CoordKind::Free(g) = model.coordinate(ci).kind {
                 if c.weight > 0.0 {
                     cs.push((g, c.weight, k));
@@ -185,7 +214,15 @@ impl<'m> IkSolver<'m> {
                 hi[g] = c.def.range[1];
             }
         }
-        Ok(IkSolver { model, markers: mk, marker_names: names, coords: cs, lo, hi, opts })
+        Ok(IkSolver {
+            model,
+            markers: mk,
+            marker_names: names,
+            coords: cs,
+            lo,
+            hi,
+            opts,
+        })
     }
 
     /// The model.
@@ -227,7 +264,13 @@ impl<'m> IkSolver<'m> {
             marker_jacobian(self.model, &s.ws, &mut s.jac);
             s.jr.fill(0.0);
         }
-        let wtot: f64 = self.markers.iter().zip(targets).filter(|(_, e)| e.x.is_finite() && e.y.is_finite() && e.z.is_finite()).map(|((_, w), _)| *w).sum();
+        let wtot: f64 = self
+            .markers
+            .iter()
+            .zip(targets)
+            .filter(|(_, e)| e.x.is_finite() && e.y.is_finite() && e.z.is_finite())
+            .map(|((_, w), _)| *w)
+            .sum();
         let mut f = 0.0;
         for (t, (&(mi, w), e)) in self.markers.iter().zip(targets).enumerate() {
             let present = e.x.is_finite() && e.y.is_finite() && e.z.is_finite();
@@ -349,7 +392,15 @@ impl<'m> IkSolver<'m> {
             }
         }
         let rms = if cnt > 0 { (tot / cnt as f64).sqrt() } else { f64::NAN };
-        FrameFit { objective: f, marker_error: err, total_squared: tot, rms, max: if cnt > 0 { mx } else { f64::NAN }, worst, iterations: it }
+        FrameFit {
+            objective: f,
+            marker_error: err,
+            total_squared: tot,
+            rms,
+            max: if cnt > 0 { mx } else { f64::NAN },
+            worst,
+            iterations: it,
+        }
     }
 
     /// Model-coordinate values (all coordinates, locked and coupled included) for q.
@@ -391,7 +442,12 @@ impl IkResult {
     pub fn worst_markers(&self) -> Vec<(String, f64, f64)> {
         let mut out = vec![];
         for (k, name) in self.marker_names.iter().enumerate() {
-            let v: Vec<f64> = self.frames.iter().map(|f| f.marker_error[k]).filter(|e| e.is_finite()).collect();
+            let v: Vec<f64> = self
+                .frames
+                .iter()
+                .map(|f| f.marker_error[k])
+                .filter(|e| e.is_finite())
+                .collect();
             if v.is_empty() {
                 continue;
             }
@@ -420,7 +476,11 @@ pub fn inverse_kinematics(
     let mut cols = vec![];
     for name in solver.marker_names() {
         let c = data.index_of(name).ok_or_else(|| {
-            FitError::data(&data.source, name, "marker of the IK task set is not in the marker file")
+            FitError::data(
+                &data.source,
+                name,
+                "marker of the IK task set is not in the marker file",
+            )
         })?;
         cols.push(c);
     }
@@ -431,7 +491,9 @@ pub fn inverse_kinematics(
     };
     let mut res = IkResult {
         times: vec![],
-        coordinate_names: (0..model.n_coordinates()).map(|c| model.coordinate(c).def.name.clone()).collect(),
+        coordinate_names: (0..model.n_coordinates())
+            .map(|c| model.coordinate(c).def.name.clone())
+            .collect(),
         coordinates: vec![],
         q: vec![],
         marker_names: solver.marker_names().to_vec(),
@@ -442,7 +504,9 @@ pub fn inverse_kinematics(
         let ct: Vec<f64> = coords
             .iter()
             .map(|c| match &c.target {
-                CoordinateTarget::Default => model.coordinate_index(&c.name).map_or(0.0, |i| model.coordinate(i).def.default_value),
+                CoordinateTarget::Default => model
+                    .coordinate_index(&c.name)
+                    .map_or(0.0, |i| model.coordinate(i).def.default_value),
                 CoordinateTarget::Value(v) => *v,
                 CoordinateTarget::Trajectory(v) => v.get(k).copied().unwrap_or(f64::NAN),
             })

@@ -15,7 +15,10 @@ use std::path::Path;
 pub fn read_series(path: &Path) -> Result<(Series, bool)> {
     let st = read_storage(path).map_err(|e| FitError::io(path, e))?;
     let t = &st.table;
-    let time = t.get("time_s").ok_or_else(|| FitError::data(path, "time", "no time column"))?.to_vec();
+    let time = t
+        .get("time_s")
+        .ok_or_else(|| FitError::data(path, "time", "no time column"))?
+        .to_vec();
     let mut names = vec![];
     let mut cols = vec![];
     for (n, c) in t.columns() {
@@ -27,12 +30,19 @@ pub fn read_series(path: &Path) -> Result<(Series, bool)> {
     }
     // OpenSim Storage: files without a `version` line (< 1) that are `.mot` are in degrees
     // (SIMM convention); otherwise `inDegrees` decides (default no).
-    let legacy_mot = st.header_value("version").is_none() && path.extension().is_some_and(|e| e.eq_ignore_ascii_case("mot"));
+    let legacy_mot =
+        st.header_value("version").is_none() && path.extension().is_some_and(|e| e.eq_ignore_ascii_case("mot"));
     Ok((Series { time, names, cols }, st.in_degrees.unwrap_or(legacy_mot)))
 }
 
 /// Write columns as an OpenSim storage file with the classic header.
-pub fn write_series(path: &Path, name: &str, in_degrees: Option<bool>, extra_header: &[&str], s: &Series) -> Result<()> {
+pub fn write_series(
+    path: &Path,
+    name: &str,
+    in_degrees: Option<bool>,
+    extra_header: &[&str],
+    s: &Series,
+) -> Result<()> {
     let mut t = Table::new();
     t.push("time_s", s.time.clone()).map_err(|e| FitError::io(path, e))?;
     for (n, c) in s.names.iter().zip(&s.cols) {
@@ -62,10 +72,18 @@ pub fn ik_series(model: &Model, res: &IkResult, degrees: bool) -> Series {
     for row in &res.coordinates {
         for c in 0..nc {
             let v = row[c];
-            cols[c].push(if degrees && mt[c] == OsimMotion::Rotational { v.to_degrees() } else { v });
+            cols[c].push(if degrees && mt[c] == OsimMotion::Rotational {
+                v.to_degrees()
+            } else {
+                v
+            });
         }
     }
-    Series { time: res.times.clone(), names: res.coordinate_names.clone(), cols }
+    Series {
+        time: res.times.clone(),
+        names: res.coordinate_names.clone(),
+        cols,
+    }
 }
 
 /// Write the IK motion (`.mot`, degrees like OpenSim's IK tool).
@@ -83,7 +101,11 @@ pub fn write_ik_motion(path: &Path, model: &Model, res: &IkResult) -> Result<()>
 /// Marker errors per frame (`total_squared_error`, `marker_error_RMS`, `marker_error_max`,
 /// like OpenSim's `_ik_marker_errors.sto`) plus one column per marker (m).
 pub fn write_ik_marker_errors(path: &Path, res: &IkResult) -> Result<()> {
-    let mut names = vec!["total_squared_error".to_string(), "marker_error_RMS".into(), "marker_error_max".into()];
+    let mut names = vec![
+        "total_squared_error".to_string(),
+        "marker_error_RMS".into(),
+        "marker_error_max".into(),
+    ];
     let mut cols = vec![
         res.frames.iter().map(|f| f.total_squared).collect::<Vec<_>>(),
         res.frames.iter().map(|f| f.rms).collect(),
@@ -93,7 +115,17 @@ pub fn write_ik_marker_errors(path: &Path, res: &IkResult) -> Result<()> {
         names.push(format!("{m}_error"));
         cols.push(res.frames.iter().map(|f| f.marker_error[k]).collect());
     }
-    write_series(path, "Model Marker Errors from IK", Some(false), &[], &Series { time: res.times.clone(), names, cols })
+    write_series(
+        path,
+        "Model Marker Errors from IK",
+        Some(false),
+        &[],
+        &Series {
+            time: res.times.clone(),
+            names,
+            cols,
+        },
+    )
 }
 
 /// Write generalised forces like OpenSim's ID tool (`Inverse Dynamics Generalized Forces`).
@@ -105,5 +137,15 @@ pub fn write_id(path: &Path, res: &IdResult) -> Result<()> {
             cols[k].push(row[k]);
         }
     }
-    write_series(path, "Inverse Dynamics Generalized Forces", Some(false), &[], &Series { time: res.times.clone(), names: res.labels.clone(), cols })
+    write_series(
+        path,
+        "Inverse Dynamics Generalized Forces",
+        Some(false),
+        &[],
+        &Series {
+            time: res.times.clone(),
+            names: res.labels.clone(),
+            cols,
+        },
+    )
 }

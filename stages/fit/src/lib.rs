@@ -24,10 +24,14 @@ pub mod modelinfo;
 
 pub use error::{FitError, Result};
 pub use id::{inverse_dynamics_trial, ExternalForceDef, ExternalLoadsData, IdOptions, IdResult};
-pub use ik::{inverse_kinematics, CoordinateTarget, CoordinateTask, IkOptions, IkResult, IkSolver, MarkerFrames, MarkerTask};
+pub use ik::{
+    inverse_kinematics, CoordinateTarget, CoordinateTask, IkOptions, IkResult, IkSolver, MarkerFrames, MarkerTask,
+};
 pub mod osim_out;
 pub mod scale;
 pub mod setup;
 pub mod xml;
 
-pub use setup::{run_id_setup, run_ik_setup, run_scale_setup, run_scale_setup_with, IdSummary, IkSummary, ScaleSummary};
+pub use setup::{
+    run_id_setup, run_ik_setup, run_scale_setup, run_scale_setup_with, IdSummary, IkSummary, ScaleSummary,
+};

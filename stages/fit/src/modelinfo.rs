@@ -33,7 +33,11 @@ pub fn motion_types(model: &Model) -> Vec<OsimMotion> {
             }
             let pure = jd.joint_type != JointType::Custom || is_unit_linear(&ax.function);
             if pure {
-                mt = Some(if k < 3 { OsimMotion::Rotational } else { OsimMotion::Translational });
+                mt = Some(if k < 3 {
+                    OsimMotion::Rotational
+                } else {
+                    OsimMotion::Translational
+                });
             } else if mt.is_none() {
                 mt = Some(OsimMotion::Coupled);
             }

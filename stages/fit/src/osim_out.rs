@@ -80,15 +80,24 @@ impl Edits {
 pub fn scaled_osim_xml(generic_xml: &str, def: &ModelDef, sf: &ScaleFactors, name: &str, src: &Path) -> Result<String> {
     let doc = Document::parse(generic_xml).map_err(|e| FitError::model(src, e))?;
     let root = doc.root_element();
-    let model = if root.tag_name().name() == "Model" { root } else { child(root, "Model").ok_or_else(|| FitError::model(src, "no <Model>"))? };
+    let model = if root.tag_name().name() == "Model" {
+        root
+    } else {
+        child(root, "Model").ok_or_else(|| FitError::model(src, "no <Model>"))?
+    };
     let factors = |b: &str| -> [f64; 3] { sf.get(b).copied().unwrap_or([1.0; 3]) };
     let bodies: HashMap<&str, &gaitlab_body::BodyDef> = def.bodies.iter().map(|b| (b.name.as_str(), b)).collect();
     // frame name -> parent (frames are looked up by name; OpenSim names are local but the
     // standard models reuse names only for frames on the same body)
     let mut frame_parent: HashMap<String, String> = HashMap::new();
-    for f in doc.descendants().filter(|n| n.is_element() && n.tag_name().name() == "PhysicalOffsetFrame") {
+    for f in doc
+        .descendants()
+        .filter(|n| n.is_element() && n.tag_name().name() == "PhysicalOffsetFrame")
+    {
         if let Some(p) = child(f, "socket_parent").and_then(|p| p.text()) {
-            frame_parent.entry(f.attribute("name").unwrap_or("").to_string()).or_insert_with(|| last(p).to_string());
+            frame_parent
+                .entry(f.attribute("name").unwrap_or("").to_string())
+                .or_insert_with(|| last(p).to_string());
         }
     }
     let base_body = |frame: &str| -> String {
@@ -112,7 +121,9 @@ pub fn scaled_osim_xml(generic_xml: &str, def: &ModelDef, sf: &ScaleFactors, nam
     for n in model.descendants().filter(|n| n.is_element()) {
         match n.tag_name().name() {
             "Body" => {
-                let Some(b) = bodies.get(n.attribute("name").unwrap_or("")) else { continue };
+                let Some(b) = bodies.get(n.attribute("name").unwrap_or("")) else {
+                    continue;
+                };
                 if let Some(m) = child(n, "mass") {
                     ed.set_text(m, format!("{}", b.mass));
                 }
@@ -121,9 +132,27 @@ pub fn scaled_osim_xml(generic_xml: &str, def: &ModelDef, sf: &ScaleFactors, nam
                 }
                 let i = &b.inertia;
                 if let Some(m) = child(n, "inertia") {
-                    ed.set_text(m, format!("{} {} {} {} {} {}", i[(0, 0)], i[(1, 1)], i[(2, 2)], i[(0, 1)], i[(0, 2)], i[(1, 2)]));
+                    ed.set_text(
+                        m,
+                        format!(
+                            "{} {} {} {} {} {}",
+                            i[(0, 0)],
+                            i[(1, 1)],
+                            i[(2, 2)],
+                            i[(0, 1)],
+                            i[(0, 2)],
+                            i[(1, 2)]
+                        ),
+                    );
                 } else {
-                    for (tag, v) in [("inertia_xx", i[(0, 0)]), ("inertia_yy", i[(1, 1)]), ("inertia_zz", i[(2, 2)]), ("inertia_xy", i[(0, 1)]), ("inertia_xz", i[(0, 2)]), ("inertia_yz", i[(1, 2)])] {
+                    for (tag, v) in [
+                        ("inertia_xx", i[(0, 0)]),
+                        ("inertia_yy", i[(1, 1)]),
+                        ("inertia_zz", i[(2, 2)]),
+                        ("inertia_xy", i[(0, 1)]),
+                        ("inertia_xz", i[(0, 2)]),
+                        ("inertia_yz", i[(1, 2)]),
+                    ] {
                         if let Some(m) = child(n, tag) {
                             ed.set_text(m, format!("{v}"));
                         }
@@ -132,7 +161,10 @@ pub fn scaled_osim_xml(generic_xml: &str, def: &ModelDef, sf: &ScaleFactors, nam
             }
             "PhysicalOffsetFrame" => {
                 let Some(t) = child(n, "translation") else { continue };
-                let parent = child(n, "socket_parent").and_then(|p| p.text()).map(last).unwrap_or(GROUND);
+                let parent = child(n, "socket_parent")
+                    .and_then(|p| p.text())
+                    .map(last)
+                    .unwrap_or(GROUND);
                 let s = factors(&base_body(parent));
                 let v = nums(t.text().unwrap_or(""));
                 if v.len() == 3 {
@@ -141,7 +173,11 @@ pub fn scaled_osim_xml(generic_xml: &str, def: &ModelDef, sf: &ScaleFactors, nam
             }
             "PathPoint" | "ConditionalPathPoint" => {
                 let Some(t) = child(n, "location") else { continue };
-                let parent = child(n, "socket_parent_frame").and_then(|p| p.text()).or_else(|| child(n, "body").and_then(|p| p.text())).map(last).unwrap_or(GROUND);
+                let parent = child(n, "socket_parent_frame")
+                    .and_then(|p| p.text())
+                    .or_else(|| child(n, "body").and_then(|p| p.text()))
+                    .map(last)
+                    .unwrap_or(GROUND);
                 let s = factors(&base_body(parent));
                 let v = nums(t.text().unwrap_or(""));
                 if v.len() == 3 {
@@ -153,7 +189,10 @@ pub fn scaled_osim_xml(generic_xml: &str, def: &ModelDef, sf: &ScaleFactors, nam
                 let pbody = if let Some(p) = child(n, "socket_parent_frame").and_then(|p| p.text()) {
                     base_body(last(p))
                 } else {
-                    child(n, "parent_body").and_then(|p| p.text()).map(|p| last(p).to_string()).unwrap_or_else(|| GROUND.into())
+                    child(n, "parent_body")
+                        .and_then(|p| p.text())
+                        .map(|p| last(p).to_string())
+                        .unwrap_or_else(|| GROUND.into())
                 };
                 let s = factors(&pbody);
                 // 3.x joint locations
@@ -164,7 +203,11 @@ pub fn scaled_osim_xml(generic_xml: &str, def: &ModelDef, sf: &ScaleFactors, nam
                             ed.set_text(l, fmt3([v[0] * s[0], v[1] * s[1], v[2] * s[2]]));
                         }
                     }
-                    let cb = n.ancestors().find(|a| a.tag_name().name() == "Body").and_then(|b| b.attribute("name")).unwrap_or("");
+                    let cb = n
+                        .ancestors()
+                        .find(|a| a.tag_name().name() == "Body")
+                        .and_then(|b| b.attribute("name"))
+                        .unwrap_or("");
                     let sc = factors(cb);
                     if let Some(l) = child(n, "location") {
                         let v = nums(l.text().unwrap_or(""));
@@ -173,16 +216,34 @@ pub fn scaled_osim_xml(generic_xml: &str, def: &ModelDef, sf: &ScaleFactors, nam
                         }
                     }
                 }
-                let Some(st) = child(n, "SpatialTransform") else { continue };
-                for ta in st.children().filter(|c| c.is_element() && c.tag_name().name() == "TransformAxis") {
+                let Some(st) = child(n, "SpatialTransform") else {
+                    continue;
+                };
+                for ta in st
+                    .children()
+                    .filter(|c| c.is_element() && c.tag_name().name() == "TransformAxis")
+                {
                     let nm = ta.attribute("name").unwrap_or("");
                     if !nm.starts_with("translation") {
                         continue;
                     }
                     let axis = nums(child(ta, "axis").and_then(|a| a.text()).unwrap_or("1 0 0"));
-                    let axis = if axis.len() == 3 { nalgebra::Vector3::new(axis[0], axis[1], axis[2]) } else { nalgebra::Vector3::x() };
-                    let Some(f) = ta.children().find(|c| c.is_element() && !matches!(c.tag_name().name(), "coordinates" | "axis")) else { continue };
-                    let fnode = if f.tag_name().name() == "function" { f.children().find(|c| c.is_element()) } else { Some(f) };
+                    let axis = if axis.len() == 3 {
+                        nalgebra::Vector3::new(axis[0], axis[1], axis[2])
+                    } else {
+                        nalgebra::Vector3::x()
+                    };
+                    let Some(f) = ta
+                        .children()
+                        .find(|c| c.is_element() && !matches!(c.tag_name().name(), "coordinates" | "axis"))
+                    else {
+                        continue;
+                    };
+                    let fnode = if f.tag_name().name() == "function" {
+                        f.children().find(|c| c.is_element())
+                    } else {
+                        Some(f)
+                    };
                     let Some(fnode) = fnode else { continue };
                     let tag = fnode.tag_name().name();
                     if tag == "LinearFunction" {
@@ -211,7 +272,14 @@ pub fn scaled_osim_xml(generic_xml: &str, def: &ModelDef, sf: &ScaleFactors, nam
                 let v4 = child(model, "JointSet").is_some();
                 for m in &def.markers {
                     let parent = if v4 {
-                        format!("<socket_parent_frame>{}</socket_parent_frame>", if m.body == GROUND { "/ground".to_string() } else { format!("/bodyset/{}", m.body) })
+                        format!(
+                            "<socket_parent_frame>{}</socket_parent_frame>",
+                            if m.body == GROUND {
+                                "/ground".to_string()
+                            } else {
+                                format!("/bodyset/{}", m.body)
+                            }
+                        )
                     } else {
                         format!("<body>{}</body>", m.body)
                     };

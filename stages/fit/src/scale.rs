@@ -109,7 +109,9 @@ fn model_distance(model: &Model, ws: &mut Workspace<f64>, pos: &mut [Vector3<f64
 /// Mean experimental distance over frames [s, e] (frames where either marker is missing are
 /// skipped; NaN when none remain or a marker is absent from the file).
 fn experimental_distance(data: &MarkerFrames, a: &str, b: &str, s: usize, e: usize) -> f64 {
-    let (Some(ia), Some(ib)) = (data.index_of(a), data.index_of(b)) else { return f64::NAN };
+    let (Some(ia), Some(ib)) = (data.index_of(a), data.index_of(b)) else {
+        return f64::NAN;
+    };
     let mut sum = 0.0;
     let mut n = 0usize;
     for f in s..=e {
@@ -127,7 +129,11 @@ fn experimental_distance(data: &MarkerFrames, a: &str, b: &str, s: usize, e: usi
 }
 
 /// Compute the scale factors (`ModelScaler::processModel` before `Model::scale`).
-pub fn compute_scale_factors(model: &Model, data: Option<&MarkerFrames>, settings: &ScaleSettings) -> Result<(ScaleFactors, Vec<MeasurementReport>)> {
+pub fn compute_scale_factors(
+    model: &Model,
+    data: Option<&MarkerFrames>,
+    settings: &ScaleSettings,
+) -> Result<(ScaleFactors, Vec<MeasurementReport>)> {
     let mut sf: ScaleFactors = model.body_names().iter().map(|b| (b.to_string(), [1.0; 3])).collect();
     let mut reports = vec![];
     let mut ws = Workspace::<f64>::new(model);
@@ -139,10 +145,16 @@ pub fn compute_scale_factors(model: &Model, data: Option<&MarkerFrames>, setting
                 if active.is_empty() {
                     continue;
                 }
-                let data = data.ok_or_else(|| FitError::Numeric("measurements are used but no static marker file is given".into()))?;
+                let data = data.ok_or_else(|| {
+                    FitError::Numeric("measurements are used but no static marker file is given".into())
+                })?;
                 let (s, e) = find_frame_range(&data.times, settings.time_range[0], settings.time_range[1]);
                 for m in active {
-                    let mut rep = MeasurementReport { name: m.name.clone(), pairs: vec![], factor: f64::NAN };
+                    let mut rep = MeasurementReport {
+                        name: m.name.clone(),
+                        pairs: vec![],
+                        factor: f64::NAN,
+                    };
                     let mut acc = 0.0;
                     let mut ok = !m.marker_pairs.is_empty();
                     for (a, b) in &m.marker_pairs {
@@ -242,7 +254,11 @@ pub fn scale_inertia(mass: &mut f64, inertia: &mut Matrix3<f64>, s: [f64; 3], sc
         };
         let rad_sqr = radius * s[a1] * radius * s[a2];
         for k in 0..3 {
-            i[(k, k)] = if k == axis { 0.5 * m * rad_sqr } else { m * (length * length / 12.0 + 0.25 * rad_sqr) };
+            i[(k, k)] = if k == axis {
+                0.5 * m * rad_sqr
+            } else {
+                m * (length * length / 12.0 + 0.25 * rad_sqr)
+            };
         }
         for r in 0..3 {
             for c in 0..3 {
@@ -273,7 +289,12 @@ pub fn axis_factor(axis: &Vector3<f64>, s: [f64; 3]) -> f64 {
 }
 
 /// `Model::scale`: a scaled copy of `def` (see the module docs).
-pub fn scale_model_def(def: &ModelDef, sf: &ScaleFactors, preserve_mass_distribution: bool, subject_mass: f64) -> ModelDef {
+pub fn scale_model_def(
+    def: &ModelDef,
+    sf: &ScaleFactors,
+    preserve_mass_distribution: bool,
+    subject_mass: f64,
+) -> ModelDef {
     let get = |b: &str| -> [f64; 3] {
         if b == GROUND {
             [1.0; 3]
@@ -294,8 +315,14 @@ pub fn scale_model_def(def: &ModelDef, sf: &ScaleFactors, preserve_mass_distribu
             let k = axis_factor(&ax.axis, sp);
             ax.function = match &ax.function {
                 Function::Constant(v) => Function::Constant(v * k),
-                Function::Multiplier { scale, inner } => Function::Multiplier { scale: scale * k, inner: inner.clone() },
-                f => Function::Multiplier { scale: k, inner: Box::new(f.clone()) },
+                Function::Multiplier { scale, inner } => Function::Multiplier {
+                    scale: scale * k,
+                    inner: inner.clone(),
+                },
+                f => Function::Multiplier {
+                    scale: k,
+                    inner: Box::new(f.clone()),
+                },
             };
         }
     }
@@ -320,7 +347,8 @@ pub fn scale_model_def(def: &ModelDef, sf: &ScaleFactors, preserve_mass_distribu
             }
         }
     }
-    d.notes.push("scaled (gaitlab-fit, OpenSim ModelScaler semantics)".into());
+    d.notes
+        .push("scaled (gaitlab-fit, OpenSim ModelScaler semantics)".into());
     d
 }
 
@@ -356,8 +384,14 @@ pub struct Placement {
 pub fn average_pose(data: &MarkerFrames, range: [f64; 2]) -> (f64, Vec<Vector3<f64>>) {
     let t0 = range[0].max(data.times[0]);
     let t1 = range[1].min(*data.times.last().unwrap());
-    let frames: Vec<usize> = (0..data.times.len()).filter(|&i| data.times[i] >= t0 - 1e-12 && data.times[i] <= t1 + 1e-12).collect();
-    let frames = if frames.is_empty() { vec![data.nearest_frame(t0)] } else { frames };
+    let frames: Vec<usize> = (0..data.times.len())
+        .filter(|&i| data.times[i] >= t0 - 1e-12 && data.times[i] <= t1 + 1e-12)
+        .collect();
+    let frames = if frames.is_empty() {
+        vec![data.nearest_frame(t0)]
+    } else {
+        frames
+    };
     let nm = data.names.len();
     let mut out = vec![Vector3::zeros(); nm];
     for k in 0..nm {
@@ -369,7 +403,11 @@ pub fn average_pose(data: &MarkerFrames, range: [f64; 2]) -> (f64, Vec<Vector3<f
                 n += 1;
             }
         }
-        out[k] = if n == 0 { Vector3::repeat(f64::NAN) } else { out[k] / n as f64 };
+        out[k] = if n == 0 {
+            Vector3::repeat(f64::NAN)
+        } else {
+            out[k] / n as f64
+        };
     }
     (t0, out)
 }
@@ -381,22 +419,38 @@ pub fn place_markers(def: &ModelDef, data: &MarkerFrames, settings: &PlacementSe
     let mut d = def.clone();
     d.markers.retain(|m| data.index_of(&m.name).is_some());
     let model = Model::new(d.clone()).map_err(|e| FitError::model(&data.source, e))?;
-    let tasks: Vec<MarkerTask> = settings.markers.iter().filter(|t| model.marker_index(&t.name).is_some()).cloned().collect();
+    let tasks: Vec<MarkerTask> = settings
+        .markers
+        .iter()
+        .filter(|t| model.marker_index(&t.name).is_some())
+        .cloned()
+        .collect();
     let mut ctasks = vec![];
     for c in &settings.coordinates {
         let target = match &c.target {
             CoordinateTarget::Trajectory(v) => CoordinateTarget::Value(v.first().copied().unwrap_or(0.0)),
             t => t.clone(),
         };
-        ctasks.push(CoordinateTask { name: c.name.clone(), weight: c.weight, target });
+        ctasks.push(CoordinateTask {
+            name: c.name.clone(),
+            weight: c.weight,
+            target,
+        });
     }
-    let solver = IkSolver::new(&model, &tasks, &ctasks, IkOptions::default()).map_err(|e| FitError::data(&data.source, "IKTaskSet", e))?;
-    let targets: Vec<Vector3<f64>> = solver.marker_names().iter().map(|n| pose[data.index_of(n).unwrap()]).collect();
+    let solver = IkSolver::new(&model, &tasks, &ctasks, IkOptions::default())
+        .map_err(|e| FitError::data(&data.source, "IKTaskSet", e))?;
+    let targets: Vec<Vector3<f64>> = solver
+        .marker_names()
+        .iter()
+        .map(|n| pose[data.index_of(n).unwrap()])
+        .collect();
     let ct: Vec<f64> = ctasks
         .iter()
         .map(|c| match &c.target {
             CoordinateTarget::Value(v) => *v,
-            _ => model.coordinate_index(&c.name).map_or(0.0, |i| model.coordinate(i).def.default_value),
+            _ => model
+                .coordinate_index(&c.name)
+                .map_or(0.0, |i| model.coordinate(i).def.default_value),
         })
         .collect();
     let mut s = solver.scratch();
@@ -448,7 +502,11 @@ pub fn format_g6(v: f64) -> String {
         let s = format!("{:.5e}", v);
         // trim mantissa zeros: 1.50000e7 -> 1.5e+07
         let (m, e) = s.split_once('e').unwrap();
-        let m = if m.contains('.') { m.trim_end_matches('0').trim_end_matches('.') } else { m };
+        let m = if m.contains('.') {
+            m.trim_end_matches('0').trim_end_matches('.')
+        } else {
+            m
+        };
         let e: i32 = e.parse().unwrap();
         return format!("{m}e{}{:02}", if e < 0 { '-' } else { '+' }, e.abs());
     }
@@ -488,13 +546,21 @@ pub fn read_scale_set(path: &std::path::Path) -> Result<Vec<(String, [f64; 3])>>
     let txt = xml::read_text(path)?;
     let doc = xml::parse(path, &txt)?;
     let top = xml::top(&doc);
-    let set = if top.tag_name().name() == "ScaleSet" { top } else { xml::child(top, "ScaleSet").unwrap_or(top) };
+    let set = if top.tag_name().name() == "ScaleSet" {
+        top
+    } else {
+        xml::child(top, "ScaleSet").unwrap_or(top)
+    };
     let mut out = vec![];
     for s in xml::objects(set) {
         let seg = xml::text(s, "segment").unwrap_or("").to_string();
         let v = xml::nums(path, s, "scales")?.unwrap_or_default();
         if v.len() != 3 {
-            return Err(FitError::setup(path, "scales", format!("segment '{seg}': needs 3 numbers")));
+            return Err(FitError::setup(
+                path,
+                "scales",
+                format!("segment '{seg}': needs 3 numbers"),
+            ));
         }
         out.push((seg, [v[0], v[1], v[2]]));
     }

@@ -43,7 +43,11 @@ pub fn parse_ik_task_set(file: &Path, n: Node) -> Result<IkTaskSet> {
         let txt = xml::read_text(&p)?;
         let doc = xml::parse(&p, &txt)?;
         let root = xml::top(&doc);
-        let set = if root.tag_name().name() == "IKTaskSet" { root } else { child(root, "IKTaskSet").unwrap_or(root) };
+        let set = if root.tag_name().name() == "IKTaskSet" {
+            root
+        } else {
+            child(root, "IKTaskSet").unwrap_or(root)
+        };
         return parse_ik_task_set(&p, set);
     }
     let mut out = IkTaskSet::default();
@@ -61,11 +65,23 @@ pub fn parse_ik_task_set(file: &Path, n: Node) -> Result<IkTaskSet> {
                     "default_value" => ValueType::DefaultValue,
                     "manual_value" => ValueType::ManualValue(num(file, t, "value", 0.0)?),
                     "from_file" => ValueType::FromFile,
-                    other => return Err(FitError::setup(file, "value_type", format!("task '{name}': unknown value_type '{other}'"))),
+                    other => {
+                        return Err(FitError::setup(
+                            file,
+                            "value_type",
+                            format!("task '{name}': unknown value_type '{other}'"),
+                        ))
+                    }
                 };
                 out.coordinates.push(CoordinateTaskSpec { name, weight, value: v });
             }
-            other => return Err(FitError::setup(file, other, format!("unknown IK task type for '{name}'"))),
+            other => {
+                return Err(FitError::setup(
+                    file,
+                    other,
+                    format!("unknown IK task type for '{name}'"),
+                ))
+            }
         }
     }
     Ok(out)
@@ -74,7 +90,11 @@ pub fn parse_ik_task_set(file: &Path, n: Node) -> Result<IkTaskSet> {
 /// Load an `.osim` model (error names the setup file and item when missing).
 pub fn load_model(setup: &Path, item: &str, path: &Path) -> Result<Model> {
     if !path.exists() {
-        return Err(FitError::setup(setup, item, format!("model file '{}' does not exist", path.display())));
+        return Err(FitError::setup(
+            setup,
+            item,
+            format!("model file '{}' does not exist", path.display()),
+        ));
     }
     let (def, _warn) = gaitlab_body::osim::read_osim(path).map_err(|e| FitError::model(path, e))?;
     Model::new(def).map_err(|e| FitError::model(path, e))
@@ -84,7 +104,11 @@ fn required_file(setup: &Path, n: Node, tag: &str) -> Result<PathBuf> {
     let v = text(n, tag).ok_or_else(|| FitError::setup(setup, tag, "missing or empty"))?;
     let p = resolve(setup, v);
     if !p.exists() {
-        return Err(FitError::setup(setup, tag, format!("file '{}' does not exist", p.display())));
+        return Err(FitError::setup(
+            setup,
+            tag,
+            format!("file '{}' does not exist", p.display()),
+        ));
     }
     Ok(p)
 }
@@ -93,37 +117,69 @@ fn time_range(setup: &Path, n: Node) -> Result<[f64; 2]> {
     match nums(setup, n, "time_range")? {
         None => Ok([f64::NEG_INFINITY, f64::INFINITY]),
         Some(v) if v.len() == 2 => Ok([v[0], v[1]]),
-        Some(v) => Err(FitError::setup(setup, "time_range", format!("needs 2 numbers, got {}", v.len()))),
+        Some(v) => Err(FitError::setup(
+            setup,
+            "time_range",
+            format!("needs 2 numbers, got {}", v.len()),
+        )),
     }
 }
 
 /// Build coordinate tasks for frames with times `times` (from_file values from `coord_file`).
-pub fn coordinate_tasks(model: &Model, specs: &[CoordinateTaskSpec], coord_file: Option<&Path>, times: &[f64], setup: &Path) -> Result<Vec<CoordinateTask>> {
+pub fn coordinate_tasks(
+    model: &Model,
+    specs: &[CoordinateTaskSpec],
+    coord_file: Option<&Path>,
+    times: &[f64],
+    setup: &Path,
+) -> Result<Vec<CoordinateTask>> {
     let mut file: Option<(Series, bool)> = None;
     let mut out = vec![];
     let mt = motion_types(model);
     for s in specs {
         let ci = match model.coordinate_index(&s.name) {
             Some(c) => c,
-            None => return Err(FitError::setup(setup, "IKCoordinateTask", format!("coordinate '{}' is not in the model", s.name))),
+            None => {
+                return Err(FitError::setup(
+                    setup,
+                    "IKCoordinateTask",
+                    format!("coordinate '{}' is not in the model", s.name),
+                ))
+            }
         };
         let target = match &s.value {
             ValueType::DefaultValue => CoordinateTarget::Default,
             ValueType::ManualValue(v) => CoordinateTarget::Value(*v),
             ValueType::FromFile => {
-                let p = coord_file.ok_or_else(|| FitError::setup(setup, "coordinate_file", format!("task '{}' is from_file but no coordinate file is given", s.name)))?;
+                let p = coord_file.ok_or_else(|| {
+                    FitError::setup(
+                        setup,
+                        "coordinate_file",
+                        format!("task '{}' is from_file but no coordinate file is given", s.name),
+                    )
+                })?;
                 if file.is_none() {
                     file = Some(io::read_series(p)?);
                 }
                 let (ser, deg) = file.as_ref().unwrap();
-                let col = ser.col(&s.name).ok_or_else(|| FitError::data(p, &s.name, "coordinate of an IK task is not in the coordinate file"))?;
-                let conv = if *deg && mt[ci] == OsimMotion::Rotational { std::f64::consts::PI / 180.0 } else { 1.0 };
+                let col = ser.col(&s.name).ok_or_else(|| {
+                    FitError::data(p, &s.name, "coordinate of an IK task is not in the coordinate file")
+                })?;
+                let conv = if *deg && mt[ci] == OsimMotion::Rotational {
+                    std::f64::consts::PI / 180.0
+                } else {
+                    1.0
+                };
                 let y: Vec<f64> = col.iter().map(|v| v * conv).collect();
                 let sp = GcvSpline::new(5, &ser.time, &y).map_err(|e| FitError::data(p, &s.name, e))?;
                 CoordinateTarget::Trajectory(times.iter().map(|&t| sp.eval(0, t)).collect())
             }
         };
-        out.push(CoordinateTask { name: s.name.clone(), weight: s.weight, target });
+        out.push(CoordinateTask {
+            name: s.name.clone(),
+            weight: s.weight,
+            target,
+        });
     }
     Ok(out)
 }
@@ -147,7 +203,10 @@ pub fn run_ik_setup(setup: &Path) -> Result<IkSummary> {
     let txt = xml::read_text(setup)?;
     let doc = xml::parse(setup, &txt)?;
     let tool = xml::top(&doc);
-    let model_path = resolve(setup, text(tool, "model_file").ok_or_else(|| FitError::setup(setup, "model_file", "missing or empty"))?);
+    let model_path = resolve(
+        setup,
+        text(tool, "model_file").ok_or_else(|| FitError::setup(setup, "model_file", "missing or empty"))?,
+    );
     let model = load_model(setup, "model_file", &model_path)?;
     let trc = required_file(setup, tool, "marker_file")?;
     let tasks = match child(tool, "IKTaskSet") {
@@ -159,10 +218,21 @@ pub fn run_ik_setup(setup: &Path) -> Result<IkSummary> {
     let data = MarkerFrames::read_trc(&trc)?;
     for m in &tasks.markers {
         if model.marker_index(&m.name).is_none() {
-            return Err(FitError::data(&model_path, &m.name, format!("marker of the IK task set in '{}' is not in the model", setup.display())));
+            return Err(FitError::data(
+                &model_path,
+                &m.name,
+                format!("marker of the IK task set in '{}' is not in the model", setup.display()),
+            ));
         }
         if data.index_of(&m.name).is_none() {
-            return Err(FitError::data(&trc, &m.name, format!("marker of the IK task set in '{}' is not in the marker file", setup.display())));
+            return Err(FitError::data(
+                &trc,
+                &m.name,
+                format!(
+                    "marker of the IK task set in '{}' is not in the marker file",
+                    setup.display()
+                ),
+            ));
         }
     }
     let frames = data.frame_range(range)?;
@@ -171,13 +241,23 @@ pub fn run_ik_setup(setup: &Path) -> Result<IkSummary> {
     let acc = num(setup, tool, "accuracy", 1e-5)?;
     let _ = acc; // we always converge tighter than OpenSim's accuracy
     let t = std::time::Instant::now();
-    let result = inverse_kinematics(&model, &data, &tasks.markers, &ctasks, frames, IkOptions::default(), None)?;
+    let result = inverse_kinematics(
+        &model,
+        &data,
+        &tasks.markers,
+        &ctasks,
+        frames,
+        IkOptions::default(),
+        None,
+    )?;
     let wall_s = t.elapsed().as_secs_f64();
     let out = text(tool, "output_motion_file").unwrap_or("ik_output.mot");
     let motion_file = resolve(setup, out);
     io::write_ik_motion(&motion_file, &model, &result)?;
     let errors_file = if boolean(tool, "report_errors", true) {
-        let dir = text(tool, "results_directory").map(|d| resolve(setup, d)).unwrap_or_else(|| motion_file.parent().unwrap_or(Path::new(".")).to_path_buf());
+        let dir = text(tool, "results_directory")
+            .map(|d| resolve(setup, d))
+            .unwrap_or_else(|| motion_file.parent().unwrap_or(Path::new(".")).to_path_buf());
         let name = tool.attribute("name").unwrap_or("ik");
         let p = dir.join(format!("{name}_ik_marker_errors.sto"));
         io::write_ik_marker_errors(&p, &result)?;
@@ -187,7 +267,15 @@ pub fn run_ik_setup(setup: &Path) -> Result<IkSummary> {
     };
     let (marker_rms, marker_max) = result.summary();
     let worst_markers = result.worst_markers().into_iter().take(5).collect();
-    Ok(IkSummary { result, motion_file, errors_file, marker_rms, marker_max, worst_markers, wall_s })
+    Ok(IkSummary {
+        result,
+        motion_file,
+        errors_file,
+        marker_rms,
+        marker_max,
+        worst_markers,
+        wall_s,
+    })
 }
 
 /// Read an OpenSim `ExternalLoads` XML file and its data file (relative to the loads file).
@@ -196,19 +284,28 @@ pub fn read_external_loads(path: &Path) -> Result<ExternalLoadsData> {
     let doc = xml::parse(path, &txt)?;
     let el = xml::top(&doc);
     if el.tag_name().name() != "ExternalLoads" {
-        return Err(FitError::setup(path, el.tag_name().name(), "expected an <ExternalLoads> document"));
+        return Err(FitError::setup(
+            path,
+            el.tag_name().name(),
+            "expected an <ExternalLoads> document",
+        ));
     }
     let mut forces = vec![];
     for f in objects(el) {
         if f.tag_name().name() != "ExternalForce" {
-            return Err(FitError::setup(path, f.tag_name().name(), "only ExternalForce loads are supported"));
+            return Err(FitError::setup(
+                path,
+                f.tag_name().name(),
+                "only ExternalForce loads are supported",
+            ));
         }
         if boolean(f, "isDisabled", false) || !boolean(f, "appliesForce", true) {
             continue;
         }
         let name = f.attribute("name").unwrap_or("").to_string();
         let g = |t: &str, d: &str| text(f, t).unwrap_or(d).to_string();
-        let body = text(f, "applied_to_body").ok_or_else(|| FitError::setup(path, "applied_to_body", format!("ExternalForce '{name}' has none")))?;
+        let body = text(f, "applied_to_body")
+            .ok_or_else(|| FitError::setup(path, "applied_to_body", format!("ExternalForce '{name}' has none")))?;
         forces.push(ExternalForceDef {
             name: name.clone(),
             applied_to_body: body.to_string(),
@@ -222,7 +319,11 @@ pub fn read_external_loads(path: &Path) -> Result<ExternalLoadsData> {
     let data_file = text(el, "datafile").ok_or_else(|| FitError::setup(path, "datafile", "missing or empty"))?;
     let dp = resolve(path, data_file);
     if !dp.exists() {
-        return Err(FitError::setup(path, "datafile", format!("file '{}' does not exist", dp.display())));
+        return Err(FitError::setup(
+            path,
+            "datafile",
+            format!("file '{}' does not exist", dp.display()),
+        ));
     }
     let (series, _) = io::read_series(&dp)?;
     ExternalLoadsData::new(forces, &series, &dp)
@@ -243,42 +344,66 @@ pub fn run_id_setup(setup: &Path) -> Result<IdSummary> {
     let txt = xml::read_text(setup)?;
     let doc = xml::parse(setup, &txt)?;
     let tool = xml::top(&doc);
-    let model_path = resolve(setup, text(tool, "model_file").ok_or_else(|| FitError::setup(setup, "model_file", "missing or empty"))?);
+    let model_path = resolve(
+        setup,
+        text(tool, "model_file").ok_or_else(|| FitError::setup(setup, "model_file", "missing or empty"))?,
+    );
     let model = load_model(setup, "model_file", &model_path)?;
     let coords_path = required_file(setup, tool, "coordinates_file")?;
     let loads = match text(tool, "external_loads_file") {
         Some(f) => {
             let p = resolve(setup, f);
             if !p.exists() {
-                return Err(FitError::setup(setup, "external_loads_file", format!("file '{}' does not exist", p.display())));
+                return Err(FitError::setup(
+                    setup,
+                    "external_loads_file",
+                    format!("file '{}' does not exist", p.display()),
+                ));
             }
             Some(read_external_loads(&p)?)
         }
         None => None,
     };
     let (coords, deg) = io::read_series(&coords_path)?;
-    let opts = IdOptions { lowpass_hz: num(setup, tool, "lowpass_cutoff_frequency_for_coordinates", -1.0)?, time_range: time_range(setup, tool)?, simbody_hdot: true };
+    let opts = IdOptions {
+        lowpass_hz: num(setup, tool, "lowpass_cutoff_frequency_for_coordinates", -1.0)?,
+        time_range: time_range(setup, tool)?,
+        simbody_hdot: true,
+    };
     if let (Some(&c0), Some(&c1)) = (coords.time.first(), coords.time.last()) {
         if opts.time_range[0] > c1 || opts.time_range[1] < c0 {
-            return Err(FitError::TimeRange { file: coords_path.clone(), requested: opts.time_range, available: [c0, c1] });
+            return Err(FitError::TimeRange {
+                file: coords_path.clone(),
+                requested: opts.time_range,
+                available: [c0, c1],
+            });
         }
     }
     let t = std::time::Instant::now();
     let result = inverse_dynamics_trial(&model, &coords, deg, loads.as_ref(), &opts)?;
     let wall_s = t.elapsed().as_secs_f64();
-    let dir = text(tool, "results_directory").map(|d| resolve(setup, d)).unwrap_or_else(|| resolve(setup, "."));
+    let dir = text(tool, "results_directory")
+        .map(|d| resolve(setup, d))
+        .unwrap_or_else(|| resolve(setup, "."));
     let mut out = dir.join(text(tool, "output_gen_force_file").unwrap_or("inverse_dynamics.sto"));
     if out.extension().is_none() {
         out.set_extension("sto");
     }
     io::write_id(&out, &result)?;
     let residual_rms = result.residual_rms();
-    Ok(IdSummary { result, output_file: out, residual_rms, wall_s })
+    Ok(IdSummary {
+        result,
+        output_file: out,
+        residual_rms,
+        wall_s,
+    })
 }
 
 // ------------------------------------------------------------------------------------ scale
 
-use crate::scale::{self, ManualScale, Measurement, MeasurementReport, PlacementSettings, ScaleFactors, ScaleSettings, ScalingStep};
+use crate::scale::{
+    self, ManualScale, Measurement, MeasurementReport, PlacementSettings, ScaleFactors, ScaleSettings, ScalingStep,
+};
 use gaitlab_body::{MarkerDef, ModelDef};
 
 /// Parse a set element that may be given inline or as `file="..."`.
@@ -288,7 +413,11 @@ fn with_file_set<T>(file: &Path, n: Node, tag: &str, f: impl Fn(&Path, Node) -> 
         let txt = xml::read_text(&p)?;
         let doc = xml::parse(&p, &txt)?;
         let top = xml::top(&doc);
-        let set = if top.tag_name().name() == tag { top } else { child(top, tag).unwrap_or(top) };
+        let set = if top.tag_name().name() == tag {
+            top
+        } else {
+            child(top, tag).unwrap_or(top)
+        };
         return f(&p, set);
     }
     f(file, n)
@@ -303,9 +432,17 @@ pub fn parse_measurement_set(file: &Path, n: Node) -> Result<Vec<Measurement>> {
             let mut pairs = vec![];
             if let Some(ps) = child(m, "MarkerPairSet") {
                 for p in objects(ps) {
-                    let mk: Vec<String> = text(p, "markers").unwrap_or("").split_whitespace().map(String::from).collect();
+                    let mk: Vec<String> = text(p, "markers")
+                        .unwrap_or("")
+                        .split_whitespace()
+                        .map(String::from)
+                        .collect();
                     if mk.len() != 2 {
-                        return Err(FitError::setup(file, "markers", format!("measurement '{name}': a marker pair needs 2 names")));
+                        return Err(FitError::setup(
+                            file,
+                            "markers",
+                            format!("measurement '{name}': a marker pair needs 2 names"),
+                        ));
                     }
                     pairs.push((mk[0].clone(), mk[1].clone()));
                 }
@@ -326,7 +463,12 @@ pub fn parse_measurement_set(file: &Path, n: Node) -> Result<Vec<Measurement>> {
                     bodies.push((b.attribute("name").unwrap_or("").to_string(), axes));
                 }
             }
-            out.push(Measurement { name, apply: boolean(m, "apply", true), marker_pairs: pairs, bodies });
+            out.push(Measurement {
+                name,
+                apply: boolean(m, "apply", true),
+                marker_pairs: pairs,
+                bodies,
+            });
         }
         Ok(out)
     })
@@ -340,9 +482,17 @@ pub fn parse_manual_scales(file: &Path, n: Node) -> Result<Vec<ManualScale>> {
             let seg = text(s, "segment").unwrap_or("").to_string();
             let v = nums(file, s, "scales")?.unwrap_or_default();
             if v.len() != 3 {
-                return Err(FitError::setup(file, "scales", format!("segment '{seg}' needs 3 factors")));
+                return Err(FitError::setup(
+                    file,
+                    "scales",
+                    format!("segment '{seg}' needs 3 factors"),
+                ));
             }
-            out.push(ManualScale { segment: seg, factors: [v[0], v[1], v[2]], apply: boolean(s, "apply", true) });
+            out.push(ManualScale {
+                segment: seg,
+                factors: [v[0], v[1], v[2]],
+                apply: boolean(s, "apply", true),
+            });
         }
         Ok(out)
     })
@@ -353,17 +503,32 @@ pub fn read_marker_set(path: &Path) -> Result<Vec<MarkerDef>> {
     let txt = xml::read_text(path)?;
     let doc = xml::parse(path, &txt)?;
     let top = xml::top(&doc);
-    let set = if top.tag_name().name() == "MarkerSet" { top } else { child(top, "MarkerSet").unwrap_or(top) };
+    let set = if top.tag_name().name() == "MarkerSet" {
+        top
+    } else {
+        child(top, "MarkerSet").unwrap_or(top)
+    };
     let mut out = vec![];
     for m in objects(set).into_iter().filter(|m| m.tag_name().name() == "Marker") {
         let name = m.attribute("name").unwrap_or("").to_string();
-        let body = text(m, "socket_parent_frame").or_else(|| text(m, "body")).ok_or_else(|| FitError::setup(path, "body", format!("marker '{name}' has no parent")))?;
+        let body = text(m, "socket_parent_frame")
+            .or_else(|| text(m, "body"))
+            .ok_or_else(|| FitError::setup(path, "body", format!("marker '{name}' has no parent")))?;
         let body = body.trim_end_matches('/').rsplit('/').next().unwrap_or("").to_string();
         let loc = nums(path, m, "location")?.unwrap_or_else(|| vec![0.0; 3]);
         if loc.len() != 3 {
-            return Err(FitError::setup(path, "location", format!("marker '{name}' needs 3 numbers")));
+            return Err(FitError::setup(
+                path,
+                "location",
+                format!("marker '{name}' needs 3 numbers"),
+            ));
         }
-        out.push(MarkerDef { name, body, offset: nalgebra::Vector3::new(loc[0], loc[1], loc[2]), fixed: boolean(m, "fixed", false) });
+        out.push(MarkerDef {
+            name,
+            body,
+            offset: nalgebra::Vector3::new(loc[0], loc[1], loc[2]),
+            fixed: boolean(m, "fixed", false),
+        });
     }
     Ok(out)
 }
@@ -414,16 +579,27 @@ pub fn run_scale_setup_with(setup: &Path, symmetric: bool) -> Result<ScaleSummar
     let name = tool.attribute("name").unwrap_or("scaled").to_string();
     let mass = num(setup, tool, "mass", -1.0)?;
     let gmm = child(tool, "GenericModelMaker").ok_or_else(|| FitError::setup(setup, "GenericModelMaker", "missing"))?;
-    let model_path = resolve(setup, text(gmm, "model_file").ok_or_else(|| FitError::setup(setup, "model_file", "missing or empty"))?);
+    let model_path = resolve(
+        setup,
+        text(gmm, "model_file").ok_or_else(|| FitError::setup(setup, "model_file", "missing or empty"))?,
+    );
     if !model_path.exists() {
-        return Err(FitError::setup(setup, "model_file", format!("model file '{}' does not exist", model_path.display())));
+        return Err(FitError::setup(
+            setup,
+            "model_file",
+            format!("model file '{}' does not exist", model_path.display()),
+        ));
     }
     let generic_xml = xml::read_text(&model_path)?;
     let (mut def, _w) = gaitlab_body::osim::parse_osim(&generic_xml).map_err(|e| FitError::model(&model_path, e))?;
     if let Some(ms) = text(gmm, "marker_set_file") {
         let p = resolve(setup, ms);
         if !p.exists() {
-            return Err(FitError::setup(setup, "marker_set_file", format!("file '{}' does not exist", p.display())));
+            return Err(FitError::setup(
+                setup,
+                "marker_set_file",
+                format!("file '{}' does not exist", p.display()),
+            ));
         }
         update_marker_set(&mut def, &read_marker_set(&p)?);
     }
@@ -439,7 +615,11 @@ pub fn run_scale_setup_with(setup: &Path, symmetric: bool) -> Result<ScaleSummar
             .map(|s| match s {
                 "measurements" => Ok(ScalingStep::Measurements),
                 "manualScale" => Ok(ScalingStep::ManualScale),
-                o => Err(FitError::setup(setup, "scaling_order", format!("unknown step '{o}' (expected measurements or manualScale)"))),
+                o => Err(FitError::setup(
+                    setup,
+                    "scaling_order",
+                    format!("unknown step '{o}' (expected measurements or manualScale)"),
+                )),
             })
             .collect::<Result<_>>()?;
         let measurements = match child(ms, "MeasurementSet") {
@@ -454,7 +634,11 @@ pub fn run_scale_setup_with(setup: &Path, symmetric: bool) -> Result<ScaleSummar
             Some(f) => {
                 let p = resolve(setup, f);
                 if !p.exists() {
-                    return Err(FitError::setup(setup, "marker_file", format!("file '{}' does not exist", p.display())));
+                    return Err(FitError::setup(
+                        setup,
+                        "marker_file",
+                        format!("file '{}' does not exist", p.display()),
+                    ));
                 }
                 Some(MarkerFrames::read_trc(&p)?)
             }
@@ -463,28 +647,54 @@ pub fn run_scale_setup_with(setup: &Path, symmetric: bool) -> Result<ScaleSummar
         let range = time_range(setup, ms)?;
         let uses_meas = order.contains(&ScalingStep::Measurements) && measurements.iter().any(|m| m.apply);
         if uses_meas {
-            let d = data.as_ref().ok_or_else(|| FitError::setup(setup, "marker_file", "measurements are used but no marker file is given"))?;
+            let d = data.as_ref().ok_or_else(|| {
+                FitError::setup(
+                    setup,
+                    "marker_file",
+                    "measurements are used but no marker file is given",
+                )
+            })?;
             d.frame_range(range)?;
             for m in measurements.iter().filter(|m| m.apply) {
                 for (a, b) in &m.marker_pairs {
                     for mk in [a, b] {
                         if generic.marker_index(mk).is_none() {
-                            return Err(FitError::data(&model_path, mk, format!("marker of measurement '{}' is not in the model", m.name)));
+                            return Err(FitError::data(
+                                &model_path,
+                                mk,
+                                format!("marker of measurement '{}' is not in the model", m.name),
+                            ));
                         }
                         if d.index_of(mk).is_none() {
-                            return Err(FitError::data(&d.source, mk, format!("marker of measurement '{}' is not in the marker file", m.name)));
+                            return Err(FitError::data(
+                                &d.source,
+                                mk,
+                                format!("marker of measurement '{}' is not in the marker file", m.name),
+                            ));
                         }
                     }
                 }
             }
         }
-        let settings = ScaleSettings { order, measurements, manual, time_range: range, preserve_mass_distribution: boolean(ms, "preserve_mass_distribution", false), subject_mass: mass, symmetric };
+        let settings = ScaleSettings {
+            order,
+            measurements,
+            manual,
+            time_range: range,
+            preserve_mass_distribution: boolean(ms, "preserve_mass_distribution", false),
+            subject_mass: mass,
+            symmetric,
+        };
         let (f, r) = scale::compute_scale_factors(&generic, data.as_ref(), &settings)?;
         factors = f;
         reports = r;
         scaled = scale::scale_model_def(&def, &factors, settings.preserve_mass_distribution, mass);
         if let Some(p) = opt_out(setup, ms, "output_model_file") {
-            std::fs::write(&p, crate::osim_out::scaled_osim_xml(&generic_xml, &scaled, &factors, &name, &model_path)?).map_err(|e| FitError::io(&p, e))?;
+            std::fs::write(
+                &p,
+                crate::osim_out::scaled_osim_xml(&generic_xml, &scaled, &factors, &name, &model_path)?,
+            )
+            .map_err(|e| FitError::io(&p, e))?;
             outputs.push(p);
         }
         if let Some(p) = opt_out(setup, ms, "output_scale_file") {
@@ -507,21 +717,44 @@ pub fn run_scale_setup_with(setup: &Path, symmetric: bool) -> Result<ScaleSummar
         };
         for m in &tasks.markers {
             if final_def.markers.iter().all(|x| x.name != m.name) {
-                return Err(FitError::data(&model_path, &m.name, format!("marker of the MarkerPlacer task set in '{}' is not in the model", setup.display())));
+                return Err(FitError::data(
+                    &model_path,
+                    &m.name,
+                    format!(
+                        "marker of the MarkerPlacer task set in '{}' is not in the model",
+                        setup.display()
+                    ),
+                ));
             }
             if data.index_of(&m.name).is_none() {
-                return Err(FitError::data(&p, &m.name, format!("marker of the MarkerPlacer task set in '{}' is not in the marker file", setup.display())));
+                return Err(FitError::data(
+                    &p,
+                    &m.name,
+                    format!(
+                        "marker of the MarkerPlacer task set in '{}' is not in the marker file",
+                        setup.display()
+                    ),
+                ));
             }
         }
         let smodel = Model::new(scaled.clone()).map_err(|e| FitError::model(&model_path, e))?;
         let coord_file = text(mp, "coordinate_file").map(|c| resolve(setup, c));
         let t0 = range[0].max(data.times[0]);
         let coords = coordinate_tasks(&smodel, &tasks.coordinates, coord_file.as_deref(), &[t0], setup)?;
-        let settings = PlacementSettings { time_range: range, markers: tasks.markers.clone(), coordinates: coords, move_markers: boolean(mp, "move_model_markers", true) };
+        let settings = PlacementSettings {
+            time_range: range,
+            markers: tasks.markers.clone(),
+            coordinates: coords,
+            move_markers: boolean(mp, "move_model_markers", true),
+        };
         let pl = scale::place_markers(&scaled, &data, &settings)?;
         final_def = pl.def.clone();
         if let Some(out) = opt_out(setup, mp, "output_model_file") {
-            std::fs::write(&out, crate::osim_out::scaled_osim_xml(&generic_xml, &final_def, &factors, &name, &model_path)?).map_err(|e| FitError::io(&out, e))?;
+            std::fs::write(
+                &out,
+                crate::osim_out::scaled_osim_xml(&generic_xml, &final_def, &factors, &name, &model_path)?,
+            )
+            .map_err(|e| FitError::io(&out, e))?;
             outputs.push(out);
         }
         if let Some(out) = opt_out(setup, mp, "output_motion_file") {
@@ -536,7 +769,17 @@ pub fn run_scale_setup_with(setup: &Path, symmetric: bool) -> Result<ScaleSummar
                 names.push(format!("/jointset/{jn}/{}/speed", cd.def.name));
                 cols.push(vec![0.0]);
             }
-            io::write_series(&out, "static pose", Some(false), &[], &Series { time: vec![pl.time], names, cols })?;
+            io::write_series(
+                &out,
+                "static pose",
+                Some(false),
+                &[],
+                &Series {
+                    time: vec![pl.time],
+                    names,
+                    cols,
+                },
+            )?;
             outputs.push(out);
         }
         if let Some(out) = opt_out(setup, mp, "output_marker_file") {
@@ -553,5 +796,13 @@ pub fn run_scale_setup_with(setup: &Path, symmetric: bool) -> Result<ScaleSummar
         }
         placement = Some(pl);
     }
-    Ok(ScaleSummary { factors, measurements: reports, model: final_def, scaled_only, static_pose: placement, outputs, wall_s: t.elapsed().as_secs_f64() })
+    Ok(ScaleSummary {
+        factors,
+        measurements: reports,
+        model: final_def,
+        scaled_only,
+        static_pose: placement,
+        outputs,
+        wall_s: t.elapsed().as_secs_f64(),
+    })
 }

@@ -32,7 +32,8 @@ pub fn child<'a, 'i>(n: Node<'a, 'i>, tag: &str) -> Option<Node<'a, 'i>> {
 
 /// All direct child elements named `tag`.
 pub fn children<'a, 'i>(n: Node<'a, 'i>, tag: &'a str) -> impl Iterator<Item = Node<'a, 'i>> + 'a {
-    n.children().filter(move |c| c.is_element() && c.tag_name().name() == tag)
+    n.children()
+        .filter(move |c| c.is_element() && c.tag_name().name() == tag)
 }
 
 /// Trimmed text of a direct child; None when absent, empty or `Unassigned`.

@@ -5,7 +5,11 @@ use common::*;
 fn pipeline(tag: &str) -> Option<std::path::PathBuf> {
     let pipe = shared("opensim-models/Pipelines/Gait2354_Simbody")?;
     let dir = copy_dir(&pipe, &tmpdir(tag));
-    std::fs::copy(pipe.join("OutputReference/subject01_simbody.osim"), dir.join("subject01_simbody.osim")).unwrap();
+    std::fs::copy(
+        pipe.join("OutputReference/subject01_simbody.osim"),
+        dir.join("subject01_simbody.osim"),
+    )
+    .unwrap();
     Some(dir)
 }
 
@@ -19,9 +23,14 @@ fn edit(path: &std::path::Path, from: &str, to: &str) {
 fn marker_task_missing_from_trc() {
     let Some(dir) = pipeline("bad-marker") else { return };
     edit(&dir.join("subject01_walk1.trc"), "R.Heel", "R.HeelRenamed");
-    let e = gaitlab_fit::run_ik_setup(&dir.join("subject01_Setup_IK.xml")).unwrap_err().to_string();
+    let e = gaitlab_fit::run_ik_setup(&dir.join("subject01_Setup_IK.xml"))
+        .unwrap_err()
+        .to_string();
     eprintln!("{e}");
-    assert!(e.contains("subject01_walk1.trc") && e.contains("'R.Heel'") && e.contains("not in the marker file"), "{e}");
+    assert!(
+        e.contains("subject01_walk1.trc") && e.contains("'R.Heel'") && e.contains("not in the marker file"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -34,7 +43,9 @@ fn setup_points_to_missing_model() {
     ] {
         let p = dir.join(setup);
         let s = std::fs::read_to_string(&p).unwrap();
-        let s = s.replace("subject01_simbody.osim", "no_such_model.osim").replace("gait2354_simbody.osim", "no_such_model.osim");
+        let s = s
+            .replace("subject01_simbody.osim", "no_such_model.osim")
+            .replace("gait2354_simbody.osim", "no_such_model.osim");
         std::fs::write(&p, s).unwrap();
         let e = match run {
             0 => gaitlab_fit::run_ik_setup(&p).unwrap_err(),
@@ -43,7 +54,13 @@ fn setup_points_to_missing_model() {
         }
         .to_string();
         eprintln!("{e}");
-        assert!(e.contains(setup) && e.contains("model_file") && e.contains("no_such_model.osim") && e.contains("does not exist"), "{e}");
+        assert!(
+            e.contains(setup)
+                && e.contains("model_file")
+                && e.contains("no_such_model.osim")
+                && e.contains("does not exist"),
+            "{e}"
+        );
     }
 }
 
@@ -51,15 +68,25 @@ fn setup_points_to_missing_model() {
 fn time_range_outside_data() {
     let Some(dir) = pipeline("bad-time") else { return };
     let p = dir.join("subject01_Setup_IK.xml");
-    edit(&p, "<time_range> 0.4 1.6</time_range>", "<time_range> 10 11</time_range>");
+    edit(
+        &p,
+        "<time_range> 0.4 1.6</time_range>",
+        "<time_range> 10 11</time_range>",
+    );
     let e = gaitlab_fit::run_ik_setup(&p).unwrap_err().to_string();
     eprintln!("{e}");
-    assert!(e.contains("subject01_walk1.trc") && e.contains("time range [10, 11]") && e.contains("outside the data"), "{e}");
+    assert!(
+        e.contains("subject01_walk1.trc") && e.contains("time range [10, 11]") && e.contains("outside the data"),
+        "{e}"
+    );
     let p = dir.join("subject01_Setup_InverseDynamics.xml");
     let s = std::fs::read_to_string(&p).unwrap();
     let s = s.replace("0.40000000       1.60000000", "20 30");
     std::fs::write(&p, s).unwrap();
     let e = gaitlab_fit::run_id_setup(&p).unwrap_err().to_string();
     eprintln!("{e}");
-    assert!(e.contains("subject01_walk1_ik.mot") && e.contains("time range [20, 30]"), "{e}");
+    assert!(
+        e.contains("subject01_walk1_ik.mot") && e.contains("time range [20, 30]"),
+        "{e}"
+    );
 }

@@ -38,7 +38,9 @@ fn rms_vs_standard(ours: &Series, std: &Series) -> Vec<(String, f64)> {
 
 #[test]
 fn ik_standard() {
-    let Some(res) = shared("opensim-core/Applications/IK/tests/resources") else { return };
+    let Some(res) = shared("opensim-core/Applications/IK/tests/resources") else {
+        return;
+    };
     let dir = copy_dir(&res, &tmpdir("std-ik"));
     let sum = gaitlab_fit::run_ik_setup(&dir.join("subject01_Setup_InverseKinematics.xml")).unwrap();
     let (ours, _) = read_series(&sum.motion_file).unwrap();
@@ -48,15 +50,24 @@ fn ik_standard() {
         worst = worst.max(r);
         assert!(r < 0.2, "{n}: rms {r} >= 0.2");
     }
-    eprintln!("IK standard: worst column RMS {worst:.4} (tol 0.2); {} frames", ours.len());
+    eprintln!(
+        "IK standard: worst column RMS {worst:.4} (tol 0.2); {} frames",
+        ours.len()
+    );
 }
 
 #[test]
 fn id_standard() {
-    let Some(res) = shared("opensim-core/Applications/ID/tests/resources") else { return };
+    let Some(res) = shared("opensim-core/Applications/ID/tests/resources") else {
+        return;
+    };
     let dir = copy_dir(&res, &tmpdir("std-id"));
     let sum = gaitlab_fit::run_id_setup(&dir.join("subject01_Setup_InverseDynamics.xml")).unwrap();
-    assert!(sum.output_file.ends_with("Results/subject01_InverseDynamics.sto"), "{}", sum.output_file.display());
+    assert!(
+        sum.output_file.ends_with("Results/subject01_InverseDynamics.sto"),
+        "{}",
+        sum.output_file.display()
+    );
     let (ours, _) = read_series(&sum.output_file).unwrap();
     let (std, _) = read_series(&dir.join("std_subject01_InverseDynamics.sto")).unwrap();
     let mut worst = (0.0f64, String::new());
@@ -71,7 +82,9 @@ fn id_standard() {
 
 #[test]
 fn scale_standard() {
-    let Some(res) = shared("opensim-core/Applications/Scale/tests/resources") else { return };
+    let Some(res) = shared("opensim-core/Applications/Scale/tests/resources") else {
+        return;
+    };
     let dir = copy_dir(&res, &tmpdir("std-scale"));
     let sum = gaitlab_fit::run_scale_setup(&dir.join("subject01_Setup_Scale.xml")).unwrap();
     let theirs = gaitlab_fit::scale::read_scale_set(&dir.join("std_subject01_scaleSet_applied.xml")).unwrap();
@@ -98,6 +111,13 @@ fn scale_standard() {
             worst = (d, m.name.clone());
         }
     }
-    eprintln!("Scale standard: markers max |d| {:.3} mm ({}); over 1e-6: {}/{} {:?}", 1e3 * worst.0, worst.1, over.len(), std.markers.len(), over);
+    eprintln!(
+        "Scale standard: markers max |d| {:.3} mm ({}); over 1e-6: {}/{} {:?}",
+        1e3 * worst.0,
+        worst.1,
+        over.len(),
+        std.markers.len(),
+        over
+    );
     assert_eq!(std.markers.len(), sum.model.markers.len());
 }

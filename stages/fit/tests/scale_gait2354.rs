@@ -46,7 +46,12 @@ fn scale_matches_opensim() {
     let mut worst = (0.0f64, String::new());
     let mut sum_d = 0.0;
     for m in &rdef.markers {
-        let ours = sum.model.markers.iter().find(|x| x.name == m.name).unwrap_or_else(|| panic!("marker {} missing", m.name));
+        let ours = sum
+            .model
+            .markers
+            .iter()
+            .find(|x| x.name == m.name)
+            .unwrap_or_else(|| panic!("marker {} missing", m.name));
         assert_eq!(ours.body, m.body);
         let d = (ours.offset - m.offset).norm();
         sum_d += d;
@@ -58,7 +63,13 @@ fn scale_matches_opensim() {
         }
     }
     assert_eq!(rdef.markers.len(), sum.model.markers.len(), "marker count");
-    eprintln!("placed markers (torso excluded): max {:.3} mm ({}), mean (all) {:.3} mm over {}", 1e3 * worst.0, worst.1, 1e3 * sum_d / rdef.markers.len() as f64, rdef.markers.len());
+    eprintln!(
+        "placed markers (torso excluded): max {:.3} mm ({}), mean (all) {:.3} mm over {}",
+        1e3 * worst.0,
+        worst.1,
+        1e3 * sum_d / rdef.markers.len() as f64,
+        rdef.markers.len()
+    );
     assert!(worst.0 < 0.002, "marker {} off by {} m", worst.1, worst.0);
     // bodies: mass, com and inertia vs OpenSim's scaled model
     let mut dm = 0.0f64;
@@ -88,10 +99,20 @@ fn scale_matches_opensim() {
         assert!((o.offset - m.offset).norm() < 1e-12);
     }
     for (a, b) in wdef.bodies.iter().zip(&sum.model.bodies) {
-        assert!((a.mass - b.mass).abs() < 1e-12 && (a.com - b.com).norm() < 1e-12, "written body {}", a.name);
+        assert!(
+            (a.mass - b.mass).abs() < 1e-12 && (a.com - b.com).norm() < 1e-12,
+            "written body {}",
+            a.name
+        );
     }
     let st = sum.static_pose.as_ref().unwrap();
-    eprintln!("static pose: marker RMS {:.4} m, max {:.4} m; {} markers moved; {:.3} s", st.rms, st.max, st.moved.len(), sum.wall_s);
+    eprintln!(
+        "static pose: marker RMS {:.4} m, max {:.4} m; {} markers moved; {:.3} s",
+        st.rms,
+        st.max,
+        st.moved.len(),
+        sum.wall_s
+    );
 }
 
 #[test]
@@ -112,9 +133,16 @@ fn debug_static_pose() {
     for (k, n) in ours.names.iter().enumerate() {
         if n.ends_with("/value") {
             let t = theirs.col(n).map(|c| c[0]).unwrap_or(f64::NAN);
-            eprintln!("{n:50} ours {:10.6} theirs {:10.6} diff {:10.6}", ours.cols[k][0], t, ours.cols[k][0] - t);
+            eprintln!(
+                "{n:50} ours {:10.6} theirs {:10.6} diff {:10.6}",
+                ours.cols[k][0],
+                t,
+                ours.cols[k][0] - t
+            );
         }
     }
     let st = sum.static_pose.unwrap();
-    for (n, e) in st.marker_names.iter().zip(&st.marker_errors) { eprintln!("{n:20} {e:.5}"); }
+    for (n, e) in st.marker_names.iter().zip(&st.marker_errors) {
+        eprintln!("{n:20} {e:.5}");
+    }
 }

@@ -109,7 +109,9 @@ fn marker_at(m: &MarkerData, idx: usize, t: f64) -> Option<[f64; 3]> {
     if m.n_frames == 0 {
         return None;
     }
-    let f = ((t - m.start_time_s) * m.rate_hz).round().clamp(0.0, (m.n_frames - 1) as f64) as usize;
+    let f = ((t - m.start_time_s) * m.rate_hz)
+        .round()
+        .clamp(0.0, (m.n_frames - 1) as f64) as usize;
     let p = m.get(f, idx);
     p.iter().all(|v| v.is_finite()).then_some(p)
 }
@@ -118,8 +120,13 @@ fn marker_at(m: &MarkerData, idx: usize, t: f64) -> Option<[f64; 3]> {
 pub fn plate_events(markers: &MarkerData, plates: &PlateData, geometry: &[ForcePlate], o: &EventOptions) -> Vec<Event> {
     let mut out = Vec::new();
     let n = plates.n_samples();
-    let t: Vec<f64> = (0..n).map(|i| plates.start_time_s + i as f64 / plates.rate_hz).collect();
-    let heels = [("Left", markers.index_of(&o.left_heel)), ("Right", markers.index_of(&o.right_heel))];
+    let t: Vec<f64> = (0..n)
+        .map(|i| plates.start_time_s + i as f64 / plates.rate_hz)
+        .collect();
+    let heels = [
+        ("Left", markers.index_of(&o.left_heel)),
+        ("Right", markers.index_of(&o.right_heel)),
+    ];
     let horiz: Vec<usize> = (0..3).filter(|&k| k != o.vertical_axis).collect();
     for (pi, pw) in plates.plates.iter().enumerate() {
         let Some(geom) = geometry.get(pi) else { continue };
@@ -127,8 +134,16 @@ pub fn plate_events(markers: &MarkerData, plates: &PlateData, geometry: &[ForceP
         // Normal force, signed so that loading is positive whatever the file's convention
         // (reaction on the subject or action on the plate): the sign of the largest sample.
         // An unloaded plate's offset of the other sign then never looks like a contact.
-        let raw: Vec<f64> = pw.force_n.iter().map(|f| f[0] * nrm[0] + f[1] * nrm[1] + f[2] * nrm[2]).collect();
-        let big = raw.iter().copied().filter(|v| v.is_finite()).fold(0.0f64, |m, v| if v.abs() > m.abs() { v } else { m });
+        let raw: Vec<f64> = pw
+            .force_n
+            .iter()
+            .map(|f| f[0] * nrm[0] + f[1] * nrm[1] + f[2] * nrm[2])
+            .collect();
+        let big = raw
+            .iter()
+            .copied()
+            .filter(|v| v.is_finite())
+            .fold(0.0f64, |m, v| if v.abs() > m.abs() { v } else { m });
         let sign = if big < 0.0 { -1.0 } else { 1.0 };
         let fnorm: Vec<f64> = raw.iter().map(|v| sign * v).collect();
         let on = crossings(&t, &fnorm, o.plate_threshold_n, true);
@@ -192,7 +207,9 @@ pub fn plate_events(markers: &MarkerData, plates: &PlateData, geometry: &[ForceP
             let mut best: Option<(&str, f64)> = None;
             for (side, idx) in heels {
                 let Some(idx) = idx else { continue };
-                let Some(p) = marker_at(markers, idx, mid) else { continue };
+                let Some(p) = marker_at(markers, idx, mid) else {
+                    continue;
+                };
                 if distance_to_plate(p, geom, o.vertical_axis) > 0.15 {
                     continue;
                 }
@@ -203,10 +220,20 @@ pub fn plate_events(markers: &MarkerData, plates: &PlateData, geometry: &[ForceP
             }
             let Some((side, _)) = best else { continue };
             if let Some(s) = s {
-                out.push(Event { label: FOOT_STRIKE.into(), context: side.into(), time_s: s, source: format!("plate{}", pi + 1) });
+                out.push(Event {
+                    label: FOOT_STRIKE.into(),
+                    context: side.into(),
+                    time_s: s,
+                    source: format!("plate{}", pi + 1),
+                });
             }
             if let Some(e) = e {
-                out.push(Event { label: FOOT_OFF.into(), context: side.into(), time_s: e, source: format!("plate{}", pi + 1) });
+                out.push(Event {
+                    label: FOOT_OFF.into(),
+                    context: side.into(),
+                    time_s: e,
+                    source: format!("plate{}", pi + 1),
+                });
             }
         }
     }
@@ -284,8 +311,15 @@ fn horizontal_speed(m: &MarkerData, idx: usize, vertical: usize) -> Vec<f64> {
 }
 
 fn mean_finite(v: &[f64]) -> f64 {
-    let (s, n) = v.iter().filter(|x| x.is_finite()).fold((0.0, 0.0), |(s, n), x| (s + x, n + 1.0));
-    if n > 0.0 { s / n } else { f64::NAN }
+    let (s, n) = v
+        .iter()
+        .filter(|x| x.is_finite())
+        .fold((0.0, 0.0), |(s, n), x| (s + x, n + 1.0));
+    if n > 0.0 {
+        s / n
+    } else {
+        f64::NAN
+    }
 }
 
 /// Events from heel (strike) and toe (off) marker heights: a foot off is the start of a toe
@@ -293,11 +327,17 @@ fn mean_finite(v: &[f64]) -> f64 {
 pub fn marker_events(markers: &MarkerData, o: &EventOptions) -> Result<Vec<Event>, String> {
     let t = markers.times_s();
     let mut out = Vec::new();
-    for (side, heel, toe) in [("Left", &o.left_heel, &o.left_toe), ("Right", &o.right_heel, &o.right_toe)] {
+    for (side, heel, toe) in [
+        ("Left", &o.left_heel, &o.left_toe),
+        ("Right", &o.right_heel, &o.right_toe),
+    ] {
         for (label, name, is_toe) in [(FOOT_STRIKE, heel, false), (FOOT_OFF, toe, true)] {
-            let idx = markers
-                .index_of(name)
-                .ok_or_else(|| format!("marker '{name}' (events.{}) is not in the trial", if is_toe { "toe" } else { "heel" }))?;
+            let idx = markers.index_of(name).ok_or_else(|| {
+                format!(
+                    "marker '{name}' (events.{}) is not in the trial",
+                    if is_toe { "toe" } else { "heel" }
+                )
+            })?;
             let h = markers.trajectory(idx)[o.vertical_axis].clone();
             let Some(level) = percentile(&h, 0.05) else { continue };
             // heel height and level, to confirm a toe off: the heel is already up at toe off,
@@ -316,7 +356,9 @@ pub fn marker_events(markers: &MarkerData, o: &EventOptions) -> Result<Vec<Event
                     // `strike_speed_fraction` of its mean (walking) speed.
                     let f0 = ((time_s - markers.start_time_s) * markers.rate_hz).ceil().max(0.0) as usize;
                     let f1 = (f0 + (0.2 * markers.rate_hz) as usize).min(speed.len());
-                    if let Some(f) = (f0..f1).find(|&f| speed[f].is_finite() && speed[f] < o.strike_speed_fraction * walking) {
+                    if let Some(f) =
+                        (f0..f1).find(|&f| speed[f].is_finite() && speed[f] < o.strike_speed_fraction * walking)
+                    {
                         time_s = time_s.max(markers.time_s(f));
                     }
                 }
@@ -328,7 +370,12 @@ pub fn marker_events(markers: &MarkerData, o: &EventOptions) -> Result<Vec<Event
                         }
                     }
                 }
-                out.push(Event { label: label.into(), context: side.into(), time_s, source: "kinematic".into() });
+                out.push(Event {
+                    label: label.into(),
+                    context: side.into(),
+                    time_s,
+                    source: "kinematic".into(),
+                });
             }
         }
     }
@@ -336,10 +383,17 @@ pub fn marker_events(markers: &MarkerData, o: &EventOptions) -> Result<Vec<Event
 }
 
 /// Plate events where a foot is on a plate, marker events elsewhere; sorted by time.
-pub fn detect(markers: &MarkerData, plates: &PlateData, geometry: &[ForcePlate], o: &EventOptions) -> Result<Vec<Event>, String> {
+pub fn detect(
+    markers: &MarkerData,
+    plates: &PlateData,
+    geometry: &[ForcePlate],
+    o: &EventOptions,
+) -> Result<Vec<Event>, String> {
     let mut ev = plate_events(markers, plates, geometry, o);
     for k in marker_events(markers, o)? {
-        let covered = ev.iter().any(|p| p.label == k.label && p.context == k.context && (p.time_s - k.time_s).abs() < 0.15);
+        let covered = ev
+            .iter()
+            .any(|p| p.label == k.label && p.context == k.context && (p.time_s - k.time_s).abs() < 0.15);
         if !covered {
             ev.push(k);
         }
@@ -353,7 +407,9 @@ pub fn detect(markers: &MarkerData, plates: &PlateData, geometry: &[ForcePlate],
 fn alternate(ev: Vec<Event>) -> Vec<Event> {
     let mut out: Vec<Event> = Vec::with_capacity(ev.len());
     for e in ev {
-        let prev = out.iter().rposition(|p| p.context == e.context && (p.label == FOOT_STRIKE || p.label == FOOT_OFF));
+        let prev = out
+            .iter()
+            .rposition(|p| p.context == e.context && (p.label == FOOT_STRIKE || p.label == FOOT_OFF));
         if let Some(i) = prev {
             if out[i].label == e.label {
                 if e.source.starts_with("plate") && !out[i].source.starts_with("plate") {
@@ -410,12 +466,21 @@ mod tests {
                 xyz.push([0.0, 0.0, h]);
             }
         }
-        let m = MarkerData { rate_hz: rate, start_time_s: 0.0, labels, n_frames: n, xyz_m: xyz };
+        let m = MarkerData {
+            rate_hz: rate,
+            start_time_s: 0.0,
+            labels,
+            n_frames: n,
+            xyz_m: xyz,
+        };
         let ev = marker_events(&m, &opts()).unwrap();
         let level = percentile(&m.trajectory(0)[2], 0.05).unwrap() + 0.02;
         // descending crossing in the first half period: cos(2πt) = (level-0.05)/0.05
         let t_exact = ((level - 0.05) / 0.05).acos() / (2.0 * std::f64::consts::PI);
-        let fs: Vec<_> = ev.iter().filter(|e| e.label == FOOT_STRIKE && e.context == "Left").collect();
+        let fs: Vec<_> = ev
+            .iter()
+            .filter(|e| e.label == FOOT_STRIKE && e.context == "Left")
+            .collect();
         assert_eq!(fs.len(), 2);
         assert!((fs[0].time_s - t_exact).abs() < 1e-4, "{} vs {t_exact}", fs[0].time_s);
     }
@@ -434,19 +499,33 @@ mod tests {
         let mut pw = PlateWrench::default();
         for i in 0..n {
             let t = i as f64 / rate;
-            let fz = if (0.5..1.2).contains(&t) { 700.0 * ((t - 0.5) / 0.7 * std::f64::consts::PI).sin() } else { 0.0 };
+            let fz = if (0.5..1.2).contains(&t) {
+                700.0 * ((t - 0.5) / 0.7 * std::f64::consts::PI).sin()
+            } else {
+                0.0
+            };
             pw.force_n.push([0.0, 0.0, fz]);
             pw.moment_nm.push([0.0; 3]);
             pw.cop_m.push([0.25, 0.1, 0.0]);
             pw.tz_nm.push(0.0);
         }
-        let pd = PlateData { rate_hz: rate, start_time_s: 0.0, plates: vec![pw] };
+        let pd = PlateData {
+            rate_hz: rate,
+            start_time_s: 0.0,
+            plates: vec![pw],
+        };
         let labels = vec!["LHEE".into(), "LTOE".into(), "RHEE".into(), "RTOE".into()];
         let mut xyz = Vec::new();
         for _ in 0..n {
             xyz.extend([[0.2, -0.6, 0.05], [0.3, -0.6, 0.05], [0.2, 0.1, 0.05], [0.3, 0.1, 0.05]]);
         }
-        let m = MarkerData { rate_hz: rate, start_time_s: 0.0, labels, n_frames: n, xyz_m: xyz };
+        let m = MarkerData {
+            rate_hz: rate,
+            start_time_s: 0.0,
+            labels,
+            n_frames: n,
+            xyz_m: xyz,
+        };
         let ev = plate_events(&m, &pd, &[plate], &opts());
         assert_eq!(ev.len(), 2);
         assert!(ev.iter().all(|e| e.context == "Right"));

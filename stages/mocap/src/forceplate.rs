@@ -62,7 +62,11 @@ fn add(a: V3, b: V3) -> V3 {
     [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
 }
 fn cross(a: V3, b: V3) -> V3 {
-    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
 }
 fn norm(a: V3) -> f64 {
     (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt()
@@ -103,7 +107,11 @@ fn rot(r: &[V3; 3], v: V3) -> V3 {
 
 /// Metres per length unit implied by an analog unit such as `Nmm`, `N.m`, `ntmm`, `mm`.
 pub fn length_unit_of(unit: &str) -> f64 {
-    let u: String = unit.chars().filter(|c| c.is_ascii_alphabetic()).collect::<String>().to_ascii_lowercase();
+    let u: String = unit
+        .chars()
+        .filter(|c| c.is_ascii_alphabetic())
+        .collect::<String>()
+        .to_ascii_lowercase();
     if u.ends_with("mm") {
         0.001
     } else if u.ends_with("cm") {
@@ -117,20 +125,36 @@ pub fn length_unit_of(unit: &str) -> f64 {
 
 /// Wrenches of all plates, length unit of the moment channels inferred from ANALOG:UNITS.
 pub fn plate_wrenches(analogs: &AnalogData, plates: &[ForcePlate]) -> Result<PlateData, PlateError> {
-    let mut out = PlateData { rate_hz: analogs.rate_hz, start_time_s: analogs.start_time_s, plates: Vec::new() };
+    let mut out = PlateData {
+        rate_hz: analogs.rate_hz,
+        start_time_s: analogs.start_time_s,
+        plates: Vec::new(),
+    };
     for (i, p) in plates.iter().enumerate() {
         let probe = if p.plate_type == 3 { None } else { p.channels.get(3) };
-        let lu = probe.and_then(|&c| analogs.units.get(c)).map_or(0.001, |u| length_unit_of(u));
-        out.plates.push(plate_wrench(analogs, p, lu).map_err(|message| PlateError { plate: i + 1, message })?);
+        let lu = probe
+            .and_then(|&c| analogs.units.get(c))
+            .map_or(0.001, |u| length_unit_of(u));
+        out.plates
+            .push(plate_wrench(analogs, p, lu).map_err(|message| PlateError { plate: i + 1, message })?);
     }
     Ok(out)
 }
 
 /// Wrenches of all plates with an explicit length unit (metres) for the moment channels.
-pub fn plate_wrenches_in(analogs: &AnalogData, plates: &[ForcePlate], length_unit_m: f64) -> Result<PlateData, PlateError> {
-    let mut out = PlateData { rate_hz: analogs.rate_hz, start_time_s: analogs.start_time_s, plates: Vec::new() };
+pub fn plate_wrenches_in(
+    analogs: &AnalogData,
+    plates: &[ForcePlate],
+    length_unit_m: f64,
+) -> Result<PlateData, PlateError> {
+    let mut out = PlateData {
+        rate_hz: analogs.rate_hz,
+        start_time_s: analogs.start_time_s,
+        plates: Vec::new(),
+    };
     for (i, p) in plates.iter().enumerate() {
-        out.plates.push(plate_wrench(analogs, p, length_unit_m).map_err(|message| PlateError { plate: i + 1, message })?);
+        out.plates
+            .push(plate_wrench(analogs, p, length_unit_m).map_err(|message| PlateError { plate: i + 1, message })?);
     }
     Ok(out)
 }
@@ -142,7 +166,12 @@ pub fn plate_wrench(analogs: &AnalogData, plate: &ForcePlate, length_unit_m: f64
 
 /// As [`plate_wrench`], with an optional type-3 FPCOPPOLY (12 coefficients, in the length unit).
 #[allow(clippy::needless_range_loop)]
-pub fn plate_wrench_with(analogs: &AnalogData, plate: &ForcePlate, length_unit_m: f64, cop_poly: Option<&[f64]>) -> Result<PlateWrench, String> {
+pub fn plate_wrench_with(
+    analogs: &AnalogData,
+    plate: &ForcePlate,
+    length_unit_m: f64,
+    cop_poly: Option<&[f64]>,
+) -> Result<PlateWrench, String> {
     let t = plate.plate_type;
     let need = match t {
         1 | 2 | 4 => 6,
@@ -150,11 +179,20 @@ pub fn plate_wrench_with(analogs: &AnalogData, plate: &ForcePlate, length_unit_m
         _ => return Err(format!("type {t} is not supported (types 1-4 are)")),
     };
     if plate.channels.len() < need {
-        return Err(format!("type {t} needs {need} channels, FORCE_PLATFORM:CHANNEL gives {}", plate.channels.len()));
+        return Err(format!(
+            "type {t} needs {need} channels, FORCE_PLATFORM:CHANNEL gives {}",
+            plate.channels.len()
+        ));
     }
     let mut ch: Vec<&[f64]> = Vec::with_capacity(need);
     for &c in &plate.channels[..need] {
-        ch.push(analogs.samples.get(c).ok_or_else(|| format!("channel {} does not exist ({} analog channels)", c + 1, analogs.samples.len()))?);
+        ch.push(analogs.samples.get(c).ok_or_else(|| {
+            format!(
+                "channel {} does not exist ({} analog channels)",
+                c + 1,
+                analogs.samples.len()
+            )
+        })?);
     }
     let n = ch.iter().map(|c| c.len()).min().unwrap_or(0);
     if !(length_unit_m.is_finite() && length_unit_m > 0.0) {
@@ -235,8 +273,10 @@ pub fn plate_wrench_with(analogs: &AnalogData, plate: &ForcePlate, length_unit_m
         let mut cop = [-m[1] / f[2], m[0] / f[2], 0.0];
         if let Some(p) = &poly {
             let (x, y) = (cop[0] / lu, cop[1] / lu);
-            let dx = (p[0] * y.powi(4) + p[1] * y.powi(2) + p[2]) * x.powi(3) + (p[3] * y.powi(4) + p[4] * y.powi(2) + p[5]) * x;
-            let dy = (p[6] * x.powi(4) + p[7] * x.powi(2) + p[8]) * y.powi(3) + (p[9] * x.powi(4) + p[10] * x.powi(2) + p[11]) * y;
+            let dx = (p[0] * y.powi(4) + p[1] * y.powi(2) + p[2]) * x.powi(3)
+                + (p[3] * y.powi(4) + p[4] * y.powi(2) + p[5]) * x;
+            let dy = (p[6] * x.powi(4) + p[7] * x.powi(2) + p[8]) * y.powi(3)
+                + (p[9] * x.powi(4) + p[10] * x.powi(2) + p[11]) * y;
             cop[0] = (x - dx) * lu;
             cop[1] = (y - dy) * lu;
         }

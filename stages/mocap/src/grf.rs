@@ -14,7 +14,11 @@ use crate::types::{ForcePlate, PlateData};
 pub fn plates_to_storage(pd: &PlateData, geometry: &[ForcePlate]) -> Storage {
     let n = pd.n_samples();
     let mut t = Table::new();
-    t.push("time_s", (0..n).map(|i| pd.start_time_s + i as f64 / pd.rate_hz).collect()).expect("fresh");
+    t.push(
+        "time_s",
+        (0..n).map(|i| pd.start_time_s + i as f64 / pd.rate_hz).collect(),
+    )
+    .expect("fresh");
     for (pi, p) in pd.plates.iter().enumerate() {
         let nrm = geometry.get(pi).map(|g| plate_frame(g).0).unwrap_or([0.0, 0.0, 1.0]);
         let mut cols: Vec<Vec<f64>> = vec![Vec::with_capacity(n); 9];
@@ -23,7 +27,11 @@ pub fn plates_to_storage(pd: &PlateData, geometry: &[ForcePlate]) -> Storage {
             for k in 0..3 {
                 cols[k].push(if ok { p.force_n[i][k] } else { 0.0 });
                 cols[3 + k].push(if ok { p.cop_m[i][k] } else { 0.0 });
-                cols[6 + k].push(if ok && p.tz_nm[i].is_finite() { p.tz_nm[i] * nrm[k] } else { 0.0 });
+                cols[6 + k].push(if ok && p.tz_nm[i].is_finite() {
+                    p.tz_nm[i] * nrm[k]
+                } else {
+                    0.0
+                });
             }
         }
         let i = pi + 1;

@@ -68,14 +68,24 @@ fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
 fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
 }
 
 /// Centre of pressure on the plate surface and free moment from a wrench (`force`, `moment`
 /// about the surface centre `c`, lab frame), for a surface with unit normal `n`:
 /// with `M = r × F + T n` and `r · n = 0`, `r = (n × M) / (F · n)` and `T = (M − r × F) · n`.
 /// Returns NaN for both when `|F · n| < threshold`.
-pub fn cop_from_wrench(force: [f64; 3], moment: [f64; 3], n: [f64; 3], c: [f64; 3], threshold_n: f64) -> ([f64; 3], f64) {
+pub fn cop_from_wrench(
+    force: [f64; 3],
+    moment: [f64; 3],
+    n: [f64; 3],
+    c: [f64; 3],
+    threshold_n: f64,
+) -> ([f64; 3], f64) {
     let fn_ = dot(force, n);
     if !(fn_.abs() >= threshold_n) || fn_ == 0.0 {
         return ([f64::NAN; 3], f64::NAN);
@@ -123,7 +133,8 @@ pub fn synchronise(input: &SyncInput, o: &SyncOptions) -> Result<SyncOutput, Str
             let gl = |v: &[signal::Gap]| -> Vec<serde_json::Value> {
                 v.iter().map(|x| serde_json::json!({"start_frame": x.start, "frames": x.len, "at_edge": x.at_start || x.at_end})).collect()
             };
-            gap_rows.push(serde_json::json!({ "marker": label, "filled": gl(&g.filled), "left_missing": gl(&g.unfilled) }));
+            gap_rows
+                .push(serde_json::json!({ "marker": label, "filled": gl(&g.filled), "left_missing": gl(&g.unfilled) }));
             if g.n_unfilled() > 0 {
                 warnings.push(format!(
                     "marker {label}: {} gap(s) longer than {} frames (or at the record's edge) left as NaN",
@@ -138,7 +149,9 @@ pub fn synchronise(input: &SyncInput, o: &SyncOptions) -> Result<SyncOutput, Str
         let d = design(lp, markers.rate_hz, "sync.marker_filter")?;
         let short = signal::filter_markers(&mut markers, &d);
         if short > 0 {
-            warnings.push(format!("{short} marker segment(s) too short to filter were left unfiltered"));
+            warnings.push(format!(
+                "{short} marker segment(s) too short to filter were left unfiltered"
+            ));
         }
     }
     if (rate - markers.rate_hz).abs() > 1e-9 * rate && markers.n_frames > 0 {
@@ -152,24 +165,43 @@ pub fn synchronise(input: &SyncInput, o: &SyncOptions) -> Result<SyncOutput, Str
                 }
             }
         }
-        markers = MarkerData { rate_hz: rate, start_time_s: t0, labels: markers.labels, n_frames: n_out, xyz_m: xyz };
+        markers = MarkerData {
+            rate_hz: rate,
+            start_time_s: t0,
+            labels: markers.labels,
+            n_frames: n_out,
+            xyz_m: xyz,
+        };
     }
 
     // --- plates
     let pd = input.plates;
-    let mut plates_out = PlateData { rate_hz: rate, start_time_s: t0, plates: Vec::new() };
+    let mut plates_out = PlateData {
+        rate_hz: rate,
+        start_time_s: t0,
+        plates: Vec::new(),
+    };
     if !pd.plates.is_empty() {
-        let t_src: Vec<f64> = (0..pd.n_samples()).map(|i| pd.start_time_s + i as f64 / pd.rate_hz).collect();
+        let t_src: Vec<f64> = (0..pd.n_samples())
+            .map(|i| pd.start_time_s + i as f64 / pd.rate_hz)
+            .collect();
         let d = match o.force_filter {
             Some(lp) => Some(design(lp, pd.rate_hz, "sync.force_filter")?),
             None => None,
         };
         for (pi, p) in pd.plates.iter().enumerate() {
-            let geom = input.geometry.get(pi).ok_or_else(|| format!("plate {} has no geometry", pi + 1))?;
+            let geom = input
+                .geometry
+                .get(pi)
+                .ok_or_else(|| format!("plate {} has no geometry", pi + 1))?;
             let (n, c) = plate_frame(geom);
             let mut comps: Vec<Vec<f64>> = Vec::with_capacity(6);
             for k in 0..6 {
-                let raw: Vec<f64> = if k < 3 { p.force_n.iter().map(|v| v[k]).collect() } else { p.moment_nm.iter().map(|v| v[k - 3]).collect() };
+                let raw: Vec<f64> = if k < 3 {
+                    p.force_n.iter().map(|v| v[k]).collect()
+                } else {
+                    p.moment_nm.iter().map(|v| v[k - 3]).collect()
+                };
                 let filtered = match &d {
                     Some(d) => signal::filtfilt(&raw, d),
                     None => raw,
@@ -196,7 +228,11 @@ pub fn synchronise(input: &SyncInput, o: &SyncOptions) -> Result<SyncOutput, Str
     if let Some(lc) = input.loadcell {
         let t_log = lc.require("time_s").map_err(|e| format!("load cells: {e}"))?;
         let t_src = signal::shift_times(t_log, o.loadcell_clock_offset_s);
-        let lc_rate = if t_src.len() > 1 { (t_src.len() - 1) as f64 / (t_src[t_src.len() - 1] - t_src[0]) } else { 0.0 };
+        let lc_rate = if t_src.len() > 1 {
+            (t_src.len() - 1) as f64 / (t_src[t_src.len() - 1] - t_src[0])
+        } else {
+            0.0
+        };
         let mut out = Table::new();
         out.push("time_s", t_dst.clone()).expect("fresh");
         let lp = o.loadcell_filter.or(o.force_filter);
@@ -215,16 +251,27 @@ pub fn synchronise(input: &SyncInput, o: &SyncOptions) -> Result<SyncOutput, Str
             out.push(name, y).map_err(|e| e.to_string())?;
         }
         if outside > 0 {
-            warnings.push(format!("load cells: {outside} frame(s) of the time base are outside the logger's record (NaN)"));
+            warnings.push(format!(
+                "load cells: {outside} frame(s) of the time base are outside the logger's record (NaN)"
+            ));
         }
         report.insert("loadcell_rate_hz".into(), serde_json::json!(lc_rate));
-        report.insert("loadcell_clock_offset_s".into(), serde_json::json!(o.loadcell_clock_offset_s));
+        report.insert(
+            "loadcell_clock_offset_s".into(),
+            serde_json::json!(o.loadcell_clock_offset_s),
+        );
         loadcell = Some(out);
     }
     report.insert("rate_hz".into(), serde_json::json!(rate));
     report.insert("frames".into(), serde_json::json!(n_out));
     report.insert("warnings".into(), serde_json::json!(warnings));
-    Ok(SyncOutput { markers, plates: plates_out, loadcell, report: serde_json::Value::Object(report), warnings })
+    Ok(SyncOutput {
+        markers,
+        plates: plates_out,
+        loadcell,
+        report: serde_json::Value::Object(report),
+        warnings,
+    })
 }
 
 #[cfg(test)]

@@ -81,8 +81,18 @@ impl MarkerData {
                 }
             }
         }
-        let rate_hz = if n > 1 { (n - 1) as f64 / (time[n - 1] - time[0]) } else { 0.0 };
-        Ok(MarkerData { rate_hz, start_time_s: time.first().copied().unwrap_or(0.0), labels, n_frames: n, xyz_m })
+        let rate_hz = if n > 1 {
+            (n - 1) as f64 / (time[n - 1] - time[0])
+        } else {
+            0.0
+        };
+        Ok(MarkerData {
+            rate_hz,
+            start_time_s: time.first().copied().unwrap_or(0.0),
+            labels,
+            n_frames: n,
+            xyz_m,
+        })
     }
 }
 
@@ -104,8 +114,11 @@ impl AnalogData {
     pub fn to_table(&self) -> Table {
         let mut t = Table::new();
         let n = self.n_samples();
-        t.push("time_s", (0..n).map(|i| self.start_time_s + i as f64 / self.rate_hz).collect())
-            .expect("fresh table");
+        t.push(
+            "time_s",
+            (0..n).map(|i| self.start_time_s + i as f64 / self.rate_hz).collect(),
+        )
+        .expect("fresh table");
         for (label, col) in self.labels.iter().zip(&self.samples) {
             let mut name = label.clone();
             let mut k = 2;
@@ -176,8 +189,11 @@ impl PlateData {
     pub fn to_table(&self) -> Table {
         let mut t = Table::new();
         let n = self.n_samples();
-        t.push("time_s", (0..n).map(|i| self.start_time_s + i as f64 / self.rate_hz).collect())
-            .expect("fresh table");
+        t.push(
+            "time_s",
+            (0..n).map(|i| self.start_time_s + i as f64 / self.rate_hz).collect(),
+        )
+        .expect("fresh table");
         for (i, p) in self.plates.iter().enumerate() {
             let cols: [Vec<f64>; 10] = [
                 p.force_n.iter().map(|v| v[0]).collect(),
@@ -216,8 +232,16 @@ impl PlateData {
             });
             i += 1;
         }
-        let rate_hz = if n > 1 { (n - 1) as f64 / (time[n - 1] - time[0]) } else { 0.0 };
-        Ok(PlateData { rate_hz, start_time_s: time.first().copied().unwrap_or(0.0), plates })
+        let rate_hz = if n > 1 {
+            (n - 1) as f64 / (time[n - 1] - time[0])
+        } else {
+            0.0
+        };
+        Ok(PlateData {
+            rate_hz,
+            start_time_s: time.first().copied().unwrap_or(0.0),
+            plates,
+        })
     }
 }
 

@@ -13,7 +13,10 @@ fn data_dir() -> Option<PathBuf> {
         return Some(d);
     }
     if std::env::var_os("CI").is_some() {
-        panic!("shared test data not found at {} (CI is set, so this is an error)", d.display());
+        panic!(
+            "shared test data not found at {} (CI is set, so this is an error)",
+            d.display()
+        );
     }
     eprintln!("NOTICE: {} is absent; skipping the C3D reference tests", d.display());
     None
@@ -103,27 +106,41 @@ fn check_file(json: &Value, f: &C3dFile, r: &mut Report) {
     // --- header / counts / rates
     if phasespace {
         // ezc3d drops the 40 points of this parameter-less file; we read them from the header
-        r.check(f.n_points() == 40 && hp["size"] == 0, || format!("phasespace points {}", f.n_points()));
+        r.check(f.n_points() == 40 && hp["size"] == 0, || {
+            format!("phasespace points {}", f.n_points())
+        });
     } else {
-        r.check(hp["size"].as_u64() == Some(f.n_points() as u64), || format!("points size {} vs {}", f.n_points(), hp["size"]));
+        r.check(hp["size"].as_u64() == Some(f.n_points() as u64), || {
+            format!("points size {} vs {}", f.n_points(), hp["size"])
+        });
     }
     let ff = hp["first_frame"].as_i64().unwrap();
     let lf = hp["last_frame"].as_i64().unwrap();
-    r.check(f.first_frame as i64 - 1 == ff, || format!("first frame {} vs ezc3d 0-based {ff}", f.first_frame));
+    r.check(f.first_frame as i64 - 1 == ff, || {
+        format!("first frame {} vs ezc3d 0-based {ff}", f.first_frame)
+    });
     if !phasespace && (f.n_points() > 0 || f.n_analog_channels() > 0) {
         let nref = json["points"]["n_frames"].as_u64().unwrap_or((lf - ff + 1) as u64);
-        r.check(f.n_frames as u64 == nref, || format!("n_frames {} vs {nref}", f.n_frames));
+        r.check(f.n_frames as u64 == nref, || {
+            format!("n_frames {} vs {nref}", f.n_frames)
+        });
     }
     let prate = hp["frame_rate"].as_f64().unwrap();
     if prate > 0.0 {
-        r.check(close(f.point_rate, prate, 1e-6), || format!("point rate {} vs {prate}", f.point_rate));
+        r.check(close(f.point_rate, prate, 1e-6), || {
+            format!("point rate {} vs {prate}", f.point_rate)
+        });
     }
     if name != "type1.C3D" {
-        r.check(ha["size"].as_u64() == Some(f.n_analog_channels() as u64), || format!("analog size {} vs {}", f.n_analog_channels(), ha["size"]));
+        r.check(ha["size"].as_u64() == Some(f.n_analog_channels() as u64), || {
+            format!("analog size {} vs {}", f.n_analog_channels(), ha["size"])
+        });
     }
     let arate = ha["frame_rate"].as_f64().unwrap();
     if arate > 0.0 && !misread {
-        r.check(close(f.analog_rate, arate, 1e-6), || format!("analog rate {} vs {arate}", f.analog_rate));
+        r.check(close(f.analog_rate, arate, 1e-6), || {
+            format!("analog rate {} vs {arate}", f.analog_rate)
+        });
     }
 
     // --- parameters: every one we read must equal ezc3d's (type and values)
@@ -136,25 +153,44 @@ fn check_file(json: &Value, f: &C3dFile, r: &mut Report) {
                 };
                 // ezc3d rewrites POINT:FRAMES to the frames it read, and ANALOG:USED to 0 when it drops the analogs
                 if gname == "POINT" && pname == "FRAMES" {
-                    let v = flatten_fortran(&pv["value"]).first().and_then(|v| v.as_f64()).unwrap_or(-1.0);
-                    r.check(Some(v) == ours.first() || v as usize == f.n_frames, || format!("POINT:FRAMES {v}"));
+                    let v = flatten_fortran(&pv["value"])
+                        .first()
+                        .and_then(|v| v.as_f64())
+                        .unwrap_or(-1.0);
+                    r.check(Some(v) == ours.first() || v as usize == f.n_frames, || {
+                        format!("POINT:FRAMES {v}")
+                    });
                     continue;
                 }
                 if name == "type1.C3D" && gname == "ANALOG" && pname == "USED" {
                     continue;
                 }
                 let t = pv["type"].as_i64().unwrap();
-                r.check(i64::from(ours.type_code()) == t, || format!("{gname}:{pname} type {} vs {t}", ours.type_code()));
+                r.check(i64::from(ours.type_code()) == t, || {
+                    format!("{gname}:{pname} type {} vs {t}", ours.type_code())
+                });
                 let flat = flatten_fortran(&pv["value"]);
                 if t == -1 {
-                    let refs: Vec<String> = flat.iter().map(|v| v.as_str().unwrap_or("").trim().to_string()).collect();
+                    let refs: Vec<String> = flat
+                        .iter()
+                        .map(|v| v.as_str().unwrap_or("").trim().to_string())
+                        .collect();
                     let mine = ours.strings();
                     r.check(refs == mine, || format!("{gname}:{pname} strings {mine:?} vs {refs:?}"));
                 } else {
                     let mine = ours.f64s();
                     let ok = mine.len() == flat.len()
-                        && mine.iter().zip(&flat).all(|(a, b)| b.as_f64().is_some_and(|b| close(*a, b, 1e-6)));
-                    r.check(ok, || format!("{gname}:{pname} values {:?} vs {:?}", &mine[..mine.len().min(8)], &flat[..flat.len().min(8)]));
+                        && mine
+                            .iter()
+                            .zip(&flat)
+                            .all(|(a, b)| b.as_f64().is_some_and(|b| close(*a, b, 1e-6)));
+                    r.check(ok, || {
+                        format!(
+                            "{gname}:{pname} values {:?} vs {:?}",
+                            &mine[..mine.len().min(8)],
+                            &flat[..flat.len().min(8)]
+                        )
+                    });
                 }
             }
         }
@@ -163,8 +199,15 @@ fn check_file(json: &Value, f: &C3dFile, r: &mut Report) {
     // --- points
     let pts = &json["points"];
     if !phasespace && f.n_points() > 0 {
-        let labels: Vec<String> = pts["labels"].as_array().unwrap().iter().map(|v| v.as_str().unwrap().to_string()).collect();
-        r.check(labels == f.point_labels, || format!("labels {:?} vs {:?}", f.point_labels, labels));
+        let labels: Vec<String> = pts["labels"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_str().unwrap().to_string())
+            .collect();
+        r.check(labels == f.point_labels, || {
+            format!("labels {:?} vs {:?}", f.point_labels, labels)
+        });
         let np = f.n_points();
         for (k, frame) in pts["frames"].as_object().unwrap() {
             let fr: usize = k.parse().unwrap();
@@ -178,7 +221,12 @@ fn check_file(json: &Value, f: &C3dFile, r: &mut Report) {
                         None => ours[a].is_nan(),
                         Some(v) => close(ours[a], v, 1e-4),
                     };
-                    r.check(ok, || format!("point {m} ({}) frame {fr} axis {a}: {} vs {}", f.point_labels[m], ours[a], p[a]));
+                    r.check(ok, || {
+                        format!(
+                            "point {m} ({}) frame {fr} axis {a}: {} vs {}",
+                            f.point_labels[m], ours[a], p[a]
+                        )
+                    });
                 }
             }
         }
@@ -197,15 +245,25 @@ fn check_file(json: &Value, f: &C3dFile, r: &mut Report) {
             jumps.sort_by(f64::total_cmp);
             let p99 = jumps[jumps.len() * 99 / 100];
             let big = jumps.iter().filter(|&&j| j > 50.0).count();
-            eprintln!("{name}: {} marker steps, median {:.2} mm, p99 {p99:.2} mm, max {:.1} mm, {big} over 50 mm", jumps.len(), jumps[jumps.len() / 2], jumps[jumps.len() - 1]);
+            eprintln!(
+                "{name}: {} marker steps, median {:.2} mm, p99 {p99:.2} mm, max {:.1} mm, {big} over 50 mm",
+                jumps.len(),
+                jumps[jumps.len() / 2],
+                jumps[jumps.len() - 1]
+            );
             // walking: median ~1-2 m/s, max below 9 m/s (150 mm at 60 Hz)
-            r.check(jumps[jumps.len() / 2] < 30.0 && jumps[jumps.len() - 1] < 150.0, || format!("marker steps p99 {p99} mm, {big} over 50 mm"));
+            r.check(jumps[jumps.len() / 2] < 30.0 && jumps[jumps.len() - 1] < 150.0, || {
+                format!("marker steps p99 {p99} mm, {big} over 50 mm")
+            });
             return;
         }
         let mut n_nan = 0;
         for (m, mean) in pts["nanmean_xyz"].as_array().unwrap().iter().enumerate() {
             for a in 0..3 {
-                let vals: Vec<f64> = (0..f.n_frames).map(|fr| f.points[fr * np + m][a]).filter(|v| !v.is_nan()).collect();
+                let vals: Vec<f64> = (0..f.n_frames)
+                    .map(|fr| f.points[fr * np + m][a])
+                    .filter(|v| !v.is_nan())
+                    .collect();
                 let mine = vals.iter().sum::<f64>() / vals.len() as f64;
                 let ok = match num(&mean[a]) {
                     None => vals.is_empty(),
@@ -225,12 +283,23 @@ fn check_file(json: &Value, f: &C3dFile, r: &mut Report) {
     // --- analogs (channels without SCALE/OFFSET entries are undefined in ezc3d: skipped)
     let an = &json["analogs"];
     if f.n_analog_channels() > 0 {
-        let labels: Vec<String> = an["labels"].as_array().unwrap().iter().map(|v| v.as_str().unwrap().to_string()).collect();
-        r.check(labels == f.analog_labels, || format!("analog labels {:?} vs {labels:?}", f.analog_labels));
-        r.check(an["n_samples"].as_u64() == Some(f.analogs[0].len() as u64), || format!("analog samples {} vs {}", f.analogs[0].len(), an["n_samples"]));
+        let labels: Vec<String> = an["labels"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_str().unwrap().to_string())
+            .collect();
+        r.check(labels == f.analog_labels, || {
+            format!("analog labels {:?} vs {labels:?}", f.analog_labels)
+        });
+        r.check(an["n_samples"].as_u64() == Some(f.analogs[0].len() as u64), || {
+            format!("analog samples {} vs {}", f.analogs[0].len(), an["n_samples"])
+        });
         let defined = |c: usize| {
-            let s = f.param("ANALOG", "SCALE").map_or(0, |p| p.f64s().len()) + f.param("ANALOG", "SCALE2").map_or(0, |p| p.f64s().len());
-            let o = f.param("ANALOG", "OFFSET").map_or(0, |p| p.f64s().len()) + f.param("ANALOG", "OFFSET2").map_or(0, |p| p.f64s().len());
+            let s = f.param("ANALOG", "SCALE").map_or(0, |p| p.f64s().len())
+                + f.param("ANALOG", "SCALE2").map_or(0, |p| p.f64s().len());
+            let o = f.param("ANALOG", "OFFSET").map_or(0, |p| p.f64s().len())
+                + f.param("ANALOG", "OFFSET2").map_or(0, |p| p.f64s().len());
             c < s && c < o
         };
         for (k, vals) in an["samples"].as_object().unwrap() {
@@ -257,17 +326,29 @@ fn check_file(json: &Value, f: &C3dFile, r: &mut Report) {
     }
 
     // --- events
-    if let (Some(l), Some(t)) = (json["parameters"]["EVENT"]["LABELS"]["value"].as_array(), json["parameters"]["EVENT"]["TIMES"]["value"].as_array()) {
+    if let (Some(l), Some(t)) = (
+        json["parameters"]["EVENT"]["LABELS"]["value"].as_array(),
+        json["parameters"]["EVENT"]["TIMES"]["value"].as_array(),
+    ) {
         let times = flatten_fortran(&Value::Array(t.clone()));
         let mut refs: Vec<(String, f64)> = l
             .iter()
             .enumerate()
-            .map(|(i, s)| (s.as_str().unwrap().to_string(), times[2 * i].as_f64().unwrap() * 60.0 + times[2 * i + 1].as_f64().unwrap()))
+            .map(|(i, s)| {
+                (
+                    s.as_str().unwrap().to_string(),
+                    times[2 * i].as_f64().unwrap() * 60.0 + times[2 * i + 1].as_f64().unwrap(),
+                )
+            })
             .collect();
         refs.sort_by(|a, b| a.1.total_cmp(&b.1));
-        r.check(refs.len() == f.events.len(), || format!("{} events vs {}", f.events.len(), refs.len()));
+        r.check(refs.len() == f.events.len(), || {
+            format!("{} events vs {}", f.events.len(), refs.len())
+        });
         for (e, (lab, t)) in f.events.iter().zip(&refs) {
-            r.check(&e.label == lab && (e.time_s - t).abs() < 1e-5, || format!("event {e:?} vs {lab} {t}"));
+            r.check(&e.label == lab && (e.time_s - t).abs() < 1e-5, || {
+                format!("event {e:?} vs {lab} {t}")
+            });
         }
     }
 
@@ -275,13 +356,17 @@ fn check_file(json: &Value, f: &C3dFile, r: &mut Report) {
     let (plates, perrs) = f.force_plates();
     let (pd, msgs) = f.plate_data();
     if let Some(fps) = json["force_platforms"].as_array() {
-        r.check(plates.len() == fps.len() && perrs.is_empty(), || format!("{} plates vs {} ({perrs:?})", plates.len(), fps.len()));
+        r.check(plates.len() == fps.len() && perrs.is_empty(), || {
+            format!("{} plates vs {} ({perrs:?})", plates.len(), fps.len())
+        });
         let lu = f.length_unit_m();
         for (i, fp) in fps.iter().enumerate() {
             let Some(plate) = plates.get(i) else { continue };
             let w = &pd.plates[i];
             let n = fp["n_samples"].as_u64().unwrap() as usize;
-            r.check(w.force_n.len() == n || (n == 0 && w.force_n.is_empty()), || format!("plate {i} samples {} vs {n}", w.force_n.len()));
+            r.check(w.force_n.len() == n || (n == 0 && w.force_n.is_empty()), || {
+                format!("plate {i} samples {} vs {n}", w.force_n.len())
+            });
             let vert = forceplate::vertical_axis(plate);
             // ezc3d's type-1 moment has the opposite sign (documented in forceplate.rs)
             let msign = if plate.plate_type == 1 { -1.0 } else { 1.0 };
@@ -289,20 +374,34 @@ fn check_file(json: &Value, f: &C3dFile, r: &mut Report) {
                 let s: usize = k.parse().unwrap();
                 for a in 0..3 {
                     let fr = at["force"][a].as_f64().unwrap();
-                    r.check(close(w.force_n[s][a], fr, 1e-5), || format!("plate {i} sample {s} force[{a}] {} vs {fr}", w.force_n[s][a]));
+                    r.check(close(w.force_n[s][a], fr, 1e-5), || {
+                        format!("plate {i} sample {s} force[{a}] {} vs {fr}", w.force_n[s][a])
+                    });
                     let mr = at["moment"][a].as_f64().unwrap() * lu * msign;
-                    r.check(close(w.moment_nm[s][a], mr, 1e-5), || format!("plate {i} sample {s} moment[{a}] {} vs {mr}", w.moment_nm[s][a]));
+                    r.check(close(w.moment_nm[s][a], mr, 1e-5), || {
+                        format!("plate {i} sample {s} moment[{a}] {} vs {mr}", w.moment_nm[s][a])
+                    });
                     let ok = match at["cop"][a].as_f64() {
                         None => w.cop_m[s][a].is_nan(),
                         Some(c) => close(w.cop_m[s][a], c * lu, 1e-5),
                     };
-                    r.check(ok, || format!("plate {i} sample {s} cop[{a}] {} vs {} (×{lu})", w.cop_m[s][a], at["cop"][a]));
+                    r.check(ok, || {
+                        format!(
+                            "plate {i} sample {s} cop[{a}] {} vs {} (×{lu})",
+                            w.cop_m[s][a], at["cop"][a]
+                        )
+                    });
                 }
                 let ok = match at["Tz"][vert].as_f64() {
                     None => w.tz_nm[s].is_nan(),
                     Some(t) => close(w.tz_nm[s], t * lu, 1e-5),
                 };
-                r.check(ok, || format!("plate {i} sample {s} tz {} vs Tz[{vert}] {} (×{lu})", w.tz_nm[s], at["Tz"][vert]));
+                r.check(ok, || {
+                    format!(
+                        "plate {i} sample {s} tz {} vs Tz[{vert}] {} (×{lu})",
+                        w.tz_nm[s], at["Tz"][vert]
+                    )
+                });
             }
         }
         r.check(msgs.is_empty(), || format!("plate messages {msgs:?}"));
@@ -313,7 +412,11 @@ fn check_file(json: &Value, f: &C3dFile, r: &mut Report) {
 fn every_reference_file_matches_ezc3d() {
     let Some(root) = data_dir() else { return };
     let refdir = root.join("c3d/_ezc3d_reference");
-    let mut entries: Vec<PathBuf> = std::fs::read_dir(&refdir).unwrap().flatten().map(|e| e.path()).collect();
+    let mut entries: Vec<PathBuf> = std::fs::read_dir(&refdir)
+        .unwrap()
+        .flatten()
+        .map(|e| e.path())
+        .collect();
     entries.sort();
     let mut all_fail = Vec::new();
     let mut summary = Vec::new();
@@ -328,9 +431,16 @@ fn every_reference_file_matches_ezc3d() {
                     summary.push(format!("{name}: Err as expected: {err}"));
                 }
                 (Ok(f), _) if e.as_str().unwrap_or("").contains("MIPS") => {
-                    summary.push(format!("{name}: ezc3d cannot read SGI/MIPS; read OK ({} points, {} frames) — twins checked separately", f.n_points(), f.n_frames));
+                    summary.push(format!(
+                        "{name}: ezc3d cannot read SGI/MIPS; read OK ({} points, {} frames) — twins checked separately",
+                        f.n_points(),
+                        f.n_frames
+                    ));
                 }
-                _ => all_fail.push(format!("{name}: ezc3d error {e}, ours {:?}", res.as_ref().map(|f| f.n_frames))),
+                _ => all_fail.push(format!(
+                    "{name}: ezc3d error {e}, ours {:?}",
+                    res.as_ref().map(|f| f.n_frames)
+                )),
             }
             continue;
         }
@@ -341,9 +451,22 @@ fn every_reference_file_matches_ezc3d() {
                 continue;
             }
         };
-        let mut r = Report { file: name.clone(), failures: Vec::new(), checks: 0 };
+        let mut r = Report {
+            file: name.clone(),
+            failures: Vec::new(),
+            checks: 0,
+        };
         check_file(&json, &f, &mut r);
-        summary.push(format!("{name}: {} checks, {} failures{}", r.checks, r.failures.len(), if f.warnings.is_empty() { String::new() } else { format!(" (warnings: {:?})", f.warnings) }));
+        summary.push(format!(
+            "{name}: {} checks, {} failures{}",
+            r.checks,
+            r.failures.len(),
+            if f.warnings.is_empty() {
+                String::new()
+            } else {
+                format!(" (warnings: {:?})", f.warnings)
+            }
+        ));
         all_fail.extend(r.failures);
         // the high-level reader must not fail either
         c3d::read(&path).unwrap();
@@ -351,7 +474,12 @@ fn every_reference_file_matches_ezc3d() {
     for s in &summary {
         eprintln!("{s}");
     }
-    assert!(all_fail.is_empty(), "{} mismatches:\n{}", all_fail.len(), all_fail.join("\n"));
+    assert!(
+        all_fail.is_empty(),
+        "{} mismatches:\n{}",
+        all_fail.len(),
+        all_fail.join("\n")
+    );
 }
 
 fn twin(root: &Path, a: &str, b: &str) {
@@ -363,7 +491,10 @@ fn twin(root: &Path, a: &str, b: &str) {
     assert!((fa.point_rate - fb.point_rate).abs() < 1e-9 && (fa.analog_rate - fb.analog_rate).abs() < 1e-9);
     for (p, q) in fa.points.iter().zip(&fb.points) {
         for k in 0..3 {
-            assert!((p[k].is_nan() && q[k].is_nan()) || close(p[k], q[k], 1e-6), "{a} vs {b}: {p:?} vs {q:?}");
+            assert!(
+                (p[k].is_nan() && q[k].is_nan()) || close(p[k], q[k], 1e-6),
+                "{a} vs {b}: {p:?} vs {q:?}"
+            );
         }
     }
     for (c, d) in fa.analogs.iter().zip(&fb.analogs) {
@@ -403,7 +534,10 @@ fn sgi_mips_files_equal_their_intel_and_dec_twins() {
             }
         }
     }
-    assert!(worst <= fi.point_scale.abs() * 0.51 + 1e-9, "int vs real differ by {worst}");
+    assert!(
+        worst <= fi.point_scale.abs() * 0.51 + 1e-9,
+        "int vs real differ by {worst}"
+    );
 }
 
 #[test]
@@ -415,8 +549,16 @@ fn macsample_sgi_integer_reads() {
     assert_eq!(f.n_frames, 180);
     assert_eq!(f.n_analog_channels(), 16);
     assert!((f.point_rate - 60.0).abs() < 1e-9);
-    let finite: Vec<f64> = f.points.iter().flat_map(|p| p.iter().copied()).filter(|v| v.is_finite()).collect();
-    assert!(!finite.is_empty() && finite.iter().all(|v| v.abs() < 1e4), "implausible coordinates");
+    let finite: Vec<f64> = f
+        .points
+        .iter()
+        .flat_map(|p| p.iter().copied())
+        .filter(|v| v.is_finite())
+        .collect();
+    assert!(
+        !finite.is_empty() && finite.iter().all(|v| v.abs() < 1e4),
+        "implausible coordinates"
+    );
     let cap = c3d::read(root.join("c3d/c3d.org_via_c3dio/sample_06/MACsample.c3d")).unwrap();
     assert_eq!(cap.markers.labels.len(), 33);
 }
@@ -428,7 +570,10 @@ fn corrupt_parameter_section_is_a_clear_error() {
     let e = c3d::read(&p).unwrap_err();
     assert_eq!(e.kind, ErrorKind::CorruptParameters);
     let msg = e.to_string();
-    assert!(msg.contains("bad_parameter_section.c3d") && msg.contains("parameter section"), "{msg}");
+    assert!(
+        msg.contains("bad_parameter_section.c3d") && msg.contains("parameter section"),
+        "{msg}"
+    );
     eprintln!("{msg}");
 }
 
@@ -440,9 +585,13 @@ fn wrong_magic_and_tiny_files_are_errors() {
     let e = c3d::read_bytes(&b, "x.c3d").unwrap_err();
     assert_eq!(e.kind, ErrorKind::NotC3d);
     assert!(e.to_string().starts_with("x.c3d: byte 2"), "{e}");
-    assert_eq!(c3d::read_bytes(&[], "empty.c3d").unwrap_err().kind, ErrorKind::Truncated);
+    assert_eq!(
+        c3d::read_bytes(&[], "empty.c3d").unwrap_err().kind,
+        ErrorKind::Truncated
+    );
     b[1] = 0x50;
-    assert_eq!(c3d::read_bytes(&b, "x.c3d").unwrap_err().kind, ErrorKind::NotC3d); // processor byte 0
+    assert_eq!(c3d::read_bytes(&b, "x.c3d").unwrap_err().kind, ErrorKind::NotC3d);
+    // processor byte 0
 }
 
 #[test]
@@ -476,7 +625,9 @@ fn truncated_and_garbled_files_never_panic() {
         for _ in 0..400 {
             let mut g = bytes.clone();
             for _ in 0..8 {
-                state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                state = state
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
                 let pos = (state >> 33) as usize % g.len().min(6000);
                 g[pos] = (state >> 17) as u8;
             }

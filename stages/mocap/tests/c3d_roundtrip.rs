@@ -7,7 +7,11 @@ use std::path::Path;
 
 type V3 = [f64; 3];
 fn cross(a: V3, b: V3) -> V3 {
-    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
 }
 fn sub(a: V3, b: V3) -> V3 {
     [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
@@ -29,7 +33,9 @@ fn plate(kind: u32, channels: Vec<usize>) -> ForcePlate {
         corners_m: [[0.5, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.6, 0.0], [0.5, 0.6, 0.0]],
         origin_m: [0.001, -0.002, 0.040],
         channels: channels.clone(),
-        cal_matrix: (0..channels.len()).map(|r| (0..channels.len()).map(|k| if r == k { 1.0 } else { 0.0 }).collect()).collect(),
+        cal_matrix: (0..channels.len())
+            .map(|r| (0..channels.len()).map(|k| if r == k { 1.0 } else { 0.0 }).collect())
+            .collect(),
     }
 }
 fn to_plate(v: V3) -> V3 {
@@ -54,8 +60,20 @@ fn capture_with(plates: Vec<ForcePlate>, chans: Vec<(String, String, f64)>, n: u
     let units = chans.iter().map(|c| c.1.clone()).collect();
     let samples = chans.iter().map(|c| vec![c.2; n]).collect();
     Capture {
-        markers: MarkerData { rate_hz: 100.0, start_time_s: 0.0, labels: vec!["M".into()], n_frames: n / 10, xyz_m: vec![[0.1, 0.2, 0.3]; n / 10] },
-        analogs: AnalogData { rate_hz: 1000.0, start_time_s: 0.0, labels, units, samples },
+        markers: MarkerData {
+            rate_hz: 100.0,
+            start_time_s: 0.0,
+            labels: vec!["M".into()],
+            n_frames: n / 10,
+            xyz_m: vec![[0.1, 0.2, 0.3]; n / 10],
+        },
+        analogs: AnalogData {
+            rate_hz: 1000.0,
+            start_time_s: 0.0,
+            labels,
+            units,
+            samples,
+        },
         plates,
         ..Default::default()
     }
@@ -113,11 +131,15 @@ fn type4_and_type1_plates_reproduce_the_same_wrench() {
     // type 4: raw volts = outputs / 2 with CAL_MATRIX = 2·I (rows = outputs)
     let out = [f[0], f[1], f[2], mo[0] * 1000.0, mo[1] * 1000.0, mo[2] * 1000.0];
     let mut p4 = plate(4, (0..6).collect());
-    p4.cal_matrix = (0..6).map(|r| (0..6).map(|k| if r == k { 2.0 } else { 0.0 }).collect()).collect();
+    p4.cal_matrix = (0..6)
+        .map(|r| (0..6).map(|k| if r == k { 2.0 } else { 0.0 }).collect())
+        .collect();
     // type 1: Fx Fy Fz, CoP (plate frame, relative to the centre, mm), Tz (N·mm), plate frame
     let cop_p = to_plate(sub(P_LAB, CENTRE));
     let tz_p = to_plate([0.0, 0.0, TZ_LAB])[2];
-    let mut chans: Vec<(String, String, f64)> = (0..6).map(|i| (format!("V{i}"), "V".to_string(), out[i] / 2.0)).collect();
+    let mut chans: Vec<(String, String, f64)> = (0..6)
+        .map(|i| (format!("V{i}"), "V".to_string(), out[i] / 2.0))
+        .collect();
     let t1 = [f[0], f[1], f[2], cop_p[0] * 1000.0, cop_p[1] * 1000.0, tz_p * 1000.0];
     let t1u = ["N", "N", "N", "mm", "mm", "N.mm"];
     chans.extend((0..6).map(|i| (format!("T1_{i}"), t1u[i].to_string(), t1[i])));
@@ -131,12 +153,21 @@ fn type4_and_type1_plates_reproduce_the_same_wrench() {
 
 #[test]
 fn writer_refuses_moment_units_that_contradict_point_units() {
-    let chans = (0..6).map(|i| (format!("C{i}"), if i < 3 { "N" } else { "N.m" }.to_string(), 1.0)).collect();
+    let chans = (0..6)
+        .map(|i| (format!("C{i}"), if i < 3 { "N" } else { "N.m" }.to_string(), 1.0))
+        .collect();
     let cap = capture_with(vec![plate(2, (0..6).collect())], chans, 10);
     let e = c3d::write_bytes(&cap, &WriteOptions::default(), "bad.c3d").unwrap_err();
     assert!(e.to_string().contains("N.m"), "{e}");
     // with metres it is fine
-    let bytes = c3d::write_bytes(&cap, &WriteOptions { units: LengthUnit::Metre }, "ok.c3d").unwrap();
+    let bytes = c3d::write_bytes(
+        &cap,
+        &WriteOptions {
+            units: LengthUnit::Metre,
+        },
+        "ok.c3d",
+    )
+    .unwrap();
     let f = C3dFile::from_bytes(&bytes, "ok.c3d").unwrap();
     assert_eq!(f.point_units, "m");
 }
@@ -148,21 +179,44 @@ fn synthetic_capture_round_trips() {
     let mut xyz = Vec::new();
     for f in 0..n_frames {
         for m in 0..labels.len() {
-            xyz.push(if (f + m) % 17 == 0 { [f64::NAN; 3] } else { [0.001 * m as f64, 0.5 + 0.01 * f as f64, -0.25] });
+            xyz.push(if (f + m) % 17 == 0 {
+                [f64::NAN; 3]
+            } else {
+                [0.001 * m as f64, 0.5 + 0.01 * f as f64, -0.25]
+            });
         }
     }
     let cap = Capture {
-        markers: MarkerData { rate_hz: 120.0, start_time_s: 0.5, labels: labels.clone(), n_frames, xyz_m: xyz },
+        markers: MarkerData {
+            rate_hz: 120.0,
+            start_time_s: 0.5,
+            labels: labels.clone(),
+            n_frames,
+            xyz_m: xyz,
+        },
         analogs: AnalogData {
             rate_hz: 1200.0,
             start_time_s: 0.5,
             labels: vec!["EMG1".into(), "Load".into()],
             units: vec!["V".into(), "N".into()],
-            samples: vec![(0..250).map(|i| (i as f64 * 0.1).sin()).collect(), (0..250).map(|i| i as f64).collect()],
+            samples: vec![
+                (0..250).map(|i| (i as f64 * 0.1).sin()).collect(),
+                (0..250).map(|i| i as f64).collect(),
+            ],
         },
         events: vec![
-            Event { label: "Foot Strike".into(), context: "Left".into(), time_s: 0.61, source: "c3d".into() },
-            Event { label: "Foot Off".into(), context: "Right".into(), time_s: 75.25, source: "c3d".into() },
+            Event {
+                label: "Foot Strike".into(),
+                context: "Left".into(),
+                time_s: 0.61,
+                source: "c3d".into(),
+            },
+            Event {
+                label: "Foot Off".into(),
+                context: "Right".into(),
+                time_s: 75.25,
+                source: "c3d".into(),
+            },
         ],
         ..Default::default()
     };
@@ -178,7 +232,10 @@ fn synthetic_capture_round_trips() {
     assert!((back.markers.start_time_s - 0.5).abs() < 1e-9);
     for (a, b) in back.markers.xyz_m.iter().zip(&cap.markers.xyz_m) {
         for k in 0..3 {
-            assert!((a[k].is_nan() && b[k].is_nan()) || (a[k] - b[k]).abs() < 1e-7, "{a:?} vs {b:?}");
+            assert!(
+                (a[k].is_nan() && b[k].is_nan()) || (a[k] - b[k]).abs() < 1e-7,
+                "{a:?} vs {b:?}"
+            );
         }
     }
     assert_eq!(back.analogs.labels, cap.analogs.labels);
@@ -200,8 +257,20 @@ fn synthetic_capture_round_trips() {
 fn more_than_65535_frames_round_trip() {
     let n = 70_000;
     let cap = Capture {
-        markers: MarkerData { rate_hz: 1000.0, start_time_s: 0.0, labels: vec!["A".into()], n_frames: n, xyz_m: (0..n).map(|i| [i as f64 * 1e-3, 0.0, 0.0]).collect() },
-        analogs: AnalogData { rate_hz: 1000.0, labels: vec!["X".into()], units: vec!["V".into()], samples: vec![(0..n).map(|i| i as f64).collect()], ..Default::default() },
+        markers: MarkerData {
+            rate_hz: 1000.0,
+            start_time_s: 0.0,
+            labels: vec!["A".into()],
+            n_frames: n,
+            xyz_m: (0..n).map(|i| [i as f64 * 1e-3, 0.0, 0.0]).collect(),
+        },
+        analogs: AnalogData {
+            rate_hz: 1000.0,
+            labels: vec!["X".into()],
+            units: vec!["V".into()],
+            samples: vec![(0..n).map(|i| i as f64).collect()],
+            ..Default::default()
+        },
         ..Default::default()
     };
     let bytes = c3d::write_bytes(&cap, &WriteOptions::default(), "long.c3d").unwrap();
@@ -216,7 +285,11 @@ fn more_than_65535_frames_round_trip() {
 fn real_file_round_trips_with_plates() {
     let d = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data");
     if !d.is_dir() {
-        assert!(std::env::var_os("CI").is_none(), "shared test data missing at {} (CI is set)", d.display());
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "shared test data missing at {} (CI is set)",
+            d.display()
+        );
         eprintln!("NOTICE: {} is absent; skipping", d.display());
         return;
     }
@@ -240,7 +313,10 @@ fn real_file_round_trips_with_plates() {
                     let (x, y) = (pa.cop_m[s][k], pb.cop_m[s][k]);
                     // FP_Type3's FPCOPPOLY correction is not written: compare walking2 exactly only
                     if name.contains("walking2") {
-                        assert!((x.is_nan() && y.is_nan()) || (x - y).abs() < 1e-5, "{name} cop {x} vs {y}");
+                        assert!(
+                            (x.is_nan() && y.is_nan()) || (x - y).abs() < 1e-5,
+                            "{name} cop {x} vs {y}"
+                        );
                     }
                 }
             }
@@ -250,7 +326,13 @@ fn real_file_round_trips_with_plates() {
 
 #[test]
 fn info_json_lists_the_essentials() {
-    let cap = capture_with(vec![plate(2, (0..6).collect())], (0..6).map(|i| (format!("C{i}"), if i < 3 { "N" } else { "Nmm" }.to_string(), 0.0)).collect(), 20);
+    let cap = capture_with(
+        vec![plate(2, (0..6).collect())],
+        (0..6)
+            .map(|i| (format!("C{i}"), if i < 3 { "N" } else { "Nmm" }.to_string(), 0.0))
+            .collect(),
+        20,
+    );
     let bytes = c3d::write_bytes(&cap, &WriteOptions::default(), "i.c3d").unwrap();
     let f = C3dFile::from_bytes(&bytes, "i.c3d").unwrap();
     let j = f.info_json();

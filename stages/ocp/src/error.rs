@@ -43,21 +43,32 @@ pub type Result<T> = std::result::Result<T, OcpError>;
 
 pub(crate) fn check_len(what: &str, expected: usize, got: usize) -> Result<()> {
     if expected != got {
-        return Err(OcpError::SizeMismatch { what: what.to_string(), expected, got });
+        return Err(OcpError::SizeMismatch {
+            what: what.to_string(),
+            expected,
+            got,
+        });
     }
     Ok(())
 }
 
 pub(crate) fn check_index(what: &str, index: usize, len: usize) -> Result<()> {
     if index >= len {
-        return Err(OcpError::IndexOutOfRange { what: what.to_string(), index, len });
+        return Err(OcpError::IndexOutOfRange {
+            what: what.to_string(),
+            index,
+            len,
+        });
     }
     Ok(())
 }
 
 pub(crate) fn check_finite(what: &str, value: f64) -> Result<()> {
     if !value.is_finite() {
-        return Err(OcpError::InvalidValue { what: what.to_string(), value });
+        return Err(OcpError::InvalidValue {
+            what: what.to_string(),
+            value,
+        });
     }
     Ok(())
 }

@@ -102,8 +102,10 @@ fn implicit(case: ImplicitCase, free_tf: bool) -> Phase {
     let p = ph.add_parameter("gain", Bounds::new(0.5, 2.0).unwrap(), 1.0).unwrap();
     ph.set_dynamics(layout.dynamics());
     let rc = ResidualConstraint::new(layout, vec![Var::Control(t0), Var::Control(t1), Var::Param(p)], Res);
-    ph.add_path_constraint(PathConstraint::symmetric("id", rc, vec![0.1, 0.1]).with_scales(vec![2.0, 0.5])).unwrap();
-    ph.add_goal(Goal::integral("effort", Effort::controls(&[t0, t1]))).unwrap();
+    ph.add_path_constraint(PathConstraint::symmetric("id", rc, vec![0.1, 0.1]).with_scales(vec![2.0, 0.5]))
+        .unwrap();
+    ph.add_goal(Goal::integral("effort", Effort::controls(&[t0, t1])))
+        .unwrap();
     ph
 }
 
@@ -114,20 +116,38 @@ fn cases() -> Vec<Case> {
         ("goal:tracking", |f| {
             let mut ph = base(f);
             let r = Trajectory::from_fn(vec![0.0, 0.4, 0.9, 1.5], 2, |t, c| (t + c as f64).sin()).unwrap();
-            let m = Trajectory::new(vec![0.0, 0.7, 0.71, 1.5], vec![vec![1.0, 1.0, 0.0, 0.0], vec![0.5, 2.0, 2.0, 1.0]]).unwrap();
-            let g = Tracking::new(vec![Var::State(0), Var::Control(0)], r).unwrap().with_weights(vec![2.0, 0.5]).unwrap();
-            ph.add_goal(Goal::integral("track", g.with_time_weights(m).unwrap()).weight(3.0).scale(0.5)).unwrap();
+            let m = Trajectory::new(
+                vec![0.0, 0.7, 0.71, 1.5],
+                vec![vec![1.0, 1.0, 0.0, 0.0], vec![0.5, 2.0, 2.0, 1.0]],
+            )
+            .unwrap();
+            let g = Tracking::new(vec![Var::State(0), Var::Control(0)], r)
+                .unwrap()
+                .with_weights(vec![2.0, 0.5])
+                .unwrap();
+            ph.add_goal(
+                Goal::integral("track", g.with_time_weights(m).unwrap())
+                    .weight(3.0)
+                    .scale(0.5),
+            )
+            .unwrap();
             ph
         }),
         ("goal:effort", |f| {
             let mut ph = base(f);
-            let g = Effort::vars(vec![Var::Control(0), Var::Control(1), Var::State(1)]).with_weights(vec![1.0, 0.3, 2.0]).unwrap();
+            let g = Effort::vars(vec![Var::Control(0), Var::Control(1), Var::State(1)])
+                .with_weights(vec![1.0, 0.3, 2.0])
+                .unwrap();
             ph.add_goal(Goal::integral("effort", g).weight(0.7)).unwrap();
             ph
         }),
         ("goal:sum_of_squares", |f| {
             let mut ph = base(f);
-            ph.add_goal(Goal::integral("sos", SumOfSquares::new(Vec2).with_weights(vec![1.0, 0.2]).unwrap())).unwrap();
+            ph.add_goal(Goal::integral(
+                "sos",
+                SumOfSquares::new(Vec2).with_weights(vec![1.0, 0.2]).unwrap(),
+            ))
+            .unwrap();
             ph
         }),
         ("goal:custom_integrand", |f| {
@@ -142,9 +162,12 @@ fn cases() -> Vec<Case> {
         }),
         ("goal:parameter", |f| {
             let mut ph = base(f);
-            ph.add_goal(Goal::endpoint("lin", ParameterGoal::new(0, ParameterTerm::Linear))).unwrap();
-            ph.add_goal(Goal::endpoint("sq", ParameterGoal::new(1, ParameterTerm::Square)).weight(0.3)).unwrap();
-            ph.add_goal(Goal::endpoint("rec", ParameterGoal::new(1, ParameterTerm::Reciprocal)).weight(0.01)).unwrap();
+            ph.add_goal(Goal::endpoint("lin", ParameterGoal::new(0, ParameterTerm::Linear)))
+                .unwrap();
+            ph.add_goal(Goal::endpoint("sq", ParameterGoal::new(1, ParameterTerm::Square)).weight(0.3))
+                .unwrap();
+            ph.add_goal(Goal::endpoint("rec", ParameterGoal::new(1, ParameterTerm::Reciprocal)).weight(0.01))
+                .unwrap();
             ph
         }),
         ("goal:custom_endpoint", |f| {
@@ -159,42 +182,61 @@ fn cases() -> Vec<Case> {
                 .unwrap()
                 .row(vec![(Var::Param(0), 3.0), (Var::State(1), 1.0)], 0.0)
                 .unwrap();
-            ph.add_path_constraint(PathConstraint::new("lin", c, vec![-1.0, -2.0], vec![1.0, 2.0]).at(ConstraintPoints::MeshNodes)).unwrap();
+            ph.add_path_constraint(
+                PathConstraint::new("lin", c, vec![-1.0, -2.0], vec![1.0, 2.0]).at(ConstraintPoints::MeshNodes),
+            )
+            .unwrap();
             ph
         }),
         ("constraint:custom_path", |f| {
             let mut ph = base(f);
-            ph.add_path_constraint(PathConstraint::symmetric("v2", Vec2, vec![1.0, 3.0]).with_scales(vec![0.5, 3.0])).unwrap();
+            ph.add_path_constraint(PathConstraint::symmetric("v2", Vec2, vec![1.0, 3.0]).with_scales(vec![0.5, 3.0]))
+                .unwrap();
             ph
         }),
-        ("constraint:residual_case1", |f| implicit(ImplicitCase::AccelerationControls, f)),
+        ("constraint:residual_case1", |f| {
+            implicit(ImplicitCase::AccelerationControls, f)
+        }),
         ("constraint:residual_case2", |f| implicit(ImplicitCase::JerkControls, f)),
         ("constraint:periodicity", |f| {
             let mut ph = base(f);
             let c = Periodicity::new(vec![Var::State(0), Var::State(1), Var::Control(1)]).unwrap();
-            ph.add_endpoint_constraint(EndpointConstraint::equality("per", c)).unwrap();
+            ph.add_endpoint_constraint(EndpointConstraint::equality("per", c))
+                .unwrap();
             ph
         }),
         ("constraint:boundary", |f| {
             let mut ph = base(f);
             let c = BoundaryValue::new()
-                .row(vec![(At::End, Var::State(0), 1.0), (At::Start, Var::State(1), -0.5)], 0.0)
+                .row(
+                    vec![(At::End, Var::State(0), 1.0), (At::Start, Var::State(1), -0.5)],
+                    0.0,
+                )
                 .unwrap()
-                .row(vec![(At::FinalTime, Var::State(0), 1.0), (At::End, Var::Param(1), -1.0)], 0.0)
+                .row(
+                    vec![(At::FinalTime, Var::State(0), 1.0), (At::End, Var::Param(1), -1.0)],
+                    0.0,
+                )
                 .unwrap();
-            ph.add_endpoint_constraint(EndpointConstraint::new("bv", c, vec![-1.0, 0.0], vec![1.0, 0.0])).unwrap();
+            ph.add_endpoint_constraint(EndpointConstraint::new("bv", c, vec![-1.0, 0.0], vec![1.0, 0.0]))
+                .unwrap();
             ph
         }),
         ("constraint:custom_endpoint", |f| {
             let mut ph = base(f);
-            ph.add_endpoint_constraint(EndpointConstraint::symmetric("e2", End2, vec![0.3, 0.2]).with_scales(vec![2.0, 1.0])).unwrap();
+            ph.add_endpoint_constraint(
+                EndpointConstraint::symmetric("e2", End2, vec![0.3, 0.2]).with_scales(vec![2.0, 1.0]),
+            )
+            .unwrap();
             ph
         }),
         ("stance_mask", |f| {
             let mut ph = base(f);
             let mask: Vec<f64> = (0..=6).map(|k| if k < 3 { 1.0 } else { 0.0 }).collect();
-            ph.add_stance_mask(StanceMask::per_node(vec![1], &mask).unwrap()).unwrap();
-            ph.add_goal(Goal::integral("effort", Effort::controls(&[0, 1]))).unwrap();
+            ph.add_stance_mask(StanceMask::per_node(vec![1], &mask).unwrap())
+                .unwrap();
+            ph.add_goal(Goal::integral("effort", Effort::controls(&[0, 1])))
+                .unwrap();
             ph
         }),
     ]
@@ -203,14 +245,23 @@ fn cases() -> Vec<Case> {
 struct Lcg(u64);
 impl Lcg {
     fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         (self.0 >> 11) as f64 / (1u64 << 53) as f64
     }
 }
 
 #[test]
 fn every_goal_and_constraint_matches_finite_differences() {
-    let methods = [Transcription::Trapezoidal, Transcription::hermite_simpson(), Transcription::HermiteSimpson { interpolate_controls: false }];
+    let methods = [
+        Transcription::Trapezoidal,
+        Transcription::hermite_simpson(),
+        Transcription::HermiteSimpson {
+            interpolate_controls: false,
+        },
+    ];
     let mut rng = Lcg(42);
     let mut n_checked = 0;
     for (name, build) in cases() {

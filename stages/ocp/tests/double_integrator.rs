@@ -6,7 +6,10 @@ use gaitlab_ocp::*;
 fn solve(n: usize, method: Transcription, hess: HessianMode) -> OcpSolution {
     let ph = common::double_integrator();
     let ocp = transcribe(&ph, &Mesh::uniform(n).unwrap(), method).unwrap();
-    let opts = NlpOptions { hessian: hess, ..Default::default() };
+    let opts = NlpOptions {
+        hessian: hess,
+        ..Default::default()
+    };
     ocp.solve(&RipoptSolver::default(), &opts)
 }
 
@@ -16,7 +19,10 @@ fn hermite_simpson_is_exact() {
         let s = solve(n, Transcription::hermite_simpson(), HessianMode::Exact);
         assert!(s.status.is_success(), "{:?}", s.status);
         let rel = (s.objective - 12.0).abs() / 12.0;
-        println!("HS N={n}: J = {:.12}  rel err {rel:.2e}  iters {}", s.objective, s.iterations);
+        println!(
+            "HS N={n}: J = {:.12}  rel err {rel:.2e}  iters {}",
+            s.objective, s.iterations
+        );
         assert!(rel < 1e-6, "N={n}: J = {}", s.objective);
         for (t, u) in s.time.iter().zip(&s.controls[0]) {
             assert!((u - (6.0 - 12.0 * t)).abs() < 1e-5, "u({t}) = {u}");

@@ -20,7 +20,13 @@ fn exact_vs_limited_memory_on_pendulum() {
                 let mut best = f64::INFINITY;
                 let mut last = None;
                 for _ in 0..3 {
-                    let s = ocp.solve(&RipoptSolver::default(), &NlpOptions { hessian: hess, ..Default::default() });
+                    let s = ocp.solve(
+                        &RipoptSolver::default(),
+                        &NlpOptions {
+                            hessian: hess,
+                            ..Default::default()
+                        },
+                    );
                     best = best.min(s.solve_time_s);
                     last = Some(s);
                 }
@@ -30,7 +36,12 @@ fn exact_vs_limited_memory_on_pendulum() {
                     NlpStatus::Acceptable => "acceptable".to_string(),
                     NlpStatus::Failed(r) => r.clone(),
                 };
-                println!("| {name} | {n} | {} | {hess:?} | {st} | {} | {:.9} | {best:.4} |", ocp.n_vars(), s.iterations, s.objective);
+                println!(
+                    "| {name} | {n} | {} | {hess:?} | {st} | {} | {:.9} | {best:.4} |",
+                    ocp.n_vars(),
+                    s.iterations,
+                    s.objective
+                );
             }
         }
     }

@@ -34,7 +34,10 @@ fn matches_ipopt_reference() {
         let n = case["n_intervals"].as_u64().unwrap() as usize;
         let ph = common::pendulum();
         let ocp = transcribe(&ph, &Mesh::uniform(n).unwrap(), method).unwrap();
-        let opts = NlpOptions { hessian: hess, ..Default::default() };
+        let opts = NlpOptions {
+            hessian: hess,
+            ..Default::default()
+        };
         let s = ocp.solve(&RipoptSolver::default(), &opts);
         let j_ref = case["objective"].as_f64().unwrap();
         let it_ref = case["iterations"].as_u64().unwrap();

@@ -110,14 +110,22 @@ impl EventKind {
         let (side, rest) = match u.split_at_checked(1) {
             Some(("L", r)) => (Side::Left, r),
             Some(("R", r)) => (Side::Right, r),
-            _ => return Err(ReportError::Config(format!("event '{s}': expected LHS, RHS, LTO, RTO, LCS, RCS, LCO or RCO"))),
+            _ => {
+                return Err(ReportError::Config(format!(
+                    "event '{s}': expected LHS, RHS, LTO, RTO, LCS, RCS, LCO or RCO"
+                )))
+            }
         };
         let (element, strike) = match rest {
             "HS" | "FS" => (Element::Foot, true),
             "TO" | "FO" => (Element::Foot, false),
             "CS" => (Element::Crutch, true),
             "CO" => (Element::Crutch, false),
-            _ => return Err(ReportError::Config(format!("event '{s}': expected LHS, RHS, LTO, RTO, LCS, RCS, LCO or RCO"))),
+            _ => {
+                return Err(ReportError::Config(format!(
+                    "event '{s}': expected LHS, RHS, LTO, RTO, LCS, RCS, LCO or RCO"
+                )))
+            }
         };
         Ok(EventKind { side, element, strike })
     }
@@ -153,7 +161,12 @@ pub struct StartEvents {
 
 impl Default for StartEvents {
     fn default() -> Self {
-        StartEvents { normal: "LHS".into(), crutch: "RCO".into(), crutch_orthosis: "LCO".into(), crutch_orthosis_sci: "LTO".into() }
+        StartEvents {
+            normal: "LHS".into(),
+            crutch: "RCO".into(),
+            crutch_orthosis: "LCO".into(),
+            crutch_orthosis_sci: "LTO".into(),
+        }
     }
 }
 
@@ -196,7 +209,10 @@ pub struct MarkerNames {
 
 impl Default for MarkerNames {
     fn default() -> Self {
-        let pelvis: Vec<String> = ["LASI", "RASI", "LPSI", "RPSI", "SACR"].iter().map(|s| s.to_string()).collect();
+        let pelvis: Vec<String> = ["LASI", "RASI", "LPSI", "RPSI", "SACR"]
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
         MarkerNames {
             left_heel: "LHEE".into(),
             right_heel: "RHEE".into(),
@@ -218,22 +234,46 @@ impl Default for MarkerNames {
 
 impl MarkerNames {
     pub fn heel(&self, s: Side) -> &str {
-        if s == Side::Left { &self.left_heel } else { &self.right_heel }
+        if s == Side::Left {
+            &self.left_heel
+        } else {
+            &self.right_heel
+        }
     }
     pub fn toe(&self, s: Side) -> &str {
-        if s == Side::Left { &self.left_toe } else { &self.right_toe }
+        if s == Side::Left {
+            &self.left_toe
+        } else {
+            &self.right_toe
+        }
     }
     pub fn asis(&self, s: Side) -> &str {
-        if s == Side::Left { &self.left_asis } else { &self.right_asis }
+        if s == Side::Left {
+            &self.left_asis
+        } else {
+            &self.right_asis
+        }
     }
     pub fn thigh_proximal(&self, s: Side) -> &str {
-        if s == Side::Left { &self.left_thigh_proximal } else { &self.right_thigh_proximal }
+        if s == Side::Left {
+            &self.left_thigh_proximal
+        } else {
+            &self.right_thigh_proximal
+        }
     }
     pub fn knee(&self, s: Side) -> &str {
-        if s == Side::Left { &self.left_knee } else { &self.right_knee }
+        if s == Side::Left {
+            &self.left_knee
+        } else {
+            &self.right_knee
+        }
     }
     pub fn crutch_tip(&self, s: Side) -> &str {
-        if s == Side::Left { &self.left_crutch_tip } else { &self.right_crutch_tip }
+        if s == Side::Left {
+            &self.left_crutch_tip
+        } else {
+            &self.right_crutch_tip
+        }
     }
 }
 
@@ -259,7 +299,9 @@ impl Normative {
     /// Curve for a coordinate: exact name first, then without the side suffix.
     pub fn curve(&self, coordinate: &str) -> Option<&NormCurve> {
         self.curves.get(coordinate).or_else(|| {
-            let base = coordinate.strip_suffix("_r").or_else(|| coordinate.strip_suffix("_l"))?;
+            let base = coordinate
+                .strip_suffix("_r")
+                .or_else(|| coordinate.strip_suffix("_l"))?;
             self.curves.get(base)
         })
     }
@@ -267,19 +309,34 @@ impl Normative {
     /// Parse a CSV: header `pct_cycle,<coord>.mean,<coord>.sd,...`, then 51 (or 101) rows.
     pub fn from_csv(name: &str, text: &str) -> Result<Self, ReportError> {
         let mut lines = text.lines().filter(|l| !l.trim().is_empty() && !l.starts_with('#'));
-        let header: Vec<&str> = lines.next().ok_or_else(|| ReportError::Config("normative CSV is empty".into()))?.split(',').map(|s| s.trim()).collect();
+        let header: Vec<&str> = lines
+            .next()
+            .ok_or_else(|| ReportError::Config("normative CSV is empty".into()))?
+            .split(',')
+            .map(|s| s.trim())
+            .collect();
         let mut cols: Vec<Vec<f64>> = vec![Vec::new(); header.len()];
         for (i, l) in lines.enumerate() {
             let vals: Vec<&str> = l.split(',').collect();
             if vals.len() != header.len() {
-                return Err(ReportError::Config(format!("normative CSV row {}: {} values for {} columns", i + 2, vals.len(), header.len())));
+                return Err(ReportError::Config(format!(
+                    "normative CSV row {}: {} values for {} columns",
+                    i + 2,
+                    vals.len(),
+                    header.len()
+                )));
             }
             for (c, v) in vals.iter().enumerate() {
-                let x: f64 = v.trim().parse().map_err(|_| ReportError::Config(format!("normative CSV row {}: '{}' is not a number", i + 2, v.trim())))?;
+                let x: f64 = v.trim().parse().map_err(|_| {
+                    ReportError::Config(format!("normative CSV row {}: '{}' is not a number", i + 2, v.trim()))
+                })?;
                 cols[c].push(x);
             }
         }
-        let mut n = Normative { name: name.to_string(), ..Default::default() };
+        let mut n = Normative {
+            name: name.to_string(),
+            ..Default::default()
+        };
         for (c, h) in header.iter().enumerate() {
             if let Some(k) = h.strip_suffix(".mean") {
                 n.curves.entry(k.to_string()).or_default().mean = cols[c].clone();
@@ -294,10 +351,17 @@ impl Normative {
     pub fn validate(&self) -> Result<(), ReportError> {
         for (k, c) in &self.curves {
             if !(c.mean.len() == 51 || c.mean.len() == 101) {
-                return Err(ReportError::Config(format!("normative curve '{k}': {} mean points, expected 51 or 101", c.mean.len())));
+                return Err(ReportError::Config(format!(
+                    "normative curve '{k}': {} mean points, expected 51 or 101",
+                    c.mean.len()
+                )));
             }
             if !c.sd.is_empty() && c.sd.len() != c.mean.len() {
-                return Err(ReportError::Config(format!("normative curve '{k}': {} SD points for {} mean points", c.sd.len(), c.mean.len())));
+                return Err(ReportError::Config(format!(
+                    "normative curve '{k}': {} SD points for {} mean points",
+                    c.sd.len(),
+                    c.mean.len()
+                )));
             }
         }
         Ok(())
@@ -343,9 +407,20 @@ pub struct ParamConfig {
 
 pub fn default_rom_coordinates() -> Vec<String> {
     [
-        "hip_flexion_r", "hip_flexion_l", "hip_adduction_r", "hip_adduction_l", "pelvis_tilt", "pelvis_list",
-        "lumbar_bending", "lumbar_extension", "arm_flex_r", "arm_flex_l", "elbow_flex_r", "elbow_flex_l",
-        "knee_angle_r", "knee_angle_l",
+        "hip_flexion_r",
+        "hip_flexion_l",
+        "hip_adduction_r",
+        "hip_adduction_l",
+        "pelvis_tilt",
+        "pelvis_list",
+        "lumbar_bending",
+        "lumbar_extension",
+        "arm_flex_r",
+        "arm_flex_l",
+        "elbow_flex_r",
+        "elbow_flex_l",
+        "knee_angle_r",
+        "knee_angle_l",
     ]
     .iter()
     .map(|s| s.to_string())
@@ -361,7 +436,14 @@ pub fn default_gps_coordinates() -> Vec<String> {
         for c in ["pelvis_tilt", "pelvis_list", "pelvis_rotation"] {
             v.push(format!("{c}_{s}"));
         }
-        for c in ["hip_flexion", "hip_adduction", "hip_rotation", "knee_angle", "ankle_angle", "foot_progression"] {
+        for c in [
+            "hip_flexion",
+            "hip_adduction",
+            "hip_rotation",
+            "knee_angle",
+            "ankle_angle",
+            "foot_progression",
+        ] {
             v.push(format!("{c}_{s}"));
         }
     }
@@ -392,9 +474,17 @@ impl Default for ParamConfig {
 impl ParamConfig {
     pub fn validate(&self) -> Result<(), ReportError> {
         if self.vertical_axis > 2 {
-            return Err(ReportError::Config(format!("vertical_axis = {}: must be 0, 1 or 2", self.vertical_axis)));
+            return Err(ReportError::Config(format!(
+                "vertical_axis = {}: must be 0, 1 or 2",
+                self.vertical_axis
+            )));
         }
-        for m in [MotionType::Normal, MotionType::Crutch, MotionType::CrutchOrthosis, MotionType::CrutchOrthosisSci] {
+        for m in [
+            MotionType::Normal,
+            MotionType::Crutch,
+            MotionType::CrutchOrthosis,
+            MotionType::CrutchOrthosisSci,
+        ] {
             EventKind::parse(self.start_events.for_motion(m))?;
         }
         if let Some(f) = &self.si_formula {
@@ -403,7 +493,10 @@ impl ParamConfig {
         if self.progression != "auto" {
             let ax = crate::geom::parse_axis(&self.progression)?;
             if ax.0 == self.vertical_axis {
-                return Err(ReportError::Config(format!("progression axis '{}' is the vertical axis", self.progression)));
+                return Err(ReportError::Config(format!(
+                    "progression axis '{}' is the vertical axis",
+                    self.progression
+                )));
             }
         }
         if let Some(n) = &self.normative {

@@ -20,7 +20,11 @@ pub const ELEMENTS: [(&str, Element, Side); 4] = [
 ];
 
 pub fn element_name(e: Element, s: Side) -> &'static str {
-    ELEMENTS.iter().find(|(_, ee, ss)| *ee == e && *ss == s).map(|x| x.0).unwrap_or("")
+    ELEMENTS
+        .iter()
+        .find(|(_, ee, ss)| *ee == e && *ss == s)
+        .map(|x| x.0)
+        .unwrap_or("")
 }
 
 pub fn labels(e: Element) -> (&'static str, &'static str) {
@@ -32,8 +36,11 @@ pub fn labels(e: Element) -> (&'static str, &'static str) {
 
 /// Sorted times of the events with this label and side.
 pub fn times(events: &[Event], label: &str, side: Side) -> Vec<f64> {
-    let mut v: Vec<f64> =
-        events.iter().filter(|e| e.label == label && e.context == side.context() && e.time_s.is_finite()).map(|e| e.time_s).collect();
+    let mut v: Vec<f64> = events
+        .iter()
+        .filter(|e| e.label == label && e.context == side.context() && e.time_s.is_finite())
+        .map(|e| e.time_s)
+        .collect();
     v.sort_by(|a, b| a.partial_cmp(b).unwrap());
     v
 }
@@ -94,16 +101,28 @@ pub use gaitlab_mocap::events::{crossings, percentile};
 /// Crutch strike / off from tip marker heights: the standing level is the 5th percentile of
 /// the tip height; strike when the tip descends through level + `rise_m`, off when it climbs
 /// through it (the foot rule of `gaitlab_mocap::events`, applied to the tips).
-pub fn crutch_events_from_markers(m: &MarkerData, names: &MarkerNames, vertical_axis: usize, rise_m: f64) -> Vec<Event> {
+pub fn crutch_events_from_markers(
+    m: &MarkerData,
+    names: &MarkerNames,
+    vertical_axis: usize,
+    rise_m: f64,
+) -> Vec<Event> {
     let t = m.times_s();
     let mut out = Vec::new();
     for side in [Side::Left, Side::Right] {
-        let Some(idx) = m.index_of(names.crutch_tip(side)) else { continue };
+        let Some(idx) = m.index_of(names.crutch_tip(side)) else {
+            continue;
+        };
         let h = m.trajectory(idx)[vertical_axis].clone();
         let Some(level) = percentile(&h, 0.05) else { continue };
         for (label, rising) in [(CRUTCH_STRIKE, false), (CRUTCH_OFF, true)] {
             for time_s in crossings(&t, &h, level + rise_m, rising) {
-                out.push(Event { label: label.into(), context: side.context().into(), time_s, source: "kinematic".into() });
+                out.push(Event {
+                    label: label.into(),
+                    context: side.context().into(),
+                    time_s,
+                    source: "kinematic".into(),
+                });
             }
         }
     }
@@ -114,15 +133,24 @@ pub fn crutch_events_from_markers(m: &MarkerData, names: &MarkerNames, vertical_
 /// Strike / off events of every element in a forces table: where its vertical force crosses
 /// `threshold_n` upwards (strike) and downwards (off).
 pub fn events_from_forces(forces: &Table, threshold_n: f64, vertical_axis: usize) -> Result<Vec<Event>, ReportError> {
-    let t = forces.require("time_s").map_err(|e| ReportError::Data(format!("forces: {e}")))?;
+    let t = forces
+        .require("time_s")
+        .map_err(|e| ReportError::Data(format!("forces: {e}")))?;
     let axis = ["fx", "fy", "fz"][vertical_axis];
     let mut out = Vec::new();
     for (name, el, side) in ELEMENTS {
-        let Some(f) = forces.get(&format!("{name}.{axis}")) else { continue };
+        let Some(f) = forces.get(&format!("{name}.{axis}")) else {
+            continue;
+        };
         let (ls, lo) = labels(el);
         for (label, rising) in [(ls, true), (lo, false)] {
             for time_s in crossings(t, f, threshold_n, rising) {
-                out.push(Event { label: label.into(), context: side.context().into(), time_s, source: "force".into() });
+                out.push(Event {
+                    label: label.into(),
+                    context: side.context().into(),
+                    time_s,
+                    source: "force".into(),
+                });
             }
         }
     }
@@ -135,14 +163,18 @@ pub fn events_from_forces(forces: &Table, threshold_n: f64, vertical_axis: usize
 pub fn forces_from_columns(src: &Table, map: &[(&str, [&str; 3])]) -> Result<Table, ReportError> {
     let mut t = Table::new();
     let time = src.require("time_s").map_err(|e| ReportError::Data(e.to_string()))?;
-    t.push("time_s", time.to_vec()).map_err(|e| ReportError::Data(e.to_string()))?;
+    t.push("time_s", time.to_vec())
+        .map_err(|e| ReportError::Data(e.to_string()))?;
     for (el, cols) in map {
         if !ELEMENTS.iter().any(|(n, _, _)| n == el) {
-            return Err(ReportError::Config(format!("force element '{el}': expected one of left_foot, right_foot, left_crutch, right_crutch")));
+            return Err(ReportError::Config(format!(
+                "force element '{el}': expected one of left_foot, right_foot, left_crutch, right_crutch"
+            )));
         }
         for (k, c) in cols.iter().enumerate() {
             let v = src.require(c).map_err(|e| ReportError::Data(format!("forces: {e}")))?;
-            t.push(format!("{el}.f{}", ["x", "y", "z"][k]), v.to_vec()).map_err(|e| ReportError::Data(e.to_string()))?;
+            t.push(format!("{el}.f{}", ["x", "y", "z"][k]), v.to_vec())
+                .map_err(|e| ReportError::Data(e.to_string()))?;
         }
     }
     Ok(t)
@@ -152,15 +184,31 @@ pub fn forces_from_columns(src: &Table, map: &[(&str, [&str; 3])]) -> Result<Tab
 /// exceeds `threshold_n` goes to the heel or crutch-tip marker horizontally nearest its mean
 /// centre of pressure at mid-contact (within 0.25 m); NaN elsewhere. A plate loaded by a foot
 /// and a crutch at once cannot be split here (crutch loads are subtracted upstream, §1.7).
-pub fn forces_from_plates(m: &MarkerData, plates: &PlateData, geometry: &[ForcePlate], names: &MarkerNames, vertical_axis: usize, threshold_n: f64) -> Table {
+pub fn forces_from_plates(
+    m: &MarkerData,
+    plates: &PlateData,
+    geometry: &[ForcePlate],
+    names: &MarkerNames,
+    vertical_axis: usize,
+    threshold_n: f64,
+) -> Table {
     let n = plates.n_samples();
-    let t: Vec<f64> = (0..n).map(|i| plates.start_time_s + i as f64 / plates.rate_hz).collect();
-    let mut cols: Vec<[Vec<f64>; 3]> = ELEMENTS.iter().map(|_| [vec![f64::NAN; n], vec![f64::NAN; n], vec![f64::NAN; n]]).collect();
+    let t: Vec<f64> = (0..n)
+        .map(|i| plates.start_time_s + i as f64 / plates.rate_hz)
+        .collect();
+    let mut cols: Vec<[Vec<f64>; 3]> = ELEMENTS
+        .iter()
+        .map(|_| [vec![f64::NAN; n], vec![f64::NAN; n], vec![f64::NAN; n]])
+        .collect();
     let cands: Vec<(usize, usize)> = ELEMENTS
         .iter()
         .enumerate()
         .filter_map(|(k, (_, el, s))| {
-            let name = if *el == Element::Foot { names.heel(*s) } else { names.crutch_tip(*s) };
+            let name = if *el == Element::Foot {
+                names.heel(*s)
+            } else {
+                names.crutch_tip(*s)
+            };
             m.index_of(name).map(|i| (k, i))
         })
         .collect();
@@ -207,7 +255,11 @@ pub fn forces_from_plates(m: &MarkerData, plates: &PlateData, geometry: &[ForceP
             for j in a..b {
                 for q in 0..3 {
                     let v = &mut cols[k][q][j];
-                    *v = if v.is_nan() { pw.force_n[j][q] } else { *v + pw.force_n[j][q] };
+                    *v = if v.is_nan() {
+                        pw.force_n[j][q]
+                    } else {
+                        *v + pw.force_n[j][q]
+                    };
                 }
             }
         }
@@ -217,7 +269,8 @@ pub fn forces_from_plates(m: &MarkerData, plates: &PlateData, geometry: &[ForceP
     for ((name, _, _), c) in ELEMENTS.iter().zip(cols) {
         if c[0].iter().any(|v| v.is_finite()) {
             for (q, col) in c.into_iter().enumerate() {
-                out.push(format!("{name}.f{}", ["x", "y", "z"][q]), col).expect("same length");
+                out.push(format!("{name}.f{}", ["x", "y", "z"][q]), col)
+                    .expect("same length");
             }
         }
     }
@@ -229,12 +282,22 @@ mod tests {
     use super::*;
 
     fn ev(label: &str, side: &str, t: f64) -> Event {
-        Event { label: label.into(), context: side.into(), time_s: t, source: "test".into() }
+        Event {
+            label: label.into(),
+            context: side.into(),
+            time_s: t,
+            source: "test".into(),
+        }
     }
 
     #[test]
     fn intervals_follow_events_at_the_edges() {
-        let e = vec![ev(FOOT_OFF, "Left", 0.2), ev(FOOT_STRIKE, "Left", 0.7), ev(FOOT_OFF, "Left", 1.3), ev(FOOT_STRIKE, "Left", 1.8)];
+        let e = vec![
+            ev(FOOT_OFF, "Left", 0.2),
+            ev(FOOT_STRIKE, "Left", 0.7),
+            ev(FOOT_OFF, "Left", 1.3),
+            ev(FOOT_STRIKE, "Left", 1.8),
+        ];
         let iv = contact_intervals(&e, Element::Foot, Side::Left).unwrap();
         assert_eq!(iv, vec![(f64::NEG_INFINITY, 0.2), (0.7, 1.3), (1.8, f64::INFINITY)]);
         assert!((measure(&iv, 0.0, 2.0) - (0.2 + 0.6 + 0.2)).abs() < 1e-12);

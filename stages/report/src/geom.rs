@@ -14,7 +14,11 @@ pub fn dot(a: V3, b: V3) -> f64 {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
 pub fn cross(a: V3, b: V3) -> V3 {
-    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
 }
 pub fn norm(a: V3) -> f64 {
     dot(a, a).sqrt()
@@ -35,7 +39,11 @@ pub fn parse_axis(s: &str) -> Result<(usize, f64), ReportError> {
         "x" | "X" => 0,
         "y" | "Y" => 1,
         "z" | "Z" => 2,
-        _ => return Err(ReportError::Config(format!("axis '{s}': expected +x, -x, +y, -y, +z or -z"))),
+        _ => {
+            return Err(ReportError::Config(format!(
+                "axis '{s}': expected +x, -x, +y, -y, +z or -z"
+            )))
+        }
     };
     Ok((k, sign))
 }
@@ -58,7 +66,11 @@ pub fn marker_at(m: &MarkerData, idx: usize, t: f64) -> Option<V3> {
         return finite(a).then_some(a);
     }
     let b = m.get(i + 1, idx);
-    let p = [a[0] + w * (b[0] - a[0]), a[1] + w * (b[1] - a[1]), a[2] + w * (b[2] - a[2])];
+    let p = [
+        a[0] + w * (b[0] - a[0]),
+        a[1] + w * (b[1] - a[1]),
+        a[2] + w * (b[2] - a[2]),
+    ];
     // a missing neighbour with zero weight does not matter
     if finite(p) {
         Some(p)
@@ -118,19 +130,35 @@ impl Frame {
     pub fn up(&self, p: V3) -> f64 {
         dot(sub(p, self.origin), self.vertical)
     }
-    pub fn from_forward(mut fwd: V3, vertical_axis: usize, origin: V3, method: String, pelvis_speed: f64) -> Result<Frame, ReportError> {
+    pub fn from_forward(
+        mut fwd: V3,
+        vertical_axis: usize,
+        origin: V3,
+        method: String,
+        pelvis_speed: f64,
+    ) -> Result<Frame, ReportError> {
         let mut vert = [0.0; 3];
         vert[vertical_axis] = 1.0;
         fwd[vertical_axis] = 0.0;
         let n = norm(fwd);
         if !(n > 0.0 && n.is_finite()) {
-            return Err(ReportError::Data("walking direction is undefined (no horizontal motion)".into()));
+            return Err(ReportError::Data(
+                "walking direction is undefined (no horizontal motion)".into(),
+            ));
         }
         let forward = [fwd[0] / n, fwd[1] / n, fwd[2] / n];
         let lateral = cross(vert, forward);
         let mut o = origin;
         o[vertical_axis] = 0.0;
-        Ok(Frame { origin: o, forward, lateral, vertical: vert, vertical_axis, method, pelvis_speed_m_s: pelvis_speed })
+        Ok(Frame {
+            origin: o,
+            forward,
+            lateral,
+            vertical: vert,
+            vertical_axis,
+            method,
+            pelvis_speed_m_s: pelvis_speed,
+        })
     }
 }
 
@@ -141,7 +169,9 @@ pub fn mean_velocity(m: &MarkerData, idx: &[usize], vertical_axis: usize) -> Opt
         return None;
     }
     let first = (0..m.n_frames).find_map(|f| centroid_frame(m, idx, f).map(|c| (f, c)))?;
-    let last = (0..m.n_frames).rev().find_map(|f| centroid_frame(m, idx, f).map(|c| (f, c)))?;
+    let last = (0..m.n_frames)
+        .rev()
+        .find_map(|f| centroid_frame(m, idx, f).map(|c| (f, c)))?;
     if last.0 <= first.0 {
         return None;
     }

@@ -25,12 +25,23 @@ pub struct ReportMeta {
     pub notes: Vec<String>,
 }
 
-const PALETTE: [Rgb; 7] = [(40, 44, 52), (31, 119, 180), (214, 96, 38), (44, 160, 44), (148, 103, 189), (23, 190, 207), (188, 128, 34)];
+const PALETTE: [Rgb; 7] = [
+    (40, 44, 52),
+    (31, 119, 180),
+    (214, 96, 38),
+    (44, 160, 44),
+    (148, 103, 189),
+    (23, 190, 207),
+    (188, 128, 34),
+];
 const LEFT: Rgb = (204, 40, 40);
 const RIGHT: Rgb = (30, 140, 60);
 
 fn esc(s: &str) -> String {
-    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
 }
 
 fn hex(c: Rgb) -> String {
@@ -121,12 +132,27 @@ fn pool(params: &[&TrialParameters], si: &crate::si::Formula) -> (Vec<Parameter>
                 _ => f64::NAN,
             };
             let pooled = Stat::of(left.per_cycle.iter().chain(&right.per_cycle).copied().collect());
-            Stat { mean, sd: pooled.sd, n: pooled.n, per_cycle: Vec::new() }
+            Stat {
+                mean,
+                sd: pooled.sd,
+                n: pooled.n,
+                per_cycle: Vec::new(),
+            }
         } else {
             pool_stat(&qs.iter().map(|q| &q.value).collect::<Vec<_>>())
         };
-        let s = if proto.bilateral { si.eval(right.mean, left.mean) } else { f64::NAN };
-        out.push(Parameter { left, right, value, si: s, ..proto.clone() });
+        let s = if proto.bilateral {
+            si.eval(right.mean, left.mean)
+        } else {
+            f64::NAN
+        };
+        out.push(Parameter {
+            left,
+            right,
+            value,
+            si: s,
+            ..proto.clone()
+        });
     }
     let mut curves: Vec<Curve> = Vec::new();
     for p in params {
@@ -140,20 +166,44 @@ fn pool(params: &[&TrialParameters], si: &crate::si::Formula) -> (Vec<Parameter>
     }
     let curves = curves
         .into_iter()
-        .map(|c| Curve { normative_mean: c.normative_mean.clone(), normative_sd: c.normative_sd.clone(), ..curve_from_cycles(c.key, c.label, c.kind, c.side, c.unit, c.cycles) })
+        .map(|c| Curve {
+            normative_mean: c.normative_mean.clone(),
+            normative_sd: c.normative_sd.clone(),
+            ..curve_from_cycles(c.key, c.label, c.kind, c.side, c.unit, c.cycles)
+        })
         .collect();
     (out, curves)
 }
 
 const CLINICAL_ORDER: [&str; 20] = [
-    "pelvis_tilt", "pelvis_list", "pelvis_rotation", "hip_flexion", "hip_adduction", "hip_rotation", "knee_angle", "ankle_angle",
-    "subtalar_angle", "lumbar_extension", "lumbar_bending", "lumbar_rotation", "arm_flex", "arm_add", "arm_rot", "elbow_flex",
-    "pro_sup", "foot_progression", "mtp_angle", "wrist_flex",
+    "pelvis_tilt",
+    "pelvis_list",
+    "pelvis_rotation",
+    "hip_flexion",
+    "hip_adduction",
+    "hip_rotation",
+    "knee_angle",
+    "ankle_angle",
+    "subtalar_angle",
+    "lumbar_extension",
+    "lumbar_bending",
+    "lumbar_rotation",
+    "arm_flex",
+    "arm_add",
+    "arm_rot",
+    "elbow_flex",
+    "pro_sup",
+    "foot_progression",
+    "mtp_angle",
+    "wrist_flex",
 ];
 
 fn base_key(k: &str) -> String {
     let k = k.strip_suffix("_moment").unwrap_or(k);
-    k.strip_suffix("_r").or_else(|| k.strip_suffix("_l")).unwrap_or(k).to_string()
+    k.strip_suffix("_r")
+        .or_else(|| k.strip_suffix("_l"))
+        .unwrap_or(k)
+        .to_string()
 }
 
 fn order_of(key: &str, kind: CurveKind) -> (usize, usize, u8) {
@@ -165,7 +215,13 @@ fn order_of(key: &str, kind: CurveKind) -> (usize, usize, u8) {
     };
     if kind == CurveKind::Force {
         let el = if key.contains("crutch") { 1 } else { 0 };
-        let comp = if key.ends_with("vertical") { 0 } else if key.ends_with(".ap") { 1 } else { 2 };
+        let comp = if key.ends_with("vertical") {
+            0
+        } else if key.ends_with(".ap") {
+            1
+        } else {
+            2
+        };
         return (el * 3 + comp, 0, s);
     }
     let b = base_key(key);
@@ -177,7 +233,10 @@ fn wanted_curve(cfg: &ReportConfig, key: &str, kind: CurveKind) -> bool {
         let b = base_key(key);
         match kind {
             CurveKind::Force => !key.ends_with("crutch.ml"),
-            _ => !(key.ends_with("_tx") || key.ends_with("_ty") || key.ends_with("_tz") || key.ends_with("_force")) && CLINICAL_ORDER[..17].contains(&b.as_str()),
+            _ => {
+                !(key.ends_with("_tx") || key.ends_with("_ty") || key.ends_with("_tz") || key.ends_with("_force"))
+                    && CLINICAL_ORDER[..17].contains(&b.as_str())
+            }
         }
     } else {
         cfg.curves.iter().any(|c| c == key)
@@ -196,7 +255,10 @@ fn foot_off(g: &Group, side: Side, per_side: bool) -> Option<f64> {
 /// `source`). Conditions appear in the order given, the reference condition first.
 pub fn render_html(meta: &ReportMeta, params: &[TrialParameters], cfg: &ReportConfig) -> String {
     let reference = cfg.reference_condition.as_str();
-    let si_text = params.first().map(|p| p.si_formula.clone()).unwrap_or_else(|| crate::si::DEFAULT_SI.to_string());
+    let si_text = params
+        .first()
+        .map(|p| p.si_formula.clone())
+        .unwrap_or_else(|| crate::si::DEFAULT_SI.to_string());
     let si = crate::si::Formula::parse(&si_text).unwrap_or_else(|_| crate::si::Formula::default_si());
     // groups by (condition, source), reference first
     let mut keys: Vec<(String, String)> = Vec::new();
@@ -213,11 +275,28 @@ pub fn render_html(meta: &ReportMeta, params: &[TrialParameters], cfg: &ReportCo
     for (cond, source) in &keys {
         let n = cond_color.len();
         let color = *cond_color.entry(cond.clone()).or_insert(PALETTE[n % PALETTE.len()]);
-        let trials: Vec<usize> = params.iter().enumerate().filter(|(_, p)| &p.condition == cond && &p.source == source).map(|(i, _)| i).collect();
+        let trials: Vec<usize> = params
+            .iter()
+            .enumerate()
+            .filter(|(_, p)| &p.condition == cond && &p.source == source)
+            .map(|(i, _)| i)
+            .collect();
         let ps: Vec<&TrialParameters> = trials.iter().map(|&i| &params[i]).collect();
         let (pp, cc) = pool(&ps, &si);
-        let label = if source == "experiment" { cond.clone() } else { format!("{cond} ({source})") };
-        groups.push(Group { label, condition: cond.clone(), source: source.clone(), color, trials, params: pp, curves: cc });
+        let label = if source == "experiment" {
+            cond.clone()
+        } else {
+            format!("{cond} ({source})")
+        };
+        groups.push(Group {
+            label,
+            condition: cond.clone(),
+            source: source.clone(),
+            color,
+            trials,
+            params: pp,
+            curves: cc,
+        });
     }
     let ch = changes(params, reference);
     let has_ref = params.iter().any(|p| p.condition == reference);
@@ -225,7 +304,11 @@ pub fn render_html(meta: &ReportMeta, params: &[TrialParameters], cfg: &ReportCo
     let mut h = String::with_capacity(1 << 20);
     h.push_str("<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n");
     h.push_str("<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n");
-    let _ = writeln!(h, "<title>{}</title>", esc(&format!("{} – {}", cfg.title, meta.subject_id)));
+    let _ = writeln!(
+        h,
+        "<title>{}</title>",
+        esc(&format!("{} – {}", cfg.title, meta.subject_id))
+    );
     h.push_str("<style>\n");
     h.push_str(CSS);
     h.push_str("</style>\n</head>\n<body>\n<main class=\"report\">\n");
@@ -237,7 +320,11 @@ pub fn render_html(meta: &ReportMeta, params: &[TrialParameters], cfg: &ReportCo
     h.push_str(env!("CARGO_PKG_VERSION"));
     h.push_str("</div>\n</header>\n");
     h.push_str("<section class=\"patient\" id=\"patient\"><dl>");
-    let bmi = if meta.height_m > 0.0 { meta.mass_kg / (meta.height_m * meta.height_m) } else { f64::NAN };
+    let bmi = if meta.height_m > 0.0 {
+        meta.mass_kg / (meta.height_m * meta.height_m)
+    } else {
+        f64::NAN
+    };
     let cond_list: Vec<String> = groups.iter().map(|g| g.label.clone()).collect();
     let motions: Vec<&str> = {
         let mut v: Vec<&str> = params.iter().map(|p| motion_label(p.motion)).collect();
@@ -254,9 +341,20 @@ pub fn render_html(meta: &ReportMeta, params: &[TrialParameters], cfg: &ReportCo
         ("Walking", esc(&motions.join(", "))),
         ("Conditions", esc(&cond_list.join(", "))),
         ("Reference", esc(reference)),
-        ("Trials / cycles", format!("{} / {}", params.len(), params.iter().map(|p| p.cycles.len()).sum::<usize>())),
+        (
+            "Trials / cycles",
+            format!(
+                "{} / {}",
+                params.len(),
+                params.iter().map(|p| p.cycles.len()).sum::<usize>()
+            ),
+        ),
     ] {
-        let _ = write!(h, "<div><dt>{k}</dt><dd>{}</dd></div>", if v.is_empty() { "–".into() } else { v });
+        let _ = write!(
+            h,
+            "<div><dt>{k}</dt><dd>{}</dd></div>",
+            if v.is_empty() { "–".into() } else { v }
+        );
     }
     h.push_str("</dl></section>\n");
 
@@ -264,7 +362,12 @@ pub fn render_html(meta: &ReportMeta, params: &[TrialParameters], cfg: &ReportCo
     h.push_str("<section class=\"summary\" id=\"summary\">\n");
     for g in &groups {
         let _ = write!(h, "<div class=\"card\" style=\"border-top-color:{}\"><div class=\"card-title\">{}</div><div class=\"card-body\">", hex(g.color), esc(&g.label));
-        for (key, label) in [("speed", "Speed"), ("cadence", "Cadence"), ("stride_length", "Stride"), ("cycle_duration", "Cycle")] {
+        for (key, label) in [
+            ("speed", "Speed"),
+            ("cadence", "Cadence"),
+            ("stride_length", "Stride"),
+            ("cycle_duration", "Cycle"),
+        ] {
             if let Some(p) = g.params.iter().find(|p| p.key == key) {
                 let _ = write!(h, "<div class=\"kv\"><span class=\"k\">{label}</span><span class=\"v\">{}</span><span class=\"u\">{}</span></div>", fmt(p.value.mean, &p.unit), esc(&p.unit));
             }
@@ -298,7 +401,10 @@ pub fn render_html(meta: &ReportMeta, params: &[TrialParameters], cfg: &ReportCo
         if keys.is_empty() {
             continue;
         }
-        let _ = writeln!(h, "<section class=\"block\"><h2><span class=\"num\">{sec}</span>{title}</h2>");
+        let _ = writeln!(
+            h,
+            "<section class=\"block\"><h2><span class=\"num\">{sec}</span>{title}</h2>"
+        );
         sec += 1;
         let _ = write!(h, "<table class=\"params\" id=\"{id}\"><colgroup><col style=\"width:22%\"><col style=\"width:8%\"><col style=\"width:15%\"><col style=\"width:13%\"><col style=\"width:13%\"><col style=\"width:13%\"><col style=\"width:7%\"><col style=\"width:9%\"></colgroup><thead><tr><th class=\"pname\">Parameter</th><th>Unit</th><th>Condition</th><th class=\"side-l\">Left</th><th class=\"side-r\">Right</th><th>Mean ± SD</th><th>SI (%)</th>");
         if has_ref {
@@ -306,26 +412,55 @@ pub fn render_html(meta: &ReportMeta, params: &[TrialParameters], cfg: &ReportCo
         }
         h.push_str("</tr></thead><tbody>\n");
         for proto in keys {
-            let rows: Vec<(&Group, &Parameter)> = groups.iter().filter_map(|g| g.params.iter().find(|p| p.key == proto.key).map(|p| (g, p))).collect();
+            let rows: Vec<(&Group, &Parameter)> = groups
+                .iter()
+                .filter_map(|g| g.params.iter().find(|p| p.key == proto.key).map(|p| (g, p)))
+                .collect();
             for (i, (g, p)) in rows.iter().enumerate() {
                 h.push_str(if i == 0 { "<tr class=\"first\">" } else { "<tr>" });
                 if i == 0 {
                     let _ = write!(h, "<td class=\"pname\" rowspan=\"{}\" title=\"{}\">{}</td><td class=\"unit\" rowspan=\"{}\">{}</td>", rows.len(), esc(&p.definition), esc(&p.name), rows.len(), esc(&p.unit));
                 }
-                let _ = write!(h, "<td class=\"cond\"><span class=\"chip\" style=\"background:{}\"></span>{}</td>", hex(g.color), esc(&g.label));
+                let _ = write!(
+                    h,
+                    "<td class=\"cond\"><span class=\"chip\" style=\"background:{}\"></span>{}</td>",
+                    hex(g.color),
+                    esc(&g.label)
+                );
                 if p.bilateral {
-                    let _ = write!(h, "<td class=\"num\">{}</td><td class=\"num\">{}</td>", fmt_sd(&p.left, &p.unit), fmt_sd(&p.right, &p.unit));
+                    let _ = write!(
+                        h,
+                        "<td class=\"num\">{}</td><td class=\"num\">{}</td>",
+                        fmt_sd(&p.left, &p.unit),
+                        fmt_sd(&p.right, &p.unit)
+                    );
                 } else {
                     h.push_str("<td class=\"num na\"></td><td class=\"num na\"></td>");
                 }
                 let _ = write!(h, "<td class=\"num strong\">{}</td>", fmt_sd(&p.value, &p.unit));
-                let _ = write!(h, "<td class=\"num\">{}</td>", if p.si.is_finite() { signed(p.si, 1, true) } else { String::new() });
+                let _ = write!(
+                    h,
+                    "<td class=\"num\">{}</td>",
+                    if p.si.is_finite() {
+                        signed(p.si, 1, true)
+                    } else {
+                        String::new()
+                    }
+                );
                 if has_ref {
-                    let c = ch.iter().find(|c| c.key == p.key && c.side == Side::None && c.condition == g.condition && c.source == g.source);
+                    let c = ch.iter().find(|c| {
+                        c.key == p.key && c.side == Side::None && c.condition == g.condition && c.source == g.source
+                    });
                     let txt = match c {
                         Some(c) if c.percent.is_finite() => {
                             let t = signed(c.percent, 1, true);
-                            let cls = if t.starts_with('+') { "up" } else if t.starts_with('-') { "down" } else { "" };
+                            let cls = if t.starts_with('+') {
+                                "up"
+                            } else if t.starts_with('-') {
+                                "down"
+                            } else {
+                                ""
+                            };
                             format!("<span class=\"{cls}\">{t}</span>")
                         }
                         _ if g.condition == reference => "ref".into(),
@@ -342,7 +477,10 @@ pub fn render_html(meta: &ReportMeta, params: &[TrialParameters], cfg: &ReportCo
     // ---- changes vs reference
     let change_keys: Vec<String> = if cfg.change_parameters.is_empty() {
         let mut v: Vec<String> = Vec::new();
-        for c in ch.iter().filter(|c| c.side == Side::None && (c.group == "temporal" || c.group == "spatial")) {
+        for c in ch
+            .iter()
+            .filter(|c| c.side == Side::None && (c.group == "temporal" || c.group == "spatial"))
+        {
             if !v.contains(&c.key) {
                 v.push(c.key.clone());
             }
@@ -352,25 +490,54 @@ pub fn render_html(meta: &ReportMeta, params: &[TrialParameters], cfg: &ReportCo
         cfg.change_parameters.clone()
     };
     if has_ref && !change_keys.is_empty() && groups.iter().any(|g| g.condition != reference) {
-        let _ = writeln!(h, "<section class=\"block\"><h2><span class=\"num\">{sec}</span>Changes relative to {}</h2>", esc(reference));
+        let _ = writeln!(
+            h,
+            "<section class=\"block\"><h2><span class=\"num\">{sec}</span>Changes relative to {}</h2>",
+            esc(reference)
+        );
         sec += 1;
-        let cats: Vec<String> = change_keys.iter().map(|k| ch.iter().find(|c| &c.key == k).map(|c| c.name.clone()).unwrap_or(k.clone())).collect();
+        let cats: Vec<String> = change_keys
+            .iter()
+            .map(|k| {
+                ch.iter()
+                    .find(|c| &c.key == k)
+                    .map(|c| c.name.clone())
+                    .unwrap_or(k.clone())
+            })
+            .collect();
         let series: Vec<(String, Rgb, Vec<f64>)> = groups
             .iter()
             .filter(|g| g.condition != reference)
             .map(|g| {
                 let v = change_keys
                     .iter()
-                    .map(|k| ch.iter().find(|c| &c.key == k && c.side == Side::None && c.condition == g.condition && c.source == g.source).map_or(f64::NAN, |c| c.percent))
+                    .map(|k| {
+                        ch.iter()
+                            .find(|c| {
+                                &c.key == k
+                                    && c.side == Side::None
+                                    && c.condition == g.condition
+                                    && c.source == g.source
+                            })
+                            .map_or(f64::NAN, |c| c.percent)
+                    })
                     .collect();
                 (g.label.clone(), g.color, v)
             })
             .collect();
         h.push_str("<figure class=\"fig\" id=\"fig-changes\">");
         legend(&mut h, series.iter().map(|s| (s.0.clone(), s.1, false)));
-        match plots::bar_chart(&format!("Percentage change vs {reference}"), "change (%)", &cats, &series, 1000) {
+        match plots::bar_chart(
+            &format!("Percentage change vs {reference}"),
+            "change (%)",
+            &cats,
+            &series,
+            1000,
+        ) {
             Ok(svg) => h.push_str(&svg),
-            Err(e) => { let _ = write!(h, "<p class=\"err\">{}</p>", esc(&e)); }
+            Err(e) => {
+                let _ = write!(h, "<p class=\"err\">{}</p>", esc(&e));
+            }
         }
         let _ = write!(h, "<figcaption>Change of the mean of each parameter (bilateral: mean of both sides) relative to {}, 100·(X − X<sub>ref</sub>)/|X<sub>ref</sub>|.</figcaption></figure>", esc(reference));
         change_table(&mut h, &ch, reference, &change_keys);
@@ -378,8 +545,14 @@ pub fn render_html(meta: &ReportMeta, params: &[TrialParameters], cfg: &ReportCo
     }
 
     // ---- placements
-    if groups.iter().any(|g| g.trials.iter().any(|&i| !params[i].placements.is_empty())) {
-        let _ = writeln!(h, "<section class=\"block\"><h2><span class=\"num\">{sec}</span>Foot and crutch placements</h2>");
+    if groups
+        .iter()
+        .any(|g| g.trials.iter().any(|&i| !params[i].placements.is_empty()))
+    {
+        let _ = writeln!(
+            h,
+            "<section class=\"block\"><h2><span class=\"num\">{sec}</span>Foot and crutch placements</h2>"
+        );
         sec += 1;
         h.push_str("<div class=\"fig-grid two\" id=\"fig-placements\">");
         for g in &groups {
@@ -401,26 +574,54 @@ pub fn render_html(meta: &ReportMeta, params: &[TrialParameters], cfg: &ReportCo
             let _ = write!(h, "<figure class=\"panel\">");
             match plots::placement_plot(&format!("{} – {}", g.label, p.trial), &marks, 560) {
                 Ok(svg) => h.push_str(&svg),
-                Err(e) => { let _ = write!(h, "<p class=\"err\">{}</p>", esc(&e)); }
+                Err(e) => {
+                    let _ = write!(h, "<p class=\"err\">{}</p>", esc(&e));
+                }
             }
-            let tm = if p.treadmill { " Treadmill: positions in the lab, not on the belt." } else { "" };
+            let tm = if p.treadmill {
+                " Treadmill: positions in the lab, not on the belt."
+            } else {
+                ""
+            };
             let _ = write!(h, "<figcaption>Transverse plane, walking frame ({}). Feet: heel–toe line at mid-stance; crutch tips: circles at mid-contact.{tm}</figcaption></figure>", esc(&p.frame.method));
         }
         h.push_str("</div>");
-        legend(&mut h, [("Left".to_string(), LEFT, false), ("Right".to_string(), RIGHT, false)].into_iter());
+        legend(
+            &mut h,
+            [("Left".to_string(), LEFT, false), ("Right".to_string(), RIGHT, false)].into_iter(),
+        );
         h.push_str("</section>\n");
     }
 
     // ---- curves
     let per_side = params.iter().all(|p| p.per_side_cycles);
     for (kind, title, id, caption) in [
-        (CurveKind::Angle, "Kinematics", "fig-angles", "Joint angles (deg) over the gait cycle: mean ± 1 SD over cycles per condition"),
-        (CurveKind::Torque, "Joint torques", "fig-torques", "Joint torques in % body weight × height over the gait cycle: mean ± 1 SD"),
-        (CurveKind::Force, "Ground reaction forces", "fig-grf", "Ground reaction forces of feet and crutches in % body weight over the gait cycle: mean ± 1 SD"),
+        (
+            CurveKind::Angle,
+            "Kinematics",
+            "fig-angles",
+            "Joint angles (deg) over the gait cycle: mean ± 1 SD over cycles per condition",
+        ),
+        (
+            CurveKind::Torque,
+            "Joint torques",
+            "fig-torques",
+            "Joint torques in % body weight × height over the gait cycle: mean ± 1 SD",
+        ),
+        (
+            CurveKind::Force,
+            "Ground reaction forces",
+            "fig-grf",
+            "Ground reaction forces of feet and crutches in % body weight over the gait cycle: mean ± 1 SD",
+        ),
     ] {
         let mut keys: Vec<(String, String, String)> = Vec::new();
         for g in &groups {
-            for c in g.curves.iter().filter(|c| c.kind == kind && !c.cycles.is_empty() && wanted_curve(cfg, &c.key, kind)) {
+            for c in g
+                .curves
+                .iter()
+                .filter(|c| c.kind == kind && !c.cycles.is_empty() && wanted_curve(cfg, &c.key, kind))
+            {
                 if !keys.iter().any(|k| k.0 == c.key) {
                     keys.push((c.key.clone(), c.label.clone(), c.unit.clone()));
                 }
@@ -430,9 +631,17 @@ pub fn render_html(meta: &ReportMeta, params: &[TrialParameters], cfg: &ReportCo
             continue;
         }
         keys.sort_by_key(|k| order_of(&k.0, kind));
-        let _ = writeln!(h, "<section class=\"block curves\"><h2><span class=\"num\">{sec}</span>{title}</h2>");
+        let _ = writeln!(
+            h,
+            "<section class=\"block curves\"><h2><span class=\"num\">{sec}</span>{title}</h2>"
+        );
         sec += 1;
-        legend(&mut h, groups.iter().map(|g| (g.label.clone(), g.color, g.source != "experiment")));
+        legend(
+            &mut h,
+            groups
+                .iter()
+                .map(|g| (g.label.clone(), g.color, g.source != "experiment")),
+        );
         let _ = write!(h, "<div class=\"fig-grid three\" id=\"{id}\">");
         for (key, label, unit) in &keys {
             let series: Vec<Series> = groups
@@ -449,27 +658,51 @@ pub fn render_html(meta: &ReportMeta, params: &[TrialParameters], cfg: &ReportCo
                     })
                 })
                 .collect();
-            let norm = groups.iter().find_map(|g| g.curves.iter().find(|c| &c.key == key && !c.normative_mean.is_empty())).map(|c| (c.normative_mean.clone(), c.normative_sd.clone()));
+            let norm = groups
+                .iter()
+                .find_map(|g| g.curves.iter().find(|c| &c.key == key && !c.normative_mean.is_empty()))
+                .map(|c| (c.normative_mean.clone(), c.normative_sd.clone()));
             let _ = write!(h, "<figure class=\"panel\" data-key=\"{}\">", esc(key));
-            match plots::curve_panel(label, unit, &series, norm.as_ref().map(|(a, b)| (a.as_slice(), b.as_slice())), (380, 250)) {
+            match plots::curve_panel(
+                label,
+                unit,
+                &series,
+                norm.as_ref().map(|(a, b)| (a.as_slice(), b.as_slice())),
+                (380, 250),
+            ) {
                 Ok(svg) => h.push_str(&svg),
-                Err(e) => { let _ = write!(h, "<p class=\"err\">{}</p>", esc(&e)); }
+                Err(e) => {
+                    let _ = write!(h, "<p class=\"err\">{}</p>", esc(&e));
+                }
             }
             h.push_str("</figure>");
         }
         h.push_str("</div>");
-        let _ = write!(h, "<p class=\"caption\">{caption}{}. Ticks on the x axis: mean foot off.</p>", if kind == CurveKind::Angle && params.iter().any(|p| p.gps.is_some()) { "; grey band: normative mean ± 1 SD" } else { "" });
+        let _ = write!(
+            h,
+            "<p class=\"caption\">{caption}{}. Ticks on the x axis: mean foot off.</p>",
+            if kind == CurveKind::Angle && params.iter().any(|p| p.gps.is_some()) {
+                "; grey band: normative mean ± 1 SD"
+            } else {
+                ""
+            }
+        );
         h.push_str("</section>\n");
     }
 
     // ---- GPS / MAP
-    let with_gps: Vec<&Group> = groups.iter().filter(|g| g.trials.iter().any(|&i| params[i].gps.is_some())).collect();
+    let with_gps: Vec<&Group> = groups
+        .iter()
+        .filter(|g| g.trials.iter().any(|&i| params[i].gps.is_some()))
+        .collect();
     if !with_gps.is_empty() {
         let _ = writeln!(h, "<section class=\"block\"><h2><span class=\"num\">{sec}</span>Gait Profile Score and Movement Analysis Profile</h2>");
         sec += 1;
         h.push_str("<div class=\"fig-grid two\" id=\"fig-map\">");
         for g in &with_gps {
-            let Some(gps) = g.trials.iter().find_map(|&i| params[i].gps.as_ref()) else { continue };
+            let Some(gps) = g.trials.iter().find_map(|&i| params[i].gps.as_ref()) else {
+                continue;
+            };
             let mut vars: Vec<String> = Vec::new();
             for m in &gps.map {
                 let b = base_key(&m.coordinate);
@@ -477,7 +710,12 @@ pub fn render_html(meta: &ReportMeta, params: &[TrialParameters], cfg: &ReportCo
                     vars.push(b);
                 }
             }
-            let val = |b: &str, s: Side| gps.map.iter().find(|m| base_key(&m.coordinate) == b && m.side == s).map_or(f64::NAN, |m| m.value);
+            let val = |b: &str, s: Side| {
+                gps.map
+                    .iter()
+                    .find(|m| base_key(&m.coordinate) == b && m.side == s)
+                    .map_or(f64::NAN, |m| m.value)
+            };
             let mut cats: Vec<String> = vars.iter().map(|v| pretty_base(v)).collect();
             cats.push("GPS".into());
             let mut l: Vec<f64> = vars.iter().map(|v| val(v, Side::Left)).collect();
@@ -486,20 +724,33 @@ pub fn render_html(meta: &ReportMeta, params: &[TrialParameters], cfg: &ReportCo
             r.push(gps.right);
             let series = vec![("Left".to_string(), LEFT, l), ("Right".to_string(), RIGHT, r)];
             h.push_str("<figure class=\"panel\">");
-            match plots::bar_chart(&format!("MAP – {} (GPS {:.1}°)", g.label, gps.overall), "gait variable score (deg)", &cats, &series, 560) {
+            match plots::bar_chart(
+                &format!("MAP – {} (GPS {:.1}°)", g.label, gps.overall),
+                "gait variable score (deg)",
+                &cats,
+                &series,
+                560,
+            ) {
                 Ok(svg) => h.push_str(&svg),
-                Err(e) => { let _ = write!(h, "<p class=\"err\">{}</p>", esc(&e)); }
+                Err(e) => {
+                    let _ = write!(h, "<p class=\"err\">{}</p>", esc(&e));
+                }
             }
             let _ = write!(h, "<figcaption>Normative data: {}. GVS = RMS over 51 points (2 % steps) of the difference from the normative mean, averaged over cycles; GPS = RMS of the GVS (Baker et al. 2009). Overall GPS {:.2}°, left {:.2}°, right {:.2}°.</figcaption></figure>", esc(&gps.normative), gps.overall, gps.left, gps.right);
         }
         h.push_str("</div>");
-        legend(&mut h, [("Left".to_string(), LEFT, false), ("Right".to_string(), RIGHT, false)].into_iter());
+        legend(
+            &mut h,
+            [("Left".to_string(), LEFT, false), ("Right".to_string(), RIGHT, false)].into_iter(),
+        );
         h.push_str("</section>\n");
     }
 
     // ---- definitions and methods
     let _ = writeln!(h, "<section class=\"block definitions\" id=\"definitions\"><h2><span class=\"num\">{sec}</span>Definitions and methods</h2>");
-    h.push_str("<table class=\"defs\"><thead><tr><th>Parameter</th><th>Unit</th><th>Definition</th></tr></thead><tbody>");
+    h.push_str(
+        "<table class=\"defs\"><thead><tr><th>Parameter</th><th>Unit</th><th>Definition</th></tr></thead><tbody>",
+    );
     let mut seen: Vec<&str> = Vec::new();
     for g in &groups {
         for p in &g.params {
@@ -507,7 +758,13 @@ pub fn render_html(meta: &ReportMeta, params: &[TrialParameters], cfg: &ReportCo
                 continue;
             }
             seen.push(&p.key);
-            let _ = write!(h, "<tr><td>{}</td><td>{}</td><td>{}</td></tr>", esc(&p.name), esc(&p.unit), esc(&p.definition));
+            let _ = write!(
+                h,
+                "<tr><td>{}</td><td>{}</td><td>{}</td></tr>",
+                esc(&p.name),
+                esc(&p.unit),
+                esc(&p.definition)
+            );
         }
     }
     h.push_str("</tbody></table>\n<ul class=\"methods\">");
@@ -515,7 +772,11 @@ pub fn render_html(meta: &ReportMeta, params: &[TrialParameters], cfg: &ReportCo
     h.push_str("<li>Gait cycles: normal walking LHS→LHS, crutch walking RCO→RCO, crutch + orthosis (healthy) LCO→LCO, (SCI) LTO→LTO unless configured otherwise; side-specific values of normal walking over each side's own foot-strike cycles. Curves are time-normalised to 0–100 % (101 points).</li>");
     h.push_str("<li>Changes: 100·(X − X<sub>ref</sub>)/|X<sub>ref</sub>| of condition means; trials of one condition are pooled cycle by cycle.</li>");
     for p in params {
-        let cyc: Vec<String> = p.cycles.iter().map(|c| format!("{:.2}–{:.2} s", c.start_s, c.end_s)).collect();
+        let cyc: Vec<String> = p
+            .cycles
+            .iter()
+            .map(|c| format!("{:.2}–{:.2} s", c.start_s, c.end_s))
+            .collect();
         let _ = write!(
             h,
             "<li><b>{}</b> ({}, {}): {} cycle(s) {} from {}; walking direction: {}.{}</li>",
@@ -559,19 +820,32 @@ fn pretty_base(b: &str) -> String {
 fn legend(h: &mut String, items: impl Iterator<Item = (String, Rgb, bool)>) {
     h.push_str("<div class=\"legend\">");
     for (l, c, dashed) in items {
-        let _ = write!(h, "<span class=\"item\"><span class=\"swatch{}\" style=\"border-color:{}\"></span>{}</span>", if dashed { " dashed" } else { "" }, hex(c), esc(&l));
+        let _ = write!(
+            h,
+            "<span class=\"item\"><span class=\"swatch{}\" style=\"border-color:{}\"></span>{}</span>",
+            if dashed { " dashed" } else { "" },
+            hex(c),
+            esc(&l)
+        );
     }
     h.push_str("</div>");
 }
 
 fn change_table(h: &mut String, ch: &[ParamChange], reference: &str, keys: &[String]) {
-    let rows: Vec<&ParamChange> = ch.iter().filter(|c| c.side == Side::None && keys.contains(&c.key)).collect();
+    let rows: Vec<&ParamChange> = ch
+        .iter()
+        .filter(|c| c.side == Side::None && keys.contains(&c.key))
+        .collect();
     if rows.is_empty() {
         return;
     }
     let _ = write!(h, "<table class=\"params compact\" id=\"changes-table\"><colgroup><col style=\"width:22%\"><col style=\"width:8%\"><col style=\"width:15%\"><col style=\"width:13%\"><col style=\"width:13%\"><col style=\"width:13%\"><col style=\"width:16%\"></colgroup><thead><tr><th class=\"pname\">Parameter</th><th>Unit</th><th>Condition</th><th>{}</th><th>Value</th><th>Difference</th><th>Change (%)</th></tr></thead><tbody>", esc(reference));
     for c in rows {
-        let label = if c.source == "experiment" { c.condition.clone() } else { format!("{} ({})", c.condition, c.source) };
+        let label = if c.source == "experiment" {
+            c.condition.clone()
+        } else {
+            format!("{} ({})", c.condition, c.source)
+        };
         let _ = write!(
             h,
             "<tr><td class=\"pname\">{}</td><td class=\"unit\">{}</td><td>{}</td><td class=\"num\">{}</td><td class=\"num\">{}</td><td class=\"num\">{}</td><td class=\"num\">{}</td></tr>",

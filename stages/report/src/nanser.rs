@@ -15,10 +15,16 @@ pub mod f {
 pub mod vec {
     use super::*;
     pub fn serialize<S: Serializer>(v: &[f64], s: S) -> Result<S::Ok, S::Error> {
-        v.iter().map(|x| if x.is_finite() { Some(*x) } else { None }).collect::<Vec<_>>().serialize(s)
+        v.iter()
+            .map(|x| if x.is_finite() { Some(*x) } else { None })
+            .collect::<Vec<_>>()
+            .serialize(s)
     }
     pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<f64>, D::Error> {
-        Ok(Vec::<Option<f64>>::deserialize(d)?.into_iter().map(|x| x.unwrap_or(f64::NAN)).collect())
+        Ok(Vec::<Option<f64>>::deserialize(d)?
+            .into_iter()
+            .map(|x| x.unwrap_or(f64::NAN))
+            .collect())
     }
 }
 
@@ -26,7 +32,11 @@ pub mod vecvec {
     use super::*;
     pub fn serialize<S: Serializer>(v: &[Vec<f64>], s: S) -> Result<S::Ok, S::Error> {
         v.iter()
-            .map(|c| c.iter().map(|x| if x.is_finite() { Some(*x) } else { None }).collect::<Vec<_>>())
+            .map(|c| {
+                c.iter()
+                    .map(|x| if x.is_finite() { Some(*x) } else { None })
+                    .collect::<Vec<_>>()
+            })
             .collect::<Vec<_>>()
             .serialize(s)
     }

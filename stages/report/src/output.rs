@@ -6,8 +6,8 @@ use gaitlab_table::Table;
 use serde::{Deserialize, Serialize};
 
 use crate::config::Side;
-use crate::params::{TrialParameters, N_POINTS};
 use crate::nanser;
+use crate::params::{TrialParameters, N_POINTS};
 
 /// Change of one parameter (one side, or the bilateral mean / unsided value as `Side::None`)
 /// of a condition against the reference condition (means over the trials of each).
@@ -35,7 +35,11 @@ pub struct ParamChange {
 
 fn mean(v: &[f64]) -> f64 {
     let f: Vec<f64> = v.iter().copied().filter(|x| x.is_finite()).collect();
-    if f.is_empty() { f64::NAN } else { f.iter().sum::<f64>() / f.len() as f64 }
+    if f.is_empty() {
+        f64::NAN
+    } else {
+        f.iter().sum::<f64>() / f.len() as f64
+    }
 }
 
 /// Condition order as first seen, the reference first.
@@ -68,7 +72,9 @@ pub fn changes(params: &[TrialParameters], reference: &str) -> Vec<ParamChange> 
             }
             let e = g.entry(q.key.clone()).or_default();
             let mut add = |s: Side, v: f64| {
-                let x = e.entry(s as u8).or_insert_with(|| (Vec::new(), q.name.clone(), q.unit.clone(), q.group.clone()));
+                let x = e
+                    .entry(s as u8)
+                    .or_insert_with(|| (Vec::new(), q.name.clone(), q.unit.clone(), q.group.clone()));
                 x.0.push(v);
             };
             add(Side::None, q.value.mean);
@@ -87,13 +93,26 @@ pub fn changes(params: &[TrialParameters], reference: &str) -> Vec<ParamChange> 
             if *c != cond {
                 continue;
             }
-            let Some(refg) = groups.get(&(reference.to_string(), source.clone())).or_else(|| groups.get(&(reference.to_string(), "experiment".to_string()))) else { continue };
+            let Some(refg) = groups
+                .get(&(reference.to_string(), source.clone()))
+                .or_else(|| groups.get(&(reference.to_string(), "experiment".to_string())))
+            else {
+                continue;
+            };
             for key in &order {
-                let (Some(a), Some(r)) = (acc.get(key), refg.get(key)) else { continue };
+                let (Some(a), Some(r)) = (acc.get(key), refg.get(key)) else {
+                    continue;
+                };
                 for side in [Side::None, Side::Left, Side::Right] {
-                    let (Some(va), Some(vr)) = (a.get(&(side as u8)), r.get(&(side as u8))) else { continue };
+                    let (Some(va), Some(vr)) = (a.get(&(side as u8)), r.get(&(side as u8))) else {
+                        continue;
+                    };
                     let (x, x0) = (mean(&va.0), mean(&vr.0));
-                    let percent = if x0 != 0.0 { 100.0 * (x - x0) / x0.abs() } else { f64::NAN };
+                    let percent = if x0 != 0.0 {
+                        100.0 * (x - x0) / x0.abs()
+                    } else {
+                        f64::NAN
+                    };
                     out.push(ParamChange {
                         key: key.clone(),
                         name: va.1.clone(),
@@ -124,7 +143,11 @@ fn csv_field(s: &str) -> String {
 }
 
 fn num(v: f64) -> String {
-    if v.is_finite() { format!("{v}") } else { String::new() }
+    if v.is_finite() {
+        format!("{v}")
+    } else {
+        String::new()
+    }
 }
 
 fn side_name(s: Side) -> &'static str {
@@ -182,7 +205,9 @@ pub fn parameters_csv(params: &[TrialParameters]) -> String {
 
 /// CSV of [`changes`].
 pub fn changes_csv(ch: &[ParamChange]) -> String {
-    let mut s = String::from("condition,source,reference_condition,group,key,name,unit,side,value,reference,difference,percent\n");
+    let mut s = String::from(
+        "condition,source,reference_condition,group,key,name,unit,side,value,reference,difference,percent\n",
+    );
     for c in ch {
         s.push_str(&format!(
             "{},{},{},{},{},{},{},{},{},{},{},{}\n",
@@ -229,7 +254,13 @@ pub fn parameters_table(p: &TrialParameters) -> Table {
 /// The time-normalised curves of a trial: `pct_cycle` (0..100) and `<key>.mean`, `<key>.sd`.
 pub fn curves_table(p: &TrialParameters) -> Table {
     let mut t = Table::new();
-    t.push("pct_cycle", (0..N_POINTS).map(|i| i as f64 * 100.0 / (N_POINTS - 1) as f64).collect()).expect("fresh");
+    t.push(
+        "pct_cycle",
+        (0..N_POINTS)
+            .map(|i| i as f64 * 100.0 / (N_POINTS - 1) as f64)
+            .collect(),
+    )
+    .expect("fresh");
     for c in &p.curves {
         let _ = t.push(format!("{}.mean", c.key), c.mean.clone());
         let _ = t.push(format!("{}.sd", c.key), c.sd.clone());

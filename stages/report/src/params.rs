@@ -79,12 +79,21 @@ pub struct Stat {
 
 impl Stat {
     pub fn empty() -> Self {
-        Stat { mean: f64::NAN, sd: f64::NAN, n: 0, per_cycle: Vec::new() }
+        Stat {
+            mean: f64::NAN,
+            sd: f64::NAN,
+            n: 0,
+            per_cycle: Vec::new(),
+        }
     }
     pub fn of(v: Vec<f64>) -> Self {
         let f: Vec<f64> = v.iter().copied().filter(|x| x.is_finite()).collect();
         let n = f.len();
-        let mean = if n > 0 { f.iter().sum::<f64>() / n as f64 } else { f64::NAN };
+        let mean = if n > 0 {
+            f.iter().sum::<f64>() / n as f64
+        } else {
+            f64::NAN
+        };
         let sd = if n > 1 {
             (f.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1) as f64).sqrt()
         } else if n == 1 {
@@ -92,7 +101,12 @@ impl Stat {
         } else {
             f64::NAN
         };
-        Stat { mean, sd, n, per_cycle: v }
+        Stat {
+            mean,
+            sd,
+            n,
+            per_cycle: v,
+        }
     }
 }
 
@@ -233,7 +247,11 @@ pub fn interp(t: &[f64], y: &[f64], x: f64) -> f64 {
     }
     let i = t.partition_point(|&v| v <= x).clamp(1, n - 1);
     let (t0, t1) = (t[i - 1], t[i]);
-    let w = if t1 > t0 { ((x - t0) / (t1 - t0)).clamp(0.0, 1.0) } else { 0.0 };
+    let w = if t1 > t0 {
+        ((x - t0) / (t1 - t0)).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
     if w == 0.0 {
         return y[i - 1];
     }
@@ -245,12 +263,21 @@ pub fn interp(t: &[f64], y: &[f64], x: f64) -> f64 {
 
 /// Time-normalise `(t, y)` over a cycle to [`N_POINTS`] points; None when any point is missing.
 pub fn normalise(t: &[f64], y: &[f64], c: &Cycle) -> Option<Vec<f64>> {
-    let v: Vec<f64> = (0..N_POINTS).map(|p| interp(t, y, c.start_s + c.duration() * p as f64 / (N_POINTS - 1) as f64)).collect();
+    let v: Vec<f64> = (0..N_POINTS)
+        .map(|p| interp(t, y, c.start_s + c.duration() * p as f64 / (N_POINTS - 1) as f64))
+        .collect();
     v.iter().all(|x| x.is_finite()).then_some(v)
 }
 
 fn cycles_of(ts: &[f64], event: &str) -> Vec<Cycle> {
-    ts.windows(2).filter(|w| w[1] > w[0]).map(|w| Cycle { start_s: w[0], end_s: w[1], event: event.to_string() }).collect()
+    ts.windows(2)
+        .filter(|w| w[1] > w[0])
+        .map(|w| Cycle {
+            start_s: w[0],
+            end_s: w[1],
+            event: event.to_string(),
+        })
+        .collect()
 }
 
 struct Ctx<'a> {
@@ -273,7 +300,11 @@ fn key(e: Element, s: Side) -> (u8, u8) {
 }
 
 fn sidx(s: Side) -> usize {
-    if s == Side::Left { 0 } else { 1 }
+    if s == Side::Left {
+        0
+    } else {
+        1
+    }
 }
 
 impl Ctx<'_> {
@@ -281,7 +312,11 @@ impl Ctx<'_> {
         self.contacts.get(&key(e, s))
     }
     fn ref_cycles(&self, s: Side) -> &[Cycle] {
-        if self.per_side && s != Side::None { &self.side_cycles[sidx(s)] } else { &self.cycles }
+        if self.per_side && s != Side::None {
+            &self.side_cycles[sidx(s)]
+        } else {
+            &self.cycles
+        }
     }
     fn marker(&self, name: &str, t: f64) -> Option<V3> {
         let i = self.trial.markers.index_of(name)?;
@@ -295,7 +330,9 @@ impl Ctx<'_> {
     }
     fn first_in(&self, label: &str, s: Side, c: &Cycle) -> Option<f64> {
         let eps = 1e-6;
-        times(&self.events, label, s).into_iter().find(|&t| t >= c.start_s - eps && t < c.end_s - eps)
+        times(&self.events, label, s)
+            .into_iter()
+            .find(|&t| t >= c.start_s - eps && t < c.end_s - eps)
     }
     fn next_after(&self, label: &str, s: Side, t0: f64) -> Option<f64> {
         times(&self.events, label, s).into_iter().find(|&t| t > t0 + 1e-6)
@@ -331,7 +368,9 @@ impl Ctx<'_> {
     }
     /// Swing intervals of a foot inside the cycle.
     fn swing_windows(&self, s: Side, c: &Cycle) -> Vec<(f64, f64)> {
-        let Some(iv) = self.contact(Element::Foot, s) else { return Vec::new() };
+        let Some(iv) = self.contact(Element::Foot, s) else {
+            return Vec::new();
+        };
         let mut out = Vec::new();
         let mut t = c.start_s;
         let mut sorted = iv.clone();
@@ -385,7 +424,9 @@ pub fn parameters(trial: &TrialData, cfg: &ParamConfig) -> Result<TrialParameter
 
     // ---- events: given, plus crutch events from tip markers where none are given
     let mut evs: Vec<Event> = trial.events.iter().filter(|e| e.time_s.is_finite()).cloned().collect();
-    let has_crutch_events = evs.iter().any(|e| e.label == crate::config::CRUTCH_STRIKE || e.label == crate::config::CRUTCH_OFF);
+    let has_crutch_events = evs
+        .iter()
+        .any(|e| e.label == crate::config::CRUTCH_STRIKE || e.label == crate::config::CRUTCH_OFF);
     if trial.motion.uses_crutches() && !has_crutch_events {
         let det = events::crutch_events_from_markers(m, &cfg.markers, va, cfg.crutch_rise_m);
         if det.is_empty() {
@@ -394,7 +435,10 @@ pub fn parameters(trial: &TrialData, cfg: &ParamConfig) -> Result<TrialParameter
                 cfg.markers.left_crutch_tip, cfg.markers.right_crutch_tip
             ));
         } else {
-            notes.push(format!("crutch events detected from tip-marker heights (rise {} m above the standing level)", cfg.crutch_rise_m));
+            notes.push(format!(
+                "crutch events detected from tip-marker heights (rise {} m above the standing level)",
+                cfg.crutch_rise_m
+            ));
             evs.extend(det);
         }
     }
@@ -406,14 +450,23 @@ pub fn parameters(trial: &TrialData, cfg: &ParamConfig) -> Result<TrialParameter
             contacts.insert(key(e, s), iv);
         }
     }
-    if !contacts.contains_key(&key(Element::Foot, Side::Left)) || !contacts.contains_key(&key(Element::Foot, Side::Right)) {
-        return Err(ReportError::Data(format!("trial '{}': foot events of both sides are needed", trial.name)));
+    if !contacts.contains_key(&key(Element::Foot, Side::Left))
+        || !contacts.contains_key(&key(Element::Foot, Side::Right))
+    {
+        return Err(ReportError::Data(format!(
+            "trial '{}': foot events of both sides are needed",
+            trial.name
+        )));
     }
 
     // ---- cycles
     let mut start = EventKind::parse(cfg.start_events.for_motion(trial.motion))?;
     if times(&evs, start.label(), start.side).len() < 2 {
-        let fallback = EventKind { side: start.side, element: Element::Foot, strike: true };
+        let fallback = EventKind {
+            side: start.side,
+            element: Element::Foot,
+            strike: true,
+        };
         notes.push(format!(
             "fewer than two {} events: cycles run from {} instead",
             start.abbreviation(),
@@ -424,31 +477,63 @@ pub fn parameters(trial: &TrialData, cfg: &ParamConfig) -> Result<TrialParameter
     let start_times = times(&evs, start.label(), start.side);
     let cycles = cycles_of(&start_times, &start.abbreviation());
     if cycles.is_empty() {
-        return Err(ReportError::Data(format!("trial '{}': fewer than two {} events, no complete gait cycle", trial.name, start.abbreviation())));
+        return Err(ReportError::Data(format!(
+            "trial '{}': fewer than two {} events, no complete gait cycle",
+            trial.name,
+            start.abbreviation()
+        )));
     }
     let side_cycles = [Side::Left, Side::Right].map(|s| {
-        cycles_of(&times(&evs, FOOT_STRIKE, s), &EventKind { side: s, element: Element::Foot, strike: true }.abbreviation())
+        cycles_of(
+            &times(&evs, FOOT_STRIKE, s),
+            &EventKind {
+                side: s,
+                element: Element::Foot,
+                strike: true,
+            }
+            .abbreviation(),
+        )
     });
 
     // ---- walking frame
     let pelvis = present(m, &cfg.markers.pelvis);
     let pv = geom::mean_velocity(m, &pelvis, va);
     let pelvis_speed = pv.map_or(nan(), |(v, _)| geom::norm(v));
-    let origin = pv.map(|(_, o)| o).or_else(|| m.index_of(cfg.markers.heel(Side::Left)).and_then(|i| (0..m.n_frames).map(|f| m.get(f, i)).find(|p| finite(*p)))).unwrap_or([0.0; 3]);
+    let origin = pv
+        .map(|(_, o)| o)
+        .or_else(|| {
+            m.index_of(cfg.markers.heel(Side::Left))
+                .and_then(|i| (0..m.n_frames).map(|f| m.get(f, i)).find(|p| finite(*p)))
+        })
+        .unwrap_or([0.0; 3]);
     let treadmill = cfg.treadmill.unwrap_or(!(pelvis_speed >= cfg.treadmill_speed_m_s));
     let frame = if cfg.progression != "auto" {
         let (k, sign) = geom::parse_axis(&cfg.progression)?;
         let mut f = [0.0; 3];
         f[k] = sign;
-        Frame::from_forward(f, va, origin, format!("configured axis {}", cfg.progression), pelvis_speed)?
+        Frame::from_forward(
+            f,
+            va,
+            origin,
+            format!("configured axis {}", cfg.progression),
+            pelvis_speed,
+        )?
     } else if !treadmill {
-        Frame::from_forward(pv.expect("speed finite").0, va, origin, "pelvis-centroid mean horizontal velocity".into(), pelvis_speed)?
+        Frame::from_forward(
+            pv.expect("speed finite").0,
+            va,
+            origin,
+            "pelvis-centroid mean horizontal velocity".into(),
+            pelvis_speed,
+        )?
     } else {
         // stance heels move with the belt: forward is opposite to their mean velocity
         let mut v = [0.0; 3];
         let mut k = 0.0;
         for s in [Side::Left, Side::Right] {
-            let Some(hi) = m.index_of(cfg.markers.heel(s)) else { continue };
+            let Some(hi) = m.index_of(cfg.markers.heel(s)) else {
+                continue;
+            };
             let iv = &contacts[&key(Element::Foot, s)];
             for f in 1..m.n_frames {
                 let (t0, t1) = (m.time_s(f - 1), m.time_s(f));
@@ -469,7 +554,13 @@ pub fn parameters(trial: &TrialData, cfg: &ParamConfig) -> Result<TrialParameter
                 trial.name, pelvis_speed
             )));
         }
-        Frame::from_forward([-v[0] / k, -v[1] / k, -v[2] / k], va, origin, "opposite of the stance heels' mean velocity (treadmill)".into(), pelvis_speed)?
+        Frame::from_forward(
+            [-v[0] / k, -v[1] / k, -v[2] / k],
+            va,
+            origin,
+            "opposite of the stance heels' mean velocity (treadmill)".into(),
+            pelvis_speed,
+        )?
     };
     if treadmill {
         notes.push(format!(
@@ -481,19 +572,47 @@ pub fn parameters(trial: &TrialData, cfg: &ParamConfig) -> Result<TrialParameter
     let forces = match (&trial.forces, &trial.plates) {
         (Some(f), _) => Some(f.clone()),
         (None, Some(p)) => {
-            notes.push("contact forces from force plates, each contact attributed to the nearest heel or crutch-tip marker".into());
-            Some(events::forces_from_plates(m, p, &trial.plate_geometry, &cfg.markers, va, cfg.contact_threshold_n))
+            notes.push(
+                "contact forces from force plates, each contact attributed to the nearest heel or crutch-tip marker"
+                    .into(),
+            );
+            Some(events::forces_from_plates(
+                m,
+                p,
+                &trial.plate_geometry,
+                &cfg.markers,
+                va,
+                cfg.contact_threshold_n,
+            ))
         }
         _ => None,
     };
 
     let per_side = cfg.per_side(trial.motion);
-    let mut cx = Ctx { trial, cfg, frame, events: evs, treadmill, per_side, cycles, side_cycles, contacts, forces, notes };
-    let mut out = ParamList { list: Vec::new(), si: si.clone() };
+    let mut cx = Ctx {
+        trial,
+        cfg,
+        frame,
+        events: evs,
+        treadmill,
+        per_side,
+        cycles,
+        side_cycles,
+        contacts,
+        forces,
+        notes,
+    };
+    let mut out = ParamList {
+        list: Vec::new(),
+        si: si.clone(),
+    };
 
     for (s, label) in [(Side::Left, "left"), (Side::Right, "right")] {
         if m.index_of(cfg.markers.heel(s)).is_none() {
-            cx.notes.push(format!("{label} heel marker '{}' missing: spatial parameters left out", cfg.markers.heel(s)));
+            cx.notes.push(format!(
+                "{label} heel marker '{}' missing: spatial parameters left out",
+                cfg.markers.heel(s)
+            ));
         }
     }
 
@@ -513,7 +632,11 @@ pub fn parameters(trial: &TrialData, cfg: &ParamConfig) -> Result<TrialParameter
         trial: trial.name.clone(),
         condition: trial.condition.clone(),
         motion: trial.motion,
-        source: if trial.source.is_empty() { "experiment".into() } else { trial.source.clone() },
+        source: if trial.source.is_empty() {
+            "experiment".into()
+        } else {
+            trial.source.clone()
+        },
         mass_kg: trial.mass_kg,
         height_m: trial.height_m,
         frame: cx.frame.clone(),
@@ -538,7 +661,16 @@ struct ParamList {
 
 impl ParamList {
     #[allow(clippy::too_many_arguments)]
-    fn bilateral(&mut self, key: &str, name: &str, unit: &str, group: &str, def: &str, left: Vec<f64>, right: Vec<f64>) {
+    fn bilateral(
+        &mut self,
+        key: &str,
+        name: &str,
+        unit: &str,
+        group: &str,
+        def: &str,
+        left: Vec<f64>,
+        right: Vec<f64>,
+    ) {
         let (l, r) = (Stat::of(left), Stat::of(right));
         if l.n == 0 && r.n == 0 {
             return;
@@ -550,7 +682,12 @@ impl ParamList {
             _ => nan(),
         };
         let pooled = Stat::of(l.per_cycle.iter().chain(&r.per_cycle).copied().collect());
-        let value = Stat { mean, sd: pooled.sd, n: pooled.n, per_cycle: Vec::new() };
+        let value = Stat {
+            mean,
+            sd: pooled.sd,
+            n: pooled.n,
+            per_cycle: Vec::new(),
+        };
         let si = self.si.eval(r.mean, l.mean);
         self.list.push(Parameter {
             key: key.into(),
@@ -614,7 +751,9 @@ fn foot_cycle(cx: &Ctx, s: Side, c: &Cycle) -> FootCycle {
     let stride = match (strike, next) {
         (Some(a), Some(b)) if cx.treadmill => {
             // belt frame: the contralateral step inside the stride plus the closing step
-            let mid = times(&cx.events, FOOT_STRIKE, s.other()).into_iter().find(|&t| t > a && t < b);
+            let mid = times(&cx.events, FOOT_STRIKE, s.other())
+                .into_iter()
+                .find(|&t| t > a && t < b);
             match mid {
                 Some(tm) => cx.step(s.other(), tm) + cx.step(s, b),
                 None => nan(),
@@ -638,8 +777,11 @@ fn foot_cycle(cx: &Ctx, s: Side, c: &Cycle) -> FootCycle {
 }
 
 fn spatiotemporal(cx: &Ctx, out: &mut ParamList) {
-    let fc: [Vec<FootCycle>; 2] = [Side::Left, Side::Right].map(|s| cx.ref_cycles(s).iter().map(|c| foot_cycle(cx, s, c)).collect());
-    let col = |f: &dyn Fn(&FootCycle) -> f64| -> (Vec<f64>, Vec<f64>) { (fc[0].iter().map(f).collect(), fc[1].iter().map(f).collect()) };
+    let fc: [Vec<FootCycle>; 2] =
+        [Side::Left, Side::Right].map(|s| cx.ref_cycles(s).iter().map(|c| foot_cycle(cx, s, c)).collect());
+    let col = |f: &dyn Fn(&FootCycle) -> f64| -> (Vec<f64>, Vec<f64>) {
+        (fc[0].iter().map(f).collect(), fc[1].iter().map(f).collect())
+    };
     let normal = cx.trial.motion == MotionType::Normal;
     let stride_def = if cx.treadmill {
         "Treadmill: step length at the contralateral foot strike inside the stride plus step length at the closing foot strike (belt-frame distance between consecutive footprints of the same foot)."
@@ -648,16 +790,55 @@ fn spatiotemporal(cx: &Ctx, out: &mut ParamList) {
     };
     if normal {
         let (l, r) = col(&|f| f.cycle_time);
-        out.bilateral("cycle_time", "Cycle time", "s", "temporal", "Time between two consecutive foot strikes of the same side.", l, r);
+        out.bilateral(
+            "cycle_time",
+            "Cycle time",
+            "s",
+            "temporal",
+            "Time between two consecutive foot strikes of the same side.",
+            l,
+            r,
+        );
         let (l, r) = col(&|f| 120.0 / f.stride_time);
-        out.bilateral("cadence", "Cadence", "steps/min", "temporal", "Steps per minute: 2 × 60 / cycle time.", l, r);
+        out.bilateral(
+            "cadence",
+            "Cadence",
+            "steps/min",
+            "temporal",
+            "Steps per minute: 2 × 60 / cycle time.",
+            l,
+            r,
+        );
         let (l, r) = col(&|f| f.stride / f.stride_time);
-        out.bilateral("speed", "Walking speed", "m/s", "temporal", "Stride length / cycle time.", l, r);
+        out.bilateral(
+            "speed",
+            "Walking speed",
+            "m/s",
+            "temporal",
+            "Stride length / cycle time.",
+            l,
+            r,
+        );
     } else {
-        out.single("cycle_duration", "Cycle duration", "s", "temporal", "Time between two consecutive cycle start events (METHODS §1.9).", cx.cycles.iter().map(|c| c.duration()).collect());
+        out.single(
+            "cycle_duration",
+            "Cycle duration",
+            "s",
+            "temporal",
+            "Time between two consecutive cycle start events (METHODS §1.9).",
+            cx.cycles.iter().map(|c| c.duration()).collect(),
+        );
     }
     let (l, r) = col(&|f| f.stride);
-    out.bilateral("stride_length", "Stride length", "m", "spatial", stride_def, l.clone(), r.clone());
+    out.bilateral(
+        "stride_length",
+        "Stride length",
+        "m",
+        "spatial",
+        stride_def,
+        l.clone(),
+        r.clone(),
+    );
     if !normal {
         // mean speed = L_s / T_c with L_s the mean stride length of the two feet in the cycle
         let v: Vec<f64> = (0..cx.cycles.len())
@@ -672,20 +853,67 @@ fn spatiotemporal(cx: &Ctx, out: &mut ParamList) {
                 ls / cx.cycles[i].duration()
             })
             .collect();
-        out.single("speed", "Mean speed", "m/s", "temporal", "Mean stride length of the two feet / cycle duration (L_s / T_c).", v);
+        out.single(
+            "speed",
+            "Mean speed",
+            "m/s",
+            "temporal",
+            "Mean stride length of the two feet / cycle duration (L_s / T_c).",
+            v,
+        );
     }
     let (l, r) = col(&|f| f.step);
     out.bilateral("step_length", "Step length", "m", "spatial", "At the foot strike of this side: forward distance from the contralateral heel marker to this side's heel marker.", l, r);
     let (l, r) = col(&|f| f.width);
-    out.bilateral("step_width", "Step width", "m", "spatial", "At the foot strike of this side: medio-lateral distance between the two heel markers.", l, r);
+    out.bilateral(
+        "step_width",
+        "Step width",
+        "m",
+        "spatial",
+        "At the foot strike of this side: medio-lateral distance between the two heel markers.",
+        l,
+        r,
+    );
     let (l, r) = col(&|f| f.stance);
     if normal {
-        out.bilateral("stance", "Stance", "% cycle", "temporal", "Time from foot strike to foot off of this side, in % of its cycle.", l.clone(), r.clone());
-        out.bilateral("swing", "Swing", "% cycle", "temporal", "Time from foot off to the next foot strike of this side, in % of its cycle (100 − stance).", l.iter().map(|x| 100.0 - x).collect(), r.iter().map(|x| 100.0 - x).collect());
+        out.bilateral(
+            "stance",
+            "Stance",
+            "% cycle",
+            "temporal",
+            "Time from foot strike to foot off of this side, in % of its cycle.",
+            l.clone(),
+            r.clone(),
+        );
+        out.bilateral(
+            "swing",
+            "Swing",
+            "% cycle",
+            "temporal",
+            "Time from foot off to the next foot strike of this side, in % of its cycle (100 − stance).",
+            l.iter().map(|x| 100.0 - x).collect(),
+            r.iter().map(|x| 100.0 - x).collect(),
+        );
         let (l, r) = col(&|f| f.ds);
-        out.bilateral("double_support", "Double support", "% cycle", "temporal", "Time with both feet on the ground (initial + terminal double support), in % of this side's cycle.", l, r);
+        out.bilateral(
+            "double_support",
+            "Double support",
+            "% cycle",
+            "temporal",
+            "Time with both feet on the ground (initial + terminal double support), in % of this side's cycle.",
+            l,
+            r,
+        );
     } else {
-        out.bilateral("foot_swing", "Foot swing", "% cycle", "temporal", "Time this foot is off the ground within the cycle, in % of the cycle duration.", l.iter().map(|x| 100.0 - x).collect(), r.iter().map(|x| 100.0 - x).collect());
+        out.bilateral(
+            "foot_swing",
+            "Foot swing",
+            "% cycle",
+            "temporal",
+            "Time this foot is off the ground within the cycle, in % of the cycle duration.",
+            l.iter().map(|x| 100.0 - x).collect(),
+            r.iter().map(|x| 100.0 - x).collect(),
+        );
     }
 }
 
@@ -705,7 +933,11 @@ fn crutch_parameters(cx: &Ctx, out: &mut ParamList) {
             let f = |a: Option<V3>, b: Option<V3>, lateral: bool| match (a, b) {
                 (Some(a), Some(b)) => {
                     let d = sub(a, b);
-                    if lateral { dot(d, cx.frame.lateral).abs() } else { dot(d, cx.frame.forward) }
+                    if lateral {
+                        dot(d, cx.frame.lateral).abs()
+                    } else {
+                        dot(d, cx.frame.forward)
+                    }
                 }
                 _ => nan(),
             };
@@ -726,16 +958,53 @@ fn crutch_parameters(cx: &Ctx, out: &mut ParamList) {
     let n = l.len().max(r.len());
     let w: Vec<f64> = (0..n)
         .map(|i| {
-            let v: Vec<f64> = [l.get(i), r.get(i)].into_iter().flatten().copied().filter(|x| x.is_finite()).collect();
-            if v.is_empty() { nan() } else { v.iter().sum::<f64>() / v.len() as f64 }
+            let v: Vec<f64> = [l.get(i), r.get(i)]
+                .into_iter()
+                .flatten()
+                .copied()
+                .filter(|x| x.is_finite())
+                .collect();
+            if v.is_empty() {
+                nan()
+            } else {
+                v.iter().sum::<f64>() / v.len() as f64
+            }
         })
         .collect();
-    out.single("crutch_width", "Crutch width", "m", "spatial", "Medio-lateral distance between the two crutch tips at each crutch strike, mean of both strikes in the cycle.", w);
+    out.single(
+        "crutch_width",
+        "Crutch width",
+        "m",
+        "spatial",
+        "Medio-lateral distance between the two crutch tips at each crutch strike, mean of both strikes in the cycle.",
+        w,
+    );
     let [l, r] = take("fc_ml", &vals);
-    out.bilateral("foot_crutch_ml", "Foot–crutch ML distance", "m", "spatial", "At the crutch strike of this side: medio-lateral distance between this side's heel marker and its crutch tip.", l, r);
+    out.bilateral(
+        "foot_crutch_ml",
+        "Foot–crutch ML distance",
+        "m",
+        "spatial",
+        "At the crutch strike of this side: medio-lateral distance between this side's heel marker and its crutch tip.",
+        l,
+        r,
+    );
     let [l, r] = take("crutch_swing", &vals);
-    out.bilateral("crutch_swing", "Crutch swing", "% cycle", "temporal", "Time this crutch is off the ground within the cycle, in % of the cycle duration.", l, r);
-    let all = [(Element::Foot, Side::Left), (Element::Foot, Side::Right), (Element::Crutch, Side::Left), (Element::Crutch, Side::Right)];
+    out.bilateral(
+        "crutch_swing",
+        "Crutch swing",
+        "% cycle",
+        "temporal",
+        "Time this crutch is off the ground within the cycle, in % of the cycle duration.",
+        l,
+        r,
+    );
+    let all = [
+        (Element::Foot, Side::Left),
+        (Element::Foot, Side::Right),
+        (Element::Crutch, Side::Left),
+        (Element::Crutch, Side::Right),
+    ];
     out.single(
         "multiple_support",
         "Multiple support",
@@ -755,31 +1024,69 @@ fn com_parameters(cx: &mut Ctx, out: &mut ParamList) {
     let src = if model {
         "model centre of mass".to_string()
     } else {
-        format!("marker-based COM estimate (centroid of {}; a model COM replaces it when available)", present(&cx.trial.markers, &cx.cfg.markers.com).iter().map(|&i| cx.trial.markers.labels[i].as_str()).collect::<Vec<_>>().join(", "))
+        format!(
+            "marker-based COM estimate (centroid of {}; a model COM replaces it when available)",
+            present(&cx.trial.markers, &cx.cfg.markers.com)
+                .iter()
+                .map(|&i| cx.trial.markers.labels[i].as_str())
+                .collect::<Vec<_>>()
+                .join(", ")
+        )
     };
     let range = |c: &Cycle, f: &dyn Fn(V3) -> f64| -> f64 {
-        let v: Vec<f64> = t.iter().zip(&p).filter(|(ti, _)| **ti >= c.start_s - 1e-9 && **ti <= c.end_s + 1e-9).map(|(_, q)| f(*q)).collect();
+        let v: Vec<f64> = t
+            .iter()
+            .zip(&p)
+            .filter(|(ti, _)| **ti >= c.start_s - 1e-9 && **ti <= c.end_s + 1e-9)
+            .map(|(_, q)| f(*q))
+            .collect();
         if v.len() < 2 {
             return nan();
         }
         100.0 * (v.iter().cloned().fold(f64::NEG_INFINITY, f64::max) - v.iter().cloned().fold(f64::INFINITY, f64::min))
     };
     let fr = cx.frame.clone();
-    out.single("com_vertical_range", "COM vertical displacement", "cm", "kinematic", &format!("Range (max − min) of the vertical position over the cycle; {src}."), cx.cycles.iter().map(|c| range(c, &|q| fr.up(q))).collect());
-    out.single("com_ml_range", "COM medio-lateral displacement", "cm", "kinematic", &format!("Range (max − min) of the medio-lateral position over the cycle; {src}."), cx.cycles.iter().map(|c| range(c, &|q| fr.lat(q))).collect());
+    out.single(
+        "com_vertical_range",
+        "COM vertical displacement",
+        "cm",
+        "kinematic",
+        &format!("Range (max − min) of the vertical position over the cycle; {src}."),
+        cx.cycles.iter().map(|c| range(c, &|q| fr.up(q))).collect(),
+    );
+    out.single(
+        "com_ml_range",
+        "COM medio-lateral displacement",
+        "cm",
+        "kinematic",
+        &format!("Range (max − min) of the medio-lateral position over the cycle; {src}."),
+        cx.cycles.iter().map(|c| range(c, &|q| fr.lat(q))).collect(),
+    );
 }
 
 fn kinematic_markers(cx: &mut Ctx, out: &mut ParamList) {
     let m = &cx.trial.markers;
     let names = &cx.cfg.markers;
     // hip hiking
-    if [Side::Left, Side::Right].iter().all(|&s| m.index_of(names.asis(s)).is_some()) {
+    if [Side::Left, Side::Right]
+        .iter()
+        .all(|&s| m.index_of(names.asis(s)).is_some())
+    {
         let mut v: [Vec<f64>; 2] = Default::default();
         for s in [Side::Left, Side::Right] {
             let ai = m.index_of(names.asis(s)).unwrap();
             for c in cx.ref_cycles(s) {
-                let h: Vec<f64> = cx.frames(c.start_s, c.end_s).map(|f| m.get(f, ai)).filter(|p| finite(*p)).map(|p| cx.frame.up(p)).collect();
-                let mean = if h.len() > 1 { h.iter().sum::<f64>() / h.len() as f64 } else { nan() };
+                let h: Vec<f64> = cx
+                    .frames(c.start_s, c.end_s)
+                    .map(|f| m.get(f, ai))
+                    .filter(|p| finite(*p))
+                    .map(|p| cx.frame.up(p))
+                    .collect();
+                let mean = if h.len() > 1 {
+                    h.iter().sum::<f64>() / h.len() as f64
+                } else {
+                    nan()
+                };
                 let mut best = f64::NEG_INFINITY;
                 for (a, b) in cx.swing_windows(s, c) {
                     for f in cx.frames(a, b) {
@@ -798,11 +1105,16 @@ fn kinematic_markers(cx: &mut Ctx, out: &mut ParamList) {
         cx.notes.push("ASIS markers missing: hip hiking left out".into());
     }
     // circumduction
-    let ok = [Side::Left, Side::Right].iter().all(|&s| m.index_of(names.thigh_proximal(s)).is_some() && m.index_of(names.knee(s)).is_some());
+    let ok = [Side::Left, Side::Right]
+        .iter()
+        .all(|&s| m.index_of(names.thigh_proximal(s)).is_some() && m.index_of(names.knee(s)).is_some());
     if ok {
         let mut v: [Vec<f64>; 2] = Default::default();
         for s in [Side::Left, Side::Right] {
-            let (pi, ki) = (m.index_of(names.thigh_proximal(s)).unwrap(), m.index_of(names.knee(s)).unwrap());
+            let (pi, ki) = (
+                m.index_of(names.thigh_proximal(s)).unwrap(),
+                m.index_of(names.knee(s)).unwrap(),
+            );
             let out_sign = if s == Side::Left { 1.0 } else { -1.0 };
             for c in cx.ref_cycles(s) {
                 let mut best = f64::NEG_INFINITY;
@@ -811,7 +1123,9 @@ fn kinematic_markers(cx: &mut Ctx, out: &mut ParamList) {
                         let (p, k) = (m.get(f, pi), m.get(f, ki));
                         if finite(p) && finite(k) {
                             let d = sub(k, p);
-                            let ang = (out_sign * dot(d, cx.frame.lateral)).atan2(-dot(d, cx.frame.vertical)).to_degrees();
+                            let ang = (out_sign * dot(d, cx.frame.lateral))
+                                .atan2(-dot(d, cx.frame.vertical))
+                                .to_degrees();
                             best = best.max(ang);
                         }
                     }
@@ -830,14 +1144,18 @@ fn kinematic_markers(cx: &mut Ctx, out: &mut ParamList) {
             r,
         );
     } else {
-        cx.notes.push("thigh or knee markers missing: circumduction left out".into());
+        cx.notes
+            .push("thigh or knee markers missing: circumduction left out".into());
     }
 }
 
 fn pretty(coord: &str) -> String {
     let base = coord.strip_suffix("_moment").unwrap_or(coord);
     let side = Side::of_name(base);
-    let b = base.strip_suffix("_r").or_else(|| base.strip_suffix("_l")).unwrap_or(base);
+    let b = base
+        .strip_suffix("_r")
+        .or_else(|| base.strip_suffix("_l"))
+        .unwrap_or(base);
     let mut s: String = b.replace('_', " ");
     if let Some(f) = s.get_mut(0..1) {
         f.make_ascii_uppercase();
@@ -857,7 +1175,13 @@ fn is_translation(c: &str) -> bool {
 }
 
 /// Curves of every column of `t` (except time) over the reference cycles of its side.
-fn curves_of(cx: &Ctx, t: &Table, kind: CurveKind, scale: &dyn Fn(&str) -> (f64, String), filter: &dyn Fn(&str) -> bool) -> Vec<Curve> {
+fn curves_of(
+    cx: &Ctx,
+    t: &Table,
+    kind: CurveKind,
+    scale: &dyn Fn(&str) -> (f64, String),
+    filter: &dyn Fn(&str) -> bool,
+) -> Vec<Curve> {
     let Some(time) = t.get("time_s") else { return Vec::new() };
     let mut out = Vec::new();
     for (name, y) in t.columns() {
@@ -867,14 +1191,32 @@ fn curves_of(cx: &Ctx, t: &Table, kind: CurveKind, scale: &dyn Fn(&str) -> (f64,
         let side = Side::of_name(name);
         let (k, unit) = scale(name);
         let ys: Vec<f64> = y.iter().map(|v| v * k).collect();
-        let cycles: Vec<Vec<f64>> = cx.ref_cycles(side).iter().filter_map(|c| normalise(time, &ys, c)).collect();
-        out.push(curve_from_cycles(name.to_string(), pretty(name), kind, side, unit, cycles));
+        let cycles: Vec<Vec<f64>> = cx
+            .ref_cycles(side)
+            .iter()
+            .filter_map(|c| normalise(time, &ys, c))
+            .collect();
+        out.push(curve_from_cycles(
+            name.to_string(),
+            pretty(name),
+            kind,
+            side,
+            unit,
+            cycles,
+        ));
     }
     out
 }
 
 /// Mean and SD (n − 1) per point of time-normalised cycles.
-pub fn curve_from_cycles(key: String, label: String, kind: CurveKind, side: Side, unit: String, cycles: Vec<Vec<f64>>) -> Curve {
+pub fn curve_from_cycles(
+    key: String,
+    label: String,
+    kind: CurveKind,
+    side: Side,
+    unit: String,
+    cycles: Vec<Vec<f64>>,
+) -> Curve {
     let n = cycles.len();
     let mut mean = vec![nan(); N_POINTS];
     let mut sd = vec![nan(); N_POINTS];
@@ -885,12 +1227,25 @@ pub fn curve_from_cycles(key: String, label: String, kind: CurveKind, side: Side
             sd[p] = st.sd;
         }
     }
-    Curve { key, label, kind, side, unit, cycles, mean, sd, normative_mean: Vec::new(), normative_sd: Vec::new() }
+    Curve {
+        key,
+        label,
+        kind,
+        side,
+        unit,
+        cycles,
+        mean,
+        sd,
+        normative_mean: Vec::new(),
+        normative_sd: Vec::new(),
+    }
 }
 
 /// ROM per cycle (max − min) of a column over the reference cycles of a side.
 fn rom(cx: &Ctx, t: &Table, col: &str, side: Side, k: f64) -> Vec<f64> {
-    let (Some(time), Some(y)) = (t.get("time_s"), t.get(col)) else { return Vec::new() };
+    let (Some(time), Some(y)) = (t.get("time_s"), t.get(col)) else {
+        return Vec::new();
+    };
     cx.ref_cycles(side)
         .iter()
         .map(|c| match normalise(time, y, c) {
@@ -914,13 +1269,23 @@ fn rom(cx: &Ctx, t: &Table, col: &str, side: Side, k: f64) -> Vec<f64> {
 fn joint_parameters(cx: &Ctx, out: &mut ParamList, curves: &mut Vec<Curve>) {
     let bwh = cx.trial.mass_kg * GRAVITY * cx.trial.height_m;
     if let Some(a) = &cx.trial.joint_angles {
-        let ang_scale = |c: &str| if is_translation(c) { (1.0, "m".to_string()) } else { (180.0 / std::f64::consts::PI, "deg".to_string()) };
+        let ang_scale = |c: &str| {
+            if is_translation(c) {
+                (1.0, "m".to_string())
+            } else {
+                (180.0 / std::f64::consts::PI, "deg".to_string())
+            }
+        };
         let mut ac = curves_of(cx, a, CurveKind::Angle, &ang_scale, &|_| true);
         if let Some(n) = &cx.cfg.normative {
             for c in &mut ac {
                 if let Some(nc) = n.curve(&c.key) {
                     c.normative_mean = nc.mean.clone();
-                    c.normative_sd = if nc.sd.is_empty() { vec![0.0; nc.mean.len()] } else { nc.sd.clone() };
+                    c.normative_sd = if nc.sd.is_empty() {
+                        vec![0.0; nc.mean.len()]
+                    } else {
+                        nc.sd.clone()
+                    };
                 }
             }
         }
@@ -938,11 +1303,26 @@ fn joint_parameters(cx: &Ctx, out: &mut ParamList, curves: &mut Vec<Curve>) {
             let (l, r) = (format!("{base}_l"), format!("{base}_r"));
             let listed = |n: &str| cx.cfg.rom_coordinates.iter().any(|x| x == n);
             if base != c.as_str() && listed(&l) && listed(&r) && a.get(&l).is_some() && a.get(&r).is_some() {
-                out.bilateral(&format!("rom_{base}"), &format!("ROM {}", pretty(base).to_lowercase()), &unit, "kinematic", &format!("Range of motion (max − min over the cycle) of coordinate {base}_l / {base}_r."), rom(cx, a, &l, Side::Left, k), rom(cx, a, &r, Side::Right, k));
+                out.bilateral(
+                    &format!("rom_{base}"),
+                    &format!("ROM {}", pretty(base).to_lowercase()),
+                    &unit,
+                    "kinematic",
+                    &format!("Range of motion (max − min over the cycle) of coordinate {base}_l / {base}_r."),
+                    rom(cx, a, &l, Side::Left, k),
+                    rom(cx, a, &r, Side::Right, k),
+                );
                 done.push(base.to_string());
             } else if a.get(c).is_some() {
                 let side = Side::of_name(c);
-                out.single(&format!("rom_{c}"), &format!("ROM {}", pretty(c).to_lowercase()), &unit, "kinematic", &format!("Range of motion (max − min over the cycle) of coordinate {c}."), rom(cx, a, c, side, k));
+                out.single(
+                    &format!("rom_{c}"),
+                    &format!("ROM {}", pretty(c).to_lowercase()),
+                    &unit,
+                    "kinematic",
+                    &format!("Range of motion (max − min over the cycle) of coordinate {c}."),
+                    rom(cx, a, c, side, k),
+                );
             }
         }
     }
@@ -952,7 +1332,13 @@ fn joint_parameters(cx: &Ctx, out: &mut ParamList, curves: &mut Vec<Curve>) {
         }
         let k = 100.0 / bwh;
         let wanted = |c: &str| {
-            c.ends_with("_moment") && (cx.cfg.torque_coordinates.is_empty() || cx.cfg.torque_coordinates.iter().any(|w| c.strip_suffix("_moment") == Some(w.as_str())))
+            c.ends_with("_moment")
+                && (cx.cfg.torque_coordinates.is_empty()
+                    || cx
+                        .cfg
+                        .torque_coordinates
+                        .iter()
+                        .any(|w| c.strip_suffix("_moment") == Some(w.as_str())))
         };
         curves.extend(curves_of(cx, tq, CurveKind::Torque, &|_| (k, "%BW·H".into()), &wanted));
         let time = tq.get("time_s").unwrap_or(&[]);
@@ -961,8 +1347,17 @@ fn joint_parameters(cx: &Ctx, out: &mut ParamList, curves: &mut Vec<Curve>) {
             cx.ref_cycles(side)
                 .iter()
                 .map(|c| {
-                    let v: Vec<f64> = time.iter().zip(y).filter(|(t, v)| **t >= c.start_s && **t <= c.end_s && v.is_finite()).map(|(_, v)| v.abs() * k).collect();
-                    if v.is_empty() { nan() } else { v.iter().cloned().fold(0.0, f64::max) }
+                    let v: Vec<f64> = time
+                        .iter()
+                        .zip(y)
+                        .filter(|(t, v)| **t >= c.start_s && **t <= c.end_s && v.is_finite())
+                        .map(|(_, v)| v.abs() * k)
+                        .collect();
+                    if v.is_empty() {
+                        nan()
+                    } else {
+                        v.iter().cloned().fold(0.0, f64::max)
+                    }
                 })
                 .collect()
         };
@@ -978,10 +1373,25 @@ fn joint_parameters(cx: &Ctx, out: &mut ParamList, curves: &mut Vec<Curve>) {
             }
             let (l, r) = (format!("{base}_l_moment"), format!("{base}_r_moment"));
             if base != coord && tq.get(&l).is_some() && tq.get(&r).is_some() {
-                out.bilateral(&format!("peak_torque_{base}"), &format!("Peak {} torque", pretty(base).to_lowercase()), "%BW·H", "kinetic", &format!("Maximum |{base} moment| over the cycle, in % of body weight × height."), peak(&l, Side::Left), peak(&r, Side::Right));
+                out.bilateral(
+                    &format!("peak_torque_{base}"),
+                    &format!("Peak {} torque", pretty(base).to_lowercase()),
+                    "%BW·H",
+                    "kinetic",
+                    &format!("Maximum |{base} moment| over the cycle, in % of body weight × height."),
+                    peak(&l, Side::Left),
+                    peak(&r, Side::Right),
+                );
                 done.push(base.to_string());
             } else {
-                out.single(&format!("peak_torque_{coord}"), &format!("Peak {} torque", pretty(coord).to_lowercase()), "%BW·H", "kinetic", &format!("Maximum |{coord} moment| over the cycle, in % of body weight × height."), peak(name, Side::of_name(coord)));
+                out.single(
+                    &format!("peak_torque_{coord}"),
+                    &format!("Peak {} torque", pretty(coord).to_lowercase()),
+                    "%BW·H",
+                    "kinetic",
+                    &format!("Maximum |{coord} moment| over the cycle, in % of body weight × height."),
+                    peak(name, Side::of_name(coord)),
+                );
             }
         }
     }
@@ -1011,7 +1421,11 @@ fn force_parameters(cx: &Ctx, out: &mut ParamList, curves: &mut Vec<Curve>) {
                     .map(|i| {
                         let v = [cols[0][i], cols[1][i], cols[2][i]];
                         if !finite(v) {
-                            if contact.is_some_and(|iv| !events::in_contact(iv, time[i])) { 0.0 } else { nan() }
+                            if contact.is_some_and(|iv| !events::in_contact(iv, time[i])) {
+                                0.0
+                            } else {
+                                nan()
+                            }
                         } else {
                             100.0 * dot(v, dir) / bw
                         }
@@ -1020,22 +1434,56 @@ fn force_parameters(cx: &Ctx, out: &mut ParamList, curves: &mut Vec<Curve>) {
             };
             let vert = comp(cx.frame.vertical);
             for c in cx.ref_cycles(s) {
-                let v: Vec<f64> = time.iter().zip(&vert).filter(|(t, v)| **t >= c.start_s && **t <= c.end_s && v.is_finite()).map(|(_, v)| *v).collect();
+                let v: Vec<f64> = time
+                    .iter()
+                    .zip(&vert)
+                    .filter(|(t, v)| **t >= c.start_s && **t <= c.end_s && v.is_finite())
+                    .map(|(_, v)| *v)
+                    .collect();
                 let measured_stance = contact.is_none_or(|iv| {
-                    time.iter().zip(cols[va]).any(|(t, v)| *t >= c.start_s && *t <= c.end_s && v.is_finite() && events::in_contact(iv, *t))
+                    time.iter()
+                        .zip(cols[va])
+                        .any(|(t, v)| *t >= c.start_s && *t <= c.end_s && v.is_finite() && events::in_contact(iv, *t))
                 });
-                peaks[sidx(s)].push(if v.is_empty() || !measured_stance { nan() } else { v.iter().cloned().fold(f64::NEG_INFINITY, f64::max) });
+                peaks[sidx(s)].push(if v.is_empty() || !measured_stance {
+                    nan()
+                } else {
+                    v.iter().cloned().fold(f64::NEG_INFINITY, f64::max)
+                });
             }
             let el_label = if el == Element::Foot { "foot" } else { "crutch" };
-            for (comp_name, dir, what) in [("vertical", cx.frame.vertical, "vertical"), ("ap", cx.frame.forward, "anterior-posterior"), ("ml", cx.frame.lateral, "medio-lateral")] {
-                let y = if comp_name == "vertical" { vert.clone() } else { comp(dir) };
+            for (comp_name, dir, what) in [
+                ("vertical", cx.frame.vertical, "vertical"),
+                ("ap", cx.frame.forward, "anterior-posterior"),
+                ("ml", cx.frame.lateral, "medio-lateral"),
+            ] {
+                let y = if comp_name == "vertical" {
+                    vert.clone()
+                } else {
+                    comp(dir)
+                };
                 let cycles: Vec<Vec<f64>> = cx.ref_cycles(s).iter().filter_map(|c| normalise(time, &y, c)).collect();
-                curves.push(curve_from_cycles(format!("{name}.{comp_name}"), format!("{} {el_label} {what} force ({})", if s == Side::Left { "Left" } else { "Right" }, s.letter()), CurveKind::Force, s, "%BW".into(), cycles));
+                curves.push(curve_from_cycles(
+                    format!("{name}.{comp_name}"),
+                    format!(
+                        "{} {el_label} {what} force ({})",
+                        if s == Side::Left { "Left" } else { "Right" },
+                        s.letter()
+                    ),
+                    CurveKind::Force,
+                    s,
+                    "%BW".into(),
+                    cycles,
+                ));
             }
         }
         if any {
             let [l, r] = peaks;
-            let (k, n) = if el == Element::Foot { ("peak_force_foot", "Peak foot normal force") } else { ("peak_force_crutch", "Peak crutch normal force") };
+            let (k, n) = if el == Element::Foot {
+                ("peak_force_foot", "Peak foot normal force")
+            } else {
+                ("peak_force_crutch", "Peak crutch normal force")
+            };
             out.bilateral(k, n, "%BW", "kinetic", "Maximum vertical (normal) ground reaction over the cycle, in % body weight (cycles whose stance was not measured are left out).", l, r);
         }
     }
@@ -1052,9 +1500,19 @@ fn gps(cx: &Ctx, norm: &crate::config::Normative) -> Option<Gps> {
         }
         // pelvis (unsided in OpenSim) is scored over each side's cycles, as in Baker 2009
         let col = if a.get(c).is_some() { c.as_str() } else { base_name(c) };
-        let (Some(y), Some(nc)) = (a.get(col), norm.curve(c)) else { continue };
-        let nm: Vec<f64> = if nc.mean.len() == 101 { nc.mean.iter().step_by(2).copied().collect() } else { nc.mean.clone() };
-        let k = if is_translation(col) { 1.0 } else { 180.0 / std::f64::consts::PI };
+        let (Some(y), Some(nc)) = (a.get(col), norm.curve(c)) else {
+            continue;
+        };
+        let nm: Vec<f64> = if nc.mean.len() == 101 {
+            nc.mean.iter().step_by(2).copied().collect()
+        } else {
+            nc.mean.clone()
+        };
+        let k = if is_translation(col) {
+            1.0
+        } else {
+            180.0 / std::f64::consts::PI
+        };
         let ys: Vec<f64> = y.iter().map(|v| v * k).collect();
         let per: Vec<f64> = cx.side_cycles[sidx(side)]
             .iter()
@@ -1064,12 +1522,23 @@ fn gps(cx: &Ctx, norm: &crate::config::Normative) -> Option<Gps> {
         if per.is_empty() {
             continue;
         }
-        map.push(Gvs { coordinate: c.clone(), side, value: per.iter().sum::<f64>() / per.len() as f64, n_cycles: per.len() });
+        map.push(Gvs {
+            coordinate: c.clone(),
+            side,
+            value: per.iter().sum::<f64>() / per.len() as f64,
+            n_cycles: per.len(),
+        });
     }
     if map.is_empty() {
         return None;
     }
-    let rms = |v: Vec<f64>| if v.is_empty() { nan() } else { (v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64).sqrt() };
+    let rms = |v: Vec<f64>| {
+        if v.is_empty() {
+            nan()
+        } else {
+            (v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64).sqrt()
+        }
+    };
     Some(Gps {
         normative: norm.name.clone(),
         left: rms(map.iter().filter(|g| g.side == Side::Left).map(|g| g.value).collect()),
@@ -1092,7 +1561,13 @@ fn placements(cx: &Ctx) -> Vec<Placement> {
                 let t = 0.5 * (a + b);
                 if let Some(h) = cx.heel(s, t) {
                     let toe = cx.marker(cx.cfg.markers.toe(s), t).map(p2);
-                    out.push(Placement { element: Element::Foot, side: s, time_s: t, point: p2(h), toe });
+                    out.push(Placement {
+                        element: Element::Foot,
+                        side: s,
+                        time_s: t,
+                        point: p2(h),
+                        toe,
+                    });
                 }
             }
         }
@@ -1103,7 +1578,13 @@ fn placements(cx: &Ctx) -> Vec<Placement> {
                 }
                 let t = 0.5 * (a + b);
                 if let Some(h) = cx.tip(s, t) {
-                    out.push(Placement { element: Element::Crutch, side: s, time_s: t, point: p2(h), toe: None });
+                    out.push(Placement {
+                        element: Element::Crutch,
+                        side: s,
+                        time_s: t,
+                        point: p2(h),
+                        toe: None,
+                    });
                 }
             }
         }

@@ -65,7 +65,13 @@ fn pct_axis(n: usize) -> impl Iterator<Item = f64> + Clone {
 }
 
 /// A time-normalised panel: mean ± SD band per condition, optional normative band in grey.
-pub fn curve_panel(title: &str, unit: &str, series: &[Series], norm: Option<(&[f64], &[f64])>, size: (u32, u32)) -> Result<String, String> {
+pub fn curve_panel(
+    title: &str,
+    unit: &str,
+    series: &[Series],
+    norm: Option<(&[f64], &[f64])>,
+    size: (u32, u32),
+) -> Result<String, String> {
     let mut buf = String::new();
     {
         let root = SVGBackend::with_string(&mut buf, size).into_drawing_area();
@@ -115,19 +121,34 @@ pub fn curve_panel(title: &str, unit: &str, series: &[Series], norm: Option<(&[f
             .draw()
             .map_err(err)?;
         if lo < 0.0 && hi > 0.0 {
-            chart.draw_series(LineSeries::new([(0.0, 0.0), (100.0, 0.0)], RGBColor(150, 155, 162).stroke_width(1))).map_err(err)?;
+            chart
+                .draw_series(LineSeries::new(
+                    [(0.0, 0.0), (100.0, 0.0)],
+                    RGBColor(150, 155, 162).stroke_width(1),
+                ))
+                .map_err(err)?;
         }
         if let Some((m, d)) = norm {
             let xs: Vec<f64> = pct_axis(m.len()).collect();
             let mut pts: Vec<(f64, f64)> = xs.iter().zip(m.iter().zip(d)).map(|(x, (a, b))| (*x, a + b)).collect();
             pts.extend(xs.iter().zip(m.iter().zip(d)).rev().map(|(x, (a, b))| (*x, a - b)));
-            chart.draw_series(std::iter::once(Polygon::new(pts, RGBColor(170, 174, 180).mix(0.35).filled()))).map_err(err)?;
+            chart
+                .draw_series(std::iter::once(Polygon::new(
+                    pts,
+                    RGBColor(170, 174, 180).mix(0.35).filled(),
+                )))
+                .map_err(err)?;
         }
         for s in series {
             let c = rgb(s.color);
             if let Some(cy) = s.cycles {
                 for v in cy {
-                    chart.draw_series(LineSeries::new(pct_axis(v.len()).zip(v.iter().copied()), c.mix(0.35).stroke_width(1))).map_err(err)?;
+                    chart
+                        .draw_series(LineSeries::new(
+                            pct_axis(v.len()).zip(v.iter().copied()),
+                            c.mix(0.35).stroke_width(1),
+                        ))
+                        .map_err(err)?;
                 }
             }
             let ok = s.mean.iter().all(|v| v.is_finite());
@@ -136,19 +157,36 @@ pub fn curve_panel(title: &str, unit: &str, series: &[Series], norm: Option<(&[f
             }
             if s.sd.iter().all(|v| v.is_finite()) && s.sd.iter().any(|v| *v > 0.0) {
                 let xs: Vec<f64> = pct_axis(s.mean.len()).collect();
-                let mut pts: Vec<(f64, f64)> = xs.iter().zip(s.mean.iter().zip(s.sd)).map(|(x, (a, b))| (*x, a + b)).collect();
-                pts.extend(xs.iter().zip(s.mean.iter().zip(s.sd)).rev().map(|(x, (a, b))| (*x, a - b)));
-                chart.draw_series(std::iter::once(Polygon::new(pts, c.mix(0.16).filled()))).map_err(err)?;
+                let mut pts: Vec<(f64, f64)> = xs
+                    .iter()
+                    .zip(s.mean.iter().zip(s.sd))
+                    .map(|(x, (a, b))| (*x, a + b))
+                    .collect();
+                pts.extend(
+                    xs.iter()
+                        .zip(s.mean.iter().zip(s.sd))
+                        .rev()
+                        .map(|(x, (a, b))| (*x, a - b)),
+                );
+                chart
+                    .draw_series(std::iter::once(Polygon::new(pts, c.mix(0.16).filled())))
+                    .map_err(err)?;
             }
             let pts: Vec<(f64, f64)> = pct_axis(s.mean.len()).zip(s.mean.iter().copied()).collect();
             if s.dashed {
-                chart.draw_series(DashedLineSeries::new(pts, 6, 4, c.stroke_width(2))).map_err(err)?;
+                chart
+                    .draw_series(DashedLineSeries::new(pts, 6, 4, c.stroke_width(2)))
+                    .map_err(err)?;
             } else {
-                chart.draw_series(LineSeries::new(pts, c.stroke_width(2))).map_err(err)?;
+                chart
+                    .draw_series(LineSeries::new(pts, c.stroke_width(2)))
+                    .map_err(err)?;
             }
             if let Some(fo) = s.foot_off_pct.filter(|v| v.is_finite()) {
                 let h = hi - lo;
-                chart.draw_series(LineSeries::new([(fo, lo), (fo, lo + 0.07 * h)], c.stroke_width(2))).map_err(err)?;
+                chart
+                    .draw_series(LineSeries::new([(fo, lo), (fo, lo + 0.07 * h)], c.stroke_width(2)))
+                    .map_err(err)?;
             }
         }
         root.present().map_err(err)?;
@@ -170,7 +208,13 @@ fn fmt_tick(v: f64) -> String {
 }
 
 /// Horizontal grouped bars: one row per category, one bar per group (condition or side).
-pub fn bar_chart(title: &str, x_desc: &str, categories: &[String], groups: &[(String, Rgb, Vec<f64>)], width: u32) -> Result<String, String> {
+pub fn bar_chart(
+    title: &str,
+    x_desc: &str,
+    categories: &[String],
+    groups: &[(String, Rgb, Vec<f64>)],
+    width: u32,
+) -> Result<String, String> {
     let n = categories.len().max(1);
     let ng = groups.len().max(1);
     let row_h = (10 + 12 * ng) as u32;
@@ -210,11 +254,17 @@ pub fn bar_chart(title: &str, x_desc: &str, categories: &[String], groups: &[(St
                 // labels at row centres (n − i − 0.5), rows top to bottom
                 let k = n as f64 - v - 0.5;
                 let i = k.round();
-                if (k - i).abs() < 0.05 && i >= 0.0 && (i as usize) < cats.len() { cats[i as usize].clone() } else { String::new() }
+                if (k - i).abs() < 0.05 && i >= 0.0 && (i as usize) < cats.len() {
+                    cats[i as usize].clone()
+                } else {
+                    String::new()
+                }
             })
             .draw()
             .map_err(err)?;
-        chart.draw_series(LineSeries::new([(0.0, 0.0), (0.0, n as f64)], AXIS.stroke_width(1))).map_err(err)?;
+        chart
+            .draw_series(LineSeries::new([(0.0, 0.0), (0.0, n as f64)], AXIS.stroke_width(1)))
+            .map_err(err)?;
         let bh = 0.8 / ng as f64;
         for (gi, (_, color, v)) in groups.iter().enumerate() {
             let c = rgb(*color);
@@ -223,7 +273,12 @@ pub fn bar_chart(title: &str, x_desc: &str, categories: &[String], groups: &[(St
                     continue;
                 }
                 let top = n as f64 - i as f64 - 0.1 - gi as f64 * bh;
-                chart.draw_series(std::iter::once(Rectangle::new([(0.0, top), (*x, top - bh * 0.9)], c.filled()))).map_err(err)?;
+                chart
+                    .draw_series(std::iter::once(Rectangle::new(
+                        [(0.0, top), (*x, top - bh * 0.9)],
+                        c.filled(),
+                    )))
+                    .map_err(err)?;
             }
         }
         root.present().map_err(err)?;
@@ -241,8 +296,12 @@ pub struct Mark {
 
 /// Transverse-plane placements: forward on x, lateral (left up) on y, equal scales.
 pub fn placement_plot(title: &str, marks: &[Mark], width: u32) -> Result<String, String> {
-    let xs = marks.iter().flat_map(|m| std::iter::once(m.heel.0).chain(m.toe.map(|t| t.0)));
-    let ys = marks.iter().flat_map(|m| std::iter::once(m.heel.1).chain(m.toe.map(|t| t.1)));
+    let xs = marks
+        .iter()
+        .flat_map(|m| std::iter::once(m.heel.0).chain(m.toe.map(|t| t.0)));
+    let ys = marks
+        .iter()
+        .flat_map(|m| std::iter::once(m.heel.1).chain(m.toe.map(|t| t.1)));
     let (x0, x1) = finite_range(xs).unwrap_or((0.0, 1.0));
     let (y0, y1) = finite_range(ys).unwrap_or((-0.3, 0.3));
     let (x0, x1) = (x0 - 0.1, x1 + 0.1);
@@ -278,12 +337,18 @@ pub fn placement_plot(title: &str, marks: &[Mark], width: u32) -> Result<String,
         for m in marks {
             let c = rgb(m.color);
             if m.crutch {
-                chart.draw_series(std::iter::once(Circle::new(m.heel, 5, c.stroke_width(2)))).map_err(err)?;
+                chart
+                    .draw_series(std::iter::once(Circle::new(m.heel, 5, c.stroke_width(2))))
+                    .map_err(err)?;
             } else {
                 if let Some(t) = m.toe {
-                    chart.draw_series(LineSeries::new([m.heel, t], c.stroke_width(5))).map_err(err)?;
+                    chart
+                        .draw_series(LineSeries::new([m.heel, t], c.stroke_width(5)))
+                        .map_err(err)?;
                 }
-                chart.draw_series(std::iter::once(Circle::new(m.heel, 4, c.filled()))).map_err(err)?;
+                chart
+                    .draw_series(std::iter::once(Circle::new(m.heel, 4, c.filled())))
+                    .map_err(err)?;
             }
         }
         root.present().map_err(err)?;

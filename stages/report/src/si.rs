@@ -76,7 +76,9 @@ impl Parser<'_> {
             }
             Some(c) if c.is_ascii_digit() || c == b'.' => {
                 let st = self.i;
-                while self.i < self.s.len() && (self.s[self.i].is_ascii_digit() || self.s[self.i] == b'.' || self.s[self.i] == b'e') {
+                while self.i < self.s.len()
+                    && (self.s[self.i].is_ascii_digit() || self.s[self.i] == b'.' || self.s[self.i] == b'e')
+                {
                     self.i += 1;
                 }
                 let t = std::str::from_utf8(&self.s[st..self.i]).unwrap_or("");
@@ -144,12 +146,19 @@ fn eval(n: &Node, r: f64, l: f64) -> f64 {
 
 impl Formula {
     pub fn parse(text: &str) -> Result<Self, ReportError> {
-        let mut p = Parser { s: text.as_bytes(), i: 0, text };
+        let mut p = Parser {
+            s: text.as_bytes(),
+            i: 0,
+            text,
+        };
         let root = p.expr()?;
         if p.peek().is_some() {
             return Err(p.err("unexpected character"));
         }
-        Ok(Formula { text: text.to_string(), root })
+        Ok(Formula {
+            text: text.to_string(),
+            root,
+        })
     }
     pub fn default_si() -> Self {
         Formula::parse(DEFAULT_SI).expect("default formula parses")
@@ -161,7 +170,11 @@ impl Formula {
             return f64::NAN;
         }
         let v = eval(&self.root, r, l);
-        if v.is_finite() { v } else { f64::NAN }
+        if v.is_finite() {
+            v
+        } else {
+            f64::NAN
+        }
     }
 }
 

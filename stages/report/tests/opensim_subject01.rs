@@ -27,20 +27,30 @@ use gaitlab_mocap::opensim_io::{read_storage, read_trc};
 use gaitlab_report::*;
 
 fn data_dir() -> Option<std::path::PathBuf> {
-    let d = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/opensim-models/Pipelines/Gait2354_Simbody");
+    let d = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../../shared/data/opensim-models/Pipelines/Gait2354_Simbody");
     if d.join("subject01_walk1.trc").is_file() {
         return Some(d);
     }
     if std::env::var_os("CI").is_some() {
-        panic!("shared data missing: {} (expected shared/data beside the clone; CI must provide it)", d.display());
+        panic!(
+            "shared data missing: {} (expected shared/data beside the clone; CI must provide it)",
+            d.display()
+        );
     }
-    eprintln!("NOTICE: {} not found; skipping the OpenSim subject01 check outside CI", d.display());
+    eprintln!(
+        "NOTICE: {} not found; skipping the OpenSim subject01 check outside CI",
+        d.display()
+    );
     None
 }
 
 fn close(what: &str, got: f64, want: f64, tol: f64) {
     println!("{what:<28} library {got:>10.5}   hand {want:>10.5}");
-    assert!((got - want).abs() <= tol, "{what}: library {got} vs hand {want} (tolerance {tol})");
+    assert!(
+        (got - want).abs() <= tol,
+        "{what}: library {got} vs hand {want} (tolerance {tol})"
+    );
 }
 
 #[test]
@@ -52,7 +62,10 @@ fn subject01_stride_cadence_stance_match_the_hand_computation() {
         &grf.table,
         &[
             ("right_foot", ["ground_force_vx", "ground_force_vy", "ground_force_vz"]),
-            ("left_foot", ["1_ground_force_vx", "1_ground_force_vy", "1_ground_force_vz"]),
+            (
+                "left_foot",
+                ["1_ground_force_vx", "1_ground_force_vy", "1_ground_force_vz"],
+            ),
         ],
     )
     .unwrap();
@@ -92,7 +105,10 @@ fn subject01_stride_cadence_stance_match_the_hand_computation() {
         ..Default::default()
     };
     let r = parameters(&td, &cfg).unwrap();
-    println!("frame: {} forward {:?}; pelvis speed {:.3} m/s; notes {:?}", r.frame.method, r.frame.forward, r.frame.pelvis_speed_m_s, r.notes);
+    println!(
+        "frame: {} forward {:?}; pelvis speed {:.3} m/s; notes {:?}",
+        r.frame.method, r.frame.forward, r.frame.pelvis_speed_m_s, r.notes
+    );
     assert!(r.treadmill, "the pelvis does not travel: treadmill");
     let ang = r.frame.forward[2].atan2(r.frame.forward[0]).to_degrees();
     assert!(ang.abs() < 3.0, "forward {:?}", r.frame.forward);
@@ -111,8 +127,16 @@ fn subject01_stride_cadence_stance_match_the_hand_computation() {
     // lengths: the inferred direction is 0.8° off x, so the 0.13–0.16 m lateral heel
     // separation adds up to ±2 mm to a step: within 0.5 % here, exact along +x below
     for (what, got, want) in [
-        ("step length R at 0.618 (m)", p("step_length").right.per_cycle[0], 0.65024),
-        ("step length L at 1.245 (m)", p("step_length").left.per_cycle[0], 0.66167),
+        (
+            "step length R at 0.618 (m)",
+            p("step_length").right.per_cycle[0],
+            0.65024,
+        ),
+        (
+            "step length L at 1.245 (m)",
+            p("step_length").left.per_cycle[0],
+            0.66167,
+        ),
         ("stride length R (m)", p("stride_length").right.mean, 1.32739),
         ("stride length L (m)", p("stride_length").left.mean, 1.32820),
         ("stride length mean (m)", p("stride_length").value.mean, 1.32780),
@@ -121,10 +145,27 @@ fn subject01_stride_cadence_stance_match_the_hand_computation() {
     ] {
         close(what, got, want, 0.005 * want);
     }
-    let rx = parameters(&td, &ParamConfig { progression: "+x".into(), ..cfg.clone() }).unwrap();
+    let rx = parameters(
+        &td,
+        &ParamConfig {
+            progression: "+x".into(),
+            ..cfg.clone()
+        },
+    )
+    .unwrap();
     let q = |k: &str| rx.get(k).unwrap();
-    close("[+x] step length R (m)", q("step_length").right.per_cycle[0], 0.65024, 1e-5);
-    close("[+x] step length L (m)", q("step_length").left.per_cycle[0], 0.66167, 1e-5);
+    close(
+        "[+x] step length R (m)",
+        q("step_length").right.per_cycle[0],
+        0.65024,
+        1e-5,
+    );
+    close(
+        "[+x] step length L (m)",
+        q("step_length").left.per_cycle[0],
+        0.66167,
+        1e-5,
+    );
     close("[+x] stride length R (m)", q("stride_length").right.mean, 1.32739, 2e-5);
     close("[+x] stride length L (m)", q("stride_length").left.mean, 1.32820, 2e-5);
     close("[+x] step width R (m)", q("step_width").right.mean, 0.16007, 1e-5);

@@ -15,7 +15,14 @@ fn rel(a: f64, b: f64) -> f64 {
 }
 
 fn truth_forces(t: &Table) -> Table {
-    forces_from_columns(t, &[("left_foot", ["left.fx", "left.fy", "left.fz"]), ("right_foot", ["right.fx", "right.fy", "right.fz"])]).unwrap()
+    forces_from_columns(
+        t,
+        &[
+            ("left_foot", ["left.fx", "left.fy", "left.fz"]),
+            ("right_foot", ["right.fx", "right.fy", "right.fz"]),
+        ],
+    )
+    .unwrap()
 }
 
 fn normal_trial(seed: u64) -> (TrialData, gaitlab_synth::WalkParams) {
@@ -44,15 +51,37 @@ fn spatiotemporal_parameters_match_the_generator_truth() {
         assert!(!r.treadmill);
         assert!((r.frame.forward[0] - 1.0).abs() < 1e-3, "{:?}", r.frame.forward);
         let frame_s = 1.0 / td.markers.rate_hz;
-        let get = |k: &str| r.get(k).unwrap_or_else(|| panic!("no parameter {k}: {:?}", r.parameters.iter().map(|p| &p.key).collect::<Vec<_>>()));
+        let get = |k: &str| {
+            r.get(k).unwrap_or_else(|| {
+                panic!(
+                    "no parameter {k}: {:?}",
+                    r.parameters.iter().map(|p| &p.key).collect::<Vec<_>>()
+                )
+            })
+        };
         let stride = p.stride_m();
-        println!("seed {seed}: truth speed {:.4} m/s, cycle {:.4} s, stride {:.4} m, stance {:.1} %, width {:.3} m", p.speed_m_s, p.cycle_s, stride, 100.0 * p.stance, p.step_width_m);
+        println!(
+            "seed {seed}: truth speed {:.4} m/s, cycle {:.4} s, stride {:.4} m, stance {:.1} %, width {:.3} m",
+            p.speed_m_s,
+            p.cycle_s,
+            stride,
+            100.0 * p.stance,
+            p.step_width_m
+        );
         for q in &r.parameters {
-            println!("  {:<22} L {:>8.4}  R {:>8.4}  mean {:>8.4} ± {:.4} {}  SI {:.2}", q.key, q.left.mean, q.right.mean, q.value.mean, q.value.sd, q.unit, q.si);
+            println!(
+                "  {:<22} L {:>8.4}  R {:>8.4}  mean {:>8.4} ± {:.4} {}  SI {:.2}",
+                q.key, q.left.mean, q.right.mean, q.value.mean, q.value.sd, q.unit, q.si
+            );
         }
         for side in [&get("cycle_time").left, &get("cycle_time").right] {
             assert!(side.n >= 2);
-            assert!((side.mean - p.cycle_s).abs() <= frame_s, "cycle time {} vs {}", side.mean, p.cycle_s);
+            assert!(
+                (side.mean - p.cycle_s).abs() <= frame_s,
+                "cycle time {} vs {}",
+                side.mean,
+                p.cycle_s
+            );
         }
         let checks: [(&str, f64); 8] = [
             ("cadence", 120.0 / p.cycle_s),
@@ -80,13 +109,20 @@ fn spatiotemporal_parameters_match_the_generator_truth() {
         // feet carry body weight on average over a cycle
         let pi = std::f64::consts::PI;
         let k = 1.0 / (2.0 * p.stance * (0.95 * 2.0 / pi + 0.25 * 2.0 / (3.0 * pi)));
-        let truth_peak = (0..=10000).map(|i| {
-            let s = i as f64 / 10000.0;
-            k * (0.95 * (pi * s).sin() + 0.25 * (3.0 * pi * s).sin())
-        }).fold(0.0, f64::max) * 100.0;
+        let truth_peak = (0..=10000)
+            .map(|i| {
+                let s = i as f64 / 10000.0;
+                k * (0.95 * (pi * s).sin() + 0.25 * (3.0 * pi * s).sin())
+            })
+            .fold(0.0, f64::max)
+            * 100.0;
         let pk = get("peak_force_foot");
         println!("  peak foot force truth {truth_peak:.2} %BW");
-        assert!(rel(pk.left.mean, truth_peak) < 0.01 && rel(pk.right.mean, truth_peak) < 0.01, "{} vs {truth_peak}", pk.value.mean);
+        assert!(
+            rel(pk.left.mean, truth_peak) < 0.01 && rel(pk.right.mean, truth_peak) < 0.01,
+            "{} vs {truth_peak}",
+            pk.value.mean
+        );
         // curves: both feet, 101 points
         let c = r.curve("left_foot.vertical").unwrap();
         assert_eq!(c.mean.len(), 101);
@@ -94,7 +130,12 @@ fn spatiotemporal_parameters_match_the_generator_truth() {
         // swing part of the left cycle (last 40 %) carries no force
         assert!(c.mean[70].abs() < 1e-9, "{}", c.mean[70]);
         // placements: heels at ±w/2
-        let lat: Vec<f64> = r.placements.iter().filter(|p| p.element == Element::Foot && p.side == Side::Left).map(|p| p.point[1]).collect();
+        let lat: Vec<f64> = r
+            .placements
+            .iter()
+            .filter(|p| p.element == Element::Foot && p.side == Side::Left)
+            .map(|p| p.point[1])
+            .collect();
         assert!(!lat.is_empty());
         // JSON round trip
         let js = serde_json::to_string(&r).unwrap();
@@ -128,7 +169,12 @@ fn marker_events_give_the_same_parameters() {
             sorted.sort_by(|a, b| a.partial_cmp(b).unwrap());
             let level = sorted[((sorted.len() - 1) as f64 * 0.05).round() as usize] + 0.01;
             for t in gaitlab_report::events::crossings(&times, &h, level, rising) {
-                ev.push(Event { label: label.into(), context: side.into(), time_s: t, source: "kinematic".into() });
+                ev.push(Event {
+                    label: label.into(),
+                    context: side.into(),
+                    time_s: t,
+                    source: "kinematic".into(),
+                });
             }
         }
     }
@@ -136,15 +182,27 @@ fn marker_events_give_the_same_parameters() {
     td.forces = None;
     let r = parameters(&td, &ParamConfig::default()).unwrap();
     let q = r.get("cycle_time").unwrap();
-    assert!((q.value.mean - p.cycle_s).abs() <= 1.0 / td.markers.rate_hz, "{}", q.value.mean);
-    for (k, truth) in [("stride_length", p.stride_m()), ("speed", p.speed_m_s), ("step_width", p.step_width_m), ("cadence", 120.0 / p.cycle_s)] {
+    assert!(
+        (q.value.mean - p.cycle_s).abs() <= 1.0 / td.markers.rate_hz,
+        "{}",
+        q.value.mean
+    );
+    for (k, truth) in [
+        ("stride_length", p.stride_m()),
+        ("speed", p.speed_m_s),
+        ("step_width", p.step_width_m),
+        ("cadence", 120.0 / p.cycle_s),
+    ] {
         let v = r.get(k).unwrap().value.mean;
         assert!(rel(v, truth) < 0.01, "{k}: {v} vs {truth}");
     }
     // stance % within one frame of the truth (one frame = 100/(rate·T) % of the cycle)
     let st = r.get("stance").unwrap().value.mean;
     let frame_pct = 100.0 / (td.markers.rate_hz * p.cycle_s);
-    println!("marker events: stance {st:.2} % (truth {:.1}, one frame = {frame_pct:.2} %)", 100.0 * p.stance);
+    println!(
+        "marker events: stance {st:.2} % (truth {:.1}, one frame = {frame_pct:.2} %)",
+        100.0 * p.stance
+    );
     assert!((st - 100.0 * p.stance).abs() <= 3.0, "{st}");
 }
 
@@ -181,7 +239,11 @@ fn crutch_parameters_from_tip_markers() {
             if tip_x[k].is_nan() || lifted {
                 tip_x[k] = h[0] + 0.35;
             }
-            let z = if lifted { 0.01 + 0.08 * (std::f64::consts::PI * ((t / tc - off).rem_euclid(1.0) - 0.1) / 0.2).sin() } else { 0.01 };
+            let z = if lifted {
+                0.01 + 0.08 * (std::f64::consts::PI * ((t / tc - off).rem_euclid(1.0) - 0.1) / 0.2).sin()
+            } else {
+                0.01
+            };
             xyz.push([tip_x[k], y, z]);
         }
     }
@@ -200,7 +262,10 @@ fn crutch_parameters_from_tip_markers() {
     };
     let r = parameters(&td, &ParamConfig::default()).unwrap();
     for q in &r.parameters {
-        println!("  {:<22} L {:>8.4}  R {:>8.4}  mean {:>8.4} ± {:.4} {}", q.key, q.left.mean, q.right.mean, q.value.mean, q.value.sd, q.unit);
+        println!(
+            "  {:<22} L {:>8.4}  R {:>8.4}  mean {:>8.4} ± {:.4} {}",
+            q.key, q.left.mean, q.right.mean, q.value.mean, q.value.sd, q.unit
+        );
     }
     println!("notes: {:?}", r.notes);
     assert!(r.cycles.iter().all(|c| c.event == "LCO"), "{:?}", r.cycles);
@@ -210,7 +275,11 @@ fn crutch_parameters_from_tip_markers() {
     assert!(rel(get("stride_length").value.mean, p.stride_m()) < 0.01);
     assert!(rel(get("speed").value.mean, p.speed_m_s) < 0.01);
     // tips at y = ±0.34 → crutch width 0.68 m; heel at ±0.09 → foot-crutch ML 0.25 m
-    assert!(rel(get("crutch_width").value.mean, 0.68) < 0.01, "{}", get("crutch_width").value.mean);
+    assert!(
+        rel(get("crutch_width").value.mean, 0.68) < 0.01,
+        "{}",
+        get("crutch_width").value.mean
+    );
     assert!(rel(get("foot_crutch_ml").value.mean, 0.25) < 0.01);
     // crutch swing: the lift window is 20 % of the cycle, minus the part below the rise level
     let cs = get("crutch_swing").value.mean;
@@ -221,9 +290,20 @@ fn crutch_parameters_from_tip_markers() {
     assert!(ms > 0.0 && ms < 100.0 * (2.0 * p.stance - 1.0), "{ms}");
     assert!(r.placements.iter().any(|p| p.element == Element::Crutch));
     // the report of a crutch trial (no reference condition, no angles) still renders
-    let meta = ReportMeta { subject_id: "demo02".into(), mass_kg: s.mass_kg, height_m: s.height_m, ..Default::default() };
+    let meta = ReportMeta {
+        subject_id: "demo02".into(),
+        mass_kg: s.mass_kg,
+        height_m: s.height_m,
+        ..Default::default()
+    };
     let html = render_html(&meta, std::slice::from_ref(&r), &ReportConfig::default());
-    for text in ["Crutch width", "Multiple support", "Foot–crutch ML distance", "id=\"fig-placements\"", "LCO"] {
+    for text in [
+        "Crutch width",
+        "Multiple support",
+        "Foot–crutch ML distance",
+        "id=\"fig-placements\"",
+        "LCO",
+    ] {
         assert!(html.contains(text), "report lacks {text}");
     }
 }
@@ -238,18 +318,62 @@ fn gps_against_a_shifted_normative_band() {
     let ph = |t: f64, off: f64| 2.0 * std::f64::consts::PI * (t / p.cycle_s - off);
     let mut a = Table::new();
     a.push("time_s", t.clone()).unwrap();
-    a.push("hip_flexion_l", t.iter().map(|&x| (20.0 * ph(x, 0.5).cos()).to_radians()).collect()).unwrap();
-    a.push("knee_angle_l", t.iter().map(|&x| (30.0 + 25.0 * ph(x, 0.5).sin()).to_radians()).collect()).unwrap();
-    a.push("hip_flexion_r", t.iter().map(|&x| (20.0 * ph(x, 0.0).cos()).to_radians()).collect()).unwrap();
+    a.push(
+        "hip_flexion_l",
+        t.iter().map(|&x| (20.0 * ph(x, 0.5).cos()).to_radians()).collect(),
+    )
+    .unwrap();
+    a.push(
+        "knee_angle_l",
+        t.iter()
+            .map(|&x| (30.0 + 25.0 * ph(x, 0.5).sin()).to_radians())
+            .collect(),
+    )
+    .unwrap();
+    a.push(
+        "hip_flexion_r",
+        t.iter().map(|&x| (20.0 * ph(x, 0.0).cos()).to_radians()).collect(),
+    )
+    .unwrap();
     td.joint_angles = Some(a);
     let pts: Vec<f64> = (0..51).map(|i| i as f64 / 50.0).collect();
-    let mut norm = Normative { name: "test band".into(), ..Default::default() };
-    norm.curves.insert("hip_flexion".into(), NormCurve { mean: pts.iter().map(|u| 20.0 * (2.0 * std::f64::consts::PI * u).cos() + 5.0).collect(), sd: vec![5.0; 51] });
-    norm.curves.insert("knee_angle".into(), NormCurve { mean: pts.iter().map(|u| 30.0 + 25.0 * (2.0 * std::f64::consts::PI * u).sin()).collect(), sd: vec![5.0; 51] });
-    let cfg = ParamConfig { normative: Some(norm), ..Default::default() };
+    let mut norm = Normative {
+        name: "test band".into(),
+        ..Default::default()
+    };
+    norm.curves.insert(
+        "hip_flexion".into(),
+        NormCurve {
+            mean: pts
+                .iter()
+                .map(|u| 20.0 * (2.0 * std::f64::consts::PI * u).cos() + 5.0)
+                .collect(),
+            sd: vec![5.0; 51],
+        },
+    );
+    norm.curves.insert(
+        "knee_angle".into(),
+        NormCurve {
+            mean: pts
+                .iter()
+                .map(|u| 30.0 + 25.0 * (2.0 * std::f64::consts::PI * u).sin())
+                .collect(),
+            sd: vec![5.0; 51],
+        },
+    );
+    let cfg = ParamConfig {
+        normative: Some(norm),
+        ..Default::default()
+    };
     let r = parameters(&td, &cfg).unwrap();
     let g = r.gps.as_ref().unwrap();
-    println!("GPS L {:.3} R {:.3} overall {:.3}; MAP {:?}", g.left, g.right, g.overall, g.map.iter().map(|m| (&m.coordinate, m.value)).collect::<Vec<_>>());
+    println!(
+        "GPS L {:.3} R {:.3} overall {:.3}; MAP {:?}",
+        g.left,
+        g.right,
+        g.overall,
+        g.map.iter().map(|m| (&m.coordinate, m.value)).collect::<Vec<_>>()
+    );
     let gvs = |c: &str| g.map.iter().find(|m| m.coordinate == c).unwrap().value;
     assert!((gvs("hip_flexion_l") - 5.0).abs() < 0.05);
     assert!(gvs("knee_angle_l") < 0.1);
@@ -258,5 +382,9 @@ fn gps_against_a_shifted_normative_band() {
     assert!((g.right - 5.0).abs() < 0.05);
     // ROM of the hip: 40°
     let rom = r.get("rom_hip_flexion").unwrap();
-    assert!((rom.left.mean - 40.0).abs() < 0.1 && (rom.right.mean - 40.0).abs() < 0.1, "{:?}", rom);
+    assert!(
+        (rom.left.mean - 40.0).abs() < 0.1 && (rom.right.mean - 40.0).abs() < 0.1,
+        "{:?}",
+        rom
+    );
 }

@@ -14,7 +14,11 @@ pub struct Table {
 
 #[derive(Clone, Debug, PartialEq)]
 pub enum TableError {
-    LengthMismatch { column: String, expected: usize, got: usize },
+    LengthMismatch {
+        column: String,
+        expected: usize,
+        got: usize,
+    },
     Duplicate(String),
     Missing(String),
 }
@@ -22,10 +26,9 @@ pub enum TableError {
 impl fmt::Display for TableError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            TableError::LengthMismatch { column, expected, got } => write!(
-                f,
-                "column '{column}' has {got} rows but the table has {expected}"
-            ),
+            TableError::LengthMismatch { column, expected, got } => {
+                write!(f, "column '{column}' has {got} rows but the table has {expected}")
+            }
             TableError::Duplicate(c) => write!(f, "column '{c}' appears twice"),
             TableError::Missing(c) => write!(f, "no column named '{c}'"),
         }
@@ -97,7 +100,10 @@ impl Table {
     }
 
     pub fn columns(&self) -> impl Iterator<Item = (&str, &[f64])> {
-        self.names.iter().map(|s| s.as_str()).zip(self.cols.iter().map(|c| c.as_slice()))
+        self.names
+            .iter()
+            .map(|s| s.as_str())
+            .zip(self.cols.iter().map(|c| c.as_slice()))
     }
 
     pub fn columns_mut(&mut self) -> impl Iterator<Item = (&str, &mut Vec<f64>)> {
@@ -123,7 +129,10 @@ mod tests {
         t.push("time_s", vec![0.0, 0.01]).unwrap();
         assert_eq!(t.n_rows(), 2);
         assert!(matches!(t.push("a", vec![1.0]), Err(TableError::LengthMismatch { .. })));
-        assert!(matches!(t.push("time_s", vec![1.0, 2.0]), Err(TableError::Duplicate(_))));
+        assert!(matches!(
+            t.push("time_s", vec![1.0, 2.0]),
+            Err(TableError::Duplicate(_))
+        ));
         t.push("a", vec![1.0, f64::NAN]).unwrap();
         assert!(t.get("a").unwrap()[1].is_nan());
         assert_eq!(t.slice_rows(1, 2).get("time_s").unwrap(), &[0.01]);

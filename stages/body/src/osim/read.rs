@@ -34,14 +34,19 @@ fn text<'a>(n: Node<'a, '_>, tag: &str) -> Option<&'a str> {
 
 fn nums(s: &str) -> Result<Vec<f64>> {
     s.split_whitespace()
-        .map(|t| t.parse::<f64>().map_err(|_| BodyError::Osim(format!("bad number '{t}'"))))
+        .map(|t| {
+            t.parse::<f64>()
+                .map_err(|_| BodyError::Osim(format!("bad number '{t}'")))
+        })
         .collect()
 }
 
 fn num(n: Node, tag: &str, default: f64) -> Result<f64> {
     match text(n, tag) {
         None | Some("") => Ok(default),
-        Some(s) => s.parse::<f64>().map_err(|_| BodyError::Osim(format!("<{tag}>: bad number '{s}'"))),
+        Some(s) => s
+            .parse::<f64>()
+            .map_err(|_| BodyError::Osim(format!("<{tag}>: bad number '{s}'"))),
     }
 }
 
@@ -115,7 +120,10 @@ fn parse_function(n: Node) -> Result<Function> {
             if c.len() != 2 {
                 return err("LinearFunction needs 2 coefficients");
             }
-            Ok(Function::Linear { slope: c[0], intercept: c[1] })
+            Ok(Function::Linear {
+                slope: c[0],
+                intercept: c[1],
+            })
         }
         t @ ("SimmSpline" | "NaturalCubicSpline") => {
             let x = nums(text(n, "x").unwrap_or(""))?;
@@ -131,7 +139,10 @@ fn parse_function(n: Node) -> Result<Function> {
                 None => find_function(n)?,
             }
             .ok_or_else(|| BodyError::Osim("MultiplierFunction without function".into()))?;
-            Ok(Function::Multiplier { scale: num(n, "scale", 1.0)?, inner: Box::new(inner) })
+            Ok(Function::Multiplier {
+                scale: num(n, "scale", 1.0)?,
+                inner: Box::new(inner),
+            })
         }
         t => err(format!("unsupported function type <{t}>")),
     }
@@ -150,7 +161,11 @@ impl Dropped {
 
 fn parse_coordinate(c: Node) -> Result<CoordinateDef> {
     let r = nums(text(c, "range").unwrap_or("-1e99 1e99"))?;
-    let range = if r.len() == 2 { [r[0], r[1]] } else { [f64::NEG_INFINITY, f64::INFINITY] };
+    let range = if r.len() == 2 {
+        [r[0], r[1]]
+    } else {
+        [f64::NEG_INFINITY, f64::INFINITY]
+    };
     let motion = match text(c, "motion_type") {
         Some("translational") => MotionType::Translational,
         Some("coupled") => MotionType::Coupled,
@@ -171,7 +186,10 @@ fn coordinates_of(j: Node) -> Result<Vec<CoordinateDef>> {
     // 4.x: <coordinates><Coordinate/>...; 3.x: <CoordinateSet><objects><Coordinate/>
     let mut out = vec![];
     if let Some(cs) = child(j, "coordinates") {
-        for c in cs.children().filter(|c| c.is_element() && c.tag_name().name() == "Coordinate") {
+        for c in cs
+            .children()
+            .filter(|c| c.is_element() && c.tag_name().name() == "Coordinate")
+        {
             out.push(parse_coordinate(c)?);
         }
     }
@@ -194,7 +212,13 @@ fn standard_axes(t: JointType, coords: &[CoordinateDef], jname: &str) -> Result<
         JointType::Custom => unreachable!(),
     };
     if coords.len() != need {
-        return err(format!("{} '{}' needs {} coordinates, has {}", t.osim_name(), jname, need, coords.len()));
+        return err(format!(
+            "{} '{}' needs {} coordinates, has {}",
+            t.osim_name(),
+            jname,
+            need,
+            coords.len()
+        ));
     }
     let c = |i: usize| Some(coords[i].name.as_str());
     let ax = |a: [f64; 3], cn: Option<&str>| match cn {
@@ -203,13 +227,62 @@ fn standard_axes(t: JointType, coords: &[CoordinateDef], jname: &str) -> Result<
     };
     let (x, y, z) = ([1., 0., 0.], [0., 1., 0.], [0., 0., 1.]);
     Ok(match t {
-        JointType::Weld => [ax(x, None), ax(y, None), ax(z, None), ax(x, None), ax(y, None), ax(z, None)],
-        JointType::Pin => [ax(z, c(0)), ax(x, None), ax(y, None), ax(x, None), ax(y, None), ax(z, None)],
-        JointType::Slider => [ax(x, None), ax(y, None), ax(z, None), ax(x, c(0)), ax(y, None), ax(z, None)],
-        JointType::Universal => [ax(x, c(0)), ax(y, c(1)), ax(z, None), ax(x, None), ax(y, None), ax(z, None)],
-        JointType::Ball => [ax(x, c(0)), ax(y, c(1)), ax(z, c(2)), ax(x, None), ax(y, None), ax(z, None)],
-        JointType::Planar => [ax(z, c(0)), ax(x, None), ax(y, None), ax(x, c(1)), ax(y, c(2)), ax(z, None)],
-        JointType::Free => [ax(x, c(0)), ax(y, c(1)), ax(z, c(2)), ax(x, c(3)), ax(y, c(4)), ax(z, c(5))],
+        JointType::Weld => [
+            ax(x, None),
+            ax(y, None),
+            ax(z, None),
+            ax(x, None),
+            ax(y, None),
+            ax(z, None),
+        ],
+        JointType::Pin => [
+            ax(z, c(0)),
+            ax(x, None),
+            ax(y, None),
+            ax(x, None),
+            ax(y, None),
+            ax(z, None),
+        ],
+        JointType::Slider => [
+            ax(x, None),
+            ax(y, None),
+            ax(z, None),
+            ax(x, c(0)),
+            ax(y, None),
+            ax(z, None),
+        ],
+        JointType::Universal => [
+            ax(x, c(0)),
+            ax(y, c(1)),
+            ax(z, None),
+            ax(x, None),
+            ax(y, None),
+            ax(z, None),
+        ],
+        JointType::Ball => [
+            ax(x, c(0)),
+            ax(y, c(1)),
+            ax(z, c(2)),
+            ax(x, None),
+            ax(y, None),
+            ax(z, None),
+        ],
+        JointType::Planar => [
+            ax(z, c(0)),
+            ax(x, None),
+            ax(y, None),
+            ax(x, c(1)),
+            ax(y, c(2)),
+            ax(z, None),
+        ],
+        JointType::Free => [
+            ax(x, c(0)),
+            ax(y, c(1)),
+            ax(z, c(2)),
+            ax(x, c(3)),
+            ax(y, c(4)),
+            ax(z, c(5)),
+        ],
         JointType::Custom => unreachable!(),
     })
 }
@@ -232,11 +305,28 @@ fn independent_axes(axes: &mut [AxisDef], n_given: usize) {
 }
 
 fn spatial_transform(st: Node, jname: &str, legacy: bool) -> Result<[AxisDef; 6]> {
-    let names = ["rotation1", "rotation2", "rotation3", "translation1", "translation2", "translation3"];
-    let defaults = [[1., 0., 0.], [0., 1., 0.], [0., 0., 1.], [1., 0., 0.], [0., 1., 0.], [0., 0., 1.]];
+    let names = [
+        "rotation1",
+        "rotation2",
+        "rotation3",
+        "translation1",
+        "translation2",
+        "translation3",
+    ];
+    let defaults = [
+        [1., 0., 0.],
+        [0., 1., 0.],
+        [0., 0., 1.],
+        [1., 0., 0.],
+        [0., 1., 0.],
+        [0., 0., 1.],
+    ];
     let mut axes: Vec<AxisDef> = (0..6).map(|k| AxisDef::fixed(defaults[k], 0.0)).collect();
     let mut given = [false; 6];
-    for ta in st.children().filter(|c| c.is_element() && c.tag_name().name() == "TransformAxis") {
+    for ta in st
+        .children()
+        .filter(|c| c.is_element() && c.tag_name().name() == "TransformAxis")
+    {
         let nm = name_of(ta);
         let k = names
             .iter()
@@ -244,7 +334,9 @@ fn spatial_transform(st: Node, jname: &str, legacy: bool) -> Result<[AxisDef; 6]
             .ok_or_else(|| BodyError::Osim(format!("joint '{jname}': TransformAxis '{nm}'")))?;
         let cn: Vec<&str> = text(ta, "coordinates").unwrap_or("").split_whitespace().collect();
         if cn.len() > 1 {
-            return err(format!("joint '{jname}' axis {nm}: multi-coordinate functions are not supported"));
+            return err(format!(
+                "joint '{jname}' axis {nm}: multi-coordinate functions are not supported"
+            ));
         }
         let axis = vec3(ta, "axis")?;
         let f = find_function(ta)?;
@@ -253,7 +345,11 @@ fn spatial_transform(st: Node, jname: &str, legacy: bool) -> Result<[AxisDef; 6]
             (None, 1) => Function::identity(),
             (None, _) => Function::Constant(0.0),
         };
-        axes[k] = AxisDef { axis, function: f, coordinate: cn.first().map(|s| s.to_string()) };
+        axes[k] = AxisDef {
+            axis,
+            function: f,
+            coordinate: cn.first().map(|s| s.to_string()),
+        };
         given[k] = true;
     }
     if legacy {
@@ -262,7 +358,14 @@ fn spatial_transform(st: Node, jname: &str, legacy: bool) -> Result<[AxisDef; 6]
         independent_axes(&mut axes[..3], nr);
         independent_axes(&mut axes[3..], nt);
     }
-    Ok([axes[0].clone(), axes[1].clone(), axes[2].clone(), axes[3].clone(), axes[4].clone(), axes[5].clone()])
+    Ok([
+        axes[0].clone(),
+        axes[1].clone(),
+        axes[2].clone(),
+        axes[3].clone(),
+        axes[4].clone(),
+        axes[5].clone(),
+    ])
 }
 
 fn joint_type(tag: &str) -> Option<JointType> {
@@ -288,7 +391,10 @@ struct RawFrame {
 }
 
 fn collect_frames(n: Node, out: &mut HashMap<String, RawFrame>) -> Result<()> {
-    for f in n.children().filter(|c| c.is_element() && c.tag_name().name() == "PhysicalOffsetFrame") {
+    for f in n
+        .children()
+        .filter(|c| c.is_element() && c.tag_name().name() == "PhysicalOffsetFrame")
+    {
         out.insert(
             name_of(f),
             RawFrame {
@@ -321,7 +427,14 @@ fn resolve_frame(
         .ok_or_else(|| BodyError::Osim(format!("unknown frame '{name}'")))?;
     let (body, parent_off) = resolve_frame(&rf.parent, local, global, bodies, depth + 1)?;
     if parent_off.translation == Vector3::zeros() && parent_off.orientation == Vector3::zeros() {
-        return Ok((body, OffsetFrame { name: name.to_string(), translation: rf.t, orientation: rf.o }));
+        return Ok((
+            body,
+            OffsetFrame {
+                name: name.to_string(),
+                translation: rf.t,
+                orientation: rf.o,
+            },
+        ));
     }
     // compose parent offset ∘ this offset
     let rp = crate::spatial::euler_xyz(&parent_off.orientation);
@@ -385,7 +498,12 @@ pub fn parse_osim(xml: &str) -> Result<(ModelDef, Vec<String>)> {
                 g("inertia_yz")?,
             ])
         };
-        def.bodies.push(BodyDef { name: name.clone(), mass: num(b, "mass", 0.0)?, com: vec3(b, "mass_center")?, inertia });
+        def.bodies.push(BodyDef {
+            name: name.clone(),
+            mass: num(b, "mass", 0.0)?,
+            com: vec3(b, "mass_center")?,
+            inertia,
+        });
         body_names.insert(name.clone(), ());
         if let Some(comps) = child(b, "components") {
             collect_frames(comps, &mut global_frames)?;
@@ -400,7 +518,9 @@ pub fn parse_osim(xml: &str) -> Result<(ModelDef, Vec<String>)> {
                 }
             }
         }
-        if b.descendants().any(|d| d.is_element() && matches!(d.tag_name().name(), "Mesh" | "geometry_file" | "DisplayGeometry")) {
+        if b.descendants()
+            .any(|d| d.is_element() && matches!(d.tag_name().name(), "Mesh" | "geometry_file" | "DisplayGeometry"))
+        {
             dropped.add("body geometry", 1);
         }
     }
@@ -489,11 +609,18 @@ pub fn parse_osim(xml: &str) -> Result<(ModelDef, Vec<String>)> {
                 dropped.add("disabled CoordinateCouplerConstraint", 1);
                 continue;
             }
-            let ind: Vec<&str> = text(c, "independent_coordinate_names").unwrap_or("").split_whitespace().collect();
+            let ind: Vec<&str> = text(c, "independent_coordinate_names")
+                .unwrap_or("")
+                .split_whitespace()
+                .collect();
             if ind.len() != 1 {
-                return err(format!("coupler '{}': exactly one independent coordinate supported", name_of(c)));
+                return err(format!(
+                    "coupler '{}': exactly one independent coordinate supported",
+                    name_of(c)
+                ));
             }
-            let f = find_function(c)?.ok_or_else(|| BodyError::Osim(format!("coupler '{}' has no function", name_of(c))))?;
+            let f = find_function(c)?
+                .ok_or_else(|| BodyError::Osim(format!("coupler '{}' has no function", name_of(c))))?;
             def.couplers.push(CouplerDef {
                 name: name_of(c),
                 dependent: text(c, "dependent_coordinate_name").unwrap_or("").to_string(),
@@ -506,7 +633,9 @@ pub fn parse_osim(xml: &str) -> Result<(ModelDef, Vec<String>)> {
     // --- markers
     if let Some(ms) = child(model, "MarkerSet") {
         for m in objects(ms).filter(|m| m.tag_name().name() == "Marker") {
-            let b = text(m, "socket_parent_frame").or_else(|| text(m, "body")).unwrap_or(GROUND);
+            let b = text(m, "socket_parent_frame")
+                .or_else(|| text(m, "body"))
+                .unwrap_or(GROUND);
             let mut body = last(b).to_string();
             let mut offset = vec3(m, "location")?;
             if !body_names.contains_key(&body) && body != GROUND {
@@ -515,7 +644,12 @@ pub fn parse_osim(xml: &str) -> Result<(ModelDef, Vec<String>)> {
                 offset = off.translation + crate::spatial::euler_xyz(&off.orientation) * offset;
                 body = bb;
             }
-            def.markers.push(MarkerDef { name: name_of(m), body, offset, fixed: boolean(m, "fixed", false) });
+            def.markers.push(MarkerDef {
+                name: name_of(m),
+                body,
+                offset,
+                fixed: boolean(m, "fixed", false),
+            });
         }
     }
     // --- contact geometry
@@ -523,14 +657,18 @@ pub fn parse_osim(xml: &str) -> Result<(ModelDef, Vec<String>)> {
         for g in objects(cg) {
             let tag = g.tag_name().name();
             let shape = match tag {
-                "ContactSphere" => ContactShape::Sphere { radius: num(g, "radius", 0.0)? },
+                "ContactSphere" => ContactShape::Sphere {
+                    radius: num(g, "radius", 0.0)?,
+                },
                 "ContactHalfSpace" => ContactShape::HalfSpace,
                 _ => {
                     dropped.add(format!("contact geometry {tag}"), 1);
                     continue;
                 }
             };
-            let b = text(g, "socket_frame").or_else(|| text(g, "body_name")).unwrap_or(GROUND);
+            let b = text(g, "socket_frame")
+                .or_else(|| text(g, "body_name"))
+                .unwrap_or(GROUND);
             def.contacts.push(ContactDef {
                 name: name_of(g),
                 body: last(b).to_string(),
@@ -541,7 +679,12 @@ pub fn parse_osim(xml: &str) -> Result<(ModelDef, Vec<String>)> {
         }
     }
     // --- dropped sets
-    for (set, label) in [("ForceSet", "forces"), ("ControllerSet", "controllers"), ("ProbeSet", "probes"), ("ComponentSet", "components")] {
+    for (set, label) in [
+        ("ForceSet", "forces"),
+        ("ControllerSet", "controllers"),
+        ("ProbeSet", "probes"),
+        ("ComponentSet", "components"),
+    ] {
         if let Some(s) = child(model, set) {
             let mut by: BTreeMap<String, usize> = BTreeMap::new();
             for o in objects(s) {
@@ -561,7 +704,10 @@ pub fn parse_osim(xml: &str) -> Result<(ModelDef, Vec<String>)> {
         let list: Vec<String> = dropped.0.iter().map(|(k, v)| format!("{v} {k}")).collect();
         warnings.push(format!("osim import of '{}' ignored: {}", def.name, list.join(", ")));
     }
-    def.notes.push(format!("imported from OpenSim XML (version {})", root.attribute("Version").unwrap_or("?")));
+    def.notes.push(format!(
+        "imported from OpenSim XML (version {})",
+        root.attribute("Version").unwrap_or("?")
+    ));
     Ok((def, warnings))
 }
 

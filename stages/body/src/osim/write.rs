@@ -10,7 +10,10 @@ use nalgebra::Vector3;
 use std::fmt::Write;
 
 fn esc(s: &str) -> String {
-    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
 }
 
 fn num(x: f64) -> String {
@@ -34,7 +37,11 @@ fn list(v: &[f64]) -> String {
 fn function(out: &mut String, f: &Function, ind: &str) {
     match f {
         Function::Constant(v) => {
-            let _ = writeln!(out, "{ind}<Constant name=\"function\"><value>{}</value></Constant>", num(*v));
+            let _ = writeln!(
+                out,
+                "{ind}<Constant name=\"function\"><value>{}</value></Constant>",
+                num(*v)
+            );
         }
         Function::Linear { slope, intercept } => {
             let _ = writeln!(
@@ -50,16 +57,28 @@ fn function(out: &mut String, f: &Function, ind: &str) {
                 "{ind}<{t} name=\"function\"><x>{}</x><y>{}</y></{t}>",
                 list(&s.x),
                 list(&s.y),
-                t = if s.xml_name == "NaturalCubicSpline" { "SimmSpline" } else { "SimmSpline" }
+                t = if s.xml_name == "NaturalCubicSpline" {
+                    "SimmSpline"
+                } else {
+                    "SimmSpline"
+                }
             );
         }
         Function::Polynomial(c) => {
-            let _ = writeln!(out, "{ind}<PolynomialFunction name=\"function\"><coefficients>{}</coefficients></PolynomialFunction>", list(c));
+            let _ = writeln!(
+                out,
+                "{ind}<PolynomialFunction name=\"function\"><coefficients>{}</coefficients></PolynomialFunction>",
+                list(c)
+            );
         }
         Function::Multiplier { scale, inner } => {
             let _ = writeln!(out, "{ind}<MultiplierFunction name=\"function\">\n{ind}  <function>");
             function(out, inner, &format!("{ind}    "));
-            let _ = writeln!(out, "{ind}  </function>\n{ind}  <scale>{}</scale>\n{ind}</MultiplierFunction>", num(*scale));
+            let _ = writeln!(
+                out,
+                "{ind}  </function>\n{ind}  <scale>{}</scale>\n{ind}</MultiplierFunction>",
+                num(*scale)
+            );
         }
     }
 }
@@ -76,14 +95,20 @@ fn frame_path(body: &str) -> String {
 pub fn to_osim_string(m: &Model) -> String {
     let d = m.def();
     let mut o = String::new();
-    let _ = writeln!(o, "<?xml version=\"1.0\" encoding=\"UTF-8\" ?>\n<OpenSimDocument Version=\"40000\">");
+    let _ = writeln!(
+        o,
+        "<?xml version=\"1.0\" encoding=\"UTF-8\" ?>\n<OpenSimDocument Version=\"40000\">"
+    );
     let _ = writeln!(o, "  <Model name=\"{}\">", esc(&d.name));
     for n in &d.notes {
         let _ = writeln!(o, "    <!-- {} -->", esc(&n.replace("--", "-")));
     }
     let _ = writeln!(o, "    <credits>written by gaitlab-body</credits>");
     let _ = writeln!(o, "    <gravity>{}</gravity>", v3(&d.gravity));
-    let _ = writeln!(o, "    <length_units>meters</length_units>\n    <force_units>N</force_units>");
+    let _ = writeln!(
+        o,
+        "    <length_units>meters</length_units>\n    <force_units>N</force_units>"
+    );
     let _ = writeln!(o, "    <BodySet name=\"bodyset\">\n      <objects>");
     for b in &d.bodies {
         let i = inertia_to6(&b.inertia);
@@ -112,7 +137,11 @@ pub fn to_osim_string(m: &Model) -> String {
             }
         }
         let _ = writeln!(o, "        <{t} name=\"{}\">", esc(&j.name));
-        let _ = writeln!(o, "          <socket_parent_frame>{}</socket_parent_frame>", esc(&pname));
+        let _ = writeln!(
+            o,
+            "          <socket_parent_frame>{}</socket_parent_frame>",
+            esc(&pname)
+        );
         let _ = writeln!(o, "          <socket_child_frame>{}</socket_child_frame>", esc(&cname));
         if j.coordinates.is_empty() {
             let _ = writeln!(o, "          <coordinates />");
@@ -147,7 +176,14 @@ pub fn to_osim_string(m: &Model) -> String {
         let _ = writeln!(o, "          </frames>");
         if j.joint_type == JointType::Custom {
             let _ = writeln!(o, "          <SpatialTransform>");
-            let names = ["rotation1", "rotation2", "rotation3", "translation1", "translation2", "translation3"];
+            let names = [
+                "rotation1",
+                "rotation2",
+                "rotation3",
+                "translation1",
+                "translation2",
+                "translation3",
+            ];
             for (k, a) in j.axes.iter().enumerate() {
                 let _ = writeln!(
                     o,
@@ -191,10 +227,15 @@ pub fn to_osim_string(m: &Model) -> String {
         );
     }
     let _ = writeln!(o, "      </objects>\n      <groups />\n    </MarkerSet>");
-    let _ = writeln!(o, "    <ContactGeometrySet name=\"contactgeometryset\">\n      <objects>");
+    let _ = writeln!(
+        o,
+        "    <ContactGeometrySet name=\"contactgeometryset\">\n      <objects>"
+    );
     for c in &d.contacts {
         let (tag, extra) = match c.shape {
-            ContactShape::Sphere { radius } | ContactShape::Point { radius } => ("ContactSphere", format!("\n          <radius>{}</radius>", num(radius))),
+            ContactShape::Sphere { radius } | ContactShape::Point { radius } => {
+                ("ContactSphere", format!("\n          <radius>{}</radius>", num(radius)))
+            }
             ContactShape::HalfSpace => ("ContactHalfSpace", String::new()),
         };
         let _ = writeln!(

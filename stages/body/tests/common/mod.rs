@@ -7,12 +7,17 @@ use std::path::PathBuf;
 /// Returns None (after printing a notice) when the shared data are absent; panics if `CI`
 /// is set, because CI must have the data.
 pub fn shared(rel: &str) -> Option<PathBuf> {
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data").join(rel);
+    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../../shared/data")
+        .join(rel);
     if p.exists() {
         return Some(p);
     }
     if std::env::var_os("CI").is_some() {
-        panic!("shared test data missing: {} (CI is set, so this is an error)", p.display());
+        panic!(
+            "shared test data missing: {} (CI is set, so this is an error)",
+            p.display()
+        );
     }
     eprintln!("NOTICE: shared test data missing ({}); skipping", p.display());
     None
@@ -20,7 +25,9 @@ pub fn shared(rel: &str) -> Option<PathBuf> {
 
 /// Path of committed reference data `data/opensim_refs/<name>`.
 pub fn refs(name: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../data/opensim_refs").join(name)
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../data/opensim_refs")
+        .join(name)
 }
 
 pub fn load_json(name: &str) -> serde_json::Value {

@@ -43,7 +43,12 @@ pub const TIP_LOCAL: [f64; 3] = [0.0, 0.0, -0.2];
 pub fn plate(x0: f64, y0: f64) -> ForcePlate {
     ForcePlate {
         plate_type: 2,
-        corners_m: [[x0 + 0.6, y0 + 0.4, 0.0], [x0, y0 + 0.4, 0.0], [x0, y0, 0.0], [x0 + 0.6, y0, 0.0]],
+        corners_m: [
+            [x0 + 0.6, y0 + 0.4, 0.0],
+            [x0, y0 + 0.4, 0.0],
+            [x0, y0, 0.0],
+            [x0 + 0.6, y0, 0.0],
+        ],
         origin_m: [0.0, 0.0, -0.04],
         channels: (0..6).collect(),
         cal_matrix: vec![],
@@ -65,7 +70,11 @@ pub fn truth(rng: &mut Rng) -> Truth {
             }
         }
     }
-    Truth { a, b: Vector3::new(rng.range(-15.0, 15.0), rng.range(-15.0, 15.0), rng.range(-15.0, 15.0)), offset_s: rng.range(-1.5, -0.3) }
+    Truth {
+        a,
+        b: Vector3::new(rng.range(-15.0, 15.0), rng.range(-15.0, 15.0), rng.range(-15.0, 15.0)),
+        offset_s: rng.range(-1.5, -0.3),
+    }
 }
 
 pub fn def(name: &str, side: &str) -> CrutchDef {
@@ -125,8 +134,16 @@ pub fn cal_holds(rng: &mut Rng, n: usize, kind: LoadKind) -> Vec<Hold> {
             tilt: rng.range(0.05, 0.4),
             spin: rng.range(-3.14, 3.14),
             ax: rng.range(150.0, 350.0),
-            lx: if kind == LoadKind::AxialOnly { 0.0 } else { rng.range(-90.0, 90.0) },
-            ly: if kind == LoadKind::Full { rng.range(-90.0, 90.0) } else { 0.0 },
+            lx: if kind == LoadKind::AxialOnly {
+                0.0
+            } else {
+                rng.range(-90.0, 90.0)
+            },
+            ly: if kind == LoadKind::Full {
+                rng.range(-90.0, 90.0)
+            } else {
+                0.0
+            },
             ph: rng.range(0.0, 6.28),
         })
         .collect()
@@ -138,7 +155,11 @@ pub fn cal_state(holds: &[Hold], t: f64, kind: LoadKind) -> State {
     let tau = t - h.t0 - LIFT_S;
     let dur = HOLD_S - LIFT_S;
     let loaded = tau > 0.0 && tau < dur && t >= 0.5;
-    let e = if loaded { (std::f64::consts::PI * tau / dur).sin().powi(2) } else { 0.0 };
+    let e = if loaded {
+        (std::f64::consts::PI * tau / dur).sin().powi(2)
+    } else {
+        0.0
+    };
     let sway = 0.06 * (2.0 * std::f64::consts::PI * tau / dur + h.ph).sin();
     let r = rot(h.az + sway, h.tilt + sway, h.spin);
     let mut tip = h.tip;
@@ -147,14 +168,26 @@ pub fn cal_state(holds: &[Hold], t: f64, kind: LoadKind) -> State {
     }
     let w = 2.0 * std::f64::consts::PI * tau / dur;
     let (lx, ly) = if kind == LoadKind::Full {
-        (h.lx * w.cos() - h.ly * w.sin() * 0.5, h.ly * w.cos() + h.lx * 0.5 * w.sin())
+        (
+            h.lx * w.cos() - h.ly * w.sin() * 0.5,
+            h.ly * w.cos() + h.lx * 0.5 * w.sin(),
+        )
     } else {
         (h.lx, h.ly)
     };
-    State { r, tip, f_c: Vector3::new(lx, ly, h.ax) * e }
+    State {
+        r,
+        tip,
+        f_c: Vector3::new(lx, ly, h.ax) * e,
+    }
 }
 
-pub fn markers_from(names: &[String], states: &[Vec<State>], rng: &mut Rng, extra: &[(String, Vec<[f64; 3]>)]) -> MarkerData {
+pub fn markers_from(
+    names: &[String],
+    states: &[Vec<State>],
+    rng: &mut Rng,
+    extra: &[(String, Vec<[f64; 3]>)],
+) -> MarkerData {
     // names: 4 per crutch in order of states
     let n = states[0].len();
     let nl = names.len() + extra.len();
@@ -167,15 +200,29 @@ pub fn markers_from(names: &[String], states: &[Vec<State>], rng: &mut Rng, extr
             let origin = s.tip - s.r * Vector3::from(TIP_LOCAL);
             for (m, lm) in LOCAL_MARKERS.iter().enumerate() {
                 let p = origin + s.r * Vector3::from(*lm);
-                xyz[f * nl + c * 4 + m] = [p.x + MARKER_NOISE * rng.n(), p.y + MARKER_NOISE * rng.n(), p.z + MARKER_NOISE * rng.n()];
+                xyz[f * nl + c * 4 + m] = [
+                    p.x + MARKER_NOISE * rng.n(),
+                    p.y + MARKER_NOISE * rng.n(),
+                    p.z + MARKER_NOISE * rng.n(),
+                ];
             }
         }
         for (k, e) in extra.iter().enumerate() {
             let p = e.1[f];
-            xyz[f * nl + names.len() + k] = [p[0] + MARKER_NOISE * rng.n(), p[1] + MARKER_NOISE * rng.n(), p[2] + MARKER_NOISE * rng.n()];
+            xyz[f * nl + names.len() + k] = [
+                p[0] + MARKER_NOISE * rng.n(),
+                p[1] + MARKER_NOISE * rng.n(),
+                p[2] + MARKER_NOISE * rng.n(),
+            ];
         }
     }
-    MarkerData { rate_hz: RATE, start_time_s: 0.0, labels, n_frames: n, xyz_m: xyz }
+    MarkerData {
+        rate_hz: RATE,
+        start_time_s: 0.0,
+        labels,
+        n_frames: n,
+        xyz_m: xyz,
+    }
 }
 
 /// Add a point load (force `f` at `p`) to a plate wrench sample (moment about the centre).
@@ -193,7 +240,12 @@ pub fn empty_plates(n: usize, np: usize) -> PlateData {
         rate_hz: RATE,
         start_time_s: 0.0,
         plates: (0..np)
-            .map(|_| PlateWrench { force_n: vec![[0.0; 3]; n], moment_nm: vec![[0.0; 3]; n], cop_m: vec![[f64::NAN; 3]; n], tz_nm: vec![f64::NAN; n] })
+            .map(|_| PlateWrench {
+                force_n: vec![[0.0; 3]; n],
+                moment_nm: vec![[0.0; 3]; n],
+                cop_m: vec![[f64::NAN; 3]; n],
+                tz_nm: vec![f64::NAN; n],
+            })
             .collect(),
     }
 }
@@ -260,7 +312,13 @@ pub fn cal_trial(name: &str, tr: &Truth, rng: &mut Rng, kind: LoadKind) -> CalTr
     let d = def(name, "Right");
     let md = markers_from(&d.markers, &[states], rng, &[]);
     let lc = logger(name, tr, duration, rng, &|t| cal_state(&holds, t, kind));
-    CalTrial { markers: md, plates, plate_data: pd, loadcell: lc, def: d }
+    CalTrial {
+        markers: md,
+        plates,
+        plate_data: pd,
+        loadcell: lc,
+        def: d,
+    }
 }
 
 pub struct Stance {
@@ -282,7 +340,11 @@ pub fn walk_state(st: &[Stance], t: f64) -> State {
             let e = (pi * tau).sin().powi(2);
             // the crutch rolls over its tip during stance
             let r = rot(s.az, s.tilt * (1.0 - 2.0 * tau), 0.3);
-            return State { r, tip: s.tip, f_c: Vector3::new(s.lx, s.ly, s.ax) * e };
+            return State {
+                r,
+                tip: s.tip,
+                f_c: Vector3::new(s.lx, s.ly, s.ax) * e,
+            };
         }
     }
     // swing: between the neighbouring stances, tip raised
@@ -294,11 +356,19 @@ pub fn walk_state(st: &[Stance], t: f64) -> State {
         (None, Some(b)) => (b, b),
         _ => unreachable!(),
     };
-    let w = if b.t0 > a.t1 { ((t - a.t1) / (b.t0 - a.t1)).clamp(0.0, 1.0) } else { 0.0 };
+    let w = if b.t0 > a.t1 {
+        ((t - a.t1) / (b.t0 - a.t1)).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
     let mut tip = a.tip * (1.0 - w) + b.tip * w;
     tip.z = 0.02 + 0.15 * (pi * w).sin();
     let tilt = -a.tilt * (1.0 - w) + b.tilt * w;
-    State { r: rot(a.az * (1.0 - w) + b.az * w, tilt, 0.3), tip, f_c: Vector3::zeros() }
+    State {
+        r: rot(a.az * (1.0 - w) + b.az * w, tilt, 0.3),
+        tip,
+        f_c: Vector3::zeros(),
+    }
 }
 
 pub struct Walk {
@@ -326,10 +396,18 @@ pub fn walking(names: [&str; 2], trs: [&Truth; 2], rng: &mut Rng) -> Walk {
         lx: rng.range(-40.0, 40.0),
         ly: rng.range(-40.0, 40.0),
     };
-    let st_r = vec![mk(0.5, 0.45, 0.3), mk(2.5, 1.0, 0.2), mk(4.5, 0.5, 0.75), mk(6.5, 0.1, 0.1)];
+    let st_r = vec![
+        mk(0.5, 0.45, 0.3),
+        mk(2.5, 1.0, 0.2),
+        mk(4.5, 0.5, 0.75),
+        mk(6.5, 0.1, 0.1),
+    ];
     let st_l = vec![mk(1.5, 0.1, 0.55), mk(3.5, 1.2, 0.7), mk(5.5, 0.5, 0.08)];
     let stances = vec![st_r, st_l];
-    let states: Vec<Vec<State>> = stances.iter().map(|s| (0..n).map(|f| walk_state(s, f as f64 / RATE)).collect()).collect();
+    let states: Vec<Vec<State>> = stances
+        .iter()
+        .map(|s| (0..n).map(|f| walk_state(s, f as f64 / RATE)).collect())
+        .collect();
     let mut pd = empty_plates(n, 2);
     let mut foot = empty_plates(n, 2);
     // feet: (plate, t0, t1)
@@ -341,7 +419,11 @@ pub fn walking(names: [&str; 2], trs: [&Truth; 2], rng: &mut Rng) -> Walk {
                 let tau = (t - t0) / (t1 - t0);
                 let pi = std::f64::consts::PI;
                 let fz = 700.0 * (pi * tau).sin() * (1.0 + 0.25 * (3.0 * pi * tau).sin().abs());
-                let fv = Vector3::new(120.0 * (2.0 * pi * tau).sin() * (pi * tau).sin(), 30.0 * (pi * tau).sin(), fz);
+                let fv = Vector3::new(
+                    120.0 * (2.0 * pi * tau).sin() * (pi * tau).sin(),
+                    30.0 * (pi * tau).sin(),
+                    fz,
+                );
                 let c = Vector3::from(plates[p].centre_m());
                 let cop = Vector3::new(0.12 + 0.3 * tau, c.y - 0.06 + 0.04 * tau, 0.0);
                 let tz = 3.0 * (2.0 * pi * tau).sin();
@@ -373,6 +455,17 @@ pub fn walking(names: [&str; 2], trs: [&Truth; 2], rng: &mut Rng) -> Walk {
             logger(names[c], trs[c], duration, rng, &|t| walk_state(st, t))
         })
         .collect();
-    let crutch_truth = states.iter().map(|st| st.iter().map(|s| s.r * s.f_c).collect()).collect();
-    Walk { markers: md, plates, plate_data: pd, foot_truth: foot, loadcells, crutch_truth, stances }
+    let crutch_truth = states
+        .iter()
+        .map(|st| st.iter().map(|s| s.r * s.f_c).collect())
+        .collect();
+    Walk {
+        markers: md,
+        plates,
+        plate_data: pd,
+        foot_truth: foot,
+        loadcells,
+        crutch_truth,
+        stances,
+    }
 }

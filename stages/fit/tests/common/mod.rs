@@ -6,12 +6,17 @@ use std::path::{Path, PathBuf};
 /// `/work/shared/data/<rel>` (as `../../../shared/data` from this crate). None (after a
 /// notice) when absent; panics when `CI` is set.
 pub fn shared(rel: &str) -> Option<PathBuf> {
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data").join(rel);
+    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../../shared/data")
+        .join(rel);
     if p.exists() {
         return Some(p);
     }
     if std::env::var_os("CI").is_some() {
-        panic!("shared test data missing: {} (CI is set, so this is an error)", p.display());
+        panic!(
+            "shared test data missing: {} (CI is set, so this is an error)",
+            p.display()
+        );
     }
     eprintln!("NOTICE: shared test data missing ({}); skipping", p.display());
     None
@@ -19,7 +24,14 @@ pub fn shared(rel: &str) -> Option<PathBuf> {
 
 /// A fresh temporary folder.
 pub fn tmpdir(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("gaitlab-fit-{tag}-{}-{}", std::process::id(), std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap().as_nanos()));
+    let d = std::env::temp_dir().join(format!(
+        "gaitlab-fit-{tag}-{}-{}",
+        std::process::id(),
+        std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .unwrap()
+            .as_nanos()
+    ));
     std::fs::create_dir_all(&d).unwrap();
     d
 }

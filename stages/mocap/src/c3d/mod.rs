@@ -169,14 +169,19 @@ impl Parameter {
         match &self.data {
             ParamData::Int(v) => v.first().map(|&x| x as u16 as usize),
             ParamData::Byte(v) => v.first().map(|&x| x as u8 as usize),
-            ParamData::Float(v) => v.first().filter(|x| x.is_finite() && **x >= 0.0).map(|&x| x.round() as usize),
+            ParamData::Float(v) => v
+                .first()
+                .filter(|x| x.is_finite() && **x >= 0.0)
+                .map(|&x| x.round() as usize),
             ParamData::Char(_) => None,
         }
     }
     /// Char data as strings: one per column of length `dims[0]` (trailing blanks/NULs trimmed);
     /// a 1-D char parameter is one string.
     pub fn strings(&self) -> Vec<String> {
-        let ParamData::Char(raw) = &self.data else { return Vec::new() };
+        let ParamData::Char(raw) = &self.data else {
+            return Vec::new();
+        };
         match self.dims.len() {
             0 => vec![parse::trim_bytes(raw)],
             1 => {
@@ -275,8 +280,12 @@ impl C3dFile {
     pub fn open(path: impl AsRef<Path>) -> Result<Self, C3dError> {
         let path = path.as_ref();
         let name = path.display().to_string();
-        let bytes = std::fs::read(path)
-            .map_err(|e| C3dError { file: name.clone(), kind: ErrorKind::Io, at: "open".into(), message: e.to_string() })?;
+        let bytes = std::fs::read(path).map_err(|e| C3dError {
+            file: name.clone(),
+            kind: ErrorKind::Io,
+            at: "open".into(),
+            message: e.to_string(),
+        })?;
         Self::from_bytes(&bytes, &name)
     }
 
@@ -286,7 +295,10 @@ impl C3dFile {
     }
     /// Parameter `GROUP:NAME` (case-insensitive).
     pub fn param(&self, group: &str, name: &str) -> Option<&Parameter> {
-        self.group(group)?.params.iter().find(|p| p.name.eq_ignore_ascii_case(name))
+        self.group(group)?
+            .params
+            .iter()
+            .find(|p| p.name.eq_ignore_ascii_case(name))
     }
     pub fn n_points(&self) -> usize {
         self.header.n_points as usize
@@ -319,10 +331,18 @@ impl C3dFile {
     pub fn from_bytes(bytes: &[u8], name: &str) -> Result<Self, C3dError> {
         let b = Bytes { b: bytes, name };
         if bytes.len() < 512 {
-            return Err(b.err(ErrorKind::Truncated, "header", format!("file has {} bytes, a C3D header needs 512", bytes.len())));
+            return Err(b.err(
+                ErrorKind::Truncated,
+                "header",
+                format!("file has {} bytes, a C3D header needs 512", bytes.len()),
+            ));
         }
         if bytes[1] != 0x50 {
-            return Err(b.err(ErrorKind::NotC3d, "byte 2", format!("is {:#04x}, a C3D file has 0x50 there", bytes[1])));
+            return Err(b.err(
+                ErrorKind::NotC3d,
+                "byte 2",
+                format!("is {:#04x}, a C3D file has 0x50 there", bytes[1]),
+            ));
         }
         let pblock = bytes[0] as usize;
         if pblock == 0 {
@@ -331,7 +351,11 @@ impl C3dFile {
         let pstart = (pblock - 1) * 512;
         let pbyte = b.u8(pstart + 3, "parameter section header (processor type)")?;
         let processor = parse::processor_from_byte(pbyte).ok_or_else(|| {
-            b.err(ErrorKind::NotC3d, format!("byte {}", pstart + 4), format!("processor type {pbyte} (expected 84 Intel, 85 DEC or 86 SGI/MIPS)"))
+            b.err(
+                ErrorKind::NotC3d,
+                format!("byte {}", pstart + 4),
+                format!("processor type {pbyte} (expected 84 Intel, 85 DEC or 86 SGI/MIPS)"),
+            )
         })?;
         let header = parse::read_header(&b, processor)?;
         let groups = parse::read_parameters(&b, pstart, processor)?;
@@ -378,18 +402,25 @@ impl C3dFile {
         }
         if let Some(u) = self.param("POINT", "USED").and_then(|q| q.first_count()) {
             if u != n_points {
-                self.warnings.push(format!("POINT:USED is {u} but the header has {n_points} points; using the header"));
+                self.warnings.push(format!(
+                    "POINT:USED is {u} but the header has {n_points} points; using the header"
+                ));
             }
         }
         if let Some(u) = self.param("ANALOG", "USED").and_then(|q| q.first_count()) {
             if u != n_analog && self.group("SHADOW").is_none() {
-                self.warnings.push(format!("ANALOG:USED is {u} but the header has {n_analog} channels; using the header"));
+                self.warnings.push(format!(
+                    "ANALOG:USED is {u} but the header has {n_analog} channels; using the header"
+                ));
             }
         }
         self.analog_per_frame = spf;
 
         // storage format
-        let pscale = self.param("POINT", "SCALE").and_then(|q| q.first()).filter(|s| s.is_finite() && *s != 0.0);
+        let pscale = self
+            .param("POINT", "SCALE")
+            .and_then(|q| q.first())
+            .filter(|s| s.is_finite() && *s != 0.0);
         let scale = pscale.unwrap_or(f64::from(h.scale));
         if !scale.is_finite() {
             return Err(b.err(ErrorKind::BadParameter, "parameter POINT:SCALE", format!("is {scale}")));
@@ -400,7 +431,10 @@ impl C3dFile {
         // data start: header word 9, POINT:DATA_START as fallback
         let mut ds = h.data_start as usize;
         if ds == 0 {
-            ds = self.param("POINT", "DATA_START").and_then(|q| q.first_count()).unwrap_or(0);
+            ds = self
+                .param("POINT", "DATA_START")
+                .and_then(|q| q.first_count())
+                .unwrap_or(0);
         }
         if ds == 0 && (n_points > 0 || n_analog > 0) {
             return Err(b.err(ErrorKind::Invalid, "header word 9", "data start block is 0"));
@@ -412,10 +446,17 @@ impl C3dFile {
         // frame count candidates
         let first_hdr = h.first_frame as usize;
         let last_hdr = h.last_frame as usize;
-        let header_frames = if first_hdr == 0 { last_hdr + 1 } else { (last_hdr + 1).saturating_sub(first_hdr) };
+        let header_frames = if first_hdr == 0 {
+            last_hdr + 1
+        } else {
+            (last_hdr + 1).saturating_sub(first_hdr)
+        };
         let point_frames = self.param("POINT", "FRAMES").and_then(|q| q.first_count());
         let trial = |name: &str| {
-            self.param("TRIAL", name).map(|q| q.f64s()).filter(|v| v.len() >= 2).map(|v| (v[0] as i64 as u16 as usize) + 65536 * (v[1] as i64 as u16 as usize))
+            self.param("TRIAL", name)
+                .map(|q| q.f64s())
+                .filter(|v| v.len() >= 2)
+                .map(|v| (v[0] as i64 as u16 as usize) + 65536 * (v[1] as i64 as u16 as usize))
         };
         let (t_start, t_end) = (trial("ACTUAL_START_FIELD"), trial("ACTUAL_END_FIELD"));
         let trial_frames = match (t_start, t_end) {
@@ -433,11 +474,16 @@ impl C3dFile {
                 n_frames = n;
             } else if frame_bytes(float) > 0 {
                 n_frames = avail / frame_bytes(float);
-                self.warnings.push(format!("frame count taken from the file size ({n_frames})"));
+                self.warnings
+                    .push(format!("frame count taken from the file size ({n_frames})"));
             }
         }
         if last_hdr < first_hdr && first_hdr != 0 {
-            return Err(b.err(ErrorKind::Invalid, "header words 4-5", format!("last frame {last_hdr} is before first frame {first_hdr}")));
+            return Err(b.err(
+                ErrorKind::Invalid,
+                "header words 4-5",
+                format!("last frame {last_hdr} is before first frame {first_hdr}"),
+            ));
         }
         if frame_bytes(true) > 0 && !fits(n_frames, float) {
             if fits(n_frames, !float) && pscale.is_some() && (f64::from(h.scale) < 0.0) != float {
@@ -458,7 +504,9 @@ impl C3dFile {
                         format!("data section (from byte {data_off}) holds no complete frame of {fb} bytes, {n_frames} declared"),
                     ));
                 }
-                self.warnings.push(format!("file truncated: {n_frames} frames declared, {have} complete frames present; reading {have}"));
+                self.warnings.push(format!(
+                    "file truncated: {n_frames} frames declared, {have} complete frames present; reading {have}"
+                ));
                 n_frames = have;
             }
         }
@@ -467,11 +515,18 @@ impl C3dFile {
 
         // rates
         let hrate = f64::from(h.frame_rate);
-        self.point_rate = self.param("POINT", "RATE").and_then(|q| q.first()).filter(|r| r.is_finite() && *r > 0.0).unwrap_or(hrate);
+        self.point_rate = self
+            .param("POINT", "RATE")
+            .and_then(|q| q.first())
+            .filter(|r| r.is_finite() && *r > 0.0)
+            .unwrap_or(hrate);
         if !(self.point_rate.is_finite() && self.point_rate >= 0.0) {
             self.point_rate = 0.0;
         }
-        let arate = self.param("ANALOG", "RATE").and_then(|q| q.first()).filter(|r| r.is_finite() && *r > 0.0);
+        let arate = self
+            .param("ANALOG", "RATE")
+            .and_then(|q| q.first())
+            .filter(|r| r.is_finite() && *r > 0.0);
         self.analog_rate = arate.unwrap_or(spf as f64 * self.point_rate);
         if self.point_rate == 0.0 && spf > 0 && self.analog_rate > 0.0 {
             self.point_rate = self.analog_rate / spf as f64;
@@ -496,12 +551,18 @@ impl C3dFile {
         self.point_labels = labels;
         self.point_descriptions = self.strings_multi("POINT", "DESCRIPTIONS");
         self.point_descriptions.resize(n_points, String::new());
-        self.point_units = self.param("POINT", "UNITS").and_then(|q| q.strings().into_iter().next()).unwrap_or_default();
+        self.point_units = self
+            .param("POINT", "UNITS")
+            .and_then(|q| q.strings().into_iter().next())
+            .unwrap_or_default();
         if self.point_units.trim().is_empty() {
             self.point_units = "mm".into();
         }
         if length_factor(&self.point_units).is_none() {
-            self.warnings.push(format!("POINT:UNITS {:?} not recognised; assuming mm", self.point_units));
+            self.warnings.push(format!(
+                "POINT:UNITS {:?} not recognised; assuming mm",
+                self.point_units
+            ));
         }
         let mut al = self.strings_multi("ANALOG", "LABELS");
         al.truncate(n_analog);
@@ -524,9 +585,16 @@ impl C3dFile {
                 offsets.len()
             ));
         }
-        let unsigned = self.param("ANALOG", "FORMAT").map(|q| q.strings().join("")).is_some_and(|s| s.trim().eq_ignore_ascii_case("UNSIGNED"));
-        let ch_scale: Vec<f64> = (0..n_analog).map(|i| scales.get(i).copied().unwrap_or(1.0) * gen).collect();
-        let ch_off: Vec<f64> = (0..n_analog).map(|i| offsets.get(i).copied().unwrap_or(0.0).abs()).collect();
+        let unsigned = self
+            .param("ANALOG", "FORMAT")
+            .map(|q| q.strings().join(""))
+            .is_some_and(|s| s.trim().eq_ignore_ascii_case("UNSIGNED"));
+        let ch_scale: Vec<f64> = (0..n_analog)
+            .map(|i| scales.get(i).copied().unwrap_or(1.0) * gen)
+            .collect();
+        let ch_off: Vec<f64> = (0..n_analog)
+            .map(|i| offsets.get(i).copied().unwrap_or(0.0).abs())
+            .collect();
 
         // data
         let fb = frame_bytes(float);
@@ -537,21 +605,45 @@ impl C3dFile {
         self.analogs = vec![Vec::with_capacity(n_frames * spf); n_analog];
         for fr in 0..n_frames {
             let base = data_off + fr * fb;
-            let frame = bytes.get(base..base + fb).ok_or_else(|| b.err(ErrorKind::Truncated, format!("frame {fr}"), "data ends"))?;
+            let frame = bytes
+                .get(base..base + fb)
+                .ok_or_else(|| b.err(ErrorKind::Truncated, format!("frame {fr}"), "data ends"))?;
             let mut o = 0;
             for _ in 0..n_points {
                 let (xyz, invalid, resid) = if float {
-                    let v = |k: usize| parse::dec_f32(p, [frame[o + 4 * k], frame[o + 4 * k + 1], frame[o + 4 * k + 2], frame[o + 4 * k + 3]]);
+                    let v = |k: usize| {
+                        parse::dec_f32(
+                            p,
+                            [
+                                frame[o + 4 * k],
+                                frame[o + 4 * k + 1],
+                                frame[o + 4 * k + 2],
+                                frame[o + 4 * k + 3],
+                            ],
+                        )
+                    };
                     let w4 = [frame[o + 12], frame[o + 13], frame[o + 14], frame[o + 15]];
                     let r = parse::dec_f32(p, w4);
                     let neg = parse::f32_sign_negative(p, w4);
-                    let resid = if r.is_finite() { f64::from((r as i64 & 0xff) as u8) * pscale_abs } else { 0.0 };
+                    let resid = if r.is_finite() {
+                        f64::from((r as i64 & 0xff) as u8) * pscale_abs
+                    } else {
+                        0.0
+                    };
                     ([f64::from(v(0)), f64::from(v(1)), f64::from(v(2))], neg, resid)
                 } else {
                     let v = |k: usize| parse::dec_i16(p, [frame[o + 2 * k], frame[o + 2 * k + 1]]);
                     let w4 = v(3);
                     let resid = f64::from(w4 as u16 & 0xff) * pscale_abs;
-                    ([f64::from(v(0)) * scale, f64::from(v(1)) * scale, f64::from(v(2)) * scale], w4 < 0, resid)
+                    (
+                        [
+                            f64::from(v(0)) * scale,
+                            f64::from(v(1)) * scale,
+                            f64::from(v(2)) * scale,
+                        ],
+                        w4 < 0,
+                        resid,
+                    )
                 };
                 o += if float { 16 } else { 8 };
                 if invalid {
@@ -584,10 +676,15 @@ impl C3dFile {
             let labels = self.strings_multi("EVENT", "LABELS");
             let contexts = self.strings_multi("EVENT", "CONTEXTS");
             let times = self.f64s_multi("EVENT", "TIMES");
-            let used = self.param("EVENT", "USED").and_then(|q| q.first_count()).unwrap_or(labels.len());
+            let used = self
+                .param("EVENT", "USED")
+                .and_then(|q| q.first_count())
+                .unwrap_or(labels.len());
             let n = used.min(labels.len()).min(times.len() / 2);
             if n < used {
-                self.warnings.push(format!("EVENT:USED is {used} but only {n} events have labels and times"));
+                self.warnings.push(format!(
+                    "EVENT:USED is {used} but only {n} events have labels and times"
+                ));
             }
             for i in 0..n {
                 self.events.push(Event {
@@ -600,7 +697,12 @@ impl C3dFile {
         } else {
             for e in &self.header.events {
                 if !e.label.is_empty() {
-                    self.events.push(Event { label: e.label.clone(), context: "General".into(), time_s: e.time_s, source: "c3d".into() });
+                    self.events.push(Event {
+                        label: e.label.clone(),
+                        context: "General".into(),
+                        time_s: e.time_s,
+                        source: "c3d".into(),
+                    });
                 }
             }
         }
@@ -634,25 +736,48 @@ impl C3dFile {
         let Some(used) = self.param("FORCE_PLATFORM", "USED").and_then(|q| q.first_count()) else {
             return (plates, errs);
         };
-        let err = |at: &str, m: String| C3dError { file: self.name.clone(), kind: ErrorKind::BadParameter, at: format!("parameter FORCE_PLATFORM:{at}"), message: m };
+        let err = |at: &str, m: String| C3dError {
+            file: self.name.clone(),
+            kind: ErrorKind::BadParameter,
+            at: format!("parameter FORCE_PLATFORM:{at}"),
+            message: m,
+        };
         let u = self.length_unit_m();
-        let types = self.param("FORCE_PLATFORM", "TYPE").map(|q| q.f64s()).unwrap_or_default();
-        let corners = self.param("FORCE_PLATFORM", "CORNERS").map(|q| q.f64s()).unwrap_or_default();
-        let origins = self.param("FORCE_PLATFORM", "ORIGIN").map(|q| q.f64s()).unwrap_or_default();
+        let types = self
+            .param("FORCE_PLATFORM", "TYPE")
+            .map(|q| q.f64s())
+            .unwrap_or_default();
+        let corners = self
+            .param("FORCE_PLATFORM", "CORNERS")
+            .map(|q| q.f64s())
+            .unwrap_or_default();
+        let origins = self
+            .param("FORCE_PLATFORM", "ORIGIN")
+            .map(|q| q.f64s())
+            .unwrap_or_default();
         let chan = self.param("FORCE_PLATFORM", "CHANNEL");
         let cal = self.param("FORCE_PLATFORM", "CAL_MATRIX");
         for i in 0..used {
             let Some(&t) = types.get(i) else {
-                errs.push(err("TYPE", format!("has {} values, plate {} needs one", types.len(), i + 1)));
+                errs.push(err(
+                    "TYPE",
+                    format!("has {} values, plate {} needs one", types.len(), i + 1),
+                ));
                 continue;
             };
             let t = t as u32;
             if corners.len() < 12 * (i + 1) {
-                errs.push(err("CORNERS", format!("has {} values, plate {} needs 12", corners.len(), i + 1)));
+                errs.push(err(
+                    "CORNERS",
+                    format!("has {} values, plate {} needs 12", corners.len(), i + 1),
+                ));
                 continue;
             }
             if origins.len() < 3 * (i + 1) {
-                errs.push(err("ORIGIN", format!("has {} values, plate {} needs 3", origins.len(), i + 1)));
+                errs.push(err(
+                    "ORIGIN",
+                    format!("has {} values, plate {} needs 3", origins.len(), i + 1),
+                ));
                 continue;
             }
             let mut c = [[0.0; 3]; 4];
@@ -684,20 +809,32 @@ impl C3dFile {
                     // extra entries (zero padding for plates with fewer channels) are ignored
                     let slice = &slice[..slice.len().min(need)];
                     if slice.is_empty() {
-                        errs.push(err("CHANNEL", format!("dimensions {:?} hold no channels for plate {}", q.dims, i + 1)));
+                        errs.push(err(
+                            "CHANNEL",
+                            format!("dimensions {:?} hold no channels for plate {}", q.dims, i + 1),
+                        ));
                         continue;
                     }
-                    match slice.iter().map(|&x| if x >= 1.0 { Some(x as usize - 1) } else { None }).collect::<Option<Vec<_>>>() {
+                    match slice
+                        .iter()
+                        .map(|&x| if x >= 1.0 { Some(x as usize - 1) } else { None })
+                        .collect::<Option<Vec<_>>>()
+                    {
                         Some(s) => s,
                         None => {
-                            errs.push(err("CHANNEL", format!("plate {} has a channel number below 1: {slice:?}", i + 1)));
+                            errs.push(err(
+                                "CHANNEL",
+                                format!("plate {} has a channel number below 1: {slice:?}", i + 1),
+                            ));
                             continue;
                         }
                     }
                 }
             };
             let n = channels.len();
-            let mut m: Vec<Vec<f64>> = (0..n).map(|r| (0..n).map(|k| if r == k { 1.0 } else { 0.0 }).collect()).collect();
+            let mut m: Vec<Vec<f64>> = (0..n)
+                .map(|r| (0..n).map(|k| if r == k { 1.0 } else { 0.0 }).collect())
+                .collect();
             if let Some(q) = cal {
                 let v = q.f64s();
                 if q.dims.len() >= 2 && q.dims[0] > 0 && q.dims[1] > 0 {
@@ -713,12 +850,24 @@ impl C3dFile {
                             }
                         }
                     } else if t == 4 && !v.is_empty() {
-                        errs.push(err("CAL_MATRIX", format!("dimensions {:?} hold no matrix for plate {}", q.dims, i + 1)));
+                        errs.push(err(
+                            "CAL_MATRIX",
+                            format!("dimensions {:?} hold no matrix for plate {}", q.dims, i + 1),
+                        ));
                         continue;
                     }
                 }
             }
-            plates.push((i, ForcePlate { plate_type: t, corners_m: c, origin_m: o, channels, cal_matrix: m }));
+            plates.push((
+                i,
+                ForcePlate {
+                    plate_type: t,
+                    corners_m: c,
+                    origin_m: o,
+                    channels,
+                    cal_matrix: m,
+                },
+            ));
         }
         (plates, errs)
     }
@@ -732,7 +881,14 @@ impl C3dFile {
         let plates = plates.into_iter().map(|(_, p)| p).collect();
         let mut warnings = self.warnings.clone();
         warnings.extend(plate_warnings);
-        Capture { markers: self.markers(), analogs: self.analog_data(), plates, plate_data, events: self.events.clone(), warnings }
+        Capture {
+            markers: self.markers(),
+            analogs: self.analog_data(),
+            plates,
+            plate_data,
+            events: self.events.clone(),
+            warnings,
+        }
     }
 
     pub fn markers(&self) -> MarkerData {
@@ -766,10 +922,17 @@ impl C3dFile {
     }
 
     fn plate_data_for(&self, plates: &[(usize, ForcePlate)]) -> (PlateData, Vec<String>) {
-        let poly = self.param("FORCE_PLATFORM", "FPCOPPOLY").map(|q| q.f64s()).unwrap_or_default();
+        let poly = self
+            .param("FORCE_PLATFORM", "FPCOPPOLY")
+            .map(|q| q.f64s())
+            .unwrap_or_default();
         let analogs = self.analog_data();
         let n = analogs.n_samples();
-        let mut pd = PlateData { rate_hz: self.analog_rate, start_time_s: self.start_time_s(), plates: Vec::new() };
+        let mut pd = PlateData {
+            rate_hz: self.analog_rate,
+            start_time_s: self.start_time_s(),
+            plates: Vec::new(),
+        };
         let mut msgs = Vec::new();
         for (idx, plate) in plates {
             let pp = poly.get(12 * idx..12 * (idx + 1));

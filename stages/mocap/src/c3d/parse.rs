@@ -11,7 +11,12 @@ pub(crate) struct Bytes<'a> {
 
 impl<'a> Bytes<'a> {
     pub fn err(&self, kind: ErrorKind, at: impl Into<String>, msg: impl Into<String>) -> C3dError {
-        C3dError { file: self.name.to_string(), kind, at: at.into(), message: msg.into() }
+        C3dError {
+            file: self.name.to_string(),
+            kind,
+            at: at.into(),
+            message: msg.into(),
+        }
     }
     pub fn get(&self, off: usize, n: usize, what: &str) -> Result<&'a [u8], C3dError> {
         off.checked_add(n).and_then(|end| self.b.get(off..end)).ok_or_else(|| {
@@ -54,7 +59,8 @@ pub(crate) fn dec_f32(p: Processor, s: [u8; 4]) -> f32 {
         Processor::Intel => f32::from_le_bytes(s),
         Processor::Mips => f32::from_be_bytes(s),
         Processor::Dec => {
-            let bits = (u32::from(u16::from_le_bytes([s[0], s[1]])) << 16) | u32::from(u16::from_le_bytes([s[2], s[3]]));
+            let bits =
+                (u32::from(u16::from_le_bytes([s[0], s[1]])) << 16) | u32::from(u16::from_le_bytes([s[2], s[3]]));
             if (bits >> 23) & 0xff == 0 {
                 0.0
             } else {
@@ -94,7 +100,11 @@ pub(crate) fn read_header(b: &Bytes, p: Processor) -> Result<Header, C3dError> {
         let time = f(153 + 2 * i, "header event time")?;
         let display = b.u8(376 + i, "header event display flag")?;
         let lab = b.get(396 + 4 * i, if four_char { 4 } else { 2 }, "header event label")?;
-        events.push(HeaderEvent { label: trim_bytes(lab), time_s: f64::from(time), display: display != 0 });
+        events.push(HeaderEvent {
+            label: trim_bytes(lab),
+            time_s: f64::from(time),
+            display: display != 0,
+        });
     }
     Ok(Header {
         param_block: b.u8(0, "header parameter block")?,
@@ -107,7 +117,11 @@ pub(crate) fn read_header(b: &Bytes, p: Processor) -> Result<Header, C3dError> {
         data_start: w(9, "header data start")?,
         analog_per_frame: w(10, "header analog samples per frame")?,
         frame_rate: f(11, "header frame rate")?,
-        label_range_block: if w(148, "header label/range flag")? == 12345 { w(149, "header label block")? } else { 0 },
+        label_range_block: if w(148, "header label/range flag")? == 12345 {
+            w(149, "header label block")?
+        } else {
+            0
+        },
         events,
     })
 }
@@ -127,7 +141,13 @@ fn valid_name(s: &[u8]) -> bool {
 /// reported as a corrupt parameter section.
 pub(crate) fn read_parameters(b: &Bytes, start: usize, p: Processor) -> Result<Vec<Group>, C3dError> {
     let n_blocks = b.u8(start + 2, "parameter section header")? as usize;
-    let corrupt = |at: usize, msg: String| b.err(ErrorKind::CorruptParameters, format!("parameter section, byte {at}"), msg);
+    let corrupt = |at: usize, msg: String| {
+        b.err(
+            ErrorKind::CorruptParameters,
+            format!("parameter section, byte {at}"),
+            msg,
+        )
+    };
     let mut groups: Vec<Group> = Vec::new();
     let mut params: Vec<(i8, Parameter)> = Vec::new();
     let mut pos = start + 4;
@@ -148,12 +168,22 @@ pub(crate) fn read_parameters(b: &Bytes, start: usize, p: Processor) -> Result<V
         let n = n_raw.unsigned_abs() as usize;
         let name_b = b.get(pos + 2, n, "parameter name")?;
         if !valid_name(name_b) {
-            return Err(corrupt(pos, format!("item name {:?} has non-printable characters", String::from_utf8_lossy(name_b))));
+            return Err(corrupt(
+                pos,
+                format!(
+                    "item name {:?} has non-printable characters",
+                    String::from_utf8_lossy(name_b)
+                ),
+            ));
         }
         let name = String::from_utf8_lossy(name_b).trim().to_uppercase();
         let off_pos = pos + 2 + n;
         let next_rel = b.u16(p, off_pos, "parameter next-item offset")? as i16;
-        let next = if next_rel == 0 { None } else { Some(off_pos as i64 + i64::from(next_rel)) };
+        let next = if next_rel == 0 {
+            None
+        } else {
+            Some(off_pos as i64 + i64::from(next_rel))
+        };
         let mut q = off_pos + 2;
         let item_what = |q: usize| format!("parameter {name} at byte {q}");
         if id < 0 {
@@ -166,7 +196,13 @@ pub(crate) fn read_parameters(b: &Bytes, start: usize, p: Processor) -> Result<V
                 g.description = desc;
                 g.locked = n_raw < 0;
             } else {
-                groups.push(Group { id: gid, name, description: desc, locked: n_raw < 0, params: Vec::new() });
+                groups.push(Group {
+                    id: gid,
+                    name,
+                    description: desc,
+                    locked: n_raw < 0,
+                    params: Vec::new(),
+                });
             }
         } else {
             let t = b.u8(q, &item_what(q))? as i8;
@@ -184,7 +220,10 @@ pub(crate) fn read_parameters(b: &Bytes, start: usize, p: Processor) -> Result<V
                 b.err(
                     ErrorKind::Truncated,
                     format!("parameter section, byte {pos}"),
-                    format!("parameter {name}: data ({} bytes, dimensions {dims:?}) runs past the end of the file", count * elem),
+                    format!(
+                        "parameter {name}: data ({} bytes, dimensions {dims:?}) runs past the end of the file",
+                        count * elem
+                    ),
                 )
             })?;
             q += count * elem;
@@ -192,18 +231,34 @@ pub(crate) fn read_parameters(b: &Bytes, start: usize, p: Processor) -> Result<V
                 -1 => ParamData::Char(raw.to_vec()),
                 1 => ParamData::Byte(raw.iter().map(|&v| v as i8).collect()),
                 2 => ParamData::Int(raw.chunks_exact(2).map(|c| dec_i16(p, [c[0], c[1]])).collect()),
-                _ => ParamData::Float(raw.chunks_exact(4).map(|c| dec_f32(p, [c[0], c[1], c[2], c[3]])).collect()),
+                _ => ParamData::Float(
+                    raw.chunks_exact(4)
+                        .map(|c| dec_f32(p, [c[0], c[1], c[2], c[3]]))
+                        .collect(),
+                ),
             };
             // description: tolerated when missing or cut by the next pointer
             let mut desc = String::new();
             if let Ok(dl) = b.u8(q, "parameter description length") {
                 let dl = dl as usize;
                 if next.is_none_or(|nx| (q + 1 + dl) as i64 <= nx) {
-                    desc = b.get(q + 1, dl, "parameter description").map(trim_bytes).unwrap_or_default();
+                    desc = b
+                        .get(q + 1, dl, "parameter description")
+                        .map(trim_bytes)
+                        .unwrap_or_default();
                     q += 1 + dl;
                 }
             }
-            params.push((id, Parameter { name, description: desc, locked: n_raw < 0, dims, data }));
+            params.push((
+                id,
+                Parameter {
+                    name,
+                    description: desc,
+                    locked: n_raw < 0,
+                    dims,
+                    data,
+                },
+            ));
         }
         match next {
             None => break,
@@ -211,10 +266,16 @@ pub(crate) fn read_parameters(b: &Bytes, start: usize, p: Processor) -> Result<V
                 // the pointer must not land inside what was just read (a missing description byte
                 // is tolerated) and must stay inside the file
                 if nx < q as i64 - 1 || nx <= pos as i64 {
-                    return Err(corrupt(pos, format!("next-item offset {next_rel} points back into the item (to byte {nx})")));
+                    return Err(corrupt(
+                        pos,
+                        format!("next-item offset {next_rel} points back into the item (to byte {nx})"),
+                    ));
                 }
                 if nx as usize > b.b.len() {
-                    return Err(corrupt(pos, format!("next-item offset {next_rel} points past the end of the file (byte {nx})")));
+                    return Err(corrupt(
+                        pos,
+                        format!("next-item offset {next_rel} points past the end of the file (byte {nx})"),
+                    ));
                 }
                 pos = nx as usize;
             }
@@ -225,7 +286,13 @@ pub(crate) fn read_parameters(b: &Bytes, start: usize, p: Processor) -> Result<V
         let g = match groups.iter_mut().position(|g| g.id == gid) {
             Some(i) => &mut groups[i],
             None => {
-                groups.push(Group { id: gid, name: String::new(), description: String::new(), locked: false, params: Vec::new() });
+                groups.push(Group {
+                    id: gid,
+                    name: String::new(),
+                    description: String::new(),
+                    locked: false,
+                    params: Vec::new(),
+                });
                 groups.last_mut().expect("just pushed")
             }
         };

@@ -40,7 +40,12 @@ pub fn write(path: impl AsRef<Path>, cap: &Capture, opts: &WriteOptions) -> Resu
     let path = path.as_ref();
     let name = path.display().to_string();
     let bytes = write_bytes(cap, opts, &name)?;
-    std::fs::write(path, bytes).map_err(|e| C3dError { file: name, kind: ErrorKind::Io, at: "write".into(), message: e.to_string() })
+    std::fs::write(path, bytes).map_err(|e| C3dError {
+        file: name,
+        kind: ErrorKind::Io,
+        at: "write".into(),
+        message: e.to_string(),
+    })
 }
 
 enum Val {
@@ -67,7 +72,11 @@ impl Params {
             self.add(group, name, Val::Chars(Vec::new()));
         }
         for (k, chunk) in v.chunks(255).enumerate() {
-            let n = if k == 0 { name.to_string() } else { format!("{name}{}", k + 1) };
+            let n = if k == 0 {
+                name.to_string()
+            } else {
+                format!("{name}{}", k + 1)
+            };
             self.add(group, &n, Val::Chars(chunk.to_vec()));
         }
     }
@@ -76,7 +85,11 @@ impl Params {
             self.add(group, name, Val::Floats(Vec::new(), vec![0]));
         }
         for (k, chunk) in v.chunks(255).enumerate() {
-            let n = if k == 0 { name.to_string() } else { format!("{name}{}", k + 1) };
+            let n = if k == 0 {
+                name.to_string()
+            } else {
+                format!("{name}{}", k + 1)
+            };
             self.add(group, &n, Val::Floats(chunk.to_vec(), vec![chunk.len()]));
         }
     }
@@ -85,7 +98,11 @@ impl Params {
             self.add(group, name, Val::Ints(Vec::new(), vec![0]));
         }
         for (k, chunk) in v.chunks(255).enumerate() {
-            let n = if k == 0 { name.to_string() } else { format!("{name}{}", k + 1) };
+            let n = if k == 0 {
+                name.to_string()
+            } else {
+                format!("{name}{}", k + 1)
+            };
             self.add(group, &n, Val::Ints(chunk.to_vec(), vec![chunk.len()]));
         }
     }
@@ -135,7 +152,11 @@ impl Params {
         let n = items.len();
         for (k, mut it) in items.into_iter().enumerate() {
             let name_len = it[0] as usize;
-            let next: u16 = if k + 1 == n { 0 } else { (it.len() - 2 - name_len) as u16 };
+            let next: u16 = if k + 1 == n {
+                0
+            } else {
+                (it.len() - 2 - name_len) as u16
+            };
             it[2 + name_len..4 + name_len].copy_from_slice(&next.to_le_bytes());
             out.extend(it);
         }
@@ -145,7 +166,11 @@ impl Params {
 }
 
 fn strict_length_unit(unit: &str) -> Option<f64> {
-    let u: String = unit.chars().filter(|c| c.is_ascii_alphabetic()).collect::<String>().to_ascii_lowercase();
+    let u: String = unit
+        .chars()
+        .filter(|c| c.is_ascii_alphabetic())
+        .collect::<String>()
+        .to_ascii_lowercase();
     if u.ends_with("mm") {
         Some(0.001)
     } else if u.ends_with("cm") {
@@ -159,7 +184,12 @@ fn strict_length_unit(unit: &str) -> Option<f64> {
 
 /// Encode `cap` as C3D bytes; `name` is used in error messages.
 pub fn write_bytes(cap: &Capture, opts: &WriteOptions, name: &str) -> Result<Vec<u8>, C3dError> {
-    let err = |at: &str, m: String| C3dError { file: name.to_string(), kind: ErrorKind::Write, at: at.to_string(), message: m };
+    let err = |at: &str, m: String| C3dError {
+        file: name.to_string(),
+        kind: ErrorKind::Write,
+        at: at.to_string(),
+        message: m,
+    };
     let mk = &cap.markers;
     let an = &cap.analogs;
     let lu = opts.units.metres();
@@ -170,7 +200,15 @@ pub fn write_bytes(cap: &Capture, opts: &WriteOptions, name: &str) -> Result<Vec
         return Err(err("analogs", "channels have different lengths".into()));
     }
     if mk.xyz_m.len() != mk.n_frames * n_points {
-        return Err(err("markers", format!("{} positions for {} frames × {} markers", mk.xyz_m.len(), mk.n_frames, n_points)));
+        return Err(err(
+            "markers",
+            format!(
+                "{} positions for {} frames × {} markers",
+                mk.xyz_m.len(),
+                mk.n_frames,
+                n_points
+            ),
+        ));
     }
     let has_markers = n_points > 0 || mk.n_frames > 0;
     let point_rate = if mk.rate_hz > 0.0 { mk.rate_hz } else { an.rate_hz };
@@ -183,27 +221,48 @@ pub fn write_bytes(cap: &Capture, opts: &WriteOptions, name: &str) -> Result<Vec
         let ratio = an.rate_hz / point_rate;
         let spf = ratio.round();
         if !(spf >= 1.0 && (ratio - spf).abs() < 1e-6 * spf) {
-            return Err(err("rates", format!("analog rate {} is not an integer multiple of the point rate {point_rate}", an.rate_hz)));
+            return Err(err(
+                "rates",
+                format!(
+                    "analog rate {} is not an integer multiple of the point rate {point_rate}",
+                    an.rate_hz
+                ),
+            ));
         }
         let spf = spf as usize;
         let n_frames = if has_markers { mk.n_frames } else { n_samp / spf };
         if n_samp != n_frames * spf {
-            return Err(err("analogs", format!("{n_samp} samples, expected {n_frames} frames × {spf}")));
+            return Err(err(
+                "analogs",
+                format!("{n_samp} samples, expected {n_frames} frames × {spf}"),
+            ));
         }
         (spf, n_frames)
     };
     if n_points > 65535 || n_ch * spf > 65535 {
-        return Err(err("header", format!("{n_points} points / {} analog values per frame exceed 65535", n_ch * spf)));
+        return Err(err(
+            "header",
+            format!(
+                "{n_points} points / {} analog values per frame exceed 65535",
+                n_ch * spf
+            ),
+        ));
     }
     if an.labels.len() != n_ch {
-        return Err(err("analogs", format!("{} labels for {n_ch} channels", an.labels.len())));
+        return Err(err(
+            "analogs",
+            format!("{} labels for {n_ch} channels", an.labels.len()),
+        ));
     }
     let start = mk.start_time_s.max(0.0);
     let first_frame = (start * point_rate).round() as usize + 1;
     let last_frame = first_frame + n_frames.max(1) - 1;
     let long = last_frame > 65535;
     if first_frame > 65535 && !long {
-        return Err(err("markers", format!("start time {start} s gives first frame {first_frame} > 65535")));
+        return Err(err(
+            "markers",
+            format!("start time {start} s gives first frame {first_frame} > 65535"),
+        ));
     }
 
     // plate channel unit checks
@@ -215,7 +274,10 @@ pub fn write_bytes(cap: &Capture, opts: &WriteOptions, name: &str) -> Result<Vec
         };
         for &c in probe {
             if c >= n_ch {
-                return Err(err(&format!("plate {}", i + 1), format!("channel {} does not exist ({n_ch} channels)", c + 1)));
+                return Err(err(
+                    &format!("plate {}", i + 1),
+                    format!("channel {} does not exist ({n_ch} channels)", c + 1),
+                ));
             }
             let u = an.units.get(c).map(String::as_str).unwrap_or("");
             if let Some(f) = strict_length_unit(u) {
@@ -267,11 +329,23 @@ pub fn write_bytes(cap: &Capture, opts: &WriteOptions, name: &str) -> Result<Vec
         if np > 255 {
             return Err(err("plates", format!("{np} plates (255 at most)")));
         }
-        prm.ints_1d("FORCE_PLATFORM", "TYPE", &cap.plates.iter().map(|p| p.plate_type as i16).collect::<Vec<_>>());
+        prm.ints_1d(
+            "FORCE_PLATFORM",
+            "TYPE",
+            &cap.plates.iter().map(|p| p.plate_type as i16).collect::<Vec<_>>(),
+        );
         prm.add("FORCE_PLATFORM", "ZERO", Val::Ints(vec![0, 0], vec![2]));
-        let corners: Vec<f32> = cap.plates.iter().flat_map(|p| p.corners_m.iter().flat_map(|c| c.iter().map(|&v| (v / lu) as f32))).collect();
+        let corners: Vec<f32> = cap
+            .plates
+            .iter()
+            .flat_map(|p| p.corners_m.iter().flat_map(|c| c.iter().map(|&v| (v / lu) as f32)))
+            .collect();
         prm.add("FORCE_PLATFORM", "CORNERS", Val::Floats(corners, vec![3, 4, np]));
-        let origin: Vec<f32> = cap.plates.iter().flat_map(|p| p.origin_m.iter().map(|&v| (v / lu) as f32)).collect();
+        let origin: Vec<f32> = cap
+            .plates
+            .iter()
+            .flat_map(|p| p.origin_m.iter().map(|&v| (v / lu) as f32))
+            .collect();
         prm.add("FORCE_PLATFORM", "ORIGIN", Val::Floats(origin, vec![3, np]));
         let nmax = cap.plates.iter().map(|p| p.channels.len()).max().unwrap_or(0);
         if nmax > 255 {
@@ -302,8 +376,16 @@ pub fn write_bytes(cap: &Capture, opts: &WriteOptions, name: &str) -> Result<Vec
             return Err(err("events", format!("{} events (255 at most)", ev.len())));
         }
         prm.ints_1d("EVENT", "USED", &[ev.len() as i16]);
-        prm.strings("EVENT", "LABELS", &ev.iter().map(|e| e.label.clone()).collect::<Vec<_>>());
-        prm.strings("EVENT", "CONTEXTS", &ev.iter().map(|e| e.context.clone()).collect::<Vec<_>>());
+        prm.strings(
+            "EVENT",
+            "LABELS",
+            &ev.iter().map(|e| e.label.clone()).collect::<Vec<_>>(),
+        );
+        prm.strings(
+            "EVENT",
+            "CONTEXTS",
+            &ev.iter().map(|e| e.context.clone()).collect::<Vec<_>>(),
+        );
         prm.strings("EVENT", "DESCRIPTIONS", &vec![String::new(); ev.len()]);
         let times: Vec<f32> = ev
             .iter()
@@ -325,7 +407,10 @@ pub fn write_bytes(cap: &Capture, opts: &WriteOptions, name: &str) -> Result<Vec
     let pbytes_len = prm.encode().len() + 4;
     let n_pblocks = pbytes_len.div_ceil(512);
     if n_pblocks > 255 {
-        return Err(err("parameters", format!("parameter section needs {n_pblocks} blocks (255 at most)")));
+        return Err(err(
+            "parameters",
+            format!("parameter section needs {n_pblocks} blocks (255 at most)"),
+        ));
     }
     let data_start = 2 + n_pblocks;
     if data_start > 32767 {

@@ -41,6 +41,9 @@ impl PointFunction for LinearPath {
         }
     }
     fn validate(&self, dims: &Dims) -> Result<()> {
-        self.rows.iter().flat_map(|(t, _)| t.iter()).try_for_each(|(v, _)| v.validate(dims))
+        self.rows
+            .iter()
+            .flat_map(|(t, _)| t.iter())
+            .try_for_each(|(v, _)| v.validate(dims))
     }
 }

@@ -41,9 +41,16 @@ fn check_bounds_vec(what: &str, n: usize, lower: &[f64], upper: &[f64], scales: 
     check_len(&format!("upper bounds of {what}"), n, upper.len())?;
     check_len(&format!("scales of {what}"), n, scales.len())?;
     for i in 0..n {
-        Bounds { lower: lower[i], upper: upper[i] }.check(&format!("{what}[{i}]"))?;
+        Bounds {
+            lower: lower[i],
+            upper: upper[i],
+        }
+        .check(&format!("{what}[{i}]"))?;
         if !(scales[i].is_finite() && scales[i] > 0.0) {
-            return Err(OcpError::InvalidValue { what: format!("scale of {what}[{i}]"), value: scales[i] });
+            return Err(OcpError::InvalidValue {
+                what: format!("scale of {what}[{i}]"),
+                value: scales[i],
+            });
         }
     }
     Ok(())
@@ -63,7 +70,14 @@ impl PathConstraint {
     /// `lower ≤ f ≤ upper` (per output; equal bounds = equality).
     pub fn new<F: PointFunction + 'static>(name: &str, f: F, lower: Vec<f64>, upper: Vec<f64>) -> Self {
         let n = PointFunction::n_out(&f);
-        PathConstraint { name: name.into(), f: Arc::new(f), lower, upper, scales: vec![1.0; n], at: ConstraintPoints::All }
+        PathConstraint {
+            name: name.into(),
+            f: Arc::new(f),
+            lower,
+            upper,
+            scales: vec![1.0; n],
+            at: ConstraintPoints::All,
+        }
     }
     /// `f = 0`.
     pub fn equality<F: PointFunction + 'static>(name: &str, f: F) -> Self {
@@ -97,7 +111,13 @@ impl PathConstraint {
     }
     pub(crate) fn validate(&self, dims: &Dims) -> Result<()> {
         self.f.validate(dims)?;
-        check_bounds_vec(&format!("path constraint '{}'", self.name), self.f.n_out(), &self.lower, &self.upper, &self.scales)
+        check_bounds_vec(
+            &format!("path constraint '{}'", self.name),
+            self.f.n_out(),
+            &self.lower,
+            &self.upper,
+            &self.scales,
+        )
     }
 }
 
@@ -114,7 +134,13 @@ impl EndpointConstraint {
     /// `lower ≤ f ≤ upper`.
     pub fn new<F: EndpointFunction + 'static>(name: &str, f: F, lower: Vec<f64>, upper: Vec<f64>) -> Self {
         let n = EndpointFunction::n_out(&f);
-        EndpointConstraint { name: name.into(), f: Arc::new(f), lower, upper, scales: vec![1.0; n] }
+        EndpointConstraint {
+            name: name.into(),
+            f: Arc::new(f),
+            lower,
+            upper,
+            scales: vec![1.0; n],
+        }
     }
     /// `f = 0`.
     pub fn equality<F: EndpointFunction + 'static>(name: &str, f: F) -> Self {
@@ -137,6 +163,12 @@ impl EndpointConstraint {
     }
     pub(crate) fn validate(&self, dims: &Dims) -> Result<()> {
         self.f.validate(dims)?;
-        check_bounds_vec(&format!("endpoint constraint '{}'", self.name), self.f.n_out(), &self.lower, &self.upper, &self.scales)
+        check_bounds_vec(
+            &format!("endpoint constraint '{}'", self.name),
+            self.f.n_out(),
+            &self.lower,
+            &self.upper,
+            &self.scales,
+        )
     }
 }

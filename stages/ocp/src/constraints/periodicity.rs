@@ -16,13 +16,17 @@ impl Periodicity {
     /// Periodicity of states and/or controls (parameters are not allowed).
     pub fn new(vars: Vec<Var>) -> Result<Self> {
         if let Some(Var::Param(i)) = vars.iter().find(|v| matches!(v, Var::Param(_))) {
-            return Err(OcpError::Invalid(format!("periodicity of parameter {i} is meaningless")));
+            return Err(OcpError::Invalid(format!(
+                "periodicity of parameter {i} is meaningless"
+            )));
         }
         Ok(Periodicity { vars })
     }
     /// Periodicity of the given states.
     pub fn states(states: &[usize]) -> Self {
-        Periodicity { vars: states.iter().map(|&i| Var::State(i)).collect() }
+        Periodicity {
+            vars: states.iter().map(|&i| Var::State(i)).collect(),
+        }
     }
 }
 

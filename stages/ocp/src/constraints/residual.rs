@@ -28,7 +28,11 @@ impl<R: Residual> ResidualConstraint<R> {
     /// `extra` lists further variables handed to the residual (torques, GRF controls,
     /// parameters) in order.
     pub fn new(layout: KinematicLayout, extra: Vec<Var>, residual: R) -> Self {
-        ResidualConstraint { layout, extra, residual }
+        ResidualConstraint {
+            layout,
+            extra,
+            residual,
+        }
     }
 }
 

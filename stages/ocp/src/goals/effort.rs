@@ -20,13 +20,19 @@ impl Effort {
     /// Squared variables.
     pub fn vars(vars: Vec<Var>) -> Self {
         let n = vars.len();
-        Effort { vars, weights: vec![1.0; n] }
+        Effort {
+            vars,
+            weights: vec![1.0; n],
+        }
     }
     /// Weight per variable.
     pub fn with_weights(mut self, w: Vec<f64>) -> Result<Self> {
         check_len("effort weights", self.vars.len(), w.len())?;
         if let Some(bad) = w.iter().find(|v| !v.is_finite()) {
-            return Err(OcpError::InvalidValue { what: "effort weight".into(), value: *bad });
+            return Err(OcpError::InvalidValue {
+                what: "effort weight".into(),
+                value: *bad,
+            });
         }
         self.weights = w;
         Ok(self)

@@ -46,11 +46,21 @@ pub struct Goal {
 impl Goal {
     /// Integral goal `∫ f dt`; `f` must have exactly one output.
     pub fn integral<F: PointFunction + 'static>(name: &str, f: F) -> Self {
-        Goal { name: name.into(), weight: 1.0, scale: 1.0, kind: GoalKind::Integral(Arc::new(f)) }
+        Goal {
+            name: name.into(),
+            weight: 1.0,
+            scale: 1.0,
+            kind: GoalKind::Integral(Arc::new(f)),
+        }
     }
     /// Mayer goal `f(endpoints)`; `f` must have exactly one output.
     pub fn endpoint<F: EndpointFunction + 'static>(name: &str, f: F) -> Self {
-        Goal { name: name.into(), weight: 1.0, scale: 1.0, kind: GoalKind::Endpoint(Arc::new(f)) }
+        Goal {
+            name: name.into(),
+            weight: 1.0,
+            scale: 1.0,
+            kind: GoalKind::Endpoint(Arc::new(f)),
+        }
     }
     /// Set the weight (default 1).
     pub fn weight(mut self, w: f64) -> Self {
@@ -70,7 +80,10 @@ impl Goal {
     pub(crate) fn validate(&self, dims: &Dims) -> Result<()> {
         check_finite(&format!("weight of goal '{}'", self.name), self.weight)?;
         if !(self.scale.is_finite() && self.scale > 0.0) {
-            return Err(OcpError::InvalidValue { what: format!("scale of goal '{}'", self.name), value: self.scale });
+            return Err(OcpError::InvalidValue {
+                what: format!("scale of goal '{}'", self.name),
+                value: self.scale,
+            });
         }
         let n_out = match &self.kind {
             GoalKind::Integral(f) => {

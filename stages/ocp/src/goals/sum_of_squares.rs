@@ -15,7 +15,10 @@ impl<F: PointFunction> SumOfSquares<F> {
     /// Unit weights.
     pub fn new(f: F) -> Self {
         let n = f.n_out();
-        SumOfSquares { f, weights: vec![1.0; n] }
+        SumOfSquares {
+            f,
+            weights: vec![1.0; n],
+        }
     }
     /// Weight per output.
     pub fn with_weights(mut self, w: Vec<f64>) -> Result<Self> {

@@ -21,13 +21,21 @@ impl Tracking {
     pub fn new(vars: Vec<Var>, reference: Trajectory) -> Result<Self> {
         check_len("tracking reference columns", vars.len(), reference.n_cols())?;
         let n = vars.len();
-        Ok(Tracking { vars, reference, weights: vec![1.0; n], time_weights: None })
+        Ok(Tracking {
+            vars,
+            reference,
+            weights: vec![1.0; n],
+            time_weights: None,
+        })
     }
     /// Constant weight per tracked variable.
     pub fn with_weights(mut self, w: Vec<f64>) -> Result<Self> {
         check_len("tracking weights", self.vars.len(), w.len())?;
         if let Some(bad) = w.iter().find(|v| !v.is_finite() || **v < 0.0) {
-            return Err(OcpError::InvalidValue { what: "tracking weight".into(), value: *bad });
+            return Err(OcpError::InvalidValue {
+                what: "tracking weight".into(),
+                value: *bad,
+            });
         }
         self.weights = w;
         Ok(self)
@@ -38,7 +46,10 @@ impl Tracking {
         check_len("tracking time-weight columns", self.vars.len(), m.n_cols())?;
         for c in 0..m.n_cols() {
             if let Some(bad) = m.column(c).iter().find(|v| **v < 0.0) {
-                return Err(OcpError::InvalidValue { what: "tracking time weight".into(), value: *bad });
+                return Err(OcpError::InvalidValue {
+                    what: "tracking time weight".into(),
+                    value: *bad,
+                });
             }
         }
         self.time_weights = Some(m);

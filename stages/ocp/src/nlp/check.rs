@@ -119,5 +119,11 @@ pub fn check_derivatives(nlp: &dyn Nlp, x: &[f64], sigma: f64, lambda: &[f64], h
             e_hess = if e.is_nan() { f64::INFINITY } else { e_hess.max(e) };
         }
     }
-    DerivativeReport { gradient: e_grad, jacobian: e_jac, hessian: e_hess, jacobian_max: jac_max, hessian_max: hess_max }
+    DerivativeReport {
+        gradient: e_grad,
+        jacobian: e_jac,
+        hessian: e_hess,
+        jacobian_max: jac_max,
+        hessian_max: hess_max,
+    }
 }

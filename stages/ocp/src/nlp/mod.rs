@@ -65,7 +65,13 @@ pub struct NlpOptions {
 
 impl Default for NlpOptions {
     fn default() -> Self {
-        NlpOptions { tol: 1e-8, max_iter: 3000, hessian: HessianMode::Exact, print_level: 0, max_wall_time_s: 0.0 }
+        NlpOptions {
+            tol: 1e-8,
+            max_iter: 3000,
+            hessian: HessianMode::Exact,
+            print_level: 0,
+            max_wall_time_s: 0.0,
+        }
     }
 }
 

@@ -18,7 +18,9 @@ pub struct RipoptSolver {
 
 impl Default for RipoptSolver {
     fn default() -> Self {
-        RipoptSolver { base: SolverOptions::default() }
+        RipoptSolver {
+            base: SolverOptions::default(),
+        }
     }
 }
 

@@ -53,7 +53,10 @@ impl Bounds {
     }
     /// `(-inf, inf)`.
     pub const fn free() -> Self {
-        Bounds { lower: f64::NEG_INFINITY, upper: f64::INFINITY }
+        Bounds {
+            lower: f64::NEG_INFINITY,
+            upper: f64::INFINITY,
+        }
     }
     /// `[v, v]`.
     pub const fn fixed(v: f64) -> Self {
@@ -71,13 +74,20 @@ impl Bounds {
             || self.lower == f64::INFINITY
             || self.upper == f64::NEG_INFINITY;
         if bad {
-            return Err(OcpError::InvalidBounds { what: what.to_string(), lower: self.lower, upper: self.upper });
+            return Err(OcpError::InvalidBounds {
+                what: what.to_string(),
+                lower: self.lower,
+                upper: self.upper,
+            });
         }
         Ok(())
     }
     /// Intersection with another interval (errors if empty).
     pub fn intersect(&self, other: &Bounds, what: &str) -> Result<Bounds> {
-        let b = Bounds { lower: self.lower.max(other.lower), upper: self.upper.min(other.upper) };
+        let b = Bounds {
+            lower: self.lower.max(other.lower),
+            upper: self.upper.min(other.upper),
+        };
         b.check(what)?;
         Ok(b)
     }

@@ -96,7 +96,9 @@ impl Guess {
     /// Set the trajectory of a state or control (`times` strictly increasing).
     pub fn with_series(mut self, var: Var, times: Vec<f64>, values: Vec<f64>) -> Result<Self> {
         if let Var::Param(i) = var {
-            return Err(OcpError::Invalid(format!("parameter {i} given as a time series; use with_param")));
+            return Err(OcpError::Invalid(format!(
+                "parameter {i} given as a time series; use with_param"
+            )));
         }
         let tr = Trajectory::new(times.clone(), vec![values])?;
         if self.times.is_empty() {

@@ -54,7 +54,12 @@ pub struct ChainBounds {
 impl ChainBounds {
     /// All free.
     pub fn free(nq: usize) -> Self {
-        ChainBounds { q: vec![Bounds::free(); nq], qd: vec![Bounds::free(); nq], qdd: vec![Bounds::free(); nq], jerk: vec![Bounds::free(); nq] }
+        ChainBounds {
+            q: vec![Bounds::free(); nq],
+            qd: vec![Bounds::free(); nq],
+            qdd: vec![Bounds::free(); nq],
+            jerk: vec![Bounds::free(); nq],
+        }
     }
 }
 
@@ -71,7 +76,13 @@ impl KinematicLayout {
         if case == ImplicitCase::JerkControls {
             check_len("chain jerk bounds", nq, bounds.jerk.len())?;
         }
-        let mut l = KinematicLayout { case, q: vec![], qd: vec![], qdd: vec![], jerk: vec![] };
+        let mut l = KinematicLayout {
+            case,
+            q: vec![],
+            qd: vec![],
+            qdd: vec![],
+            jerk: vec![],
+        };
         for (i, n) in names.iter().enumerate() {
             l.q.push(phase.add_state(&format!("q/{n}"), bounds.q[i])?);
         }
@@ -89,7 +100,8 @@ impl KinematicLayout {
             }
             ImplicitCase::JerkControls => {
                 for (i, n) in names.iter().enumerate() {
-                    l.qdd.push(Var::State(phase.add_state(&format!("qdd/{n}"), bounds.qdd[i])?));
+                    l.qdd
+                        .push(Var::State(phase.add_state(&format!("qdd/{n}"), bounds.qdd[i])?));
                 }
                 for (i, n) in names.iter().enumerate() {
                     l.jerk.push(phase.add_control(&format!("jerk/{n}"), bounds.jerk[i])?);

@@ -45,7 +45,15 @@ pub struct VarInfo {
 
 impl VarInfo {
     fn new(name: &str, bounds: Bounds) -> Self {
-        VarInfo { name: name.into(), bounds, initial: Bounds::free(), final_: Bounds::free(), scale: None, guess: bounds.default_guess(), interpolate_midpoint: true }
+        VarInfo {
+            name: name.into(),
+            bounds,
+            initial: Bounds::free(),
+            final_: Bounds::free(),
+            scale: None,
+            guess: bounds.default_guess(),
+            interpolate_midpoint: true,
+        }
     }
 }
 
@@ -85,7 +93,11 @@ impl Phase {
         check_finite("t0", t0)?;
         check_finite("tf", tf)?;
         if tf <= t0 {
-            return Err(OcpError::InvalidBounds { what: "phase time (t0 < tf)".into(), lower: t0, upper: tf });
+            return Err(OcpError::InvalidBounds {
+                what: "phase time (t0 < tf)".into(),
+                lower: t0,
+                upper: tf,
+            });
         }
         Ok(Self::with_time(t0, FinalTimeSpec::Fixed(tf)))
     }
@@ -96,9 +108,19 @@ impl Phase {
         tf_bounds.check("final-time bounds")?;
         check_finite("final-time guess", tf_guess)?;
         if tf_bounds.lower <= t0 || !tf_bounds.upper.is_finite() {
-            return Err(OcpError::InvalidBounds { what: "final-time bounds (need t0 < lower, finite upper)".into(), lower: tf_bounds.lower, upper: tf_bounds.upper });
+            return Err(OcpError::InvalidBounds {
+                what: "final-time bounds (need t0 < lower, finite upper)".into(),
+                lower: tf_bounds.lower,
+                upper: tf_bounds.upper,
+            });
         }
-        Ok(Self::with_time(t0, FinalTimeSpec::Free { bounds: tf_bounds, guess: tf_bounds.clamp(tf_guess) }))
+        Ok(Self::with_time(
+            t0,
+            FinalTimeSpec::Free {
+                bounds: tf_bounds,
+                guess: tf_bounds.clamp(tf_guess),
+            },
+        ))
     }
 
     fn with_time(t0: f64, tf: FinalTimeSpec) -> Self {
@@ -120,7 +142,11 @@ impl Phase {
 
     /// Sizes.
     pub fn dims(&self) -> Dims {
-        Dims { nx: self.states.len(), nu: self.controls.len(), np: self.params.len() }
+        Dims {
+            nx: self.states.len(),
+            nu: self.controls.len(),
+            np: self.params.len(),
+        }
     }
     /// Initial time.
     pub fn t0(&self) -> f64 {
@@ -203,7 +229,9 @@ impl Phase {
     pub fn set_initial_bounds(&mut self, var: Var, b: Bounds) -> Result<()> {
         b.check("initial bounds")?;
         if matches!(var, Var::Param(_)) {
-            return Err(OcpError::Invalid("initial bounds of a parameter: use set_bounds".into()));
+            return Err(OcpError::Invalid(
+                "initial bounds of a parameter: use set_bounds".into(),
+            ));
         }
         self.info_mut(var)?.initial = b;
         Ok(())
@@ -220,7 +248,10 @@ impl Phase {
     /// Explicit scale (characteristic magnitude, > 0) of a variable.
     pub fn set_scale(&mut self, var: Var, scale: f64) -> Result<()> {
         if !(scale.is_finite() && scale > 0.0) {
-            return Err(OcpError::InvalidValue { what: "variable scale".into(), value: scale });
+            return Err(OcpError::InvalidValue {
+                what: "variable scale".into(),
+                value: scale,
+            });
         }
         self.info_mut(var)?.scale = Some(scale);
         Ok(())
@@ -288,12 +319,17 @@ impl Phase {
         if d.nx == 0 {
             return Err(OcpError::Invalid("phase has no states".into()));
         }
-        let f = self.dynamics.as_ref().ok_or_else(|| OcpError::Invalid("phase has no dynamics".into()))?;
+        let f = self
+            .dynamics
+            .as_ref()
+            .ok_or_else(|| OcpError::Invalid("phase has no dynamics".into()))?;
         f.validate(&d)?;
         crate::error::check_len("dynamics outputs (= number of states)", d.nx, f.n_out())?;
         for v in self.states.iter().chain(&self.controls) {
-            v.bounds.intersect(&v.initial, &format!("initial bounds of '{}'", v.name))?;
-            v.bounds.intersect(&v.final_, &format!("final bounds of '{}'", v.name))?;
+            v.bounds
+                .intersect(&v.initial, &format!("initial bounds of '{}'", v.name))?;
+            v.bounds
+                .intersect(&v.final_, &format!("final bounds of '{}'", v.name))?;
         }
         for g in &self.goals {
             g.validate(&d)?;

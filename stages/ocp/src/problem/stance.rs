@@ -33,10 +33,16 @@ impl StanceMask {
             } else if v == 1.0 {
                 m.push(true)
             } else {
-                return Err(OcpError::InvalidValue { what: "stance mask (must be 0 or 1)".into(), value: v });
+                return Err(OcpError::InvalidValue {
+                    what: "stance mask (must be 0 or 1)".into(),
+                    value: v,
+                });
             }
         }
-        Ok(StanceMask { controls, source: MaskSource::Nodes(m) })
+        Ok(StanceMask {
+            controls,
+            source: MaskSource::Nodes(m),
+        })
     }
 
     /// Mask from stance intervals in absolute time (inclusive ends).
@@ -45,10 +51,17 @@ impl StanceMask {
             check_finite("stance interval", a)?;
             check_finite("stance interval", b)?;
             if a > b {
-                return Err(OcpError::InvalidBounds { what: "stance interval".into(), lower: a, upper: b });
+                return Err(OcpError::InvalidBounds {
+                    what: "stance interval".into(),
+                    lower: a,
+                    upper: b,
+                });
             }
         }
-        Ok(StanceMask { controls, source: MaskSource::Intervals(intervals) })
+        Ok(StanceMask {
+            controls,
+            source: MaskSource::Intervals(intervals),
+        })
     }
 
     pub(crate) fn validate(&self, dims: &Dims) -> Result<()> {
@@ -77,9 +90,10 @@ impl StanceMask {
                 }
                 Ok(out)
             }
-            MaskSource::Intervals(iv) => {
-                Ok(times.iter().map(|&t| iv.iter().any(|&(a, b)| t >= a && t <= b)).collect())
-            }
+            MaskSource::Intervals(iv) => Ok(times
+                .iter()
+                .map(|&t| iv.iter().any(|&(a, b)| t >= a && t <= b))
+                .collect()),
         }
     }
 }

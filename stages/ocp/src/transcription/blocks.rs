@@ -54,7 +54,15 @@ impl Ctx {
             None => v[v.len() - 1] - self.t0,
         }
     }
-    fn point<S: AdScalar>(&self, f: &dyn ErasedPoint, pt: &PointInfo, probe: bool, v: &[S], k: usize, npts: usize) -> Vec<S> {
+    fn point<S: AdScalar>(
+        &self,
+        f: &dyn ErasedPoint,
+        pt: &PointInfo,
+        probe: bool,
+        v: &[S],
+        k: usize,
+        npts: usize,
+    ) -> Vec<S> {
         let mut out = vec![S::from(0.0); f.n_out()];
         let mut pt = *pt;
         if probe {

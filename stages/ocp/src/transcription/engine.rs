@@ -155,15 +155,26 @@ fn detect(f: &dyn ErasedBlock, n_in: usize, z_guess: &[f64], rng: &mut Rng) -> L
     // accidental zeros (saturating functions, products with a variable that is 0 at the guess).
     let mut pts: Vec<Vec<f64>> = vec![z_guess.to_vec()];
     pts.push(z_guess.iter().map(|&v| v + 0.2 * (rng.next() - 0.5)).collect());
-    pts.push((0..n_in).map(|_| (0.1 + 0.4 * rng.next()) * if rng.next() < 0.5 { -1.0 } else { 1.0 }).collect());
+    pts.push(
+        (0..n_in)
+            .map(|_| (0.1 + 0.4 * rng.next()) * if rng.next() < 0.5 { -1.0 } else { 1.0 })
+            .collect(),
+    );
     pts.push((0..n_in).map(|_| 0.5 + rng.next()).collect());
     pts.push((0..n_in).map(|_| 3.0 * rng.next() - 1.5).collect());
     let mut jac = BTreeSet::new();
     for z in &pts {
         for c0 in (0..n_in).step_by(JAC_CHUNK) {
             let c1 = (c0 + JAC_CHUNK).min(n_in);
-            let zl: Vec<JacDual> =
-                (0..n_in).map(|j| if j >= c0 && j < c1 { seed_j(z[j], j - c0) } else { JacDual::from_re(z[j]) }).collect();
+            let zl: Vec<JacDual> = (0..n_in)
+                .map(|j| {
+                    if j >= c0 && j < c1 {
+                        seed_j(z[j], j - c0)
+                    } else {
+                        JacDual::from_re(z[j])
+                    }
+                })
+                .collect();
             let mut out = vec![JacDual::from_re(0.0); n_out];
             f.ev_j(&zl, &mut out, true);
             for (r, o) in out.iter().enumerate() {
@@ -175,7 +186,12 @@ fn detect(f: &dyn ErasedBlock, n_in: usize, z_guess: &[f64], rng: &mut Rng) -> L
             }
         }
     }
-    let active: Vec<usize> = jac.iter().map(|&(_, j)| j).collect::<BTreeSet<_>>().into_iter().collect();
+    let active: Vec<usize> = jac
+        .iter()
+        .map(|&(_, j)| j)
+        .collect::<BTreeSet<_>>()
+        .into_iter()
+        .collect();
     let w: Vec<f64> = (0..n_out).map(|_| 0.5 + rng.next()).collect();
     let mut hess = BTreeSet::new();
     let chunks: Vec<&[usize]> = active.chunks(HESS_CHUNK).collect();
@@ -209,7 +225,10 @@ fn detect(f: &dyn ErasedBlock, n_in: usize, z_guess: &[f64], rng: &mut Rng) -> L
             }
         }
     }
-    LocalPattern { jac: jac.into_iter().collect(), hess: hess.into_iter().collect() }
+    LocalPattern {
+        jac: jac.into_iter().collect(),
+        hess: hess.into_iter().collect(),
+    }
 }
 
 impl Engine {
@@ -227,11 +246,20 @@ impl Engine {
             let n_in = spec.vars.len();
             let zg: Vec<f64> = spec.vars.iter().map(|&g| z0[g]).collect();
             let pat = match spec.key {
-                Some(k) => cache.entry(k).or_insert_with(|| detect(spec.f.as_ref(), n_in, &zg, &mut rng)).clone(),
+                Some(k) => cache
+                    .entry(k)
+                    .or_insert_with(|| detect(spec.f.as_ref(), n_in, &zg, &mut rng))
+                    .clone(),
                 None => detect(spec.f.as_ref(), n_in, &zg, &mut rng),
             };
             // Jacobian / gradient slots, grouped by chunks of active inputs.
-            let active: Vec<usize> = pat.jac.iter().map(|&(_, j)| j).collect::<BTreeSet<_>>().into_iter().collect();
+            let active: Vec<usize> = pat
+                .jac
+                .iter()
+                .map(|&(_, j)| j)
+                .collect::<BTreeSet<_>>()
+                .into_iter()
+                .collect();
             let mut jac_groups = vec![];
             for chunk in active.chunks(JAC_CHUNK) {
                 let mut entries = vec![];
@@ -248,11 +276,19 @@ impl Engine {
                         entries.push((r, d, slot));
                     }
                 }
-                jac_groups.push(JacGroup { inputs: chunk.to_vec(), entries });
+                jac_groups.push(JacGroup {
+                    inputs: chunk.to_vec(),
+                    entries,
+                });
             }
             // Hessian slots, grouped by chunk pairs of nonlinear inputs.
-            let nl: Vec<usize> =
-                pat.hess.iter().flat_map(|&(i, j)| [i, j]).collect::<BTreeSet<_>>().into_iter().collect();
+            let nl: Vec<usize> = pat
+                .hess
+                .iter()
+                .flat_map(|&(i, j)| [i, j])
+                .collect::<BTreeSet<_>>()
+                .into_iter()
+                .collect();
             let chunks: Vec<&[usize]> = nl.chunks(HESS_CHUNK).collect();
             let pos = |j: usize| -> (usize, usize) {
                 let k = nl.iter().position(|&v| v == j).unwrap_or(0);
@@ -277,12 +313,31 @@ impl Engine {
             }
             let hess = groups
                 .into_iter()
-                .map(|((ca, cb), entries)| HessGroup { a: chunks[ca].to_vec(), b: chunks[cb].to_vec(), entries })
+                .map(|((ca, cb), entries)| HessGroup {
+                    a: chunks[ca].to_vec(),
+                    b: chunks[cb].to_vec(),
+                    entries,
+                })
                 .collect();
             let n_out = spec.f.n_out();
-            blocks.push(Entry { f: spec.f, vars: spec.vars, row0: spec.row0, n_out, jac: jac_groups, hess });
+            blocks.push(Entry {
+                f: spec.f,
+                vars: spec.vars,
+                row0: spec.row0,
+                n_out,
+                jac: jac_groups,
+                hess,
+            });
         }
-        Engine { n, m, blocks, jac_rows, jac_cols, hess_rows, hess_cols }
+        Engine {
+            n,
+            m,
+            blocks,
+            jac_rows,
+            jac_cols,
+            hess_rows,
+            hess_cols,
+        }
     }
 
     fn local(&self, b: &Entry, z: &[f64]) -> Vec<f64> {

@@ -14,14 +14,18 @@ impl Mesh {
         if n_intervals == 0 {
             return Err(OcpError::Invalid("mesh needs at least one interval".into()));
         }
-        Ok(Mesh { nodes: (0..=n_intervals).map(|k| k as f64 / n_intervals as f64).collect() })
+        Ok(Mesh {
+            nodes: (0..=n_intervals).map(|k| k as f64 / n_intervals as f64).collect(),
+        })
     }
     /// Uniform mesh whose interval length is at most `h` over `duration`.
     pub fn with_interval(duration: f64, h: f64) -> Result<Self> {
         check_finite("mesh duration", duration)?;
         check_finite("mesh interval", h)?;
         if !(duration > 0.0 && h > 0.0) {
-            return Err(OcpError::Invalid(format!("mesh duration {duration} and interval {h} must be positive")));
+            return Err(OcpError::Invalid(format!(
+                "mesh duration {duration} and interval {h} must be positive"
+            )));
         }
         let n = ((duration / h) * (1.0 - 1e-12)).ceil().max(1.0) as usize;
         Self::uniform(n)
@@ -29,7 +33,9 @@ impl Mesh {
     /// Explicit normalised nodes.
     pub fn from_nodes(nodes: Vec<f64>) -> Result<Self> {
         if nodes.len() < 2 || nodes[0] != 0.0 || nodes[nodes.len() - 1] != 1.0 {
-            return Err(OcpError::Invalid("mesh nodes must start at 0, end at 1 and have at least 2 entries".into()));
+            return Err(OcpError::Invalid(
+                "mesh nodes must start at 0, end at 1 and have at least 2 entries".into(),
+            ));
         }
         for w in nodes.windows(2) {
             if !(w[1] > w[0]) {

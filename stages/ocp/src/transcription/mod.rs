@@ -49,7 +49,9 @@ pub enum Transcription {
 impl Transcription {
     /// Hermite–Simpson with interpolated midpoint controls.
     pub fn hermite_simpson() -> Self {
-        Transcription::HermiteSimpson { interpolate_controls: true }
+        Transcription::HermiteSimpson {
+            interpolate_controls: true,
+        }
     }
 }
 
@@ -125,7 +127,13 @@ pub fn transcribe(phase: &Phase, mesh: &Mesh, method: Transcription) -> Result<T
         }
     }
     for (i, (&tau, &node)) in taus.iter().zip(&node_of).enumerate() {
-        points.push(PointInfo { index: i, node, tau, time: t0 + tau * (tf_guess - t0), probe: false });
+        points.push(PointInfo {
+            index: i,
+            node,
+            tau,
+            time: t0 + tau * (tf_guess - t0),
+            probe: false,
+        });
     }
     let npts = points.len();
     let times: Vec<f64> = points.iter().map(|p| p.time).collect();
@@ -141,7 +149,10 @@ pub fn transcribe(phase: &Phase, mesh: &Mesh, method: Transcription) -> Result<T
     let stance: Vec<(usize, Vec<bool>)> = phase
         .masks
         .iter()
-        .map(|m| m.at_points(&node_of, &times, n_int + 1).map(|s| m.controls.iter().map(|&c| (c, s.clone())).collect::<Vec<_>>()))
+        .map(|m| {
+            m.at_points(&node_of, &times, n_int + 1)
+                .map(|s| m.controls.iter().map(|&c| (c, s.clone())).collect::<Vec<_>>())
+        })
         .collect::<Result<Vec<_>>>()?
         .into_iter()
         .flatten()
@@ -159,20 +170,30 @@ pub fn transcribe(phase: &Phase, mesh: &Mesh, method: Transcription) -> Result<T
             if let Var::Control(c) = var {
                 for (mc, flags) in &stance {
                     if *mc == c && !flags[k] {
-                        b = b.intersect(&Bounds::fixed(0.0), &format!("stance mask on control '{}' (0 outside bounds)", info.name))?;
+                        b = b.intersect(
+                            &Bounds::fixed(0.0),
+                            &format!("stance mask on control '{}' (0 outside bounds)", info.name),
+                        )?;
                     }
                 }
             }
             let idx = k * stride + j;
             lb[idx] = b.lower;
             ub[idx] = b.upper;
-            guess[idx] = b.clamp(phase.guess.value(var, pt.time).unwrap_or_else(|| info.bounds.default_guess()));
+            guess[idx] = b.clamp(
+                phase
+                    .guess
+                    .value(var, pt.time)
+                    .unwrap_or_else(|| info.bounds.default_guess()),
+            );
         }
     }
     for (i, info) in phase.params.iter().enumerate() {
         lb[p_base + i] = info.bounds.lower;
         ub[p_base + i] = info.bounds.upper;
-        guess[p_base + i] = info.bounds.clamp(phase.guess.value(Var::Param(i), 0.0).unwrap_or(info.guess));
+        guess[p_base + i] = info
+            .bounds
+            .clamp(phase.guess.value(Var::Param(i), 0.0).unwrap_or(info.guess));
     }
     if free_tf {
         lb[tf_idx] = tf_bounds.lower;
@@ -216,7 +237,13 @@ pub fn transcribe(phase: &Phase, mesh: &Mesh, method: Transcription) -> Result<T
     let z0: Vec<f64> = guess.iter().zip(&scales).map(|(v, s)| v / s).collect();
 
     // Blocks.
-    let ctx = Ctx { nx, nu, np, t0, duration: if free_tf { None } else { Some(tf_guess - t0) } };
+    let ctx = Ctx {
+        nx,
+        nu,
+        np,
+        t0,
+        duration: if free_tf { None } else { Some(tf_guess - t0) },
+    };
     let gather = |pts: &[usize]| -> (Vec<usize>, Vec<f64>) {
         let mut v = vec![];
         for &k in pts {
@@ -230,7 +257,10 @@ pub fn transcribe(phase: &Phase, mesh: &Mesh, method: Transcription) -> Result<T
         (v, s)
     };
     let xscale: Vec<f64> = (0..nx).map(|j| scales[j]).collect();
-    let dynf = phase.dynamics.clone().ok_or_else(|| OcpError::Invalid("phase has no dynamics".into()))?;
+    let dynf = phase
+        .dynamics
+        .clone()
+        .ok_or_else(|| OcpError::Invalid("phase has no dynamics".into()))?;
     let mut specs: Vec<BlockSpec> = vec![];
     let mut gl = vec![];
     let mut gu = vec![];
@@ -248,21 +278,51 @@ pub fn transcribe(phase: &Phase, mesh: &Mesh, method: Transcription) -> Result<T
         match method {
             Transcription::Trapezoidal => {
                 let (vars, sc) = gather(&[k, k + 1]);
-                let f = TrapDefect { ctx: ctx.clone(), f: dynf.clone(), pa: points[k], pb: points[k + 1], dtau, scales: sc, xscale: xscale.clone() };
+                let f = TrapDefect {
+                    ctx: ctx.clone(),
+                    f: dynf.clone(),
+                    pa: points[k],
+                    pb: points[k + 1],
+                    dtau,
+                    scales: sc,
+                    xscale: xscale.clone(),
+                };
                 let r0 = push_rows(&mut gl, &mut gu, &vec![0.0; nx], &vec![0.0; nx]);
-                specs.push(BlockSpec { f: Box::new(f), vars, row0: Some(r0), key: Some(1) });
+                specs.push(BlockSpec {
+                    f: Box::new(f),
+                    vars,
+                    row0: Some(r0),
+                    key: Some(1),
+                });
             }
             Transcription::HermiteSimpson { .. } => {
                 let (a, mid, b) = (2 * k, 2 * k + 1, 2 * k + 2);
                 let (vars, sc) = gather(&[a, mid, b]);
-                let f = HsDefect { ctx: ctx.clone(), f: dynf.clone(), pa: points[a], pm: points[mid], pb: points[b], dtau, scales: sc, xscale: xscale.clone() };
+                let f = HsDefect {
+                    ctx: ctx.clone(),
+                    f: dynf.clone(),
+                    pa: points[a],
+                    pm: points[mid],
+                    pb: points[b],
+                    dtau,
+                    scales: sc,
+                    xscale: xscale.clone(),
+                };
                 let r0 = push_rows(&mut gl, &mut gu, &vec![0.0; 2 * nx], &vec![0.0; 2 * nx]);
-                specs.push(BlockSpec { f: Box::new(f), vars, row0: Some(r0), key: Some(2) });
+                specs.push(BlockSpec {
+                    f: Box::new(f),
+                    vars,
+                    row0: Some(r0),
+                    key: Some(2),
+                });
             }
         }
     }
     rows.push(("defects".into(), 0..gl.len()));
-    if let Transcription::HermiteSimpson { interpolate_controls: true } = method {
+    if let Transcription::HermiteSimpson {
+        interpolate_controls: true,
+    } = method
+    {
         let ctrl: Vec<usize> = (0..nu).filter(|&c| phase.controls[c].interpolate_midpoint).collect();
         if !ctrl.is_empty() {
             let start = gl.len();
@@ -273,7 +333,12 @@ pub fn transcribe(phase: &Phase, mesh: &Mesh, method: Transcription) -> Result<T
                     vars.extend(ctrl.iter().map(|&c| p * stride + nx + c));
                 }
                 let r0 = push_rows(&mut gl, &mut gu, &vec![0.0; nc], &vec![0.0; nc]);
-                specs.push(BlockSpec { f: Box::new(MidControl { n: nc }), vars, row0: Some(r0), key: Some(3) });
+                specs.push(BlockSpec {
+                    f: Box::new(MidControl { n: nc }),
+                    vars,
+                    row0: Some(r0),
+                    key: Some(3),
+                });
             }
             rows.push(("midpoint controls".into(), start..gl.len()));
         }
@@ -289,9 +354,20 @@ pub fn transcribe(phase: &Phase, mesh: &Mesh, method: Transcription) -> Result<T
                 continue;
             }
             let (vars, sc) = gather(&[k]);
-            let f = PathTerm { ctx: ctx.clone(), f: c.f.clone(), pt: *pt, mult: mult.clone(), scales: sc };
+            let f = PathTerm {
+                ctx: ctx.clone(),
+                f: c.f.clone(),
+                pt: *pt,
+                mult: mult.clone(),
+                scales: sc,
+            };
             let r0 = push_rows(&mut gl, &mut gu, &lo, &hi);
-            specs.push(BlockSpec { f: Box::new(f), vars, row0: Some(r0), key: Some(100_000 + ci as u64) });
+            specs.push(BlockSpec {
+                f: Box::new(f),
+                vars,
+                row0: Some(r0),
+                key: Some(100_000 + ci as u64),
+            });
         }
         rows.push((format!("path:{}", c.name), start..gl.len()));
     }
@@ -302,9 +378,19 @@ pub fn transcribe(phase: &Phase, mesh: &Mesh, method: Transcription) -> Result<T
         let lo: Vec<f64> = c.lower.iter().zip(&c.scales).map(|(v, s)| v / s).collect();
         let hi: Vec<f64> = c.upper.iter().zip(&c.scales).map(|(v, s)| v / s).collect();
         let (vars, sc) = gather(&[0, npts - 1]);
-        let f = EndpointTerm { ctx: ctx.clone(), f: c.f.clone(), mult, scales: sc };
+        let f = EndpointTerm {
+            ctx: ctx.clone(),
+            f: c.f.clone(),
+            mult,
+            scales: sc,
+        };
         let r0 = push_rows(&mut gl, &mut gu, &lo, &hi);
-        specs.push(BlockSpec { f: Box::new(f), vars, row0: Some(r0), key: None });
+        specs.push(BlockSpec {
+            f: Box::new(f),
+            vars,
+            row0: Some(r0),
+            key: None,
+        });
         rows.push((format!("endpoint:{}", c.name), start..gl.len()));
     }
     m += gl.len();
@@ -319,14 +405,35 @@ pub fn transcribe(phase: &Phase, mesh: &Mesh, method: Transcription) -> Result<T
             GoalKind::Integral(f) => {
                 for (k, pt) in points.iter().enumerate() {
                     let (vars, sc) = gather(&[k]);
-                    let t = IntegralTerm { ctx: ctx.clone(), f: Arc::clone(f), pt: *pt, coef: c * qw[k], scales: sc };
-                    specs.push(BlockSpec { f: Box::new(t), vars, row0: None, key: Some(1000 + gi as u64) });
+                    let t = IntegralTerm {
+                        ctx: ctx.clone(),
+                        f: Arc::clone(f),
+                        pt: *pt,
+                        coef: c * qw[k],
+                        scales: sc,
+                    };
+                    specs.push(BlockSpec {
+                        f: Box::new(t),
+                        vars,
+                        row0: None,
+                        key: Some(1000 + gi as u64),
+                    });
                 }
             }
             GoalKind::Endpoint(f) => {
                 let (vars, sc) = gather(&[0, npts - 1]);
-                let t = EndpointTerm { ctx: ctx.clone(), f: Arc::clone(f), mult: vec![c], scales: sc };
-                specs.push(BlockSpec { f: Box::new(t), vars, row0: None, key: None });
+                let t = EndpointTerm {
+                    ctx: ctx.clone(),
+                    f: Arc::clone(f),
+                    mult: vec![c],
+                    scales: sc,
+                };
+                specs.push(BlockSpec {
+                    f: Box::new(t),
+                    vars,
+                    row0: None,
+                    key: None,
+                });
             }
         }
     }
@@ -388,8 +495,12 @@ impl TranscribedOcp {
         let phys: Vec<f64> = r.x.iter().zip(&self.scales).map(|(v, s)| v * s).collect();
         let p_base = npts * stride;
         let tf = if self.free_tf { phys[p_base + np] } else { self.tf_fixed };
-        let states = (0..nx).map(|j| (0..npts).map(|k| phys[k * stride + j]).collect()).collect();
-        let controls = (0..nu).map(|j| (0..npts).map(|k| phys[k * stride + nx + j]).collect()).collect();
+        let states = (0..nx)
+            .map(|j| (0..npts).map(|k| phys[k * stride + j]).collect())
+            .collect();
+        let controls = (0..nu)
+            .map(|j| (0..npts).map(|k| phys[k * stride + nx + j]).collect())
+            .collect();
         OcpSolution {
             status: r.status.clone(),
             iterations: r.iterations,
@@ -467,6 +578,12 @@ impl Nlp for TranscribedOcp {
 }
 
 /// Transcribe and solve in one call.
-pub fn solve(phase: &Phase, mesh: &Mesh, method: Transcription, solver: &dyn NlpSolver, opts: &NlpOptions) -> Result<OcpSolution> {
+pub fn solve(
+    phase: &Phase,
+    mesh: &Mesh,
+    method: Transcription,
+    solver: &dyn NlpSolver,
+    opts: &NlpOptions,
+) -> Result<OcpSolution> {
     Ok(transcribe(phase, mesh, method)?.solve(solver, opts))
 }

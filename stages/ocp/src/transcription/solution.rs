@@ -47,7 +47,10 @@ impl OcpSolution {
         if let Some(i) = self.state_names.iter().position(|n| n == name) {
             return Some(&self.states[i]);
         }
-        self.control_names.iter().position(|n| n == name).map(|i| self.controls[i].as_slice())
+        self.control_names
+            .iter()
+            .position(|n| n == name)
+            .map(|i| self.controls[i].as_slice())
     }
     /// Values of a variable at the mesh nodes only.
     pub fn at_nodes(&self, var: Var) -> Vec<f64> {
@@ -56,11 +59,20 @@ impl OcpSolution {
             Var::Control(i) => &self.controls[i],
             Var::Param(i) => return vec![self.params[i]; self.is_node.iter().filter(|b| **b).count()],
         };
-        col.iter().zip(&self.is_node).filter(|(_, b)| **b).map(|(v, _)| *v).collect()
+        col.iter()
+            .zip(&self.is_node)
+            .filter(|(_, b)| **b)
+            .map(|(v, _)| *v)
+            .collect()
     }
     /// Mesh-node times.
     pub fn node_times(&self) -> Vec<f64> {
-        self.time.iter().zip(&self.is_node).filter(|(_, b)| **b).map(|(v, _)| *v).collect()
+        self.time
+            .iter()
+            .zip(&self.is_node)
+            .filter(|(_, b)| **b)
+            .map(|(v, _)| *v)
+            .collect()
     }
     /// Multipliers of a named constraint group (`"defects"`, `"path:<name>"`, `"endpoint:<name>"`).
     pub fn multipliers_of(&self, group: &str) -> Option<&[f64]> {

@@ -26,7 +26,8 @@ pub fn double_integrator() -> Phase {
         ph.set_final_bounds(Var::State(s), Bounds::fixed(b)).unwrap();
     }
     ph.set_dynamics(DoubleIntegrator);
-    ph.add_goal(Goal::integral("effort", goals::Effort::controls(&[u]))).unwrap();
+    ph.add_goal(Goal::integral("effort", goals::Effort::controls(&[u])))
+        .unwrap();
     ph
 }
 
@@ -56,11 +57,13 @@ pub fn pendulum() -> Phase {
     let om = ph.add_state("omega", Bounds::free()).unwrap();
     let u = ph.add_control("u", Bounds::symmetric(PEND_UMAX).unwrap()).unwrap();
     ph.set_initial_bounds(Var::State(th), Bounds::fixed(0.0)).unwrap();
-    ph.set_final_bounds(Var::State(th), Bounds::fixed(std::f64::consts::PI)).unwrap();
+    ph.set_final_bounds(Var::State(th), Bounds::fixed(std::f64::consts::PI))
+        .unwrap();
     ph.set_initial_bounds(Var::State(om), Bounds::fixed(0.0)).unwrap();
     ph.set_final_bounds(Var::State(om), Bounds::fixed(0.0)).unwrap();
     ph.set_dynamics(Pendulum);
-    ph.add_goal(Goal::integral("effort", goals::Effort::controls(&[u]))).unwrap();
+    ph.add_goal(Goal::integral("effort", goals::Effort::controls(&[u])))
+        .unwrap();
     let t = vec![0.0, PEND_T];
     let g = Guess::new()
         .with_series(Var::State(th), t.clone(), vec![0.0, std::f64::consts::PI])
