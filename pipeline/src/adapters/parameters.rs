@@ -50,7 +50,17 @@ impl StageDef<Session> for Parameters {
             .map(|t| NodePlan {
                 unit: t.name.clone(),
                 files: vec![],
-                deps: vec![node("ingest", &t.name), node("sync", &t.name), node("events", &t.name)],
+                deps: {
+                    let mut d = vec![node("ingest", &t.name), node("sync", &t.name), node("events", &t.name)];
+                    // joint angles and torques, when the session computes them
+                    if s.file.ik.enabled {
+                        d.push(node("ik", &t.name));
+                        if s.file.id.enabled {
+                            d.push(node("id", &t.name));
+                        }
+                    }
+                    d
+                },
                 config: serde_json::json!({
                     "parameters": section(&param_config(s)),
                     "mass_kg": s.file.subject.mass_kg,
@@ -73,6 +83,14 @@ impl StageDef<Session> for Parameters {
         let ev = inp.json(&node("events", inp.unit()), "events")?;
         let events: Vec<Event> =
             serde_json::from_value(ev["events"].clone()).map_err(|e| StageError::Internal(e.to_string()))?;
+        let joint_angles = match inp.plan.deps.iter().find(|d| d.stage == "ik") {
+            Some(d) => Some(inp.table(d, "q")?),
+            None => None,
+        };
+        let joint_torques = match inp.plan.deps.iter().find(|d| d.stage == "id") {
+            Some(d) => Some(inp.table(d, "tau")?),
+            None => None,
+        };
         let data = report::TrialData {
             name: trial.name.clone(),
             condition: trial.condition.clone(),
@@ -84,6 +102,8 @@ impl StageDef<Session> for Parameters {
             events,
             plates: (!plates.plates.is_empty()).then_some(plates),
             plate_geometry: geometry,
+            joint_angles,
+            joint_torques,
             ..Default::default()
         };
         let p = report::parameters(&data, &param_config(s))
