@@ -183,7 +183,13 @@ impl MotionParams {
     }
     /// Crutches + orthoses, four-point alternating (the thesis' healthy Ch. 6 captures).
     pub fn orthosis(o: Orthosis) -> Self {
-        MotionParams { orthosis: Some(o), speed_m_s: 0.25, foot_lift_m: 0.03, pelvis_height_m: 0.93, ..MotionParams::crutch(GaitPattern::FourPointAlternating) }
+        MotionParams {
+            orthosis: Some(o),
+            speed_m_s: 0.25,
+            foot_lift_m: 0.03,
+            pelvis_height_m: 0.90,
+            ..MotionParams::crutch(GaitPattern::FourPointAlternating)
+        }
     }
     pub fn stride_m(&self) -> f64 {
         self.speed_m_s * self.cycle_s
@@ -223,13 +229,23 @@ impl MotionParams {
     fn ahead(&self, l: Limb) -> f64 {
         match (l.is_foot(), self.pattern) {
             (true, GaitPattern::SwingThrough) => -0.05,
-            (true, _) => if self.orthosis.is_some() { -0.13 } else { -0.10 },
+            (true, _) => {
+                if self.orthosis.is_some() {
+                    -0.13
+                } else {
+                    -0.10
+                }
+            }
             (false, GaitPattern::SwingThrough) => 0.10,
             (false, _) => 0.05,
         }
     }
     fn lateral(&self, l: Limb) -> f64 {
-        let w = if l.is_foot() { self.step_width_m / 2.0 } else { self.crutch_width_m };
+        let w = if l.is_foot() {
+            self.step_width_m / 2.0
+        } else {
+            self.crutch_width_m
+        };
         if l.is_left() {
             -w
         } else {
@@ -241,7 +257,11 @@ impl MotionParams {
 /// Smooth step with zero first and second derivatives at 0 and 1.
 pub fn quintic(u: f64) -> (f64, f64, f64) {
     let u = u.clamp(0.0, 1.0);
-    (u * u * u * (10.0 - 15.0 * u + 6.0 * u * u), 30.0 * u * u * (1.0 - u) * (1.0 - u), 60.0 * u * (1.0 - u) * (1.0 - 2.0 * u))
+    (
+        u * u * u * (10.0 - 15.0 * u + 6.0 * u * u),
+        30.0 * u * u * (1.0 - u) * (1.0 - u),
+        60.0 * u * (1.0 - u) * (1.0 - 2.0 * u),
+    )
 }
 
 /// Bump 64 τ³(1−τ)³: 0 with zero derivatives at both ends, 1 at the middle.
@@ -290,11 +310,35 @@ impl MotionParams {
             let tau = frac / d;
             let (s, _, _) = quintic(tau);
             let (xa, xb) = (self.support_x(l, k - 1), self.support_x(l, k));
-            let h = if l.is_foot() { self.foot_lift_m } else { self.crutch_lift_m };
-            let pitch = if l.is_foot() && self.orthosis.is_none() { 0.25 * bump(tau) * (PI * tau).cos() } else { 0.0 };
-            LimbState { contact: false, support: k, frac: tau, x: xa + s * (xb - xa), lift: h * bump(tau), z, pitch }
+            let h = if l.is_foot() {
+                self.foot_lift_m
+            } else {
+                self.crutch_lift_m
+            };
+            let pitch = if l.is_foot() && self.orthosis.is_none() {
+                0.25 * bump(tau) * (PI * tau).cos()
+            } else {
+                0.0
+            };
+            LimbState {
+                contact: false,
+                support: k,
+                frac: tau,
+                x: xa + s * (xb - xa),
+                lift: h * bump(tau),
+                z,
+                pitch,
+            }
         } else {
-            LimbState { contact: true, support: k, frac: (frac - d) / (1.0 - d), x: self.support_x(l, k), lift: 0.0, z, pitch: 0.0 }
+            LimbState {
+                contact: true,
+                support: k,
+                frac: (frac - d) / (1.0 - d),
+                x: self.support_x(l, k),
+                lift: 0.0,
+                z,
+                pitch: 0.0,
+            }
         }
     }
     /// KAFO knee flexion at time t (Eq. 3.8 in swing, 0 in stance).
@@ -318,11 +362,20 @@ impl MotionParams {
 #[derive(Clone, Debug)]
 pub enum Constraint {
     /// Body point (body frame) at a ground position.
-    Point { body: usize, local: Vector3<f64>, target: Vector3<f64> },
+    Point {
+        body: usize,
+        local: Vector3<f64>,
+        target: Vector3<f64>,
+    },
     /// Body orientation equal to `target` (vee of the skew part of R Rtᵀ = 0).
     Orient { body: usize, target: Matrix3<f64> },
     /// Rolling rocker: `(C_x − ρ φ, C_y, C_z) = target`, C = body point `centre`.
-    Rolling { body: usize, centre: Vector3<f64>, radius: f64, target: Vector3<f64> },
+    Rolling {
+        body: usize,
+        centre: Vector3<f64>,
+        radius: f64,
+        target: Vector3<f64>,
+    },
     /// A generalised coordinate value.
     Dof { g: usize, value: f64 },
 }
@@ -360,7 +413,11 @@ fn angular_jacobian(model: &Model, ws: &Workspace<f64>, b: usize, scratch: &mut 
         add_point_jacobian(model, ws, b, &(o + u), 0, scratch);
         // d = J_w × u (column-wise); ω = ½ Σ u × (ω × u)
         for c in 0..n {
-            let d = Vector3::new(scratch[(0, c)] - jo[(0, c)], scratch[(1, c)] - jo[(1, c)], scratch[(2, c)] - jo[(2, c)]);
+            let d = Vector3::new(
+                scratch[(0, c)] - jo[(0, c)],
+                scratch[(1, c)] - jo[(1, c)],
+                scratch[(2, c)] - jo[(2, c)],
+            );
             let w = u.cross(&d) * 0.5;
             for r in 0..3 {
                 jw[(r, c)] += w[r];
@@ -379,7 +436,11 @@ pub struct Ik<'a> {
 
 impl<'a> Ik<'a> {
     pub fn new(model: &'a Model) -> Self {
-        Ik { model, ws: Workspace::new(model), scratch: DMatrix::zeros(3, model.ndof()) }
+        Ik {
+            model,
+            ws: Workspace::new(model),
+            scratch: DMatrix::zeros(3, model.ndof()),
+        }
     }
 
     fn eval(&mut self, q: &[f64], cons: &[Constraint], c: &mut DVector<f64>, jac: &mut DMatrix<f64>) {
@@ -406,7 +467,12 @@ impl<'a> Ik<'a> {
                         }
                     }
                 }
-                Constraint::Rolling { body, centre, radius, target } => {
+                Constraint::Rolling {
+                    body,
+                    centre,
+                    radius,
+                    target,
+                } => {
                     let r = self.ws.rot[*body];
                     let p = self.ws.pos[*body] + r * centre;
                     let phi = pitch_of(&r);
@@ -436,7 +502,14 @@ impl<'a> Ik<'a> {
     pub fn solve(&mut self, q: &mut [f64], qref: &[f64], w: &[f64], cons: &[Constraint]) -> Result<f64, SynthError> {
         self.solve_it(q, qref, w, cons, 200)
     }
-    pub fn solve_it(&mut self, q: &mut [f64], qref: &[f64], w: &[f64], cons: &[Constraint], max_it: usize) -> Result<f64, SynthError> {
+    pub fn solve_it(
+        &mut self,
+        q: &mut [f64],
+        qref: &[f64],
+        w: &[f64],
+        cons: &[Constraint],
+        max_it: usize,
+    ) -> Result<f64, SynthError> {
         let n = q.len();
         let m: usize = cons.iter().map(|c| c.rows()).sum();
         let mut c = DVector::zeros(m);
@@ -458,7 +531,11 @@ impl<'a> Ik<'a> {
                 }
                 rhs[n + r] = -c[r];
             }
-            let sol = kkt.clone().lu().solve(&rhs).ok_or_else(|| SynthError::Kinematics("singular IK system".into()))?;
+            let sol = kkt
+                .clone()
+                .lu()
+                .solve(&rhs)
+                .ok_or_else(|| SynthError::Kinematics("singular IK system".into()))?;
             let mut step = 0.0f64;
             for g in 0..n {
                 let d = sol[g].clamp(-0.3, 0.3);
@@ -475,7 +552,9 @@ impl<'a> Ik<'a> {
         self.eval(q, cons, &mut c, &mut jac);
         let viol = c.amax();
         if !(viol < 1e-9) {
-            return Err(SynthError::Kinematics(format!("IK did not converge (violation {viol:.3e})")));
+            return Err(SynthError::Kinematics(format!(
+                "IK did not converge (violation {viol:.3e})"
+            )));
         }
         Ok(viol)
     }
@@ -495,9 +574,17 @@ pub struct ModelInfo {
 
 impl ModelInfo {
     pub fn new(model: &Model, p: &MotionParams) -> Result<Self, SynthError> {
-        let b = |n: &str| model.body_index(n).ok_or_else(|| SynthError::Model(format!("no body {n}")));
+        let b = |n: &str| {
+            model
+                .body_index(n)
+                .ok_or_else(|| SynthError::Model(format!("no body {n}")))
+        };
         let calcn = [b("calcn_l")?, b("calcn_r")?];
-        let crutch = if p.pattern.uses_crutches() { Some([b("crutch_l")?, b("crutch_r")?]) } else { None };
+        let crutch = if p.pattern.uses_crutches() {
+            Some([b("crutch_l")?, b("crutch_r")?])
+        } else {
+            None
+        };
         let tip_radius = model
             .def()
             .contacts
@@ -510,7 +597,15 @@ impl ModelInfo {
             .unwrap_or(0.02);
         let sole_y = 0.02;
         let rocker_centre = Vector3::new(0.09, -sole_y + p.rocker_radius_m, 0.0);
-        Ok(ModelInfo { ndof: model.ndof(), names: model.dof_names().iter().map(|s| s.to_string()).collect(), calcn, crutch, tip_radius, sole_y, rocker_centre })
+        Ok(ModelInfo {
+            ndof: model.ndof(),
+            names: model.dof_names().iter().map(|s| s.to_string()).collect(),
+            calcn,
+            crutch,
+            tip_radius,
+            sole_y,
+            rocker_centre,
+        })
     }
     pub fn dof(&self, model: &Model, name: &str) -> Option<usize> {
         model.dof_index(name)
@@ -522,7 +617,11 @@ fn reference(model: &Model, p: &MotionParams, t: f64) -> (Vec<f64>, Vec<f64>) {
     let n = model.ndof();
     let mut q = model.default_q();
     let mut w = vec![1.0; n];
-    let ph = if p.speed_m_s == 0.0 { 0.0 } else { 2.0 * PI * t / p.cycle_s };
+    let ph = if p.speed_m_s == 0.0 {
+        0.0
+    } else {
+        2.0 * PI * t / p.cycle_s
+    };
     let crutch = p.pattern.uses_crutches();
     let orth = p.orthosis.is_some();
     let mut set = |name: &str, v: f64, wt: f64| {
@@ -531,24 +630,66 @@ fn reference(model: &Model, p: &MotionParams, t: f64) -> (Vec<f64>, Vec<f64>) {
             w[g] = wt;
         }
     };
-    set("pelvis_tx", p.x_start_m + p.speed_m_s * t, if crutch { 1000.0 } else { 100.0 });
-    set("pelvis_ty", p.pelvis_height_m + 0.01 * (2.0 * ph).cos(), if orth { 0.05 } else if crutch { 1000.0 } else { 10.0 });
-    set("pelvis_tz", 0.015 * ph.sin(), if orth { 1.0 } else { 10.0 });
+    // walking without crutches: a fore-aft surge of the pelvis at the step frequency (slow at
+    // mid single support, fast in double support) keeps the centre of pressure much closer to
+    // the stance foot than a constant speed does (inverted pendulum); tuned by hand, see
+    // `loads::LoadStats::fallback_frames`
+    let surge = if crutch || p.speed_m_s == 0.0 {
+        0.0
+    } else {
+        0.025 * (2.0 * ph + 1.8 * PI).sin()
+    };
+    set(
+        "pelvis_tx",
+        p.x_start_m + p.speed_m_s * t + surge,
+        if crutch { 1000.0 } else { 100.0 },
+    );
+    set(
+        "pelvis_ty",
+        p.pelvis_height_m + 0.01 * (2.0 * ph).cos(),
+        if orth {
+            1.0
+        } else if crutch {
+            1000.0
+        } else {
+            10.0
+        },
+    );
+    set("pelvis_tz", 0.015 * ph.sin(), 10.0);
     set("pelvis_tilt", if crutch { -0.15 } else { -0.05 }, 10.0);
     set("pelvis_list", 0.04 * ph.sin(), if orth { 0.1 } else { 10.0 });
     set("pelvis_rotation", 0.06 * ph.cos(), 10.0);
-    set("lumbar_extension", if crutch { 0.10 } else { 0.0 } + 0.02 * (2.0 * ph).sin(), 10.0);
+    set(
+        "lumbar_extension",
+        if crutch { 0.10 } else { 0.0 } + 0.02 * (2.0 * ph).sin(),
+        10.0,
+    );
     set("lumbar_bending", -0.02 * ph.sin(), 10.0);
     set("lumbar_rotation", -0.05 * ph.cos(), 10.0);
     for (s, sign) in [("r", 1.0), ("l", -1.0)] {
         let leg_w = 1e-3;
-        for d in ["hip_flexion", "hip_adduction", "hip_rotation", "knee_angle", "ankle_angle", "subtalar_angle"] {
+        for d in [
+            "hip_flexion",
+            "hip_adduction",
+            "hip_rotation",
+            "knee_angle",
+            "ankle_angle",
+            "subtalar_angle",
+        ] {
             let v = match d {
                 "hip_flexion" => 0.2,
                 "knee_angle" => 0.3,
                 _ => 0.0,
             };
-            set(&format!("{d}_{s}"), v, leg_w);
+            // orthosis legs (knee locked or prescribed, ankle locked): the long-axis rotation of
+            // the straight leg is nearly a null direction of the contact constraints, so it
+            // needs a real weight or the solution drifts over the frames (feet turned out)
+            let wt = match (orth, d) {
+                (true, "hip_rotation") => 10.0,
+                (true, "hip_adduction") => 0.1,
+                _ => leg_w,
+            };
+            set(&format!("{d}_{s}"), v, wt);
         }
         set(&format!("mtp_angle_{s}"), 0.0, 10.0);
         if crutch {
@@ -582,7 +723,11 @@ fn constraints(model: &Model, info: &ModelInfo, p: &MotionParams, t: f64) -> Vec
             let b = info.calcn[side];
             match p.orthosis {
                 None => {
-                    out.push(Constraint::Point { body: b, local: Vector3::zeros(), target: Vector3::new(s.x, info.sole_y + s.lift, s.z) });
+                    out.push(Constraint::Point {
+                        body: b,
+                        local: Vector3::zeros(),
+                        target: Vector3::new(s.x, info.sole_y + s.lift, s.z),
+                    });
                     // pitch about the lateral axis (toe down positive = rotation about −z)
                     let (c, sn) = (s.pitch.cos(), s.pitch.sin());
                     let r = Matrix3::new(c, sn, 0.0, -sn, c, 0.0, 0.0, 0.0, 1.0);
@@ -597,12 +742,19 @@ fn constraints(model: &Model, info: &ModelInfo, p: &MotionParams, t: f64) -> Vec
                     });
                     let knee = if l.is_left() { "knee_angle_l" } else { "knee_angle_r" };
                     if let Some(g) = model.dof_index(knee) {
-                        out.push(Constraint::Dof { g, value: p.kafo_knee(l, t) });
+                        out.push(Constraint::Dof {
+                            g,
+                            value: p.kafo_knee(l, t),
+                        });
                     }
                 }
             }
         } else if let Some(cr) = info.crutch {
-            out.push(Constraint::Point { body: cr[side], local: Vector3::zeros(), target: Vector3::new(s.x, info.tip_radius + s.lift, s.z) });
+            out.push(Constraint::Point {
+                body: cr[side],
+                local: Vector3::zeros(),
+                target: Vector3::new(s.x, info.tip_radius + s.lift, s.z),
+            });
         }
     }
     out
@@ -640,19 +792,31 @@ pub fn solve_motion(model: &Model, p: &MotionParams, times: &[f64]) -> Result<Mo
     let h = 1e-3;
     let mut q = initial_guess(model, p);
     // settle the first frame gradually from the reference pose
-    let mut out = MotionFrames { times: times.to_vec(), q: vec![], qd: vec![], qdd: vec![] };
+    let mut out = MotionFrames {
+        times: times.to_vec(),
+        q: vec![],
+        qd: vec![],
+        qdd: vec![],
+    };
     for (i, &t) in times.iter().enumerate() {
         let (qr, w) = reference(model, p, t);
         let cons = constraints(model, &info, p, t);
-        ik.solve_it(&mut q, &qr, &w, &cons, if i == 0 { 400 } else { 200 }).map_err(|e| SynthError::Kinematics(format!("{e} at t = {t:.3} s (frame {i})")))?;
+        ik.solve_it(&mut q, &qr, &w, &cons, if i == 0 { 400 } else { 200 })
+            .map_err(|e| SynthError::Kinematics(format!("{e} at t = {t:.3} s (frame {i})")))?;
         let mut qs = [q.clone(), q.clone()];
         for (k, dt) in [-h, h].iter().enumerate() {
             let (qr, w) = reference(model, p, t + dt);
             let cons = constraints(model, &info, p, t + dt);
-            ik.solve(&mut qs[k], &qr, &w, &cons).map_err(|e| SynthError::Kinematics(format!("{e} at t = {:.3} s", t + dt)))?;
+            ik.solve(&mut qs[k], &qr, &w, &cons)
+                .map_err(|e| SynthError::Kinematics(format!("{e} at t = {:.3} s", t + dt)))?;
         }
-        out.qd.push((0..q.len()).map(|g| (qs[1][g] - qs[0][g]) / (2.0 * h)).collect());
-        out.qdd.push((0..q.len()).map(|g| (qs[1][g] - 2.0 * q[g] + qs[0][g]) / (h * h)).collect());
+        out.qd
+            .push((0..q.len()).map(|g| (qs[1][g] - qs[0][g]) / (2.0 * h)).collect());
+        out.qdd.push(
+            (0..q.len())
+                .map(|g| (qs[1][g] - 2.0 * q[g] + qs[0][g]) / (h * h))
+                .collect(),
+        );
         out.q.push(q.clone());
     }
     Ok(out)

@@ -7,16 +7,21 @@
 //! walks the crutch tips (0.30 m from the midline) land on them too.
 
 use gaitlab_body::{
-    builtin::fullbody, forward_kinematics, marker_positions, CrutchAttach, CrutchSpec, MarkerDef, Model, OrthosisSpec, VariantSpec, Workspace,
+    builtin::fullbody, forward_kinematics, marker_positions, CrutchAttach, CrutchSpec, MarkerDef, Model, OrthosisSpec,
+    VariantSpec, Workspace,
 };
 use gaitlab_mocap::{AnalogData, Capture, Event, ForcePlate, MarkerData, PlateData};
 use gaitlab_table::Table;
 use nalgebra::{Matrix3, Vector3};
 
 use crate::loads::{consistent_loads, ElementLoad, LoadStats};
-use crate::motion::{quintic, solve_motion, to_lab, GaitPattern, Limb, MotionFrames, MotionParams, Orthosis, LAB_FROM_MODEL};
+use crate::motion::{
+    quintic, solve_motion, to_lab, GaitPattern, Limb, MotionFrames, MotionParams, Orthosis, LAB_FROM_MODEL,
+};
 use crate::rng::Rng;
-use crate::{plate, SynthError, SynthSession, SynthTrial, Truth, ANALOG_RATE_HZ, GRAVITY, LOADCELL_RATE_HZ, MARKER_RATE_HZ};
+use crate::{
+    plate, SynthError, SynthSession, SynthTrial, Truth, ANALOG_RATE_HZ, GRAVITY, LOADCELL_RATE_HZ, MARKER_RATE_HZ,
+};
 
 /// One trial of a [`SessionSpec`].
 #[derive(Clone, Debug, PartialEq)]
@@ -50,18 +55,49 @@ impl SessionSpec {
     /// The thesis' session 2 plus a normal walk: static, crutch calibration, PASS, ACT40,
     /// ACT60 (crutches + orthoses, four-point alternating), normal walking.
     pub fn thesis() -> Self {
-        let walk = |name: &str, cond: &str, p: MotionParams, d: f64| TrialSpec { name: name.into(), condition: cond.into(), kind: TrialKind::Walk(p), duration_s: d };
+        let walk = |name: &str, cond: &str, p: MotionParams, d: f64| TrialSpec {
+            name: name.into(),
+            condition: cond.into(),
+            kind: TrialKind::Walk(p),
+            duration_s: d,
+        };
         SessionSpec {
             subject_id: "model01".into(),
             trials: vec![
-                TrialSpec { name: "static".into(), condition: "standing".into(), kind: TrialKind::Static, duration_s: 2.0 },
-                TrialSpec { name: "crutch_cal".into(), condition: "calibration".into(), kind: TrialKind::CrutchCalibration { holds: 6 }, duration_s: 0.0 },
+                TrialSpec {
+                    name: "static".into(),
+                    condition: "standing".into(),
+                    kind: TrialKind::Static,
+                    duration_s: 2.0,
+                },
+                TrialSpec {
+                    name: "crutch_cal".into(),
+                    condition: "calibration".into(),
+                    kind: TrialKind::CrutchCalibration { holds: 6 },
+                    duration_s: 0.0,
+                },
                 walk("walk_pass", "PASS", MotionParams::orthosis(Orthosis::Locked), 6.0),
-                walk("walk_act40", "ACT40", MotionParams::orthosis(Orthosis::Kafo { max_flexion_rad: 40f64.to_radians() }), 6.0),
-                walk("walk_act60", "ACT60", MotionParams::orthosis(Orthosis::Kafo { max_flexion_rad: 60f64.to_radians() }), 6.0),
+                walk(
+                    "walk_act40",
+                    "ACT40",
+                    MotionParams::orthosis(Orthosis::Kafo {
+                        max_flexion_rad: 40f64.to_radians(),
+                    }),
+                    6.0,
+                ),
+                walk(
+                    "walk_act60",
+                    "ACT60",
+                    MotionParams::orthosis(Orthosis::Kafo {
+                        max_flexion_rad: 60f64.to_radians(),
+                    }),
+                    6.0,
+                ),
                 walk("walk_normal", "shoes", MotionParams::normal(), 3.0),
             ],
-            crutch_height_m: 1.0,
+            // tip to hand: with locked orthosis legs the pelvis rides high (≈ 0.9–0.94 m) and a
+            // 1.0 m crutch cannot reach the floor 0.25 m to the side (IK misses by ~4 cm)
+            crutch_height_m: 1.1,
             marker_sd_m: 0.0005,
             plate_force_sd_n: 1.0,
             loadcell_sd: 0.0002,
@@ -89,7 +125,11 @@ pub fn model_spec(p: Option<&MotionParams>) -> String {
 
 /// Crutch markers (besides `<S>CRUTCH_TIP`): crutch-frame offsets (y along the crutch).
 pub fn crutch_marker_offsets(h: f64) -> [(&'static str, [f64; 3]); 3] {
-    [("CR1", [0.025, 0.35 * h, 0.0]), ("CR2", [0.0, 0.6 * h, 0.03]), ("CR3", [-0.03, 0.85 * h, -0.01])]
+    [
+        ("CR1", [0.025, 0.35 * h, 0.0]),
+        ("CR2", [0.0, 0.6 * h, 0.03]),
+        ("CR3", [-0.03, 0.85 * h, -0.01]),
+    ]
 }
 
 /// The model of a motion: `full` (+ hand-welded crutches of height `h`) (+ orthoses), with
@@ -100,10 +140,15 @@ pub fn build_model(p: Option<&MotionParams>, crutch_height_m: f64) -> Result<Mod
     let spec = VariantSpec {
         full: true,
         hat: false,
-        crutches: crutches.then(|| CrutchSpec { height: crutch_height_m, ..CrutchSpec::new(CrutchAttach::Hand) }),
+        crutches: crutches.then(|| CrutchSpec {
+            height: crutch_height_m,
+            ..CrutchSpec::new(CrutchAttach::Hand)
+        }),
         orthoses: orth.then(OrthosisSpec::default),
     };
-    let m = fullbody().variant(&spec).map_err(|e| SynthError::Model(e.to_string()))?;
+    let m = fullbody()
+        .variant(&spec)
+        .map_err(|e| SynthError::Model(e.to_string()))?;
     if !crutches {
         return Ok(m);
     }
@@ -111,7 +156,12 @@ pub fn build_model(p: Option<&MotionParams>, crutch_height_m: f64) -> Result<Mod
     for (s, up) in [("r", "R"), ("l", "L")] {
         for (n, o) in crutch_marker_offsets(crutch_height_m) {
             let o = if s == "l" { [o[0], o[1], -o[2]] } else { o };
-            d.markers.push(MarkerDef { name: format!("{up}{n}"), body: format!("crutch_{s}"), offset: Vector3::from(o), fixed: true });
+            d.markers.push(MarkerDef {
+                name: format!("{up}{n}"),
+                body: format!("crutch_{s}"),
+                offset: Vector3::from(o),
+                fixed: true,
+            });
         }
     }
     Model::new(d).map_err(|e| SynthError::Model(e.to_string()))
@@ -130,17 +180,29 @@ fn random_cell(rng: &mut Rng, name: &str) -> CrutchCell {
     let diag = [0.0021, 0.0019, 0.0008];
     for r in 0..3 {
         for c in 0..3 {
-            a[r][c] = if r == c { diag[r] * rng.range(0.9, 1.1) } else { rng.range(-1e-4, 1e-4) };
+            a[r][c] = if r == c {
+                diag[r] * rng.range(0.9, 1.1)
+            } else {
+                rng.range(-1e-4, 1e-4)
+            };
         }
     }
-    CrutchCell { crutch: name.into(), matrix: a, offset: [rng.range(-0.02, 0.02), rng.range(-0.02, 0.02), rng.range(-0.02, 0.02)] }
+    CrutchCell {
+        crutch: name.into(),
+        matrix: a,
+        offset: [rng.range(-0.02, 0.02), rng.range(-0.02, 0.02), rng.range(-0.02, 0.02)],
+    }
 }
 
 /// Per-plate channel values (type 2) of element loads in the lab frame.
 fn channels_of(pl: &ForcePlate, f: [f64; 3], p: [f64; 3], m: [f64; 3]) -> [f64; 6] {
     let c = pl.centre_m();
     let r = [p[0] - c[0], p[1] - c[1], p[2] - c[2]];
-    let mm = [r[1] * f[2] - r[2] * f[1] + m[0], r[2] * f[0] - r[0] * f[2] + m[1], r[0] * f[1] - r[1] * f[0] + m[2]];
+    let mm = [
+        r[1] * f[2] - r[2] * f[1] + m[0],
+        r[2] * f[0] - r[0] * f[2] + m[1],
+        r[0] * f[1] - r[1] * f[0] + m[2],
+    ];
     [f[0], -f[1], -f[2], mm[0], -mm[1], -mm[2]]
 }
 
@@ -164,7 +226,13 @@ const LOAD_FIELDS: [&str; 10] = ["fx", "fy", "fz", "px", "py", "pz", "mx", "my",
 
 /// Analog data from per-frame element loads (lab frame) assigned to plates; cubic
 /// (Catmull–Rom) between frames, noise added. Returns the plate index of each element-frame.
-fn plate_analogs(plates: &[ForcePlate], elems: &[Vec<Option<([f64; 3], [f64; 3], [f64; 3])>>], n: usize, sd: f64, rng: &mut Rng) -> (AnalogData, Vec<Vec<f64>>) {
+fn plate_analogs(
+    plates: &[ForcePlate],
+    elems: &[Vec<Option<([f64; 3], [f64; 3], [f64; 3])>>],
+    n: usize,
+    sd: f64,
+    rng: &mut Rng,
+) -> (AnalogData, Vec<Vec<f64>>) {
     let ratio = (ANALOG_RATE_HZ / MARKER_RATE_HZ) as usize;
     let na = (n - 1) * ratio + ratio;
     let mut frame_ch = vec![vec![[0.0; 6]; n]; plates.len()];
@@ -191,12 +259,20 @@ fn plate_analogs(plates: &[ForcePlate], elems: &[Vec<Option<([f64; 3], [f64; 3],
         let u = (i % ratio) as f64 / ratio as f64;
         for (pi, ch) in frame_ch.iter().enumerate() {
             let g = |f: isize| ch[f.clamp(0, n as isize - 1) as usize];
-            let (p0, p1, p2, p3) = (g(f0 as isize - 1), g(f0 as isize), g(f0 as isize + 1), g(f0 as isize + 2));
+            let (p0, p1, p2, p3) = (
+                g(f0 as isize - 1),
+                g(f0 as isize),
+                g(f0 as isize + 1),
+                g(f0 as isize + 2),
+            );
             for k in 0..6 {
                 let v = if f0 + 1 >= n {
                     p1[k]
                 } else {
-                    0.5 * (2.0 * p1[k] + (-p0[k] + p2[k]) * u + (2.0 * p0[k] - 5.0 * p1[k] + 4.0 * p2[k] - p3[k]) * u * u + (-p0[k] + 3.0 * p1[k] - 3.0 * p2[k] + p3[k]) * u * u * u)
+                    0.5 * (2.0 * p1[k]
+                        + (-p0[k] + p2[k]) * u
+                        + (2.0 * p0[k] - 5.0 * p1[k] + 4.0 * p2[k] - p3[k]) * u * u
+                        + (-p0[k] + 3.0 * p1[k] - 3.0 * p2[k] + p3[k]) * u * u * u)
                 };
                 let s = if k < 3 { sd } else { sd * 0.05 };
                 samples[pi * 6 + k].push(v + s * rng.normal());
@@ -209,11 +285,27 @@ fn plate_analogs(plates: &[ForcePlate], elems: &[Vec<Option<([f64; 3], [f64; 3],
             labels.push(format!("{c}{pi}"));
         }
     }
-    let units = (0..labels.len()).map(|k| if k % 6 < 3 { "N".to_string() } else { "N.m".to_string() }).collect();
-    (AnalogData { rate_hz: ANALOG_RATE_HZ, start_time_s: 0.0, labels, units, samples }, which)
+    let units = (0..labels.len())
+        .map(|k| if k % 6 < 3 { "N".to_string() } else { "N.m".to_string() })
+        .collect();
+    (
+        AnalogData {
+            rate_hz: ANALOG_RATE_HZ,
+            start_time_s: 0.0,
+            labels,
+            units,
+            samples,
+        },
+        which,
+    )
 }
 
-fn loads_table(times: &[f64], names: &[&str], elems: &[Vec<Option<([f64; 3], [f64; 3], [f64; 3])>>], which: &[Vec<f64>]) -> Table {
+fn loads_table(
+    times: &[f64],
+    names: &[&str],
+    elems: &[Vec<Option<([f64; 3], [f64; 3], [f64; 3])>>],
+    which: &[Vec<f64>],
+) -> Table {
     let mut t = Table::new();
     t.push("time_s", times.to_vec()).expect("len");
     for (ei, nm) in names.iter().enumerate() {
@@ -254,7 +346,14 @@ fn q_table(times: &[f64], names: &[String], rows: &[Vec<f64>]) -> Table {
 }
 
 /// Markers of a solved motion (lab frame), with noise and optional gaps.
-fn markers_of(model: &Model, frames: &[Vec<f64>], keep: &dyn Fn(&str) -> bool, sd: f64, gaps: bool, rng: &mut Rng) -> MarkerData {
+fn markers_of(
+    model: &Model,
+    frames: &[Vec<f64>],
+    keep: &dyn Fn(&str) -> bool,
+    sd: f64,
+    gaps: bool,
+    rng: &mut Rng,
+) -> MarkerData {
     let mut ws = Workspace::<f64>::new(model);
     let all = model.marker_names();
     let idx: Vec<usize> = (0..all.len()).filter(|&i| keep(all[i])).collect();
@@ -265,7 +364,11 @@ fn markers_of(model: &Model, frames: &[Vec<f64>], keep: &dyn Fn(&str) -> bool, s
         marker_positions(model, &ws, &mut mk);
         for &i in &idx {
             let p = to_lab(&mk[i]);
-            xyz.push([p[0] + sd * rng.normal(), p[1] + sd * rng.normal(), p[2] + sd * rng.normal()]);
+            xyz.push([
+                p[0] + sd * rng.normal(),
+                p[1] + sd * rng.normal(),
+                p[2] + sd * rng.normal(),
+            ]);
         }
     }
     let n = frames.len();
@@ -279,7 +382,13 @@ fn markers_of(model: &Model, frames: &[Vec<f64>], keep: &dyn Fn(&str) -> bool, s
             }
         }
     }
-    MarkerData { rate_hz: MARKER_RATE_HZ, start_time_s: 0.0, labels: idx.iter().map(|&i| all[i].to_string()).collect(), n_frames: n, xyz_m: xyz }
+    MarkerData {
+        rate_hz: MARKER_RATE_HZ,
+        start_time_s: 0.0,
+        labels: idx.iter().map(|&i| all[i].to_string()).collect(),
+        n_frames: n,
+        xyz_m: xyz,
+    }
 }
 
 fn side_by_side_plates(cx_left: f64, cx_right: f64) -> Vec<ForcePlate> {
@@ -302,7 +411,13 @@ pub fn solve_walk(p: &MotionParams, duration_s: f64, crutch_height_m: f64) -> Re
     let times: Vec<f64> = (0..n).map(|f| f as f64 / MARKER_RATE_HZ).collect();
     let frames = solve_motion(&model, p, &times)?;
     let fl = consistent_loads(&model, p, &frames)?;
-    Ok(WalkSolution { model, params: p.clone(), frames, loads: fl.loads, stats: fl.stats })
+    Ok(WalkSolution {
+        model,
+        params: p.clone(),
+        frames,
+        loads: fl.loads,
+        stats: fl.stats,
+    })
 }
 
 fn events_of(p: &MotionParams, duration: f64) -> Vec<Event> {
@@ -311,12 +426,21 @@ fn events_of(p: &MotionParams, duration: f64) -> Vec<Event> {
         return ev;
     }
     for l in p.limbs() {
-        let (strike, off) = if l.is_foot() { ("Foot Strike", "Foot Off") } else { ("Crutch Strike", "Crutch Off") };
+        let (strike, off) = if l.is_foot() {
+            ("Foot Strike", "Foot Off")
+        } else {
+            ("Crutch Strike", "Crutch Off")
+        };
         for k in -2..((duration / p.cycle_s) as i64 + 3) {
             let (ts, to) = p.support_times(l, k);
             for (lab, t) in [(strike, ts), (off, to)] {
                 if (0.0..=duration).contains(&t) {
-                    ev.push(Event { label: lab.into(), context: l.context().into(), time_s: t, source: "truth".into() });
+                    ev.push(Event {
+                        label: lab.into(),
+                        context: l.context().into(),
+                        time_s: t,
+                        source: "truth".into(),
+                    });
                 }
             }
         }
@@ -326,16 +450,32 @@ fn events_of(p: &MotionParams, duration: f64) -> Vec<Event> {
 }
 
 /// A walking (or static) trial from a motion.
-fn walk_trial(spec: &SessionSpec, ts: &TrialSpec, p: &MotionParams, rng: &mut Rng, cells: &[CrutchCell]) -> Result<SynthTrial, SynthError> {
+fn walk_trial(
+    spec: &SessionSpec,
+    ts: &TrialSpec,
+    p: &MotionParams,
+    rng: &mut Rng,
+    cells: &[CrutchCell],
+) -> Result<SynthTrial, SynthError> {
     let sol = solve_walk(p, ts.duration_s, spec.crutch_height_m)?;
     let n = sol.frames.times.len();
     let limbs = p.limbs();
     let is_static = p.speed_m_s == 0.0;
     let dyn_marker = |m: &str| is_static || !(m.ends_with("KNM") || m.ends_with("MED") || m.ends_with("ELM"));
-    let markers = markers_of(&sol.model, &sol.frames.q, &dyn_marker, spec.marker_sd_m, spec.marker_gaps && !is_static, rng);
+    let markers = markers_of(
+        &sol.model,
+        &sol.frames.q,
+        &dyn_marker,
+        spec.marker_sd_m,
+        spec.marker_gaps && !is_static,
+        rng,
+    );
     // plates
     let plates = if is_static {
-        vec![plate(p.x_start_m - 0.1 + 0.09, 0.0, 0), plate(p.x_start_m + 1.0, 0.0, 6)]
+        vec![
+            plate(p.x_start_m - 0.1 + 0.09, 0.0, 0),
+            plate(p.x_start_m + 1.0, 0.0, 6),
+        ]
     } else {
         let mid = ts.duration_s / 2.0;
         let pick = |l: Limb| {
@@ -357,7 +497,9 @@ fn walk_trial(spec: &SessionSpec, ts: &TrialSpec, p: &MotionParams, rng: &mut Rn
             side_by_side_plates(xl, xr)
         }
     };
-    let elems: Vec<Vec<Option<_>>> = (0..limbs.len()).map(|li| sol.loads.iter().map(|fr| fr[li].as_ref().map(lab_load)).collect()).collect();
+    let elems: Vec<Vec<Option<_>>> = (0..limbs.len())
+        .map(|li| sol.loads.iter().map(|fr| fr[li].as_ref().map(lab_load)).collect())
+        .collect();
     let (analogs, which) = plate_analogs(&plates, &elems, n, spec.plate_force_sd_n, rng);
     let names: Vec<&str> = limbs.iter().map(|l| l.name()).collect();
     let loads = loads_table(&sol.frames.times, &names, &elems, &which);
@@ -368,7 +510,15 @@ fn walk_trial(spec: &SessionSpec, ts: &TrialSpec, p: &MotionParams, rng: &mut Rn
     for (side, l) in [("left", Limb::LeftFoot), ("right", Limb::RightFoot)] {
         let li = limbs.iter().position(|x| *x == l).unwrap();
         for (k, c) in ["fx", "fy", "fz", "copx", "copy", "copz"].iter().enumerate() {
-            let col = elems[li].iter().map(|e| e.map_or(if k < 3 { 0.0 } else { f64::NAN }, |(f, pt, _)| if k < 3 { f[k] } else { pt[k - 3] })).collect();
+            let col = elems[li]
+                .iter()
+                .map(|e| {
+                    e.map_or(
+                        if k < 3 { 0.0 } else { f64::NAN },
+                        |(f, pt, _)| if k < 3 { f[k] } else { pt[k - 3] },
+                    )
+                })
+                .collect();
             foot_grf.push(format!("{side}.{c}"), col).expect("len");
         }
     }
@@ -376,9 +526,21 @@ fn walk_trial(spec: &SessionSpec, ts: &TrialSpec, p: &MotionParams, rng: &mut Rn
     let mut truth = Truth {
         events: events_of(p, ts.duration_s),
         foot_grf,
-        q: q_table(&sol.frames.times, &sol.model.dof_names().iter().map(|s| s.to_string()).collect::<Vec<_>>(), &sol.frames.q),
-        qd: q_table(&sol.frames.times, &sol.model.dof_names().iter().map(|s| s.to_string()).collect::<Vec<_>>(), &sol.frames.qd),
-        qdd: q_table(&sol.frames.times, &sol.model.dof_names().iter().map(|s| s.to_string()).collect::<Vec<_>>(), &sol.frames.qdd),
+        q: q_table(
+            &sol.frames.times,
+            &sol.model.dof_names().iter().map(|s| s.to_string()).collect::<Vec<_>>(),
+            &sol.frames.q,
+        ),
+        qd: q_table(
+            &sol.frames.times,
+            &sol.model.dof_names().iter().map(|s| s.to_string()).collect::<Vec<_>>(),
+            &sol.frames.qd,
+        ),
+        qdd: q_table(
+            &sol.frames.times,
+            &sol.model.dof_names().iter().map(|s| s.to_string()).collect::<Vec<_>>(),
+            &sol.frames.qdd,
+        ),
         loads,
         model: model_spec(Some(p)),
         lab_from_model: LAB_FROM_MODEL,
@@ -396,8 +558,14 @@ fn walk_trial(spec: &SessionSpec, ts: &TrialSpec, p: &MotionParams, rng: &mut Rn
         }
         // tip force in each crutch frame, per frame
         let mut ws = Workspace::<f64>::new(&sol.model);
-        let cb = [sol.model.body_index("crutch_r").unwrap(), sol.model.body_index("crutch_l").unwrap()];
-        let li = [limbs.iter().position(|x| *x == Limb::RightCrutch).unwrap(), limbs.iter().position(|x| *x == Limb::LeftCrutch).unwrap()];
+        let cb = [
+            sol.model.body_index("crutch_r").unwrap(),
+            sol.model.body_index("crutch_l").unwrap(),
+        ];
+        let li = [
+            limbs.iter().position(|x| *x == Limb::RightCrutch).unwrap(),
+            limbs.iter().position(|x| *x == Limb::LeftCrutch).unwrap(),
+        ];
         let mut fc = vec![vec![[0.0; 3]; n]; 2];
         for f in 0..n {
             forward_kinematics(&sol.model, &mut ws, &sol.frames.q[f]);
@@ -415,7 +583,14 @@ fn walk_trial(spec: &SessionSpec, ts: &TrialSpec, p: &MotionParams, rng: &mut Rn
         truth.loadcell_offset = cells[0].offset;
         truth.crutch_cells = cells.to_vec();
     }
-    let capture = Capture { markers, analogs, plates, plate_data: PlateData::default(), events: Vec::new(), warnings: Vec::new() };
+    let capture = Capture {
+        markers,
+        analogs,
+        plates,
+        plate_data: PlateData::default(),
+        events: Vec::new(),
+        warnings: Vec::new(),
+    };
     Ok(SynthTrial {
         name: ts.name.clone(),
         kind: if is_static { "static" } else { "walk" },
@@ -431,7 +606,14 @@ fn walk_trial(spec: &SessionSpec, ts: &TrialSpec, p: &MotionParams, rng: &mut Rn
 /// Logger table: `fc[c][frame]` tip force (crutch frame) of crutch c (0 right, 1 left) at the
 /// marker frames, linearly interpolated onto the 80 Hz logger clock (`t_marker = t_logger +
 /// offset`), starting 0.3 s before the markers and ending 0.3 s after.
-fn loadcell_table(fc: &[Vec<[f64; 3]>], duration: f64, offset: f64, cells: &[CrutchCell], sd: f64, rng: &mut Rng) -> Table {
+fn loadcell_table(
+    fc: &[Vec<[f64; 3]>],
+    duration: f64,
+    offset: f64,
+    cells: &[CrutchCell],
+    sd: f64,
+    rng: &mut Rng,
+) -> Table {
     let n = fc[0].len();
     let m = ((duration + 0.6) * LOADCELL_RATE_HZ).floor() as usize;
     let mut cols: Vec<Vec<f64>> = vec![Vec::with_capacity(m); 7];
@@ -447,17 +629,33 @@ fn loadcell_table(fc: &[Vec<[f64; 3]>], duration: f64, offset: f64, cells: &[Cru
                 let f0 = (u.floor() as usize).min(n - 2);
                 let w = u - f0 as f64;
                 let (a, b) = (fc[c][f0], fc[c][f0 + 1]);
-                [a[0] + w * (b[0] - a[0]), a[1] + w * (b[1] - a[1]), a[2] + w * (b[2] - a[2])]
+                [
+                    a[0] + w * (b[0] - a[0]),
+                    a[1] + w * (b[1] - a[1]),
+                    a[2] + w * (b[2] - a[2]),
+                ]
             };
             let cell = &cells[c];
             for r in 0..3 {
-                let raw = cell.matrix[r][0] * f[0] + cell.matrix[r][1] * f[1] + cell.matrix[r][2] * f[2] + cell.offset[r];
+                let raw =
+                    cell.matrix[r][0] * f[0] + cell.matrix[r][1] * f[1] + cell.matrix[r][2] * f[2] + cell.offset[r];
                 cols[1 + c * 3 + r].push(raw + sd * rng.normal());
             }
         }
     }
     let mut t = Table::new();
-    for (nm, c) in ["time_s", "r_crutch.ch1", "r_crutch.ch2", "r_crutch.ch3", "l_crutch.ch1", "l_crutch.ch2", "l_crutch.ch3"].iter().zip(cols) {
+    for (nm, c) in [
+        "time_s",
+        "r_crutch.ch1",
+        "r_crutch.ch2",
+        "r_crutch.ch3",
+        "l_crutch.ch1",
+        "l_crutch.ch2",
+        "l_crutch.ch3",
+    ]
+    .iter()
+    .zip(cols)
+    {
         t.push(*nm, c).expect("len");
     }
     t
@@ -472,7 +670,13 @@ fn rot_axis(axis: Vector3<f64>, a: f64) -> Matrix3<f64> {
 /// about its axis, and loaded along and across its axis (so all three crutch-frame axes are
 /// excited). Between holds the tip is lifted and moved (no load). Markers: the crutch markers
 /// only (model frame offsets of [`build_model`]).
-fn calibration_trial(spec: &SessionSpec, ts: &TrialSpec, holds: usize, rng: &mut Rng, cells: &[CrutchCell]) -> Result<SynthTrial, SynthError> {
+fn calibration_trial(
+    spec: &SessionSpec,
+    ts: &TrialSpec,
+    holds: usize,
+    rng: &mut Rng,
+    cells: &[CrutchCell],
+) -> Result<SynthTrial, SynthError> {
     let (hold_s, move_s) = (1.6, 0.6);
     let duration = holds as f64 * (hold_s + move_s) + move_s;
     let n = (duration * MARKER_RATE_HZ).round() as usize + 1;
@@ -494,7 +698,11 @@ fn calibration_trial(spec: &SessionSpec, ts: &TrialSpec, holds: usize, rng: &mut
         for j in 0..holds {
             let ang = j as f64 / holds as f64 * 2.0 * std::f64::consts::PI;
             v.push(Hold {
-                p: [0.18 * ang.cos() + rng.range(-0.03, 0.03), ys + 0.1 * ang.sin() + rng.range(-0.02, 0.02), 0.0],
+                p: [
+                    0.18 * ang.cos() + rng.range(-0.03, 0.03),
+                    ys + 0.1 * ang.sin() + rng.range(-0.02, 0.02),
+                    0.0,
+                ],
                 tilt: [0.3 * (ang + 0.5).sin(), 0.3 * (ang + 0.5).cos()],
                 yaw: ang + rng.range(-0.2, 0.2),
                 shear: [0.25 * (2.0 * ang).cos(), 0.25 * (2.0 * ang).sin()],
@@ -529,23 +737,49 @@ fn calibration_trial(spec: &SessionSpec, ts: &TrialSpec, holds: usize, rng: &mut
                 (hd.p, hd.tilt, hd.yaw, ramp * hd.mag)
             } else {
                 // moving from hold `cur` (or the start) to the next one, lifted
-                let (a, b) = if k < 0.0 { (None, &pl[0]) } else { (Some(&pl[cur]), &pl[(cur + 1).min(holds - 1)]) };
-                let uu = if k < 0.0 { (t / move_s).min(1.0) } else { ((u - hold_s) / move_s).clamp(0.0, 1.0) };
+                let (a, b) = if k < 0.0 {
+                    (None, &pl[0])
+                } else {
+                    (Some(&pl[cur]), &pl[(cur + 1).min(holds - 1)])
+                };
+                let uu = if k < 0.0 {
+                    (t / move_s).min(1.0)
+                } else {
+                    ((u - hold_s) / move_s).clamp(0.0, 1.0)
+                };
                 let s = quintic(uu).0;
-                let (pa, ta, ya) = a.map_or(([b.p[0] - 0.3, b.p[1], 0.0], [0.0, 0.0], b.yaw), |a| (a.p, a.tilt, a.yaw));
+                let (pa, ta, ya) = a.map_or(([b.p[0] - 0.3, b.p[1], 0.0], [0.0, 0.0], b.yaw), |a| {
+                    (a.p, a.tilt, a.yaw)
+                });
                 let lift = 0.08 * crate::motion::bump(uu);
                 let lerp = |x: f64, y: f64| x + s * (y - x);
-                ([lerp(pa[0], b.p[0]), lerp(pa[1], b.p[1]), lift], [lerp(ta[0], b.tilt[0]), lerp(ta[1], b.tilt[1])], lerp(ya, b.yaw), 0.0)
+                (
+                    [lerp(pa[0], b.p[0]), lerp(pa[1], b.p[1]), lift],
+                    [lerp(ta[0], b.tilt[0]), lerp(ta[1], b.tilt[1])],
+                    lerp(ya, b.yaw),
+                    0.0,
+                )
             };
             // crutch frame in the lab: y_crutch = axis (up), built from tilt then yaw
-            let r_lab = rot_axis(Vector3::x(), tilt[0]) * rot_axis(Vector3::y(), tilt[1]) * rot_axis(Vector3::z(), yaw) * lab_from_model_m();
+            let r_lab = rot_axis(Vector3::x(), tilt[0])
+                * rot_axis(Vector3::y(), tilt[1])
+                * rot_axis(Vector3::z(), yaw)
+                * lab_from_model_m();
             // r_lab maps crutch-frame (model-style, y along the crutch) vectors to the lab
             let axis = r_lab * Vector3::y();
             let origin = Vector3::new(pose_p[0], pose_p[1], pose_p[2] + r_tip);
-            for (i, lab) in [Vector3::zeros()].into_iter().chain(crutch_marker_offsets(h).iter().map(|(_, o)| {
-                let o = if c == 1 { Vector3::new(o[0], o[1], -o[2]) } else { Vector3::from(*o) };
-                r_lab * o
-            })).enumerate() {
+            for (i, lab) in [Vector3::zeros()]
+                .into_iter()
+                .chain(crutch_marker_offsets(h).iter().map(|(_, o)| {
+                    let o = if c == 1 {
+                        Vector3::new(o[0], o[1], -o[2])
+                    } else {
+                        Vector3::from(*o)
+                    };
+                    r_lab * o
+                }))
+                .enumerate()
+            {
                 let _ = i;
                 let p = origin + lab;
                 xyz.push([p.x, p.y, p.z]);
@@ -572,7 +806,13 @@ fn calibration_trial(spec: &SessionSpec, ts: &TrialSpec, holds: usize, rng: &mut
             v[k] += spec.marker_sd_m * rng.normal();
         }
     }
-    let markers = MarkerData { rate_hz: MARKER_RATE_HZ, start_time_s: 0.0, labels, n_frames: n, xyz_m: xyz };
+    let markers = MarkerData {
+        rate_hz: MARKER_RATE_HZ,
+        start_time_s: 0.0,
+        labels,
+        n_frames: n,
+        xyz_m: xyz,
+    };
     let (analogs, which) = plate_analogs(&plates, &elems, n, spec.plate_force_sd_n, rng);
     let times: Vec<f64> = (0..n).map(|f| f as f64 / MARKER_RATE_HZ).collect();
     let loads = loads_table(&times, &names, &elems, &which);
@@ -604,7 +844,14 @@ fn calibration_trial(spec: &SessionSpec, ts: &TrialSpec, holds: usize, rng: &mut
         crutch_height_m: h,
         ..Default::default()
     };
-    let capture = Capture { markers, analogs, plates, plate_data: PlateData::default(), events: vec![], warnings: vec![] };
+    let capture = Capture {
+        markers,
+        analogs,
+        plates,
+        plate_data: PlateData::default(),
+        events: vec![],
+        warnings: vec![],
+    };
     Ok(SynthTrial {
         name: ts.name.clone(),
         kind: "crutch_calibration",
@@ -619,18 +866,28 @@ fn calibration_trial(spec: &SessionSpec, ts: &TrialSpec, holds: usize, rng: &mut
 
 fn lab_from_model_m() -> Matrix3<f64> {
     let m = LAB_FROM_MODEL;
-    Matrix3::new(m[0][0], m[0][1], m[0][2], m[1][0], m[1][1], m[1][2], m[2][0], m[2][1], m[2][2])
+    Matrix3::new(
+        m[0][0], m[0][1], m[0][2], m[1][0], m[1][1], m[1][2], m[2][0], m[2][1], m[2][2],
+    )
 }
 
 /// The model-driven session (see the module doc). Deterministic per seed.
 pub fn model_session(seed: u64, spec: &SessionSpec) -> Result<SynthSession, SynthError> {
     let mut rng = Rng::new(seed);
-    let cells = vec![random_cell(&mut rng, "right_crutch"), random_cell(&mut rng, "left_crutch")];
+    let cells = vec![
+        random_cell(&mut rng, "right_crutch"),
+        random_cell(&mut rng, "left_crutch"),
+    ];
     let mut trials = vec![];
     for ts in &spec.trials {
         let tr = match &ts.kind {
             TrialKind::Static => {
-                let p = MotionParams { speed_m_s: 0.0, foot_swing: 0.0, pelvis_height_m: 0.93, ..MotionParams::normal() };
+                let p = MotionParams {
+                    speed_m_s: 0.0,
+                    foot_swing: 0.0,
+                    pelvis_height_m: 0.93,
+                    ..MotionParams::normal()
+                };
                 walk_trial(spec, ts, &p, &mut rng, &cells)?
             }
             TrialKind::CrutchCalibration { holds } => calibration_trial(spec, ts, *holds, &mut rng, &cells)?,
@@ -641,8 +898,13 @@ pub fn model_session(seed: u64, spec: &SessionSpec) -> Result<SynthSession, Synt
     let m = build_model(Some(&MotionParams::orthosis(Orthosis::Locked)), spec.crutch_height_m)?;
     let _ = GaitPattern::Normal;
     let _ = GRAVITY;
-    Ok(SynthSession { subject_id: spec.subject_id.clone(), mass_kg: fullbody().total_mass(), height_m: 1.70, trials: {
-        let _ = m;
-        trials
-    } })
+    Ok(SynthSession {
+        subject_id: spec.subject_id.clone(),
+        mass_kg: fullbody().total_mass(),
+        height_m: 1.70,
+        trials: {
+            let _ = m;
+            trials
+        },
+    })
 }

@@ -98,8 +98,9 @@ pub const MARKER_RATE_HZ: f64 = 100.0;
 pub const ANALOG_RATE_HZ: f64 = 1000.0;
 pub const LOADCELL_RATE_HZ: f64 = 80.0;
 
-pub const MARKERS: [&str; 14] =
-    ["LASI", "RASI", "LPSI", "RPSI", "LKNE", "RKNE", "LANK", "RANK", "LHEE", "RHEE", "LTOE", "RTOE", "C7", "CLAV"];
+pub const MARKERS: [&str; 14] = [
+    "LASI", "RASI", "LPSI", "RPSI", "LKNE", "RKNE", "LANK", "RANK", "LHEE", "RHEE", "LTOE", "RTOE", "C7", "CLAV",
+];
 
 /// State of one foot at time t: heel position, and whether it is in stance.
 struct FootState {
@@ -119,7 +120,11 @@ fn foot(p: &WalkParams, side_left: bool, t: f64, x0: f64) -> FootState {
     let stride = p.stride_m();
     // heel position at the strike of cycle k
     let base_x = x0 + k * stride + off * stride;
-    let y = if side_left { p.step_width_m / 2.0 } else { -p.step_width_m / 2.0 };
+    let y = if side_left {
+        p.step_width_m / 2.0
+    } else {
+        -p.step_width_m / 2.0
+    };
     let (x, lift, stance, tau) = if phi < p.stance {
         (base_x, 0.0, true, phi / p.stance)
     } else {
@@ -127,7 +132,12 @@ fn foot(p: &WalkParams, side_left: bool, t: f64, x0: f64) -> FootState {
         let x = base_x + stride * (s - (2.0 * PI * s).sin() / (2.0 * PI));
         (x, p.swing_lift_m * (PI * s).sin(), false, 0.0)
     };
-    FootState { heel: [x, y, 0.03 + lift], toe: [x + 0.20, y, 0.02 + 0.8 * lift], stance, tau }
+    FootState {
+        heel: [x, y, 0.03 + lift],
+        toe: [x + 0.20, y, 0.02 + 0.8 * lift],
+        stance,
+        tau,
+    }
 }
 
 /// Ground reaction on a stance foot (lab frame) and its centre of pressure.
@@ -173,14 +183,26 @@ pub fn type2_channels(pl: &ForcePlate, grf: [f64; 3], cop: [f64; 3], tz: f64) ->
     // the subject and its moment about the transducer origin, in plate axes, so the lab-frame
     // vertical force comes out positive (upward) during stance.
     let f = grf;
-    let r = if cop[0].is_finite() { [cop[0] - c[0], cop[1] - c[1], cop[2] - c[2]] } else { [0.0; 3] };
-    let m = [r[1] * f[2] - r[2] * f[1], r[2] * f[0] - r[0] * f[2], r[0] * f[1] - r[1] * f[0] + tz];
+    let r = if cop[0].is_finite() {
+        [cop[0] - c[0], cop[1] - c[1], cop[2] - c[2]]
+    } else {
+        [0.0; 3]
+    };
+    let m = [
+        r[1] * f[2] - r[2] * f[1],
+        r[2] * f[0] - r[0] * f[2],
+        r[0] * f[1] - r[1] * f[0] + tz,
+    ];
     // lab -> plate axes (x_p = x, y_p = -y, z_p = -z)
     [f[0], -f[1], -f[2], m[0], -m[1], -m[2]]
 }
 
 fn pelvis(p: &WalkParams, t: f64, x0: f64) -> [f64; 3] {
-    [x0 + p.speed_m_s * t + 0.1, 0.0, 0.95 + 0.02 * (4.0 * PI * t / p.cycle_s).cos()]
+    [
+        x0 + p.speed_m_s * t + 0.1,
+        0.0,
+        0.95 + 0.02 * (4.0 * PI * t / p.cycle_s).cos(),
+    ]
 }
 
 fn add(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
@@ -188,18 +210,31 @@ fn add(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
 }
 
 fn mid(a: [f64; 3], b: [f64; 3], w: f64) -> [f64; 3] {
-    [a[0] + w * (b[0] - a[0]), a[1] + w * (b[1] - a[1]), a[2] + w * (b[2] - a[2])]
+    [
+        a[0] + w * (b[0] - a[0]),
+        a[1] + w * (b[1] - a[1]),
+        a[2] + w * (b[2] - a[2]),
+    ]
 }
 
 fn marker_frame(p: &WalkParams, t: f64, x0: f64, standing: bool) -> Vec<[f64; 3]> {
     let (l, r) = if standing {
         let y = p.step_width_m / 2.0;
-        let st = |y: f64| FootState { heel: [x0, y, 0.03], toe: [x0 + 0.2, y, 0.02], stance: true, tau: 0.5 };
+        let st = |y: f64| FootState {
+            heel: [x0, y, 0.03],
+            toe: [x0 + 0.2, y, 0.02],
+            stance: true,
+            tau: 0.5,
+        };
         (st(y), st(-y))
     } else {
         (foot(p, true, t, x0), foot(p, false, t, x0))
     };
-    let pc = if standing { [x0 + 0.1, 0.0, 0.95] } else { pelvis(p, t, x0) };
+    let pc = if standing {
+        [x0 + 0.1, 0.0, 0.95]
+    } else {
+        pelvis(p, t, x0)
+    };
     let lhip = add(pc, [0.0, 0.09, -0.08]);
     let rhip = add(pc, [0.0, -0.09, -0.08]);
     let lank = add(l.heel, [0.05, 0.0, 0.05]);
@@ -225,7 +260,14 @@ fn marker_frame(p: &WalkParams, t: f64, x0: f64, standing: bool) -> Vec<[f64; 3]
 }
 
 /// One trial: markers at 100 Hz, two plates at 1000 Hz, truth.
-pub fn walk_trial(name: &str, p: &WalkParams, duration_s: f64, noise: &NoiseParams, rng: &mut Rng, standing: bool) -> SynthTrial {
+pub fn walk_trial(
+    name: &str,
+    p: &WalkParams,
+    duration_s: f64,
+    noise: &NoiseParams,
+    rng: &mut Rng,
+    standing: bool,
+) -> SynthTrial {
     let n = (duration_s * MARKER_RATE_HZ).round() as usize + 1;
     let na = (n - 1) * (ANALOG_RATE_HZ / MARKER_RATE_HZ) as usize + (ANALOG_RATE_HZ / MARKER_RATE_HZ) as usize;
     // Start so that a left heel strike happens at about 0.4 s ahead of plate 1's centre.
@@ -275,7 +317,12 @@ pub fn walk_trial(name: &str, p: &WalkParams, duration_s: f64, noise: &NoisePara
         let t = i as f64 / ANALOG_RATE_HZ;
         let feet = if standing {
             let y = p.step_width_m / 2.0;
-            let st = |y: f64| FootState { heel: [x0, y, 0.03], toe: [x0 + 0.2, y, 0.02], stance: true, tau: 0.5 };
+            let st = |y: f64| FootState {
+                heel: [x0, y, 0.03],
+                toe: [x0 + 0.2, y, 0.02],
+                stance: true,
+                tau: 0.5,
+            };
             [st(y), st(-y)]
         } else {
             [foot(p, true, t, x0), foot(p, false, t, x0)]
@@ -300,7 +347,11 @@ pub fn walk_trial(name: &str, p: &WalkParams, duration_s: f64, noise: &NoisePara
                 }
             }
             for k in 0..6 {
-                let sd = if k < 3 { noise.plate_force_sd_n } else { noise.plate_force_sd_n * 0.05 };
+                let sd = if k < 3 {
+                    noise.plate_force_sd_n
+                } else {
+                    noise.plate_force_sd_n * 0.05
+                };
                 samples[pi * 6 + k].push(ch[k] + sd * rng.normal());
             }
         }
@@ -320,11 +371,33 @@ pub fn walk_trial(name: &str, p: &WalkParams, duration_s: f64, noise: &NoisePara
             labels.push(format!("{c}{pi}"));
         }
     }
-    let units = (0..12).map(|k| if k % 6 < 3 { "N".to_string() } else { "N.m".to_string() }).collect();
-    let analogs = AnalogData { rate_hz: ANALOG_RATE_HZ, start_time_s: 0.0, labels, units, samples };
+    let units = (0..12)
+        .map(|k| if k % 6 < 3 { "N".to_string() } else { "N.m".to_string() })
+        .collect();
+    let analogs = AnalogData {
+        rate_hz: ANALOG_RATE_HZ,
+        start_time_s: 0.0,
+        labels,
+        units,
+        samples,
+    };
 
     let mut foot_grf = Table::new();
-    let names = ["time_s", "left.fx", "left.fy", "left.fz", "left.copx", "left.copy", "left.copz", "right.fx", "right.fy", "right.fz", "right.copx", "right.copy", "right.copz"];
+    let names = [
+        "time_s",
+        "left.fx",
+        "left.fy",
+        "left.fz",
+        "left.copx",
+        "left.copy",
+        "left.copz",
+        "right.fx",
+        "right.fy",
+        "right.fz",
+        "right.copx",
+        "right.copy",
+        "right.copz",
+    ];
     for (nme, col) in names.iter().zip(truth_cols) {
         foot_grf.push(*nme, col).expect("same length");
     }
@@ -340,10 +413,20 @@ pub fn walk_trial(name: &str, p: &WalkParams, duration_s: f64, noise: &NoisePara
                 }
                 let to = ts + p.stance * p.cycle_s;
                 if ts >= 0.0 {
-                    events.push(Event { label: "Foot Strike".into(), context: side.into(), time_s: ts, source: "truth".into() });
+                    events.push(Event {
+                        label: "Foot Strike".into(),
+                        context: side.into(),
+                        time_s: ts,
+                        source: "truth".into(),
+                    });
                 }
                 if to >= 0.0 && to <= duration_s {
-                    events.push(Event { label: "Foot Off".into(), context: side.into(), time_s: to, source: "truth".into() });
+                    events.push(Event {
+                        label: "Foot Off".into(),
+                        context: side.into(),
+                        time_s: to,
+                        source: "truth".into(),
+                    });
                 }
                 k += 1.0;
             }
@@ -351,7 +434,14 @@ pub fn walk_trial(name: &str, p: &WalkParams, duration_s: f64, noise: &NoisePara
         events.sort_by(|a, b| a.time_s.partial_cmp(&b.time_s).unwrap());
     }
 
-    let capture = Capture { markers, analogs, plates, plate_data: PlateData::default(), events: Vec::new(), warnings: Vec::new() };
+    let capture = Capture {
+        markers,
+        analogs,
+        plates,
+        plate_data: PlateData::default(),
+        events: Vec::new(),
+        warnings: Vec::new(),
+    };
     SynthTrial {
         name: name.into(),
         kind: if standing { "static" } else { "walk" },
@@ -360,7 +450,12 @@ pub fn walk_trial(name: &str, p: &WalkParams, duration_s: f64, noise: &NoisePara
         capture,
         loadcell: None,
         loadcell_rate_hz: LOADCELL_RATE_HZ,
-        truth: Truth { events, foot_grf, params: Some(p.clone()), ..Default::default() },
+        truth: Truth {
+            events,
+            foot_grf,
+            params: Some(p.clone()),
+            ..Default::default()
+        },
     }
 }
 
@@ -379,7 +474,11 @@ fn inside(pl: &ForcePlate, p: [f64; 3]) -> bool {
 /// swing (a four-point pattern) with a peak of 15 % body weight, mapped to raw channels by a
 /// known matrix and offset, sampled at 80 Hz on a clock `offset_s` behind the markers.
 pub fn add_loadcell(trial: &mut SynthTrial, p: &WalkParams, offset_s: f64, noise: &NoiseParams, rng: &mut Rng) {
-    let a = [[0.0021, 0.0001, -0.00005], [0.00008, 0.0019, 0.0001], [0.00002, -0.00006, 0.0008]];
+    let a = [
+        [0.0021, 0.0001, -0.00005],
+        [0.00008, 0.0019, 0.0001],
+        [0.00002, -0.00006, 0.0008],
+    ];
     let b = [0.012, -0.008, 0.02];
     let duration = (trial.capture.markers.n_frames - 1) as f64 / MARKER_RATE_HZ;
     // logger starts 0.3 s before the markers and stops 0.3 s after (on the marker clock)
@@ -394,7 +493,11 @@ pub fn add_loadcell(trial: &mut SynthTrial, p: &WalkParams, offset_s: f64, noise
         for (ci, left) in [(0usize, false), (1usize, true)] {
             // right crutch loaded while the left foot swings, and vice versa
             let other = foot(p, !left, t, -1.5);
-            let fz = if other.stance { 0.0 } else { 0.15 * bw * (PI * swing_fraction(p, !left, t)).sin() };
+            let fz = if other.stance {
+                0.0
+            } else {
+                0.15 * bw * (PI * swing_fraction(p, !left, t)).sin()
+            };
             let f_local = [0.02 * fz, -0.01 * fz, fz];
             for r in 0..3 {
                 let raw = a[r][0] * f_local[0] + a[r][1] * f_local[1] + a[r][2] * f_local[2] + b[r];
@@ -403,7 +506,15 @@ pub fn add_loadcell(trial: &mut SynthTrial, p: &WalkParams, offset_s: f64, noise
         }
     }
     let mut t = Table::new();
-    let names = ["time_s", "r_crutch.ch1", "r_crutch.ch2", "r_crutch.ch3", "l_crutch.ch1", "l_crutch.ch2", "l_crutch.ch3"];
+    let names = [
+        "time_s",
+        "r_crutch.ch1",
+        "r_crutch.ch2",
+        "r_crutch.ch3",
+        "l_crutch.ch1",
+        "l_crutch.ch2",
+        "l_crutch.ch3",
+    ];
     for (nme, c) in names.iter().zip(cols) {
         t.push(*nme, c).expect("same length");
     }
@@ -433,8 +544,17 @@ pub fn demo_session(seed: u64) -> SynthSession {
         swing_lift_m: 0.10,
         mass_kg: mass,
     };
-    let crutch = WalkParams { speed_m_s: 0.6, cycle_s: 1.8, stance: 0.7, ..normal.clone() };
-    let noise = NoiseParams { marker_sd_m: 0.0005, plate_force_sd_n: 1.0, loadcell_sd: 0.0002 };
+    let crutch = WalkParams {
+        speed_m_s: 0.6,
+        cycle_s: 1.8,
+        stance: 0.7,
+        ..normal.clone()
+    };
+    let noise = NoiseParams {
+        marker_sd_m: 0.0005,
+        plate_force_sd_n: 1.0,
+        loadcell_sd: 0.0002,
+    };
     let mut st = walk_trial("static", &normal, 2.0, &noise, &mut rng, true);
     st.condition = "standing".into();
     let mut w = walk_trial("walk_normal", &normal, 4.0, &noise, &mut rng, false);
@@ -444,7 +564,12 @@ pub fn demo_session(seed: u64) -> SynthSession {
     c.devices = vec!["crutches", "orthoses"];
     let offset = 0.1 + rng.range(0.0, 0.1);
     add_loadcell(&mut c, &crutch, offset, &noise, &mut rng);
-    SynthSession { subject_id: format!("demo{seed:02}"), mass_kg: mass, height_m: height, trials: vec![st, w, c] }
+    SynthSession {
+        subject_id: format!("demo{seed:02}"),
+        mass_kg: mass,
+        height_m: height,
+        trials: vec![st, w, c],
+    }
 }
 
 #[cfg(test)]
@@ -453,7 +578,14 @@ mod tests {
 
     #[test]
     fn stance_feet_do_not_slide_and_swing_feet_do() {
-        let p = WalkParams { speed_m_s: 1.2, cycle_s: 1.1, stance: 0.6, step_width_m: 0.18, swing_lift_m: 0.1, mass_kg: 60.0 };
+        let p = WalkParams {
+            speed_m_s: 1.2,
+            cycle_s: 1.1,
+            stance: 0.6,
+            step_width_m: 0.18,
+            swing_lift_m: 0.1,
+            mass_kg: 60.0,
+        };
         let a = foot(&p, false, 0.1, 0.0);
         let b = foot(&p, false, 0.5, 0.0);
         assert!(a.stance && b.stance);
@@ -468,7 +600,14 @@ mod tests {
     #[test]
     fn vertical_impulse_over_a_cycle_balances_weight() {
         // the two feet together carry the body weight on average over a cycle
-        let p = WalkParams { speed_m_s: 1.2, cycle_s: 1.1, stance: 0.6, step_width_m: 0.18, swing_lift_m: 0.1, mass_kg: 60.0 };
+        let p = WalkParams {
+            speed_m_s: 1.2,
+            cycle_s: 1.1,
+            stance: 0.6,
+            step_width_m: 0.18,
+            swing_lift_m: 0.1,
+            mass_kg: 60.0,
+        };
         let n = 11000;
         let mut imp = 0.0;
         for i in 0..n {
