@@ -5,7 +5,7 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use gaitlab_mocap as mocap;
-use gaitlab_synth::{demo_session, model_session, SessionSpec, SynthSession, SynthTrial, TrialKind, TrialSpec};
+use gaitlab_synth::{demo_session, model_session, SessionSpec, SynthSession, SynthTrial};
 
 use crate::engine::parquet_io;
 use crate::engine::store::write_atomic;
@@ -40,44 +40,10 @@ pub enum Generator {
     Model,
 }
 
-/// The model-driven demo: static, crutch calibration, four-point crutch walking, normal walking.
-pub fn model_spec() -> SessionSpec {
-    use gaitlab_synth::motion::{GaitPattern, MotionParams};
-    let walk = |name: &str, cond: &str, p: MotionParams, d: f64| TrialSpec {
-        name: name.into(),
-        condition: cond.into(),
-        kind: TrialKind::Walk(p),
-        duration_s: d,
-    };
-    let mut spec = SessionSpec::thesis();
-    spec.trials = vec![
-        TrialSpec {
-            name: "static".into(),
-            condition: "standing".into(),
-            kind: TrialKind::Static,
-            duration_s: 2.0,
-        },
-        TrialSpec {
-            name: "crutch_cal".into(),
-            condition: "calibration".into(),
-            kind: TrialKind::CrutchCalibration { holds: 6 },
-            duration_s: 0.0,
-        },
-        walk(
-            "walk_crutch",
-            "4pt",
-            MotionParams::crutch(GaitPattern::FourPointAlternating),
-            6.0,
-        ),
-        walk("walk_normal", "shoes", MotionParams::normal(), 3.0),
-    ];
-    spec
-}
-
 pub fn write(dir: &Path, seed: u64, generator: Generator) -> Result<String, String> {
     let s: SynthSession = match generator {
         Generator::Kinematic => demo_session(seed),
-        Generator::Model => model_session(seed, &model_spec()).map_err(|e| format!("demo generator: {e:?}"))?,
+        Generator::Model => model_session(seed, &SessionSpec::demo()).map_err(|e| format!("demo generator: {e:?}"))?,
     };
     std::fs::create_dir_all(dir.join("truth")).map_err(|e| format!("{}: {e}", dir.display()))?;
     let mut toml = String::new();

@@ -54,6 +54,29 @@ pub struct SessionSpec {
 impl SessionSpec {
     /// The thesis' session 2 plus a normal walk: static, crutch calibration, PASS, ACT40,
     /// ACT60 (crutches + orthoses, four-point alternating), normal walking.
+    /// The README demo: static, crutch calibration, four-point alternating crutch walking and
+    /// normal walking (the trials whose motions are balanceable today), thesis settings.
+    pub fn demo() -> Self {
+        let walk = |name: &str, cond: &str, p: MotionParams, d: f64| TrialSpec {
+            name: name.into(),
+            condition: cond.into(),
+            kind: TrialKind::Walk(p),
+            duration_s: d,
+        };
+        let mut spec = Self::thesis();
+        spec.trials
+            .retain(|t| matches!(t.kind, TrialKind::Static | TrialKind::CrutchCalibration { .. }));
+        spec.trials.push(walk(
+            "walk_crutch",
+            "4pt",
+            MotionParams::crutch(GaitPattern::FourPointAlternating),
+            6.0,
+        ));
+        spec.trials
+            .push(walk("walk_normal", "shoes", MotionParams::normal(), 3.0));
+        spec
+    }
+
     pub fn thesis() -> Self {
         let walk = |name: &str, cond: &str, p: MotionParams, d: f64| TrialSpec {
             name: name.into(),
