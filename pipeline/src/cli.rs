@@ -112,6 +112,34 @@ enum Cmd {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Formulation study (METHODS P4.1): run several tracking formulations on one cycle and
+    /// write DIR/formulation_study.md|json in the layout of the thesis' Tables 4.2-4.5.
+    Study {
+        #[arg(long)]
+        model: String,
+        #[arg(long)]
+        coordinates: PathBuf,
+        #[arg(long)]
+        loads: PathBuf,
+        #[arg(long)]
+        grf: Option<PathBuf>,
+        #[arg(long)]
+        start: f64,
+        #[arg(long)]
+        end: f64,
+        /// `all` or a comma list such as `B2,D2`.
+        #[arg(long, default_value = "all")]
+        formulations: String,
+        #[arg(long)]
+        nodes: Option<usize>,
+        #[arg(long, default_value = "full")]
+        residual_reduction: String,
+        /// Wall-time cap per solve (s); a capped solve is reported as not converged.
+        #[arg(long, default_value_t = 120.0)]
+        max_wall_s: f64,
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Write a small synthetic capture session to DIR.
     Demo {
         dir: PathBuf,
@@ -353,6 +381,36 @@ fn dispatch(cmd: Cmd) -> Result<i32, String> {
                 s.json["solve_s"].as_f64().unwrap_or(f64::NAN)
             );
             Ok(if status == "converged" { 0 } else { 1 })
+        }
+        Cmd::Study {
+            model,
+            coordinates,
+            loads,
+            grf,
+            start,
+            end,
+            formulations,
+            nodes,
+            residual_reduction,
+            max_wall_s,
+            out,
+        } => {
+            let args = gaitlab_gait::TrackArgs {
+                model,
+                coordinates,
+                loads,
+                grf,
+                start,
+                end,
+                formulation: formulations,
+                nodes,
+                residual_reduction,
+                out: out.clone(),
+            };
+            let study = gaitlab_gait::run_formulation_study_command(&args, max_wall_s).map_err(|e| e.to_string())?;
+            print!("{}", study.markdown());
+            println!("{}", out.join("formulation_study.md").display());
+            Ok(0)
         }
         Cmd::C3d { cmd } => crate::adapters::c3d_cmd::run(cmd_to(cmd)),
         Cmd::Demo { dir, seed, generator } => {

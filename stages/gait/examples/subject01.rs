@@ -7,7 +7,10 @@ fn main() {
     let a: Vec<String> = std::env::args().collect();
     let data = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data");
     let args = TrackArgs {
-        model: data.join("opensim-reference/gait2354_subject01/subject01_simbody.osim").display().to_string(),
+        model: data
+            .join("opensim-reference/gait2354_subject01/subject01_simbody.osim")
+            .display()
+            .to_string(),
         coordinates: data.join("opensim-reference/gait2354_subject01/subject01_walk1_ik.mot"),
         loads: data.join("opensim-models/Pipelines/Gait2354_Simbody/subject01_walk1_grf.xml"),
         grf: None,
@@ -18,13 +21,57 @@ fn main() {
         residual_reduction: a.get(5).cloned().unwrap_or("full".into()),
         out: PathBuf::from(a.get(6).cloned().unwrap_or("/tmp/gait_track".into())),
     };
-    if std::env::var("GN").is_ok() {
+    if std::env::var("GN").is_ok() || std::env::var("PRINT").is_ok() || std::env::var("WARM").is_ok() {
         // Variant: residual curvature dropped from the Hessian.
         let (model, _) = gaitlab_body::load_model(&args.model).unwrap();
-        let r = load_opensim_reference(&model, &args.coordinates, Some(&args.loads), None, args.start, args.end, &LoadOptions::default()).unwrap();
-        let cfg = TrackConfig { formulation: Formulation::parse(&args.formulation).unwrap(), intervals: args.nodes.unwrap(), residual_hessian: false, reduction: Reduction::parse(&args.residual_reduction).unwrap(), ..Default::default() };
+        let r = load_opensim_reference(
+            &model,
+            &args.coordinates,
+            Some(&args.loads),
+            None,
+            args.start,
+            args.end,
+            &LoadOptions::default(),
+        )
+        .unwrap();
+        let cfg = TrackConfig {
+            formulation: Formulation::parse(&args.formulation).unwrap(),
+            intervals: args.nodes.unwrap(),
+            residual_hessian: std::env::var("RESHESS").is_ok(),
+            reduction: Reduction::parse(&args.residual_reduction).unwrap(),
+            print_level: std::env::var("PRINT").ok().and_then(|v| v.parse().ok()).unwrap_or(0),
+            max_wall_time_s: std::env::var("WALL").ok().and_then(|v| v.parse().ok()).unwrap_or(0.0),
+            marker_hessian_exact: std::env::var("EXACT_MARKERS").is_ok(),
+            ..Default::default()
+        };
+        let mut cfg = cfg;
+        if let Ok(wf) = std::env::var("WARM") {
+            // Continuation: solve WARM (e.g. D2) first and start from its solution.
+            let w = track(
+                &model,
+                &r,
+                &TrackConfig {
+                    formulation: Formulation::parse(&wf).unwrap(),
+                    print_level: 0,
+                    reduction: std::env::var("WARM_RED")
+                        .ok()
+                        .map(|v| Reduction::parse(&v).unwrap())
+                        .unwrap_or(cfg.reduction),
+                    ..cfg.clone()
+                },
+            )
+            .unwrap();
+            eprintln!(
+                "warm start {}: {} {} it {:.2} s",
+                w.formulation, w.status, w.iterations, w.solve_s
+            );
+            cfg.warm_start = Some(std::sync::Arc::new(w));
+        }
         let res = track(&model, &r, &cfg).unwrap();
-        println!("{}", serde_json::to_string_pretty(&write_outputs(&res, &args.out).unwrap()).unwrap());
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&write_outputs(&res, &args.out).unwrap()).unwrap()
+        );
         return;
     }
     match run_track_command(&args) {

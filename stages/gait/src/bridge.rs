@@ -44,14 +44,14 @@ pub struct Bridged<F> {
 }
 
 #[inline]
-fn cast<A: 'static, B: 'static>(s: &[A]) -> &[B] {
+pub(crate) fn cast<A: 'static, B: 'static>(s: &[A]) -> &[B] {
     assert_eq!(TypeId::of::<A>(), TypeId::of::<B>());
     // SAFETY: A and B are the same type (checked above).
     unsafe { std::slice::from_raw_parts(s.as_ptr() as *const B, s.len()) }
 }
 
 #[inline]
-fn cast_mut<A: 'static, B: 'static>(s: &mut [A]) -> &mut [B] {
+pub(crate) fn cast_mut<A: 'static, B: 'static>(s: &mut [A]) -> &mut [B] {
     assert_eq!(TypeId::of::<A>(), TypeId::of::<B>());
     // SAFETY: A and B are the same type (checked above).
     unsafe { std::slice::from_raw_parts_mut(s.as_mut_ptr() as *mut B, s.len()) }
@@ -66,7 +66,14 @@ impl<F: BodyEval> Bridged<F> {
         let ws_f = Mutex::new(Workspace::new(&model));
         let ws_j = Mutex::new(Workspace::new(&model));
         let ws_4 = Mutex::new(Workspace::new(&model));
-        Bridged { f, model, ws_f, ws_j, ws_4, second_order: true }
+        Bridged {
+            f,
+            model,
+            ws_f,
+            ws_j,
+            ws_4,
+            second_order: true,
+        }
     }
 
     /// Evaluate with any scalar type `gaitlab-ocp` uses.
@@ -74,14 +81,24 @@ impl<F: BodyEval> Bridged<F> {
         let id = TypeId::of::<D>();
         if id == TypeId::of::<f64>() {
             let mut ws = self.ws_f.lock().unwrap();
-            self.f.eval(&self.model, &mut ws, pt, cast::<D, f64>(z), cast_mut::<D, f64>(out));
+            self.f
+                .eval(&self.model, &mut ws, pt, cast::<D, f64>(z), cast_mut::<D, f64>(out));
         } else if id == TypeId::of::<JacDual>() {
             let mut ws = self.ws_j.lock().unwrap();
-            self.f.eval(&self.model, &mut ws, pt, cast::<D, JacDual>(z), cast_mut::<D, JacDual>(out));
+            self.f.eval(
+                &self.model,
+                &mut ws,
+                pt,
+                cast::<D, JacDual>(z),
+                cast_mut::<D, JacDual>(out),
+            );
         } else if id == TypeId::of::<HessDual>() {
             self.hess(pt, cast::<D, HessDual>(z), cast_mut::<D, HessDual>(out));
         } else {
-            panic!("gaitlab-gait bridge: unsupported scalar type {}", std::any::type_name::<D>());
+            panic!(
+                "gaitlab-gait bridge: unsupported scalar type {}",
+                std::any::type_name::<D>()
+            );
         }
     }
 
@@ -159,7 +176,12 @@ impl<F: BodyEval> Bridged<F> {
         for r in 0..no {
             let e1 = SVector::<f64, K>::from_iterator((0..K).map(|a| o1[r].eps.0.as_ref().map_or(0.0, |v| v[a])));
             let e2 = SMatrix::<f64, 1, K>::from_iterator((0..K).map(|a| o2[r].eps.0.as_ref().map_or(0.0, |v| v[a])));
-            out[r] = HessDual::new(o1[r].re, Derivative::some(e1), Derivative::some(e2), Derivative::some(h[r]));
+            out[r] = HessDual::new(
+                o1[r].re,
+                Derivative::some(e1),
+                Derivative::some(e2),
+                Derivative::some(h[r]),
+            );
         }
     }
 }

@@ -53,7 +53,10 @@ pub fn run_track_command(args: &TrackArgs) -> Result<TrackSummary, GaitError> {
         args.end,
         &LoadOptions::default(),
     )?;
-    let mut cfg = TrackConfig { formulation: Formulation::parse(&args.formulation)?, ..TrackConfig::default() };
+    let mut cfg = TrackConfig {
+        formulation: Formulation::parse(&args.formulation)?,
+        ..TrackConfig::default()
+    };
     cfg.reduction = Reduction::parse(&args.residual_reduction)?;
     if let Some(n) = args.nodes {
         cfg.intervals = n;
@@ -65,7 +68,11 @@ pub fn run_track_command(args: &TrackArgs) -> Result<TrackSummary, GaitError> {
 
 /// Summary JSON of a result.
 pub fn summary_json(r: &TrackResult) -> serde_json::Value {
-    let status = if r.converged { "converged".to_string() } else { "failed".to_string() };
+    let status = if r.converged {
+        "converged".to_string()
+    } else {
+        "failed".to_string()
+    };
     json!({
         "formulation": r.formulation,
         "status": status,
@@ -110,8 +117,12 @@ pub fn write_outputs(r: &TrackResult, dir: &Path) -> Result<serde_json::Value, G
         t.push(format!("{n}_{suffix}"), r.tau[i].clone()).map_err(io)?;
     }
     for (f, b) in r.grf_bodies.iter().enumerate() {
-        for (c, l) in ["force_x", "force_y", "force_z", "moment_x", "moment_y", "moment_z"].iter().enumerate() {
-            t.push(format!("{b}_grf_{l}"), r.grf[f].iter().map(|w| w[c]).collect()).map_err(io)?;
+        for (c, l) in ["force_x", "force_y", "force_z", "moment_x", "moment_y", "moment_z"]
+            .iter()
+            .enumerate()
+        {
+            t.push(format!("{b}_grf_{l}"), r.grf[f].iter().map(|w| w[c]).collect())
+                .map_err(io)?;
         }
     }
     let st = Storage {
@@ -119,7 +130,10 @@ pub fn write_outputs(r: &TrackResult, dir: &Path) -> Result<serde_json::Value, G
         header: vec![
             ("version".into(), "1".into()),
             ("".into(), format!("formulation {} status {}", r.formulation, r.status)),
-            ("".into(), "ground reactions: force and moment about the body origin, ground frame".into()),
+            (
+                "".into(),
+                "ground reactions: force and moment about the body origin, ground frame".into(),
+            ),
         ],
         in_degrees: Some(false),
         table: t,

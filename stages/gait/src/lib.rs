@@ -12,11 +12,14 @@
 
 pub mod bridge;
 pub mod command;
+mod markers;
 pub mod reference;
+pub mod study;
 pub mod track;
 
-pub use command::{run_track_command, write_outputs, TrackArgs, TrackSummary};
+pub use command::{run_track_command, summary_json, write_outputs, TrackArgs, TrackSummary};
 pub use reference::{load_opensim_reference, FootGrf, LoadOptions, MarkerReference, Spline, TrackingReference};
+pub use study::{formulation_study, run_formulation_study_command, FormulationStudy, ALL_FORMULATIONS};
 pub use track::{track, Formulation, Reduction, TrackConfig, TrackResult, Tracked};
 
 /// Errors of this crate.

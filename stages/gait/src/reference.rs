@@ -83,7 +83,11 @@ impl Spline {
                 m[i] = (d[i] - c[i] * m[i + 1]) / b[i];
             }
         }
-        Spline { t: t.to_vec(), y: y.to_vec(), m }
+        Spline {
+            t: t.to_vec(),
+            y: y.to_vec(),
+            m,
+        }
     }
 
     /// `[y, y', y'', y''']` at `x` (clamped to the knot range).
@@ -137,12 +141,17 @@ impl TrackingReference {
         }
         for (i, c) in self.q.iter().enumerate() {
             if c.len() != n || c.iter().any(|v| !v.is_finite()) {
-                return Err(GaitError::Input(format!("coordinate '{}' has wrong length or non-finite values", self.dof_names[i])));
+                return Err(GaitError::Input(format!(
+                    "coordinate '{}' has wrong length or non-finite values",
+                    self.dof_names[i]
+                )));
             }
         }
         for d in model.dof_names() {
             if !self.dof_names.iter().any(|x| x == d) {
-                return Err(GaitError::Input(format!("model DOF '{d}' missing from the reference coordinates")));
+                return Err(GaitError::Input(format!(
+                    "model DOF '{d}' missing from the reference coordinates"
+                )));
             }
         }
         for f in &self.grf {
@@ -151,7 +160,10 @@ impl TrackingReference {
             }
             let m = f.time.len();
             if f.force.len() != m || f.point.len() != m || f.torque.len() != m || f.stance.len() != m || m < 2 {
-                return Err(GaitError::Input(format!("GRF of '{}' has inconsistent lengths", f.body)));
+                return Err(GaitError::Input(format!(
+                    "GRF of '{}' has inconsistent lengths",
+                    f.body
+                )));
             }
         }
         if let Some(mk) = &self.markers {
@@ -168,25 +180,48 @@ pub fn read_external_loads(path: &Path) -> Result<(Vec<(String, String, String, 
     let text = std::fs::read_to_string(path).map_err(|e| GaitError::Input(format!("{}: {e}", path.display())))?;
     let doc = roxmltree::Document::parse(&text).map_err(|e| GaitError::Input(format!("{}: {e}", path.display())))?;
     let get = |n: roxmltree::Node, tag: &str| -> String {
-        n.children().find(|c| c.has_tag_name(tag)).and_then(|c| c.text()).unwrap_or("").trim().to_string()
+        n.children()
+            .find(|c| c.has_tag_name(tag))
+            .and_then(|c| c.text())
+            .unwrap_or("")
+            .trim()
+            .to_string()
     };
     let mut out = vec![];
     for n in doc.descendants().filter(|n| n.has_tag_name("ExternalForce")) {
         if get(n, "isDisabled").eq_ignore_ascii_case("true") {
             continue;
         }
-        for (tag, want) in [("force_expressed_in_body", "ground"), ("point_expressed_in_body", "ground")] {
+        for (tag, want) in [
+            ("force_expressed_in_body", "ground"),
+            ("point_expressed_in_body", "ground"),
+        ] {
             let v = get(n, tag);
             if !v.is_empty() && v != want {
-                return Err(GaitError::Input(format!("{}: {tag} = '{v}' not supported (only ground)", path.display())));
+                return Err(GaitError::Input(format!(
+                    "{}: {tag} = '{v}' not supported (only ground)",
+                    path.display()
+                )));
             }
         }
-        out.push((get(n, "applied_to_body"), get(n, "force_identifier"), get(n, "point_identifier"), get(n, "torque_identifier")));
+        out.push((
+            get(n, "applied_to_body"),
+            get(n, "force_identifier"),
+            get(n, "point_identifier"),
+            get(n, "torque_identifier"),
+        ));
     }
     if out.is_empty() {
-        return Err(GaitError::Input(format!("{}: no enabled ExternalForce", path.display())));
+        return Err(GaitError::Input(format!(
+            "{}: no enabled ExternalForce",
+            path.display()
+        )));
     }
-    let datafile = doc.descendants().find(|n| n.has_tag_name("datafile")).and_then(|n| n.text()).map(|s| s.trim().to_string());
+    let datafile = doc
+        .descendants()
+        .find(|n| n.has_tag_name("datafile"))
+        .and_then(|n| n.text())
+        .map(|s| s.trim().to_string());
     Ok((out, datafile.filter(|s| !s.is_empty())))
 }
 
@@ -204,7 +239,11 @@ pub struct LoadOptions {
 
 impl Default for LoadOptions {
     fn default() -> Self {
-        LoadOptions { coordinate_cutoff_hz: 6.0, stance_threshold_n: 20.0, vertical: 1 }
+        LoadOptions {
+            coordinate_cutoff_hz: 6.0,
+            stance_threshold_n: 20.0,
+            vertical: 1,
+        }
     }
 }
 
@@ -224,7 +263,11 @@ pub fn load_opensim_reference(
     }
     let st = read_storage(coordinates).map_err(|e| GaitError::Input(e.to_string()))?;
     let deg = st.in_degrees.unwrap_or(false);
-    let time = st.table.require("time_s").map_err(|e| GaitError::Input(e.to_string()))?.to_vec();
+    let time = st
+        .table
+        .require("time_s")
+        .map_err(|e| GaitError::Input(e.to_string()))?
+        .to_vec();
     if time.len() < 4 {
         return Err(GaitError::Input("coordinate file has fewer than 4 rows".into()));
     }
@@ -241,9 +284,13 @@ pub fn load_opensim_reference(
     } else {
         None
     };
-    let keep: Vec<usize> = (0..time.len()).filter(|&k| time[k] >= t0 - 1e-9 && time[k] <= t1 + 1e-9).collect();
+    let keep: Vec<usize> = (0..time.len())
+        .filter(|&k| time[k] >= t0 - 1e-9 && time[k] <= t1 + 1e-9)
+        .collect();
     if keep.len() < 4 {
-        return Err(GaitError::Input(format!("fewer than 4 coordinate samples in [{t0}, {t1}]")));
+        return Err(GaitError::Input(format!(
+            "fewer than 4 coordinate samples in [{t0}, {t1}]"
+        )));
     }
     let ns = (((t1 - t0) * rate).round() as usize).max(3) + 1;
     let tq: Vec<f64> = (0..ns).map(|k| t0 + (t1 - t0) * k as f64 / (ns - 1) as f64).collect();
@@ -265,7 +312,10 @@ pub fn load_opensim_reference(
             .ok_or_else(|| GaitError::Input(format!("coordinate '{name}' missing from {}", coordinates.display())))?;
         let g = model.dof_index(name).unwrap();
         let rot = model.coordinate(model.gen_coordinate(g)).def.motion != MotionType::Translational;
-        let mut v: Vec<f64> = col.iter().map(|x| if deg && rot { x.to_radians() } else { *x }).collect();
+        let mut v: Vec<f64> = col
+            .iter()
+            .map(|x| if deg && rot { x.to_radians() } else { *x })
+            .collect();
         if let Some(b) = &bw {
             v = filtfilt(&v, b);
         }
@@ -284,20 +334,28 @@ pub fn load_opensim_reference(
             (None, None) => return Err(GaitError::Input("no GRF data file (give one or set <datafile>)".into())),
         };
         let gs = read_storage(&grf_path).map_err(|e| GaitError::Input(e.to_string()))?;
-        let gt = gs.table.require("time_s").map_err(|e| GaitError::Input(e.to_string()))?.to_vec();
+        let gt = gs
+            .table
+            .require("time_s")
+            .map_err(|e| GaitError::Input(e.to_string()))?
+            .to_vec();
         let margin = 0.05;
-        let gk: Vec<usize> = (0..gt.len()).filter(|&k| gt[k] >= t0 - margin && gt[k] <= t1 + margin).collect();
+        let gk: Vec<usize> = (0..gt.len())
+            .filter(|&k| gt[k] >= t0 - margin && gt[k] <= t1 + margin)
+            .collect();
         for (body, fid, pid, tid) in forces {
             if model.body_index(&body).is_none() {
-                return Err(GaitError::Input(format!("ExternalForce body '{body}' not in the model")));
+                return Err(GaitError::Input(format!(
+                    "ExternalForce body '{body}' not in the model"
+                )));
             }
             let col3 = |id: &str| -> Result<Vec<[f64; 3]>, GaitError> {
                 let c: Vec<&[f64]> = ["x", "y", "z"]
                     .iter()
                     .map(|a| {
-                        gs.table
-                            .get(&format!("{id}{a}"))
-                            .ok_or_else(|| GaitError::Input(format!("GRF column '{id}{a}' missing in {}", grf_path.display())))
+                        gs.table.get(&format!("{id}{a}")).ok_or_else(|| {
+                            GaitError::Input(format!("GRF column '{id}{a}' missing in {}", grf_path.display()))
+                        })
                     })
                     .collect::<Result<_, _>>()?;
                 Ok(gk.iter().map(|&k| [c[0][k], c[1][k], c[2][k]]).collect())
@@ -305,9 +363,25 @@ pub fn load_opensim_reference(
             let force = col3(&fid)?;
             let point = col3(&pid)?;
             let torque = col3(&tid)?;
-            let stance = force.iter().map(|f| f[opts.vertical] > opts.stance_threshold_n).collect();
-            feet.push(FootGrf { body, time: gk.iter().map(|&k| gt[k]).collect(), force, point, torque, stance });
+            let stance = force
+                .iter()
+                .map(|f| f[opts.vertical] > opts.stance_threshold_n)
+                .collect();
+            feet.push(FootGrf {
+                body,
+                time: gk.iter().map(|&k| gt[k]).collect(),
+                force,
+                point,
+                torque,
+                stance,
+            });
         }
     }
-    Ok(TrackingReference { time: tq, dof_names, q, markers: None, grf: feet })
+    Ok(TrackingReference {
+        time: tq,
+        dof_names,
+        q,
+        markers: None,
+        grf: feet,
+    })
 }

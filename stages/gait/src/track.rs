@@ -3,15 +3,20 @@
 use std::sync::Arc;
 use std::time::Instant;
 
-use gaitlab_body::{forward_kinematics, inverse_dynamics, marker_positions, ExternalLoad, Model, MotionType, Scalar as BodyScalar, Workspace};
+use gaitlab_body::{
+    forward_kinematics, inverse_dynamics, marker_positions, ExternalLoad, Model, MotionType, Scalar as BodyScalar,
+    Workspace,
+};
 use gaitlab_ocp::goals::{Effort, Tracking};
 use gaitlab_ocp::{
-    transcribe, Bounds, ChainBounds, ConstraintPoints, Dims, Goal, HessianMode, ImplicitCase, KinematicLayout, Mesh, NlpOptions,
-    NlpStatus, PathConstraint, Phase, PointFunction, PointInfo, RipoptSolver, Scalar, StanceMask, Trajectory, Transcription, Var,
+    transcribe, Bounds, ChainBounds, ConstraintPoints, Dims, Goal, HessianMode, ImplicitCase, KinematicLayout, Mesh,
+    NlpOptions, NlpStatus, PathConstraint, Phase, PointFunction, PointInfo, RipoptSolver, Scalar, StanceMask,
+    Trajectory, Transcription, Var,
 };
 use nalgebra::Vector3;
 
 use crate::bridge::{BodyEval, Bridged};
+use crate::markers::{MarkerData, MarkerGoal};
 use crate::reference::{interp, Spline, TrackingReference};
 use crate::GaitError;
 
@@ -36,14 +41,20 @@ pub struct Formulation {
 
 impl Formulation {
     /// D2, the thesis' base formulation.
-    pub const D2: Formulation = Formulation { tracked: Tracked::Coordinates, adjust_grf: true, case: ImplicitCase::JerkControls };
+    pub const D2: Formulation = Formulation {
+        tracked: Tracked::Coordinates,
+        adjust_grf: true,
+        case: ImplicitCase::JerkControls,
+    };
 
     /// Parse `A1`, …, `D2` (case-insensitive).
     pub fn parse(s: &str) -> Result<Formulation, GaitError> {
         let s = s.trim().to_ascii_uppercase();
         let b = s.as_bytes();
         if b.len() != 2 {
-            return Err(GaitError::Input(format!("formulation '{s}': expected A1, A2, B1, B2, C1, C2, D1 or D2")));
+            return Err(GaitError::Input(format!(
+                "formulation '{s}': expected A1, A2, B1, B2, C1, C2, D1 or D2"
+            )));
         }
         let (tracked, adjust_grf) = match b[0] {
             b'A' => (Tracked::Markers, false),
@@ -57,7 +68,11 @@ impl Formulation {
             b'2' => ImplicitCase::JerkControls,
             _ => return Err(GaitError::Input(format!("formulation '{s}': case must be 1 or 2"))),
         };
-        Ok(Formulation { tracked, adjust_grf, case })
+        Ok(Formulation {
+            tracked,
+            adjust_grf,
+            case,
+        })
     }
 
     /// `"D2"` etc.
@@ -68,7 +83,11 @@ impl Formulation {
             (Tracked::Markers, true) => 'C',
             (Tracked::Coordinates, true) => 'D',
         };
-        let c = if self.case == ImplicitCase::AccelerationControls { '1' } else { '2' };
+        let c = if self.case == ImplicitCase::AccelerationControls {
+            '1'
+        } else {
+            '2'
+        };
         format!("{l}{c}")
     }
 }
@@ -94,7 +113,9 @@ impl Reduction {
                 .ok()
                 .filter(|v| *v > 0.0)
                 .map(Reduction::Fraction)
-                .ok_or_else(|| GaitError::Input(format!("residual reduction '{s}': full, half or a positive fraction"))),
+                .ok_or_else(|| {
+                    GaitError::Input(format!("residual reduction '{s}': full, half or a positive fraction"))
+                }),
         }
     }
     pub fn fraction(&self) -> f64 {
@@ -140,6 +161,13 @@ pub struct TrackConfig {
     /// Exact (finite differences of dual Jacobians) second derivatives of the residual
     /// constraint; `false` drops its curvature from the Hessian of the Lagrangian.
     pub residual_hessian: bool,
+    /// Exact second derivatives of the marker-tracking goal (hyper-dual through the bridge);
+    /// `false` (default): Gauss–Newton `2w JᵀJ` from the analytic marker Jacobian.
+    pub marker_hessian_exact: bool,
+    /// Initial guess from a previous solution on the same model and window (e.g. D2's for A/C,
+    /// METHODS §4.13 continuation): its q, q̇, q̈ and ground reactions, linearly resampled;
+    /// jerk from the reference. `None` (default): the experimental data.
+    pub warm_start: Option<Arc<TrackResult>>,
 }
 
 impl Default for TrackConfig {
@@ -167,6 +195,8 @@ impl Default for TrackConfig {
             endpoint_length_m: 0.01,
             grf_bound_fraction: 0.25,
             residual_hessian: false,
+            marker_hessian_exact: false,
+            warm_start: None,
         }
     }
 }
@@ -211,7 +241,10 @@ pub struct TrackResult {
 impl TrackResult {
     /// Mean residual-RMS reduction in percent.
     pub fn mean_reduction_percent(&self) -> f64 {
-        (0..6).map(|j| 100.0 * (1.0 - self.residual_rms_after[j] / self.residual_rms_before[j].max(1e-12))).sum::<f64>() / 6.0
+        (0..6)
+            .map(|j| 100.0 * (1.0 - self.residual_rms_after[j] / self.residual_rms_before[j].max(1e-12)))
+            .sum::<f64>()
+            / 6.0
     }
 }
 
@@ -286,35 +319,6 @@ impl BodyEval for ResidualFn {
     }
 }
 
-/// Marker tracking integrand `Σ w (m(q) − m_exp(t))²`.
-struct MarkerGoal {
-    /// model marker index per tracked marker
-    markers: Vec<usize>,
-    time: Vec<f64>,
-    /// per tracked marker, per axis, per sample
-    data: Vec<[Vec<f64>; 3]>,
-    weight: f64,
-}
-
-impl BodyEval for MarkerGoal {
-    fn n_out(&self) -> usize {
-        1
-    }
-    fn eval<T: BodyScalar>(&self, model: &Model, ws: &mut Workspace<T>, pt: &PointInfo, z: &[T], out: &mut [T]) {
-        forward_kinematics(model, ws, z);
-        let mut mk = vec![Vector3::from_element(T::cst(0.0)); model.n_markers()];
-        marker_positions(model, ws, &mut mk);
-        let mut acc = T::cst(0.0);
-        for (j, &m) in self.markers.iter().enumerate() {
-            for a in 0..3 {
-                let d = mk[m][a] - T::cst(interp(&self.time, &self.data[j][a], pt.time));
-                acc += d * d;
-            }
-        }
-        out[0] = acc * T::cst(self.weight);
-    }
-}
-
 /// A bridged body function as an ocp point function over gathered variables.
 struct Gathered<F> {
     b: Bridged<F>,
@@ -341,12 +345,16 @@ fn rms(v: &[f64]) -> f64 {
 }
 
 fn range_of(v: &[f64]) -> (f64, f64) {
-    v.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| (a.min(x), b.max(x)))
+    v.iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| (a.min(x), b.max(x)))
 }
 
 fn bounds_around(v: &[f64], margin: f64) -> Bounds {
     let (lo, hi) = range_of(v);
-    Bounds { lower: lo - margin, upper: hi + margin }
+    Bounds {
+        lower: lo - margin,
+        upper: hi + margin,
+    }
 }
 
 /// Prepared data of a problem (also used by the tests).
@@ -370,12 +378,15 @@ struct Prepared {
 fn prepare(model: &Model, r: &TrackingReference, cfg: &TrackConfig) -> Result<Prepared, GaitError> {
     r.validate(model)?;
     if model.floating_base().is_none() || model.ndof() < 6 {
-        return Err(GaitError::Input("model needs a 6-DOF floating base (pelvis residuals first)".into()));
+        return Err(GaitError::Input(
+            "model needs a 6-DOF floating base (pelvis residuals first)".into(),
+        ));
     }
     let names = model.dof_names();
     let nq = names.len();
-    let rot: Vec<bool> =
-        (0..nq).map(|g| model.coordinate(model.gen_coordinate(g)).def.motion != MotionType::Translational).collect();
+    let rot: Vec<bool> = (0..nq)
+        .map(|g| model.coordinate(model.gen_coordinate(g)).def.motion != MotionType::Translational)
+        .collect();
     let (t0, tf) = (r.time[0], r.time[r.time.len() - 1]);
     let ng = 4 * cfg.intervals + 1;
     let tg: Vec<f64> = (0..ng).map(|k| t0 + (tf - t0) * k as f64 / (ng - 1) as f64).collect();
@@ -431,17 +442,39 @@ fn prepare(model: &Model, r: &TrackingReference, cfg: &TrackConfig) -> Result<Pr
                 grf_hind[f][k] = [l.force.x, l.force.y, l.force.z, m.x, m.y, m.z];
                 let fg = &r.grf[f];
                 let j = fg.time.partition_point(|v| *v < tg[k]).min(fg.time.len() - 1);
-                let j = if j > 0 && (tg[k] - fg.time[j - 1]).abs() < (fg.time[j] - tg[k]).abs() { j - 1 } else { j };
+                let j = if j > 0 && (tg[k] - fg.time[j - 1]).abs() < (fg.time[j] - tg[k]).abs() {
+                    j - 1
+                } else {
+                    j
+                };
                 stance[f][k] = fg.stance[j];
             }
         }
     }
-    Ok(Prepared { model: Arc::new(model.clone()), nq, rot, tg, qg, feet, exp_loads, grf_hind, stance })
+    Ok(Prepared {
+        model: Arc::new(model.clone()),
+        nq,
+        rot,
+        tg,
+        qg,
+        feet,
+        exp_loads,
+        grf_hind,
+        stance,
+    })
 }
 
 /// Inverse dynamics at the given states with either experimental loads (`grf = None`) or
 /// hindfoot wrenches per foot.
-fn id_at(p: &Prepared, ws: &mut Workspace<f64>, t: f64, q: &[f64], qd: &[f64], qdd: &[f64], grf: Option<&[[f64; 6]]>) -> Vec<f64> {
+fn id_at(
+    p: &Prepared,
+    ws: &mut Workspace<f64>,
+    t: f64,
+    q: &[f64],
+    qd: &[f64],
+    qdd: &[f64],
+    grf: Option<&[[f64; 6]]>,
+) -> Vec<f64> {
     let loads: Vec<ExternalLoad<f64>> = match grf {
         None => p.exp_loads.as_ref().map(|e| e.at(t)).unwrap_or_default(),
         Some(g) => {
@@ -481,7 +514,10 @@ pub fn track(model: &Model, reference: &TrackingReference, cfg: &TrackConfig) ->
     }
     let p = prepare(model, reference, cfg)?;
     if f.adjust_grf && p.feet.is_empty() {
-        return Err(GaitError::Input(format!("formulation {} adjusts ground reactions but the reference has none", f.name())));
+        return Err(GaitError::Input(format!(
+            "formulation {} adjusts ground reactions but the reference has none",
+            f.name()
+        )));
     }
     let nq = p.nq;
     let names: Vec<String> = model.dof_names().iter().map(|s| s.to_string()).collect();
@@ -506,12 +542,20 @@ pub fn track(model: &Model, reference: &TrackingReference, cfg: &TrackConfig) ->
     let mut ph = Phase::fixed_time(t0, tf)?;
     let mut cb = ChainBounds::free(nq);
     for i in 0..nq {
-        let (ba, _) = if p.rot[i] { (cfg.bound_angle_rad, 0) } else { (cfg.bound_length_m, 0) };
+        let (ba, _) = if p.rot[i] {
+            (cfg.bound_angle_rad, 0)
+        } else {
+            (cfg.bound_length_m, 0)
+        };
         cb.q[i] = bounds_around(&p.qg[0][i], ba);
         for d in 1..4 {
             let (lo, hi) = range_of(&p.qg[d][i]);
-            let m = (hi - lo) * if d == 3 { 2.0 } else { 0.5 } + if p.rot[i] { 1.0 } else { 0.2 } * [0.0, 1.0, 10.0, 100.0][d];
-            let b = Bounds { lower: lo - m, upper: hi + m };
+            let m = (hi - lo) * if d == 3 { 2.0 } else { 0.5 }
+                + if p.rot[i] { 1.0 } else { 0.2 } * [0.0, 1.0, 10.0, 100.0][d];
+            let b = Bounds {
+                lower: lo - m,
+                upper: hi + m,
+            };
             match d {
                 1 => cb.qd[i] = b,
                 2 => cb.qdd[i] = b,
@@ -521,11 +565,27 @@ pub fn track(model: &Model, reference: &TrackingReference, cfg: &TrackConfig) ->
     }
     let layout = KinematicLayout::add_to(&mut ph, &name_refs, f.case, &cb)?;
     for i in 0..nq {
-        let e = if p.rot[i] { cfg.endpoint_angle_rad } else { cfg.endpoint_length_m };
+        let e = if p.rot[i] {
+            cfg.endpoint_angle_rad
+        } else {
+            cfg.endpoint_length_m
+        };
         let v0 = p.qg[0][i][0];
         let vf = p.qg[0][i][ng - 1];
-        ph.set_initial_bounds(Var::State(layout.q[i]), Bounds { lower: v0 - e, upper: v0 + e })?;
-        ph.set_final_bounds(Var::State(layout.q[i]), Bounds { lower: vf - e, upper: vf + e })?;
+        ph.set_initial_bounds(
+            Var::State(layout.q[i]),
+            Bounds {
+                lower: v0 - e,
+                upper: v0 + e,
+            },
+        )?;
+        ph.set_final_bounds(
+            Var::State(layout.q[i]),
+            Bounds {
+                lower: vf - e,
+                upper: vf + e,
+            },
+        )?;
     }
     let mut grf_ctrl: Vec<usize> = vec![];
     if f.adjust_grf {
@@ -537,9 +597,18 @@ pub fn track(model: &Model, reference: &TrackingReference, cfg: &TrackConfig) ->
                 let (lo, hi) = range_of(&col);
                 let m = cfg.grf_bound_fraction * (hi - lo) + if c < 3 { 50.0 } else { 20.0 };
                 let lbl = ["fx", "fy", "fz", "mx", "my", "mz"][c];
-                ids.push(ph.add_control(&format!("grf/{bn}/{lbl}"), Bounds { lower: lo - m, upper: hi + m })?);
+                ids.push(ph.add_control(
+                    &format!("grf/{bn}/{lbl}"),
+                    Bounds {
+                        lower: lo - m,
+                        upper: hi + m,
+                    },
+                )?);
             }
-            let mask: Vec<f64> = node_idx.iter().map(|&k| if p.stance[fi][k] { 1.0 } else { 0.0 }).collect();
+            let mask: Vec<f64> = node_idx
+                .iter()
+                .map(|&k| if p.stance[fi][k] { 1.0 } else { 0.0 })
+                .collect();
             ph.add_stance_mask(StanceMask::per_node(ids.clone(), &mask)?)?;
             grf_ctrl.extend(ids);
         }
@@ -551,19 +620,31 @@ pub fn track(model: &Model, reference: &TrackingReference, cfg: &TrackConfig) ->
     match f.tracked {
         Tracked::Coordinates => {
             let tr = Trajectory::new(p.tg.clone(), p.qg[0].clone())?;
-            let w: Vec<f64> =
-                (0..nq).map(|i| if p.rot[i] { cfg.sigma_angle_rad } else { cfg.sigma_length_m }.powi(-2)).collect();
-            ph.add_goal(Goal::integral("track_q", Tracking::new(qvars.clone(), tr)?.with_weights(w)?))?;
+            let w: Vec<f64> = (0..nq)
+                .map(|i| {
+                    if p.rot[i] {
+                        cfg.sigma_angle_rad
+                    } else {
+                        cfg.sigma_length_m
+                    }
+                    .powi(-2)
+                })
+                .collect();
+            ph.add_goal(Goal::integral(
+                "track_q",
+                Tracking::new(qvars.clone(), tr)?.with_weights(w)?,
+            ))?;
         }
         Tracked::Markers => {
             let (mnames, mdata) = marker_reference(&p, reference)?;
-            let mg = MarkerGoal {
+            let md = MarkerData {
                 markers: mnames,
                 time: p.tg.clone(),
                 data: mdata,
                 weight: cfg.sigma_marker_m.powi(-2),
             };
-            ph.add_goal(Goal::integral("track_markers", Gathered { b: Bridged::new(mg, p.model.clone()), vars: qvars.clone() }))?;
+            let mg = MarkerGoal::new(md, qvars.clone(), p.model.clone(), cfg.marker_hessian_exact);
+            ph.add_goal(Goal::integral("track_markers", mg))?;
         }
     }
     if f.adjust_grf {
@@ -573,7 +654,12 @@ pub fn track(model: &Model, reference: &TrackingReference, cfg: &TrackConfig) ->
         for fi in 0..p.feet.len() {
             for c in 0..6 {
                 cols.push(p.grf_hind[fi].iter().map(|v| v[c]).collect::<Vec<f64>>());
-                tw.push(p.stance[fi].iter().map(|&s| if s { 1.0 } else { 0.0 }).collect::<Vec<f64>>());
+                tw.push(
+                    p.stance[fi]
+                        .iter()
+                        .map(|&s| if s { 1.0 } else { 0.0 })
+                        .collect::<Vec<f64>>(),
+                );
                 w.push(if c < 3 { cfg.sigma_force_n } else { cfg.sigma_moment_nm }.powi(-2));
             }
         }
@@ -587,7 +673,10 @@ pub fn track(model: &Model, reference: &TrackingReference, cfg: &TrackConfig) ->
         ImplicitCase::AccelerationControls => (layout.qdd.clone(), cfg.sigma_acc),
         ImplicitCase::JerkControls => (layout.jerk.iter().map(|&c| Var::Control(c)).collect(), cfg.sigma_jerk),
     };
-    ph.add_goal(Goal::integral("regularisation", Effort::vars(reg_vars).with_weights(vec![sig.powi(-2); nq])?))?;
+    ph.add_goal(Goal::integral(
+        "regularisation",
+        Effort::vars(reg_vars).with_weights(vec![sig.powi(-2); nq])?,
+    ))?;
 
     // Residual path constraint.
     let mut rvars: Vec<Var> = vec![];
@@ -595,7 +684,11 @@ pub fn track(model: &Model, reference: &TrackingReference, cfg: &TrackConfig) ->
     rvars.extend(layout.qd.iter().map(|&i| Var::State(i)));
     rvars.extend(layout.qdd.iter().copied());
     rvars.extend(grf_ctrl.iter().map(|&c| Var::Control(c)));
-    let rf = ResidualFn { nq, exp: if f.adjust_grf { None } else { p.exp_loads.clone() }, feet: p.feet.clone() };
+    let rf = ResidualFn {
+        nq,
+        exp: if f.adjust_grf { None } else { p.exp_loads.clone() },
+        feet: p.feet.clone(),
+    };
     let frac = cfg.reduction.fraction();
     let tolv: Vec<f64> = rms_before.iter().map(|r| (frac * r).max(1e-6)).collect();
     let scales: Vec<f64> = rms_before.iter().map(|r| r.max(1e-3)).collect();
@@ -626,6 +719,26 @@ pub fn track(model: &Model, reference: &TrackingReference, cfg: &TrackConfig) ->
     for (k, &c) in grf_ctrl.iter().enumerate() {
         gv.push(Var::Control(c));
         gc.push(p.grf_hind[k / 6].iter().map(|w| w[k % 6]).collect());
+    }
+    if let Some(w) = &cfg.warm_start {
+        if w.dof_names != names || w.time.len() < 2 {
+            return Err(GaitError::Input(
+                "warm start: different model (DOF names) or empty solution".into(),
+            ));
+        }
+        let rs = |y: &[f64]| -> Vec<f64> { p.tg.iter().map(|&t| interp(&w.time, y, t)).collect() };
+        let per = if f.case == ImplicitCase::JerkControls { 4 } else { 3 };
+        for i in 0..nq {
+            gc[per * i] = rs(&w.q[i]);
+            gc[per * i + 1] = rs(&w.qd[i]);
+            gc[per * i + 2] = rs(&w.qdd[i]);
+        }
+        if w.grf.len() == p.feet.len() {
+            for k in 0..grf_ctrl.len() {
+                let y: Vec<f64> = w.grf[k / 6].iter().map(|v| v[k % 6]).collect();
+                gc[per * nq + k] = rs(&y);
+            }
+        }
     }
     g = g.with_trajectory(&gv, &Trajectory::new(p.tg.clone(), gc)?)?;
     ph.set_guess(g)?;
@@ -659,7 +772,9 @@ pub fn track(model: &Model, reference: &TrackingReference, cfg: &TrackConfig) ->
     let qdd: Vec<Vec<f64>> = layout.qdd.iter().map(|&v| series(v)).collect();
     let nf = p.feet.len();
     let nn = nodes.len();
-    let grf_exp: Vec<Vec<[f64; 6]>> = (0..nf).map(|fi| node_idx.iter().map(|&k| p.grf_hind[fi][k]).collect()).collect();
+    let grf_exp: Vec<Vec<[f64; 6]>> = (0..nf)
+        .map(|fi| node_idx.iter().map(|&k| p.grf_hind[fi][k]).collect())
+        .collect();
     let mut grf = vec![vec![[0.0; 6]; nn]; nf];
     if f.adjust_grf {
         for (k, &c) in grf_ctrl.iter().enumerate() {
@@ -704,7 +819,13 @@ pub fn track(model: &Model, reference: &TrackingReference, cfg: &TrackConfig) ->
             rms(&e) * if p.rot[i] { 180.0 / std::f64::consts::PI } else { 100.0 }
         })
         .collect();
-    let mean = |v: Vec<f64>| if v.is_empty() { 0.0 } else { v.iter().sum::<f64>() / v.len() as f64 };
+    let mean = |v: Vec<f64>| {
+        if v.is_empty() {
+            0.0
+        } else {
+            v.iter().sum::<f64>() / v.len() as f64
+        }
+    };
     let rmse_deg_mean = mean((0..nq).filter(|&i| p.rot[i]).map(|i| rmse_dof[i]).collect());
     let rmse_cm_mean = mean((0..nq).filter(|&i| !p.rot[i]).map(|i| rmse_dof[i]).collect());
     // Markers.
@@ -828,22 +949,43 @@ mod tests {
         let (model, _) = gaitlab_body::load_model("builtin:fullbody").unwrap();
         let nb = model.n_bodies();
         let nq = model.ndof();
-        let rf = ResidualFn { nq, exp: None, feet: vec![nb - 1, nb / 2] };
+        let rf = ResidualFn {
+            nq,
+            exp: None,
+            feet: vec![nb - 1, nb / 2],
+        };
         let b = Bridged::new(rf, Arc::new(model.clone()));
-        let pt = PointInfo { index: 0, node: Some(0), tau: 0.3, time: 0.3, probe: false };
+        let pt = PointInfo {
+            index: 0,
+            node: Some(0),
+            tau: 0.3,
+            time: 0.3,
+            probe: false,
+        };
         let n = 3 * nq + 12;
         let mut s = 0.12345f64;
         let mut rnd = || {
             s = (s * 9301.0 + 49297.0) % 233280.0;
             s / 233280.0 - 0.5
         };
-        let z: Vec<f64> = (0..n).map(|i| if i >= 3 * nq { 300.0 * rnd() } else { rnd() }).collect();
+        let z: Vec<f64> = (0..n)
+            .map(|i| if i >= 3 * nq { 300.0 * rnd() } else { rnd() })
+            .collect();
         let f = |z: &[f64]| b.value(&pt, z);
         // Jacobian.
         let mut max_err: f64 = 0.0;
         for j in (0..n).step_by(7) {
-            let zd: Vec<JacDual> =
-                z.iter().enumerate().map(|(i, &v)| if i == j { JacDual::from_re(v).derivative(0) } else { JacDual::from_re(v) }).collect();
+            let zd: Vec<JacDual> = z
+                .iter()
+                .enumerate()
+                .map(|(i, &v)| {
+                    if i == j {
+                        JacDual::from_re(v).derivative(0)
+                    } else {
+                        JacDual::from_re(v)
+                    }
+                })
+                .collect();
             let mut out = vec![JacDual::from_re(0.0); 6];
             b.call(&pt, &zd, &mut out);
             let h = 1e-6 * (1.0 + z[j].abs());
@@ -860,7 +1002,13 @@ mod tests {
         assert!(max_err < 1e-6, "Jacobian error {max_err}");
         // Hessian blocks: eps1 on inputs a.., eps2 on inputs b.. (as the transcription seeds).
         let mut max_err: f64 = 0.0;
-        for (a0, b0) in [(0usize, 0usize), (2, nq + 3), (5, 2 * nq + 1), (nq + 1, 3 * nq), (1, 3 * nq + 6)] {
+        for (a0, b0) in [
+            (0usize, 0usize),
+            (2, nq + 3),
+            (5, 2 * nq + 1),
+            (nq + 1, 3 * nq),
+            (1, 3 * nq + 6),
+        ] {
             let zh: Vec<HessDual> = z
                 .iter()
                 .enumerate()

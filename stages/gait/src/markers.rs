@@ -1,0 +1,338 @@
+//! Marker-tracking integrand `w Σ_j ‖m_j(q) − m_j,exp(t)‖²` with analytic derivatives.
+//!
+//! All three of ocp's scalar types are answered from one `f64` forward-kinematics pass plus the
+//! analytic marker Jacobian `J = ∂m/∂q` (`gaitlab_body::marker_jacobian`):
+//! * value `w Σ r²`;
+//! * gradient `2 w rᵀ J` (exact), pushed through the inputs' dual parts;
+//! * second order (`HessDual`): **Gauss–Newton** `2 w (J D₁)ᵀ (J D₂)` (the marker curvature
+//!   `Σ r ∂²m/∂q²` is dropped; it is small near the optimum, where `r` is at the marker-noise
+//!   level). With `exact = true` the second-order part is instead the exact Hessian through
+//!   [`crate::bridge::Bridged`] (hyper-dual via central differences of dual directional
+//!   derivatives, ~10 FK passes per 4×4 block instead of one).
+
+use std::any::TypeId;
+use std::sync::Mutex;
+
+use gaitlab_body::{forward_kinematics, marker_jacobian, marker_positions, Model, Scalar as BodyScalar, Workspace};
+use gaitlab_ocp::scalar::{HessDual, JacDual, HESS_CHUNK, JAC_CHUNK};
+use gaitlab_ocp::{Dims, PointFunction, PointInfo, Scalar, Var};
+use nalgebra::{DMatrix, SMatrix, SVector, Vector3};
+use num_dual::Derivative;
+
+use crate::bridge::{cast, cast_mut, BodyEval, Bridged};
+use crate::reference::interp;
+
+/// Marker reference on a fine grid and the weight.
+#[derive(Clone)]
+pub(crate) struct MarkerData {
+    /// model marker index per tracked marker
+    pub markers: Vec<usize>,
+    pub time: Vec<f64>,
+    /// per tracked marker, per axis, per sample
+    pub data: Vec<[Vec<f64>; 3]>,
+    pub weight: f64,
+}
+
+impl MarkerData {
+    fn target(&self, j: usize, a: usize, t: f64) -> f64 {
+        interp(&self.time, &self.data[j][a], t)
+    }
+}
+
+/// The same integrand over body scalars (exact-Hessian path through the bridge).
+impl BodyEval for MarkerData {
+    fn n_out(&self) -> usize {
+        1
+    }
+    fn eval<T: BodyScalar>(&self, model: &Model, ws: &mut Workspace<T>, pt: &PointInfo, z: &[T], out: &mut [T]) {
+        forward_kinematics(model, ws, z);
+        let mut mk = vec![Vector3::from_element(T::cst(0.0)); model.n_markers()];
+        marker_positions(model, ws, &mut mk);
+        let mut acc = T::cst(0.0);
+        for (j, &m) in self.markers.iter().enumerate() {
+            for a in 0..3 {
+                let d = mk[m][a] - T::cst(self.target(j, a, pt.time));
+                acc += d * d;
+            }
+        }
+        out[0] = acc * T::cst(self.weight);
+    }
+}
+
+struct Scratch {
+    ws: Workspace<f64>,
+    mk: Vec<Vector3<f64>>,
+    jac: DMatrix<f64>,
+}
+
+/// Marker-tracking goal over the gathered `q` variables.
+pub(crate) struct MarkerGoal {
+    md: MarkerData,
+    vars: Vec<Var>,
+    model: std::sync::Arc<Model>,
+    scratch: Mutex<Scratch>,
+    /// `Some`: exact second derivatives through the bridge.
+    exact: Option<Bridged<MarkerData>>,
+}
+
+impl MarkerGoal {
+    pub fn new(md: MarkerData, vars: Vec<Var>, model: std::sync::Arc<Model>, exact_hessian: bool) -> Self {
+        let scratch = Scratch {
+            ws: Workspace::new(&model),
+            mk: vec![Vector3::zeros(); model.n_markers()],
+            jac: DMatrix::zeros(3 * model.n_markers(), model.ndof()),
+        };
+        let exact = exact_hessian.then(|| Bridged::new(md.clone(), model.clone()));
+        MarkerGoal {
+            md,
+            vars,
+            model,
+            scratch: Mutex::new(scratch),
+            exact,
+        }
+    }
+
+    /// Value, weighted residuals `r` (tracked markers × 3) and `J` rows of the tracked markers
+    /// (`jr[k]` = row of residual k, ndof long); returns f.
+    fn eval_f64(&self, t: f64, q: &[f64], want_jac: bool, r: &mut Vec<f64>, jr: &mut Vec<f64>) -> f64 {
+        let model = &*self.model;
+        let mut s = self.scratch.lock().unwrap();
+        let Scratch { ws, mk, jac } = &mut *s;
+        forward_kinematics(model, ws, q);
+        marker_positions(model, ws, mk);
+        if want_jac {
+            marker_jacobian(model, ws, jac);
+        }
+        let n = model.ndof();
+        r.clear();
+        jr.clear();
+        let mut acc = 0.0;
+        for (j, &m) in self.md.markers.iter().enumerate() {
+            for a in 0..3 {
+                let d = mk[m][a] - self.md.target(j, a, t);
+                acc += d * d;
+                r.push(d);
+                if want_jac {
+                    jr.extend((0..n).map(|c| jac[(3 * m + a, c)]));
+                }
+            }
+        }
+        acc * self.md.weight
+    }
+}
+
+impl PointFunction for MarkerGoal {
+    fn n_out(&self) -> usize {
+        1
+    }
+    fn eval<D: Scalar>(&self, pt: &PointInfo, x: &[D], u: &[D], p: &[D], out: &mut [D]) {
+        let z: Vec<D> = self.vars.iter().map(|v| v.get(x, u, p)).collect();
+        let id = TypeId::of::<D>();
+        if let Some(b) = &self.exact {
+            if id == TypeId::of::<HessDual>() {
+                b.call(pt, &z, out);
+                return;
+            }
+        }
+        let n = z.len();
+        let w = self.md.weight;
+        let (mut r, mut jr) = (vec![], vec![]);
+        if id == TypeId::of::<f64>() {
+            let zf = cast::<D, f64>(&z);
+            let f = self.eval_f64(pt.time, zf, false, &mut r, &mut jr);
+            cast_mut::<D, f64>(out)[0] = f;
+        } else if id == TypeId::of::<JacDual>() {
+            let zj = cast::<D, JacDual>(&z);
+            let q: Vec<f64> = zj.iter().map(|v| v.re).collect();
+            let f = self.eval_f64(pt.time, &q, true, &mut r, &mut jr);
+            // g = 2 w Jᵀ r, then push through the seeds.
+            let mut g = vec![0.0; n];
+            for (k, rk) in r.iter().enumerate() {
+                for c in 0..n {
+                    g[c] += 2.0 * w * rk * jr[k * n + c];
+                }
+            }
+            let mut e = SVector::<f64, JAC_CHUNK>::zeros();
+            let mut any = false;
+            for c in 0..n {
+                if let Some(m) = zj[c].eps.0.as_ref() {
+                    e += m * g[c];
+                    any = true;
+                }
+            }
+            cast_mut::<D, JacDual>(out)[0] = if any {
+                JacDual::new(f, Derivative::some(e))
+            } else {
+                JacDual::from_re(f)
+            };
+        } else if id == TypeId::of::<HessDual>() {
+            const K: usize = HESS_CHUNK;
+            let zh = cast::<D, HessDual>(&z);
+            let q: Vec<f64> = zh.iter().map(|v| v.re).collect();
+            let f = self.eval_f64(pt.time, &q, true, &mut r, &mut jr);
+            let nr = r.len();
+            // Directional Jacobians J D1 (nr × K) and J D2 (nr × K).
+            let mut jd1 = vec![[0.0; K]; nr];
+            let mut jd2 = vec![[0.0; K]; nr];
+            for c in 0..n {
+                let d1 = zh[c].eps1.0.as_ref();
+                let d2 = zh[c].eps2.0.as_ref();
+                if d1.is_none() && d2.is_none() {
+                    continue;
+                }
+                for k in 0..nr {
+                    let jv = jr[k * n + c];
+                    if jv == 0.0 {
+                        continue;
+                    }
+                    if let Some(m) = d1 {
+                        for a in 0..K {
+                            jd1[k][a] += jv * m[a];
+                        }
+                    }
+                    if let Some(m) = d2 {
+                        for a in 0..K {
+                            jd2[k][a] += jv * m[a];
+                        }
+                    }
+                }
+            }
+            let mut e1 = SVector::<f64, K>::zeros();
+            let mut e2 = SMatrix::<f64, 1, K>::zeros();
+            let mut h = SMatrix::<f64, K, K>::zeros();
+            for k in 0..nr {
+                for a in 0..K {
+                    e1[a] += 2.0 * w * r[k] * jd1[k][a];
+                    e2[a] += 2.0 * w * r[k] * jd2[k][a];
+                    for b in 0..K {
+                        h[(a, b)] += 2.0 * w * jd1[k][a] * jd2[k][b];
+                    }
+                }
+            }
+            cast_mut::<D, HessDual>(out)[0] =
+                HessDual::new(f, Derivative::some(e1), Derivative::some(e2), Derivative::some(h));
+        } else {
+            panic!(
+                "gaitlab-gait marker goal: unsupported scalar type {}",
+                std::any::type_name::<D>()
+            );
+        }
+    }
+    fn validate(&self, dims: &Dims) -> gaitlab_ocp::Result<()> {
+        self.vars.iter().try_for_each(|v| v.validate(dims))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::sync::Arc;
+
+    fn setup(exact: bool, offset: f64) -> (MarkerGoal, Vec<f64>, usize) {
+        let (model, _) = gaitlab_body::load_model("builtin:fullbody").unwrap();
+        let n = model.ndof();
+        let q: Vec<f64> = (0..n).map(|i| 0.1 * ((i as f64) * 1.7).sin()).collect();
+        let mut ws = Workspace::<f64>::new(&model);
+        forward_kinematics(&model, &mut ws, &q);
+        let mut mk = vec![Vector3::zeros(); model.n_markers()];
+        marker_positions(&model, &ws, &mut mk);
+        let nm = model.n_markers();
+        let data: Vec<[Vec<f64>; 3]> = (0..nm)
+            .map(|m| [0, 1, 2].map(|a| vec![mk[m][a] + offset * ((m + a) as f64).cos(); 2]))
+            .collect();
+        let md = MarkerData {
+            markers: (0..nm).collect(),
+            time: vec![0.0, 1.0],
+            data,
+            weight: 1e4,
+        };
+        let vars = (0..n).map(Var::State).collect();
+        (MarkerGoal::new(md, vars, Arc::new(model), exact), q, n)
+    }
+
+    fn hess(g: &MarkerGoal, q: &[f64], a0: usize, b0: usize) -> HessDual {
+        let pt = PointInfo {
+            index: 0,
+            node: Some(0),
+            tau: 0.5,
+            time: 0.5,
+            probe: false,
+        };
+        let z: Vec<HessDual> = q
+            .iter()
+            .enumerate()
+            .map(|(i, &v)| {
+                let mut h = HessDual::from_re(v);
+                if i >= a0 && i < a0 + 4 {
+                    let mut e = SVector::<f64, 4>::zeros();
+                    e[i - a0] = 1.0;
+                    h.eps1 = Derivative::some(e);
+                }
+                if i >= b0 && i < b0 + 4 {
+                    let mut e = SMatrix::<f64, 1, 4>::zeros();
+                    e[i - b0] = 1.0;
+                    h.eps2 = Derivative::some(e);
+                }
+                h
+            })
+            .collect();
+        let mut out = vec![HessDual::from_re(0.0)];
+        g.eval(&pt, &z, &[], &[], &mut out);
+        out[0]
+    }
+
+    /// Gradient (dual and hyper-dual parts) vs central differences; the Gauss–Newton block
+    /// equals the exact Hessian where the residuals vanish.
+    #[test]
+    fn marker_goal_derivatives() {
+        let pt = PointInfo {
+            index: 0,
+            node: Some(0),
+            tau: 0.5,
+            time: 0.5,
+            probe: false,
+        };
+        let (g, q, n) = setup(false, 0.02);
+        let f = |z: &[f64]| {
+            let mut o = [0.0];
+            g.eval(&pt, z, &[], &[], &mut o);
+            o[0]
+        };
+        let mut err: f64 = 0.0;
+        for j in 0..n {
+            let zd: Vec<JacDual> = q
+                .iter()
+                .enumerate()
+                .map(|(i, &v)| {
+                    if i == j {
+                        JacDual::from_re(v).derivative(0)
+                    } else {
+                        JacDual::from_re(v)
+                    }
+                })
+                .collect();
+            let mut o = vec![JacDual::from_re(0.0)];
+            g.eval(&pt, &zd, &[], &[], &mut o);
+            let (mut zp, mut zm) = (q.clone(), q.clone());
+            zp[j] += 1e-6;
+            zm[j] -= 1e-6;
+            let fd = (f(&zp) - f(&zm)) / 2e-6;
+            let ad = o[0].eps.0.as_ref().map_or(0.0, |m| m[0]);
+            err = err.max((fd - ad).abs() / (1.0 + fd.abs()));
+            let h = hess(&g, &q, j.min(n - 4), 0);
+            let a1 = h.eps1.0.as_ref().map_or(0.0, |m| m[j - j.min(n - 4)]);
+            err = err.max((fd - a1).abs() / (1.0 + fd.abs()));
+        }
+        assert!(err < 1e-5, "gradient error {err}");
+        // Zero residual: Gauss–Newton == exact.
+        let (gn, q, n) = setup(false, 0.0);
+        let (ex, _, _) = setup(true, 0.0);
+        let mut err: f64 = 0.0;
+        for (a0, b0) in [(0, 0), (3, 8), (6, n - 4), (n - 4, n - 4)] {
+            let (h1, h2) = (hess(&gn, &q, a0, b0), hess(&ex, &q, a0, b0));
+            let (m1, m2) = (h1.eps1eps2.0.unwrap(), h2.eps1eps2.0.unwrap());
+            err = err.max((m1 - m2).abs().max() / (1.0 + m2.abs().max()));
+        }
+        assert!(err < 1e-4, "GN vs exact at zero residual {err}");
+    }
+}
