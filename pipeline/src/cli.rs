@@ -85,60 +85,23 @@ enum Cmd {
     /// Dynamically consistent tracking of a motion (like OpenSim's RRA): writes
     /// DIR/solution.sto and DIR/summary.json; exits 1 when the solver did not converge.
     Track {
-        #[arg(long)]
-        model: String,
-        /// Coordinates (.mot/.sto), e.g. IK output.
-        #[arg(long)]
-        coordinates: PathBuf,
-        /// OpenSim ExternalLoads .xml (its datafile is the GRF .mot).
-        #[arg(long)]
-        loads: PathBuf,
-        /// GRF .mot overriding the XML's datafile.
-        #[arg(long)]
-        grf: Option<PathBuf>,
-        #[arg(long)]
-        start: f64,
-        #[arg(long)]
-        end: f64,
+        #[command(flatten)]
+        inputs: TrackInputs,
         /// A1, A2, B1, B2, C1, C2, D1, D2 (METHODS P4.1).
         #[arg(long, default_value = "D2")]
         formulation: String,
-        /// Mesh intervals.
-        #[arg(long)]
-        nodes: Option<usize>,
-        /// full (±5 % of the experimental residual RMS) or half (±50 %).
-        #[arg(long, default_value = "full")]
-        residual_reduction: String,
-        #[arg(long)]
-        out: PathBuf,
     },
     /// Formulation study (METHODS P4.1): run several tracking formulations on one cycle and
     /// write DIR/formulation_study.md|json in the layout of the thesis' Tables 4.2-4.5.
     Study {
-        #[arg(long)]
-        model: String,
-        #[arg(long)]
-        coordinates: PathBuf,
-        #[arg(long)]
-        loads: PathBuf,
-        #[arg(long)]
-        grf: Option<PathBuf>,
-        #[arg(long)]
-        start: f64,
-        #[arg(long)]
-        end: f64,
+        #[command(flatten)]
+        inputs: TrackInputs,
         /// `all` or a comma list such as `B2,D2`.
         #[arg(long, default_value = "all")]
         formulations: String,
-        #[arg(long)]
-        nodes: Option<usize>,
-        #[arg(long, default_value = "full")]
-        residual_reduction: String,
         /// Wall-time cap per solve (s); a capped solve is reported as not converged.
         #[arg(long, default_value_t = 120.0)]
         max_wall_s: f64,
-        #[arg(long)]
-        out: PathBuf,
     },
     /// Write a small synthetic capture session to DIR.
     Demo {
@@ -150,6 +113,51 @@ enum Cmd {
         #[arg(long, default_value = "kinematic")]
         generator: String,
     },
+}
+
+/// Inputs shared by `track` and `study`.
+#[derive(clap::Args)]
+struct TrackInputs {
+    #[arg(long)]
+    model: String,
+    /// Coordinates (.mot/.sto), e.g. IK output.
+    #[arg(long)]
+    coordinates: PathBuf,
+    /// OpenSim ExternalLoads .xml (its datafile is the GRF .mot).
+    #[arg(long)]
+    loads: PathBuf,
+    /// GRF .mot overriding the XML's datafile.
+    #[arg(long)]
+    grf: Option<PathBuf>,
+    #[arg(long)]
+    start: f64,
+    #[arg(long)]
+    end: f64,
+    /// Mesh intervals.
+    #[arg(long)]
+    nodes: Option<usize>,
+    /// full (±5 % of the experimental residual RMS) or half (±50 %).
+    #[arg(long, default_value = "full")]
+    residual_reduction: String,
+    #[arg(long)]
+    out: PathBuf,
+}
+
+impl TrackInputs {
+    fn into_args(self, formulation: String) -> gaitlab_gait::TrackArgs {
+        gaitlab_gait::TrackArgs {
+            model: self.model,
+            coordinates: self.coordinates,
+            loads: self.loads,
+            grf: self.grf,
+            start: self.start,
+            end: self.end,
+            formulation,
+            nodes: self.nodes,
+            residual_reduction: self.residual_reduction,
+            out: self.out,
+        }
+    }
 }
 
 #[derive(Subcommand)]
@@ -346,30 +354,9 @@ fn dispatch(cmd: Cmd) -> Result<i32, String> {
         Cmd::Scale { setup, symmetric } => crate::adapters::opensim_cmd::scale(&setup, symmetric),
         Cmd::Ik { setup } => crate::adapters::opensim_cmd::ik(&setup),
         Cmd::Id { setup } => crate::adapters::opensim_cmd::id(&setup),
-        Cmd::Track {
-            model,
-            coordinates,
-            loads,
-            grf,
-            start,
-            end,
-            formulation,
-            nodes,
-            residual_reduction,
-            out,
-        } => {
-            let args = gaitlab_gait::TrackArgs {
-                model,
-                coordinates,
-                loads,
-                grf,
-                start,
-                end,
-                formulation,
-                nodes,
-                residual_reduction,
-                out: out.clone(),
-            };
+        Cmd::Track { inputs, formulation } => {
+            let args = inputs.into_args(formulation);
+            let out = args.out.clone();
             let s = gaitlab_gait::run_track_command(&args).map_err(|e| e.to_string())?;
             println!("{}", out.join("summary.json").display());
             let status = s.json["status"].as_str().unwrap_or("failed").to_string();
@@ -383,30 +370,12 @@ fn dispatch(cmd: Cmd) -> Result<i32, String> {
             Ok(if status == "converged" { 0 } else { 1 })
         }
         Cmd::Study {
-            model,
-            coordinates,
-            loads,
-            grf,
-            start,
-            end,
+            inputs,
             formulations,
-            nodes,
-            residual_reduction,
             max_wall_s,
-            out,
         } => {
-            let args = gaitlab_gait::TrackArgs {
-                model,
-                coordinates,
-                loads,
-                grf,
-                start,
-                end,
-                formulation: formulations,
-                nodes,
-                residual_reduction,
-                out: out.clone(),
-            };
+            let args = inputs.into_args(formulations);
+            let out = args.out.clone();
             let study = gaitlab_gait::run_formulation_study_command(&args, max_wall_s).map_err(|e| e.to_string())?;
             print!("{}", study.markdown());
             println!("{}", out.join("formulation_study.md").display());

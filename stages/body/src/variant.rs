@@ -106,9 +106,11 @@ impl VariantSpec {
                 "crutches:forearm" => v.crutches = Some(CrutchSpec::new(CrutchAttach::Forearm)),
                 "crutches:hand" | "crutches" => v.crutches = Some(CrutchSpec::new(CrutchAttach::Hand)),
                 "orthoses" => v.orthoses = Some(OrthosisSpec::default()),
-                t => return Err(BodyError::Variant(format!(
+                t => {
+                    return Err(BodyError::Variant(format!(
                     "unknown variant '{t}' (use hat, full, crutches:forearm, crutches:hand, orthoses, joined by '+')"
-                ))),
+                )))
+                }
             }
         }
         if v.hat && v.crutches.is_some() {
