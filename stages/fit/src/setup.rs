@@ -87,6 +87,12 @@ pub fn parse_ik_task_set(file: &Path, n: Node) -> Result<IkTaskSet> {
     Ok(out)
 }
 
+/// The `<model_file>` of a setup element, resolved against the setup file's folder.
+fn model_file_path(setup: &Path, node: Node) -> Result<PathBuf> {
+    let f = text(node, "model_file").ok_or_else(|| FitError::setup(setup, "model_file", "missing or empty"))?;
+    Ok(resolve(setup, f))
+}
+
 /// Load an `.osim` model (error names the setup file and item when missing).
 pub fn load_model(setup: &Path, item: &str, path: &Path) -> Result<Model> {
     if !path.exists() {
@@ -203,10 +209,7 @@ pub fn run_ik_setup(setup: &Path) -> Result<IkSummary> {
     let txt = xml::read_text(setup)?;
     let doc = xml::parse(setup, &txt)?;
     let tool = xml::top(&doc);
-    let model_path = resolve(
-        setup,
-        text(tool, "model_file").ok_or_else(|| FitError::setup(setup, "model_file", "missing or empty"))?,
-    );
+    let model_path = model_file_path(setup, tool)?;
     let model = load_model(setup, "model_file", &model_path)?;
     let trc = required_file(setup, tool, "marker_file")?;
     let tasks = match child(tool, "IKTaskSet") {
@@ -344,10 +347,7 @@ pub fn run_id_setup(setup: &Path) -> Result<IdSummary> {
     let txt = xml::read_text(setup)?;
     let doc = xml::parse(setup, &txt)?;
     let tool = xml::top(&doc);
-    let model_path = resolve(
-        setup,
-        text(tool, "model_file").ok_or_else(|| FitError::setup(setup, "model_file", "missing or empty"))?,
-    );
+    let model_path = model_file_path(setup, tool)?;
     let model = load_model(setup, "model_file", &model_path)?;
     let coords_path = required_file(setup, tool, "coordinates_file")?;
     let loads = match text(tool, "external_loads_file") {
@@ -579,10 +579,7 @@ pub fn run_scale_setup_with(setup: &Path, symmetric: bool) -> Result<ScaleSummar
     let name = tool.attribute("name").unwrap_or("scaled").to_string();
     let mass = num(setup, tool, "mass", -1.0)?;
     let gmm = child(tool, "GenericModelMaker").ok_or_else(|| FitError::setup(setup, "GenericModelMaker", "missing"))?;
-    let model_path = resolve(
-        setup,
-        text(gmm, "model_file").ok_or_else(|| FitError::setup(setup, "model_file", "missing or empty"))?,
-    );
+    let model_path = model_file_path(setup, gmm)?;
     if !model_path.exists() {
         return Err(FitError::setup(
             setup,

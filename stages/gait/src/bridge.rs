@@ -185,3 +185,29 @@ impl<F: BodyEval> Bridged<F> {
         }
     }
 }
+
+/// Hyper-dual inputs for a Hessian block test: `eps1` seeds inputs `a0..a0+4`, `eps2` seeds
+/// `b0..b0+4` (the blocks ocp evaluates).
+#[cfg(test)]
+pub(crate) fn seed_hess_block(v: &[f64], a0: usize, b0: usize) -> Vec<gaitlab_ocp::scalar::HessDual> {
+    use gaitlab_ocp::scalar::HessDual;
+    use nalgebra::{SMatrix, SVector};
+    use num_dual::Derivative;
+    v.iter()
+        .enumerate()
+        .map(|(i, &x)| {
+            let mut h = HessDual::from_re(x);
+            if i >= a0 && i < a0 + 4 {
+                let mut e = SVector::<f64, 4>::zeros();
+                e[i - a0] = 1.0;
+                h.eps1 = Derivative::some(e);
+            }
+            if i >= b0 && i < b0 + 4 {
+                let mut e = SMatrix::<f64, 1, 4>::zeros();
+                e[i - b0] = 1.0;
+                h.eps2 = Derivative::some(e);
+            }
+            h
+        })
+        .collect()
+}

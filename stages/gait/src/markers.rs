@@ -258,24 +258,7 @@ mod tests {
             time: 0.5,
             probe: false,
         };
-        let z: Vec<HessDual> = q
-            .iter()
-            .enumerate()
-            .map(|(i, &v)| {
-                let mut h = HessDual::from_re(v);
-                if i >= a0 && i < a0 + 4 {
-                    let mut e = SVector::<f64, 4>::zeros();
-                    e[i - a0] = 1.0;
-                    h.eps1 = Derivative::some(e);
-                }
-                if i >= b0 && i < b0 + 4 {
-                    let mut e = SMatrix::<f64, 1, 4>::zeros();
-                    e[i - b0] = 1.0;
-                    h.eps2 = Derivative::some(e);
-                }
-                h
-            })
-            .collect();
+        let z = crate::bridge::seed_hess_block(&q, a0, b0);
         let mut out = vec![HessDual::from_re(0.0)];
         g.eval(&pt, &z, &[], &[], &mut out);
         out[0]

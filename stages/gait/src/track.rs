@@ -938,8 +938,6 @@ fn marker_reference(p: &Prepared, r: &TrackingReference) -> Result<(Vec<usize>, 
 mod tests {
     use super::*;
     use gaitlab_ocp::scalar::{HessDual, JacDual};
-    use nalgebra::{SMatrix, SVector};
-    use num_dual::Derivative;
 
     /// Derivative check of the bridged residual (C/D form: GRF controls on two bodies) on the
     /// builtin 37-DOF model: dual Jacobian and bridged hyper-dual Hessian blocks vs central
@@ -1009,24 +1007,7 @@ mod tests {
             (nq + 1, 3 * nq),
             (1, 3 * nq + 6),
         ] {
-            let zh: Vec<HessDual> = z
-                .iter()
-                .enumerate()
-                .map(|(i, &v)| {
-                    let mut h = HessDual::from_re(v);
-                    if i >= a0 && i < a0 + 4 {
-                        let mut e = SVector::<f64, 4>::zeros();
-                        e[i - a0] = 1.0;
-                        h.eps1 = Derivative::some(e);
-                    }
-                    if i >= b0 && i < b0 + 4 {
-                        let mut e = SMatrix::<f64, 1, 4>::zeros();
-                        e[i - b0] = 1.0;
-                        h.eps2 = Derivative::some(e);
-                    }
-                    h
-                })
-                .collect();
+            let zh = crate::bridge::seed_hess_block(&z, a0, b0);
             let mut out = vec![HessDual::from_re(0.0); 6];
             b.call(&pt, &zh, &mut out);
             for ia in 0..4 {
