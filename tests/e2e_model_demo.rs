@@ -112,3 +112,61 @@ fn crutch_forces_match_the_generators_truth() {
         }
     }
 }
+
+/// `[id] wrench_point = "hindfoot"` (METHODS §1.8) re-expresses each plate's foot wrench about
+/// the foot body's origin: a different point and moment for the same wrench, so the joint
+/// torques must equal those of the CoP application; and the applied moment about the
+/// hindfoot must differ from the free moment (else nothing was moved).
+#[test]
+fn hindfoot_wrench_gives_the_same_torques() {
+    let dir = tempfile::tempdir().unwrap();
+    run_ok(&[
+        "demo",
+        dir.path().to_str().unwrap(),
+        "--seed",
+        "2",
+        "--generator",
+        "model",
+    ]);
+    let s = dir.path().join("session.toml");
+    let sp = s.to_str().unwrap();
+    run_ok(&["run", sp]);
+    let read = |trial: &str, what: &str| {
+        let id = stdout(&run_ok(&["show", sp, &format!("id/{trial}")]));
+        parquet_io::read(std::path::Path::new(
+            id.lines().find(|l| l.ends_with(&format!("{what}.parquet"))).unwrap(),
+        ))
+        .unwrap()
+    };
+    let (tau_cop, w_cop) = (read("walk_normal", "tau"), read("walk_normal", "foot_wrenches"));
+    let text = std::fs::read_to_string(&s)
+        .unwrap()
+        .replace("[id]\n", "[id]\nwrench_point = \"hindfoot\"\n");
+    std::fs::write(&s, text).unwrap();
+    let o = run_ok(&["run", sp]);
+    assert!(ran_nodes(&o).contains(&"id/walk_normal".to_string()));
+    let (tau_h, w_h) = (read("walk_normal", "tau"), read("walk_normal", "foot_wrenches"));
+    let mut moved = 0.0f64;
+    for n in w_cop.names().iter().filter(|n| n.contains("torque_")) {
+        let (a, b) = (w_cop.get(n).unwrap(), w_h.get(n).unwrap());
+        moved = moved.max(a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max));
+    }
+    assert!(
+        moved > 10.0,
+        "hindfoot moments equal the free moments (max diff {moved} N m)"
+    );
+    let mut worst = (0.0f64, String::new());
+    for n in &tau_cop.names()[1..] {
+        let (a, b) = (tau_cop.get(n).unwrap(), tau_h.get(n).unwrap());
+        let peak = a.iter().fold(1.0f64, |m, v| m.max(v.abs()));
+        let d = a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max) / peak;
+        if d > worst.0 {
+            worst = (d, n.clone());
+        }
+    }
+    eprintln!(
+        "hindfoot vs CoP application: worst torque difference {:.2e} of peak ({})",
+        worst.0, worst.1
+    );
+    assert!(worst.0 < 1e-3, "{}: {:.2e} of peak", worst.1, worst.0);
+}

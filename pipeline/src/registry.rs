@@ -11,6 +11,7 @@ pub fn engine() -> Engine<Session> {
     e.register(Box::new(adapters::events::Events));
     e.register(Box::new(adapters::crutch::CrutchCalibration));
     e.register(Box::new(adapters::crutch::CrutchForces));
+    e.register(Box::new(adapters::scale::Scale));
     e.register(Box::new(adapters::ik::Ik));
     e.register(Box::new(adapters::id::Id));
     e.register(Box::new(adapters::parameters::Parameters));

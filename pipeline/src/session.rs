@@ -27,6 +27,8 @@ pub struct SessionFile {
     #[serde(default)]
     pub crutches: CrutchesConfig,
     #[serde(default)]
+    pub scale: ScaleConfig,
+    #[serde(default)]
     pub ik: IkConfig,
     #[serde(default)]
     pub id: IdConfig,
@@ -341,6 +343,100 @@ pub struct IkConfig {
     pub coordinate_weights: std::collections::BTreeMap<String, f64>,
 }
 
+/// Model scaling from the static trial (OpenSim Scale Tool semantics) and marker placement.
+/// When enabled, `ik` and `id` use the scaled model (the `[model]` variant is applied on top).
+#[derive(Clone, Debug, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScaleConfig {
+    #[serde(default)]
+    pub enabled: bool,
+    /// Static trial (default: the session's only `kind = "static"` trial).
+    pub static_trial: Option<String>,
+    /// OpenSim `Setup_Scale.xml` (relative to the session file): its measurement set, manual
+    /// scales, scaling order, time ranges, `preserve_mass_distribution` and marker-placer task
+    /// set are used; its model and marker files are not (the session's `[model]` and static
+    /// trial are), and the subject mass is `[subject] mass_kg`. Without a setup, the
+    /// measurements below are used (none given + `builtin:fullbody`: its default set).
+    pub setup: Option<PathBuf>,
+    /// Window of the static trial (s) for the measurements and the placement (default: all).
+    pub time_range_s: Option<[f64; 2]>,
+    /// Average `_r`/`_l` factors (thesis §2.4); OpenSim does not (default false).
+    #[serde(default)]
+    pub symmetric: bool,
+    /// Keep the generic model's mass distribution (default true; ignored with a setup,
+    /// which says it itself).
+    #[serde(default = "yes")]
+    pub preserve_mass_distribution: bool,
+    /// Move the non-fixed model markers onto the static pose (default true).
+    #[serde(default = "yes")]
+    pub place_markers: bool,
+    #[serde(default)]
+    pub measurement: Vec<MeasurementConfig>,
+    /// Manual scale factors per body, applied after the measurements.
+    #[serde(default)]
+    pub manual: Vec<ManualScaleConfig>,
+    /// Marker-placement weights (as `[ik]`).
+    #[serde(default = "one")]
+    pub default_weight: f64,
+    #[serde(default)]
+    pub weights: std::collections::BTreeMap<String, f64>,
+    /// Coordinate tasks of the placement: weight of keeping a coordinate at its default.
+    #[serde(default)]
+    pub coordinate_weights: std::collections::BTreeMap<String, f64>,
+}
+
+/// One measurement: the mean of experimental / model distance over the marker pairs scales
+/// `axes` of `bodies`.
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct MeasurementConfig {
+    pub name: String,
+    pub pairs: Vec<[String; 2]>,
+    pub bodies: Vec<String>,
+    /// Any of `x`, `y`, `z` (default `xyz`).
+    #[serde(default = "xyz")]
+    pub axes: String,
+}
+
+fn xyz() -> String {
+    "xyz".into()
+}
+
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct ManualScaleConfig {
+    pub body: String,
+    pub factors: [f64; 3],
+}
+
+impl Session {
+    /// The static trial the `scale` stage uses.
+    pub fn static_trial(&self) -> Result<&Trial, String> {
+        let c = &self.file.scale;
+        match &c.static_trial {
+            Some(n) => self
+                .trial(n)
+                .ok_or_else(|| self.err("scale.static_trial", format!("no trial named '{n}'"))),
+            None => {
+                let st: Vec<&Trial> = self
+                    .file
+                    .trials
+                    .iter()
+                    .filter(|t| t.kind == TrialKind::Static)
+                    .collect();
+                match st.as_slice() {
+                    [t] => Ok(t),
+                    [] => Err(self.err("scale", "no trial of kind \"static\" (name one with static_trial)")),
+                    _ => Err(self.err(
+                        "scale.static_trial",
+                        format!("{} static trials: name the one to scale from", st.len()),
+                    )),
+                }
+            }
+        }
+    }
+}
+
 /// Instrumented crutches: one entry per crutch (markers defining its frame, tip, load-cell
 /// channels), and optional calibration / force settings (defaults of `gaitlab-crutch`).
 #[derive(Clone, Debug, Default, Deserialize, Serialize)]
@@ -371,6 +467,24 @@ pub struct IdConfig {
     /// false = exact physics (they differ only for joints whose coordinate drives several axes).
     #[serde(default)]
     pub opensim_compatible: bool,
+    /// Where each plate's foot wrench is applied (METHODS §1.8): `cop` (the centre of
+    /// pressure with the free moment) or `hindfoot` (the foot body's origin from the IK pose,
+    /// moment M = T_free + (CoP − r_hind) × F, lab axes). The same wrench, so the same
+    /// torques; `hindfoot` is what the thesis' tracking compares against. The applied wrenches
+    /// are written as the `foot_wrenches` artifact either way.
+    #[serde(default = "cop")]
+    pub wrench_point: WrenchPoint,
+}
+
+#[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum WrenchPoint {
+    Cop,
+    Hindfoot,
+}
+
+fn cop() -> WrenchPoint {
+    WrenchPoint::Cop
 }
 
 fn six() -> Option<f64> {
@@ -616,6 +730,45 @@ impl Session {
         if let Some(fc) = f.id.lowpass_hz {
             if !(fc.is_finite() && fc > 0.0) {
                 return Err(self.err("id.lowpass_hz", format!("{fc} Hz is impossible")));
+            }
+        }
+        if f.scale.enabled {
+            let sc = &f.scale;
+            self.static_trial()?;
+            if let Some(p) = &sc.setup {
+                if !self.resolve(p).is_file() {
+                    return Err(self.err("scale.setup", format!("file {} does not exist", p.display())));
+                }
+            }
+            if let Some([a, b]) = sc.time_range_s {
+                if !(a.is_finite() && b.is_finite() && a <= b) {
+                    return Err(self.err("scale.time_range_s", format!("[{a}, {b}] is not a time range")));
+                }
+            }
+            for (i, m) in sc.measurement.iter().enumerate() {
+                if m.axes.is_empty() || !m.axes.chars().all(|c| "xyz".contains(c)) {
+                    return Err(self.err(
+                        &format!("scale.measurement[{i}] ('{}').axes", m.name),
+                        format!("'{}' is not a set of x, y, z", m.axes),
+                    ));
+                }
+                if m.pairs.is_empty() || m.bodies.is_empty() {
+                    return Err(self.err(
+                        &format!("scale.measurement[{i}] ('{}')", m.name),
+                        "needs at least one marker pair and one body",
+                    ));
+                }
+            }
+            for (i, m) in sc.manual.iter().enumerate() {
+                if m.factors.iter().any(|v| !(v.is_finite() && *v > 0.0)) {
+                    return Err(self.err(
+                        &format!("scale.manual[{i}] ('{}').factors", m.body),
+                        "factors must be finite and > 0",
+                    ));
+                }
+            }
+            if !(sc.default_weight >= 0.0) || sc.weights.values().any(|w| !(*w >= 0.0)) {
+                return Err(self.err("scale.weights", "marker weights must be >= 0"));
             }
         }
         let ev = &f.events;

@@ -60,7 +60,10 @@ pub fn write(dir: &Path, seed: u64, generator: Generator) -> Result<String, Stri
     let _ = writeln!(toml, "[model]\nsource = \"builtin:fullbody\"\nvariant = \"full\"\n");
     if generator == Generator::Model {
         // the captures come from the built-in model: fit it and compute joint torques
-        let _ = writeln!(toml, "[ik]\nenabled = true\n\n[id]\nenabled = true\nlowpass_hz = 6.0\n");
+        let _ = writeln!(
+            toml,
+            "[scale]\nenabled = true\nsymmetric = true\n\n[ik]\nenabled = true\n\n[id]\nenabled = true\nlowpass_hz = 6.0\n"
+        );
         // the instrumented crutches: three frame markers up the shaft, a tip marker, 3 channels
         for (side, s, c) in [("Right", "R", "r_crutch"), ("Left", "L", "l_crutch")] {
             let _ = writeln!(

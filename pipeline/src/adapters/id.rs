@@ -11,17 +11,79 @@ use gaitlab_mocap::{Event, PlateData};
 use super::ik::{lab_to_model, load_model, model_files};
 use super::{node, section, trial_of};
 use crate::engine::{Inputs, NodePlan, Outputs, StageDef, StageError};
-use crate::session::{Session, TrialKind};
+use crate::session::{Session, TrialKind, WrenchPoint};
 
 pub struct Id;
 
 /// Plate wrenches as an OpenSim-style load series (model frame) with one ExternalForce per
 /// plate, applied to the foot body of the side whose plate events cover it; zero outside the
 /// contacts. Plates with no foot contact are left out (returned in the notes).
+/// Foot-body origins (model frame) over the IK frames, per side, for the hindfoot point.
+struct Hindfoot {
+    time: Vec<f64>,
+    left: Vec<[f64; 3]>,
+    right: Vec<[f64; 3]>,
+}
+
+impl Hindfoot {
+    fn new(s: &Session, model: &gaitlab_body::Model, coords: &fit::filter::Series) -> Result<Self, StageError> {
+        let body_of = |name: &str| {
+            model
+                .body_index(name)
+                .ok_or_else(|| StageError::input(format!("id: foot body '{name}' is not in the model")))
+        };
+        let (bl, br) = (body_of(&s.file.id.left_foot)?, body_of(&s.file.id.right_foot)?);
+        let mut ws = gaitlab_body::Workspace::<f64>::new(model);
+        let n = coords.time.len();
+        let idx: Vec<Option<usize>> = (0..model.ndof())
+            .map(|g| {
+                let name = &model.dof_names()[g];
+                coords.names.iter().position(|c| c == name)
+            })
+            .collect();
+        let mut out = Hindfoot {
+            time: coords.time.clone(),
+            left: Vec::with_capacity(n),
+            right: Vec::with_capacity(n),
+        };
+        let q0 = model.default_q();
+        for i in 0..n {
+            let q: Vec<f64> = (0..model.ndof())
+                .map(|g| idx[g].map_or(q0[g], |c| coords.cols[c][i]))
+                .collect();
+            gaitlab_body::forward_kinematics(model, &mut ws, &q);
+            let p = |b: usize| {
+                let v = ws.body_position(b);
+                [v.x, v.y, v.z]
+            };
+            out.left.push(p(bl));
+            out.right.push(p(br));
+        }
+        Ok(out)
+    }
+
+    /// Linear interpolation at `t` (clamped to the IK frames).
+    fn at(&self, left: bool, t: f64) -> [f64; 3] {
+        let v = if left { &self.left } else { &self.right };
+        let n = self.time.len();
+        if n == 1 || t <= self.time[0] {
+            return v[0];
+        }
+        if t >= self.time[n - 1] {
+            return v[n - 1];
+        }
+        let j = self.time.partition_point(|&x| x <= t).min(n - 1);
+        let (t0, t1) = (self.time[j - 1], self.time[j]);
+        let w = (t - t0) / (t1 - t0);
+        std::array::from_fn(|k| v[j - 1][k] * (1.0 - w) + v[j][k] * w)
+    }
+}
+
 fn plate_loads(
     s: &Session,
     plates: &PlateData,
     events: &[Event],
+    hindfoot: Option<&Hindfoot>,
 ) -> (Vec<fit::ExternalForceDef>, fit::filter::Series, Vec<String>) {
     let n = plates.n_samples();
     let time: Vec<f64> = (0..n)
@@ -77,10 +139,21 @@ fn plate_loads(
             let mut up = [0.0; 3];
             up[vertical] = p.tz_nm[i];
             let tq = lab_to_model(s, up);
+            let tq: [f64; 3] = std::array::from_fn(|k| if tq[k].is_finite() { tq[k] } else { 0.0 });
+            let (point, torque) = match hindfoot {
+                None => ([c.x, c.y, c.z], tq),
+                Some(h) => {
+                    // M_hind = T_free + (CoP - r_hind) x F
+                    let r = h.at(side == "Left", time[i]);
+                    let d = nalgebra::Vector3::new(c.x - r[0], c.y - r[1], c.z - r[2]);
+                    let m = d.cross(&f);
+                    (r, [tq[0] + m.x, tq[1] + m.y, tq[2] + m.z])
+                }
+            };
             for k in 0..3 {
                 fc[k][i] = f[k];
-                fc[3 + k][i] = c[k];
-                fc[6 + k][i] = if tq[k].is_finite() { tq[k] } else { 0.0 };
+                fc[3 + k][i] = point[k];
+                fc[6 + k][i] = torque[k];
             }
         }
         for (k, suffix) in [
@@ -110,7 +183,7 @@ impl StageDef<Session> for Id {
         "id"
     }
     fn version(&self) -> u32 {
-        1
+        2
     }
     fn about(&self) -> &'static str {
         "inverse dynamics (RNEA) with plate or ExternalLoads wrenches; pelvis residuals first"
@@ -131,7 +204,11 @@ impl StageDef<Session> for Id {
                 NodePlan {
                     unit: t.name.clone(),
                     files,
-                    deps: vec![node("ik", &t.name), node("sync", &t.name), node("events", &t.name)],
+                    deps: [
+                        vec![node("ik", &t.name), node("sync", &t.name), node("events", &t.name)],
+                        super::ik::model_deps(s),
+                    ]
+                    .concat(),
                     config: serde_json::json!({
                         "id": section(&s.file.id),
                         "model": section(&s.file.model),
@@ -145,7 +222,7 @@ impl StageDef<Session> for Id {
 
     fn run(&self, s: &Session, inp: &Inputs) -> Result<Outputs, StageError> {
         let trial = trial_of(s, inp.unit())?;
-        let model = load_model(s)?;
+        let model = load_model(s, inp)?;
         let q = inp.table(&node("ik", inp.unit()), "q")?;
         let names: Vec<String> = q.names()[1..].to_vec();
         let coords = fit::filter::Series {
@@ -165,7 +242,17 @@ impl StageDef<Session> for Id {
                 let ev = inp.json(&node("events", inp.unit()), "events")?;
                 let events: Vec<Event> =
                     serde_json::from_value(ev["events"].clone()).map_err(|e| StageError::Internal(e.to_string()))?;
-                let (defs, series, notes) = plate_loads(s, &plates, &events);
+                let hind = match s.file.id.wrench_point {
+                    WrenchPoint::Cop => None,
+                    WrenchPoint::Hindfoot => Some(Hindfoot::new(s, &model, &coords)?),
+                };
+                let (defs, series, notes) = plate_loads(s, &plates, &events, hind.as_ref());
+                let mut fw = gaitlab_table::Table::new();
+                fw.push("time_s", series.time.clone()).expect("fresh");
+                for (n, c) in series.names.iter().zip(&series.cols) {
+                    fw.push(n.clone(), c.clone()).expect("same length");
+                }
+                out.table("foot_wrenches", fw);
                 for n in notes {
                     out.note(format!("trial {}: {n}", trial.name));
                 }

@@ -23,9 +23,15 @@ pub fn lab_to_model(s: &Session, p: [f64; 3]) -> Vector3<f64> {
     }
 }
 
-pub fn load_model(s: &Session) -> Result<body::Model, StageError> {
+/// The session model: the `scale` stage's scaled model when `[scale]` is enabled, else the
+/// `[model]` source; the `[model]` variant applied on top.
+pub fn load_model(s: &Session, inp: &Inputs) -> Result<body::Model, StageError> {
     let m = &s.file.model;
-    let base = if m.source.starts_with("builtin:") {
+    let base = if s.file.scale.enabled {
+        inp.path(&node("scale", super::scale::UNIT), super::scale::MODEL_FILE)?
+            .display()
+            .to_string()
+    } else if m.source.starts_with("builtin:") {
         m.source.clone()
     } else {
         s.resolve(std::path::Path::new(&m.source)).display().to_string()
@@ -38,6 +44,15 @@ pub fn load_model(s: &Session) -> Result<body::Model, StageError> {
     body::load_model(&spec)
         .map(|(m, _)| m)
         .map_err(|e| StageError::input(format!("model {}: {e}", m.source)))
+}
+
+/// Upstream nodes every model-using stage needs: the scaled model when scaling is on.
+pub fn model_deps(s: &Session) -> Vec<crate::engine::NodeId> {
+    if s.file.scale.enabled {
+        vec![node("scale", super::scale::UNIT)]
+    } else {
+        vec![]
+    }
 }
 
 pub fn model_files(s: &Session) -> Vec<std::path::PathBuf> {
@@ -81,7 +96,7 @@ impl StageDef<Session> for Ik {
             .map(|t| NodePlan {
                 unit: t.name.clone(),
                 files: model_files(s),
-                deps: vec![node("sync", &t.name)],
+                deps: [vec![node("sync", &t.name)], model_deps(s)].concat(),
                 config: serde_json::json!({
                     "ik": section(&s.file.ik),
                     "model": section(&s.file.model),
@@ -93,7 +108,7 @@ impl StageDef<Session> for Ik {
 
     fn run(&self, s: &Session, inp: &Inputs) -> Result<Outputs, StageError> {
         let trial = trial_of(s, inp.unit())?;
-        let model = load_model(s)?;
+        let model = load_model(s, inp)?;
         let md = MarkerData::from_table(&inp.table(&node("sync", inp.unit()), "markers")?)
             .map_err(|e| StageError::Internal(e.to_string()))?;
         let nm = md.labels.len();

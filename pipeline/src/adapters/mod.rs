@@ -12,6 +12,7 @@ pub mod model_cmd;
 pub mod opensim_cmd;
 pub mod parameters;
 pub mod report;
+pub mod scale;
 pub mod sync;
 
 use crate::engine::{NodeId, StageError};

@@ -466,3 +466,103 @@ pub fn fullbody_def() -> ModelDef {
 pub fn fullbody() -> Model {
     Model::new(fullbody_def()).expect("builtin model is valid")
 }
+
+/// One measurement of the built-in marker set for model scaling (OpenSim `Measurement`
+/// semantics): the mean ratio of experimental to model distance of the marker pairs scales
+/// all three axes of the listed bodies.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BuiltinMeasurement {
+    pub name: String,
+    pub pairs: Vec<(String, String)>,
+    pub bodies: Vec<String>,
+}
+
+/// Default measurement set of [`fullbody`]: one measurement per segment (sides separate, so
+/// that left/right symmetry stays a choice of the scaling step), from pairs of markers on
+/// the scaled body itself, so that the distances do not depend on the static pose; only the
+/// hand (one marker) is measured across the wrist. Talus, calcaneus and toes share the
+/// foot's factor; ulna and radius share the forearm's.
+pub fn measurement_set() -> Vec<BuiltinMeasurement> {
+    let m = |name: String, pairs: &[(&str, &str)], bodies: &[&str]| BuiltinMeasurement {
+        name,
+        pairs: pairs.iter().map(|(a, b)| (a.to_string(), b.to_string())).collect(),
+        bodies: bodies.iter().map(|b| b.to_string()).collect(),
+    };
+    let mut v = vec![
+        m(
+            "pelvis".into(),
+            &[("RASI", "LASI"), ("RPSI", "LPSI"), ("RASI", "RPSI"), ("LASI", "LPSI")],
+            &["pelvis"],
+        ),
+        m(
+            "torso".into(),
+            &[("C7", "T10"), ("CLAV", "STRN"), ("RSHO", "LSHO"), ("CLAV", "C7")],
+            &["torso"],
+        ),
+    ];
+    for (s, up) in [("r", "R"), ("l", "L")] {
+        let p = |a: &str, b: &str| (format!("{up}{a}"), format!("{up}{b}"));
+        let body = |b: &str| format!("{b}_{s}");
+        let mut add = |name: &str, pairs: Vec<(String, String)>, bodies: Vec<String>| {
+            v.push(BuiltinMeasurement {
+                name: format!("{name}_{s}"),
+                pairs,
+                bodies,
+            })
+        };
+        // the femur's own markers: the distances do not depend on the hip angles
+        add(
+            "thigh",
+            vec![p("THI", "KNE"), p("THI", "KNM"), p("KNE", "KNM")],
+            vec![body("femur")],
+        );
+        add(
+            "shank",
+            vec![p("TIB", "ANK"), p("TIB", "MED"), p("ANK", "MED")],
+            vec![body("tibia")],
+        );
+        add(
+            "foot",
+            vec![p("HEE", "MT5")],
+            vec![body("talus"), body("calcn"), body("toes")],
+        );
+        add(
+            "upper_arm",
+            vec![p("UPA", "ELB"), p("UPA", "ELM"), p("ELB", "ELM")],
+            vec![body("humerus")],
+        );
+        add("forearm", vec![p("FRA", "WRB")], vec![body("ulna"), body("radius")]);
+        add("hand", vec![p("WRA", "FIN"), p("WRB", "FIN")], vec![body("hand")]);
+    }
+    v
+}
+
+#[cfg(test)]
+mod measurement_tests {
+    use super::*;
+
+    /// Every pair exists, and (the hand excepted) both markers ride on the measured bodies,
+    /// so the model distance is the same in every pose.
+    #[test]
+    fn measurement_pairs_are_pose_independent() {
+        let m = fullbody();
+        let set = measurement_set();
+        assert_eq!(set.len(), 2 + 2 * 6);
+        for meas in &set {
+            for (a, b) in &meas.pairs {
+                for mk in [a, b] {
+                    let i = m
+                        .marker_index(mk)
+                        .unwrap_or_else(|| panic!("{}: no marker {mk}", meas.name));
+                    let body = &m.def().markers[i].body;
+                    if !meas.name.starts_with("hand") {
+                        assert!(meas.bodies.contains(body), "{}: {mk} is on {body}", meas.name);
+                    }
+                }
+            }
+            for b in &meas.bodies {
+                assert!(m.body_index(b).is_some(), "{}: no body {b}", meas.name);
+            }
+        }
+    }
+}

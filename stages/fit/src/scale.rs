@@ -59,7 +59,7 @@ pub struct ScaleSettings {
     pub preserve_mass_distribution: bool,
     /// Subject mass (kg); <= 0 keeps the (scaled) model mass.
     pub subject_mass: f64,
-    /// Average `_r`/`_l` body factors (thesis); OpenSim does not.
+    /// Average `_r`/`_l` body factors after each measurement step (thesis); OpenSim does not.
     pub symmetric: bool,
 }
 
@@ -75,6 +75,37 @@ pub struct MeasurementReport {
 
 /// Scale factors per body (bodies not listed keep 1 1 1).
 pub type ScaleFactors = BTreeMap<String, [f64; 3]>;
+
+/// Every marker of an applied measurement must be in the model (`model_src` names it in the
+/// error) and in the static marker data.
+pub fn check_measurement_markers(
+    model: &Model,
+    model_src: &std::path::Path,
+    data: &MarkerFrames,
+    measurements: &[Measurement],
+) -> Result<()> {
+    for m in measurements.iter().filter(|m| m.apply) {
+        for (a, b) in &m.marker_pairs {
+            for mk in [a, b] {
+                if model.marker_index(mk).is_none() {
+                    return Err(FitError::data(
+                        model_src,
+                        mk,
+                        format!("marker of measurement '{}' is not in the model", m.name),
+                    ));
+                }
+                if data.index_of(mk).is_none() {
+                    return Err(FitError::data(
+                        &data.source,
+                        mk,
+                        format!("marker of measurement '{}' is not in the marker file", m.name),
+                    ));
+                }
+            }
+        }
+    }
+    Ok(())
+}
 
 /// `MarkerData::findFrameRange`: start = last frame with time <= t0, end = first frame at
 /// or after start with time >= t1 (whole file when none).
@@ -178,6 +209,10 @@ pub fn compute_scale_factors(
                     }
                     reports.push(rep);
                 }
+                // symmetry concerns the measured factors; manual scales stay as given
+                if settings.symmetric {
+                    symmetrize(&mut sf);
+                }
             }
             ScalingStep::ManualScale => {
                 for ms in settings.manual.iter().filter(|m| m.apply) {
@@ -187,9 +222,6 @@ pub fn compute_scale_factors(
                 }
             }
         }
-    }
-    if settings.symmetric {
-        symmetrize(&mut sf);
     }
     Ok((sf, reports))
 }

@@ -606,19 +606,7 @@ pub fn run_scale_setup_with(setup: &Path, symmetric: bool) -> Result<ScaleSummar
     let mut reports = vec![];
     let mut scaled = def.clone();
     if let Some(ms) = child(tool, "ModelScaler").filter(|m| boolean(*m, "apply", true)) {
-        let order: Vec<ScalingStep> = text(ms, "scaling_order")
-            .unwrap_or("")
-            .split_whitespace()
-            .map(|s| match s {
-                "measurements" => Ok(ScalingStep::Measurements),
-                "manualScale" => Ok(ScalingStep::ManualScale),
-                o => Err(FitError::setup(
-                    setup,
-                    "scaling_order",
-                    format!("unknown step '{o}' (expected measurements or manualScale)"),
-                )),
-            })
-            .collect::<Result<_>>()?;
+        let order = scaling_order(setup, ms)?;
         let measurements = match child(ms, "MeasurementSet") {
             Some(n) => parse_measurement_set(setup, n)?,
             None => vec![],
@@ -652,26 +640,7 @@ pub fn run_scale_setup_with(setup: &Path, symmetric: bool) -> Result<ScaleSummar
                 )
             })?;
             d.frame_range(range)?;
-            for m in measurements.iter().filter(|m| m.apply) {
-                for (a, b) in &m.marker_pairs {
-                    for mk in [a, b] {
-                        if generic.marker_index(mk).is_none() {
-                            return Err(FitError::data(
-                                &model_path,
-                                mk,
-                                format!("marker of measurement '{}' is not in the model", m.name),
-                            ));
-                        }
-                        if d.index_of(mk).is_none() {
-                            return Err(FitError::data(
-                                &d.source,
-                                mk,
-                                format!("marker of measurement '{}' is not in the marker file", m.name),
-                            ));
-                        }
-                    }
-                }
-            }
+            scale::check_measurement_markers(&generic, &model_path, d, &measurements)?;
         }
         let settings = ScaleSettings {
             order,
@@ -802,4 +771,102 @@ pub fn run_scale_setup_with(setup: &Path, symmetric: bool) -> Result<ScaleSummar
         outputs,
         wall_s: t.elapsed().as_secs_f64(),
     })
+}
+
+/// The parts of an OpenSim `ScaleTool` setup that do not depend on its model and marker
+/// files: what the pipeline's `scale` stage takes from a lab's existing setup (the session
+/// gives the model and the static trial).
+#[derive(Debug, Clone)]
+pub struct ScaleSetupParts {
+    /// `ModelScaler` (when applied): order, measurements, manual scales, time range,
+    /// `preserve_mass_distribution`; `subject_mass` is the setup's `<mass>`.
+    pub scaler: Option<ScaleSettings>,
+    /// `MarkerPlacer` (when applied).
+    pub placer: Option<PlacerParts>,
+    /// `GenericModelMaker/marker_set_file`, resolved against the setup (must exist).
+    pub marker_set_file: Option<PathBuf>,
+}
+
+/// `MarkerPlacer` settings of a setup.
+#[derive(Debug, Clone)]
+pub struct PlacerParts {
+    pub tasks: IkTaskSet,
+    pub time_range: [f64; 2],
+    pub move_markers: bool,
+    /// `coordinate_file` for `from_file` coordinate tasks, resolved against the setup.
+    pub coordinate_file: Option<PathBuf>,
+}
+
+/// Read [`ScaleSetupParts`] from a `ScaleTool` setup file.
+pub fn read_scale_setup_parts(setup: &Path) -> Result<ScaleSetupParts> {
+    let txt = xml::read_text(setup)?;
+    let doc = xml::parse(setup, &txt)?;
+    let tool = xml::top(&doc);
+    let mass = num(setup, tool, "mass", -1.0)?;
+    let scaler = match child(tool, "ModelScaler").filter(|m| boolean(*m, "apply", true)) {
+        Some(ms) => Some(ScaleSettings {
+            order: scaling_order(setup, ms)?,
+            measurements: match child(ms, "MeasurementSet") {
+                Some(n) => parse_measurement_set(setup, n)?,
+                None => vec![],
+            },
+            manual: match child(ms, "ScaleSet") {
+                Some(n) => parse_manual_scales(setup, n)?,
+                None => vec![],
+            },
+            time_range: time_range(setup, ms)?,
+            preserve_mass_distribution: boolean(ms, "preserve_mass_distribution", false),
+            subject_mass: mass,
+            symmetric: false,
+        }),
+        None => None,
+    };
+    let placer = match child(tool, "MarkerPlacer").filter(|m| boolean(*m, "apply", true)) {
+        Some(mp) => Some(PlacerParts {
+            tasks: match child(mp, "IKTaskSet") {
+                Some(n) => parse_ik_task_set(setup, n)?,
+                None => IkTaskSet::default(),
+            },
+            time_range: time_range(setup, mp)?,
+            move_markers: boolean(mp, "move_model_markers", true),
+            coordinate_file: text(mp, "coordinate_file").map(|c| resolve(setup, c)),
+        }),
+        None => None,
+    };
+    let marker_set_file = match child(tool, "GenericModelMaker").and_then(|g| text(g, "marker_set_file")) {
+        Some(ms) => {
+            let p = resolve(setup, ms);
+            if !p.exists() {
+                return Err(FitError::setup(
+                    setup,
+                    "marker_set_file",
+                    format!("file '{}' does not exist", p.display()),
+                ));
+            }
+            Some(p)
+        }
+        None => None,
+    };
+    Ok(ScaleSetupParts {
+        scaler,
+        placer,
+        marker_set_file,
+    })
+}
+
+/// `ModelScaler/scaling_order`.
+fn scaling_order(setup: &Path, ms: Node) -> Result<Vec<ScalingStep>> {
+    text(ms, "scaling_order")
+        .unwrap_or("")
+        .split_whitespace()
+        .map(|s| match s {
+            "measurements" => Ok(ScalingStep::Measurements),
+            "manualScale" => Ok(ScalingStep::ManualScale),
+            o => Err(FitError::setup(
+                setup,
+                "scaling_order",
+                format!("unknown step '{o}' (expected measurements or manualScale)"),
+            )),
+        })
+        .collect()
 }

@@ -1,0 +1,374 @@
+//! `scale`: scale the session's generic model from the static trial (OpenSim Scale Tool
+//! semantics, `gaitlab-fit`), then place its markers on the static pose. Outputs the scaled
+//! model (`model.osim`, read back by `ik` and `id`), the scale set (`scale_set.xml`, OpenSim
+//! format), the static pose, the marker errors of the static pose and a summary.
+
+use gaitlab_body as body;
+use gaitlab_fit as fit;
+use gaitlab_mocap::MarkerData;
+use gaitlab_table::Table;
+use std::path::PathBuf;
+
+use super::ik::lab_to_model;
+use super::{node, section};
+use crate::engine::{Inputs, NodePlan, Outputs, StageDef, StageError};
+use crate::session::Session;
+
+pub struct Scale;
+
+pub const UNIT: &str = "session";
+
+/// Name of the scaled model artifact.
+pub const MODEL_FILE: &str = "model.osim";
+
+fn input(e: impl std::fmt::Display) -> StageError {
+    StageError::input(e)
+}
+
+/// Files the stage reads besides its upstream artifacts: the generic model, the setup and
+/// the files the setup names with `file="..."` (task and measurement sets).
+fn files(s: &Session) -> Vec<PathBuf> {
+    let mut v = super::ik::model_files(s);
+    if let Some(p) = &s.file.scale.setup {
+        let p = s.resolve(p);
+        if let Ok(txt) = std::fs::read_to_string(&p) {
+            let dir = p.parent().map(|d| d.to_path_buf()).unwrap_or_default();
+            for part in txt.split("file=\"").skip(1) {
+                if let Some(end) = part.find('"') {
+                    let f = dir.join(&part[..end]);
+                    if f.is_file() {
+                        v.push(f);
+                    }
+                }
+            }
+            if let Some(ms) = between(&txt, "<marker_set_file>", "</marker_set_file>") {
+                let f = dir.join(ms.trim());
+                if f.is_file() {
+                    v.push(f);
+                }
+            }
+        }
+        v.push(p);
+    }
+    v
+}
+
+fn between<'a>(s: &'a str, a: &str, b: &str) -> Option<&'a str> {
+    let i = s.find(a)? + a.len();
+    let j = s[i..].find(b)? + i;
+    Some(&s[i..j])
+}
+
+/// The generic model of the session (no variant).
+fn generic_model(s: &Session) -> Result<body::Model, StageError> {
+    let m = &s.file.model;
+    let spec = if m.source.starts_with("builtin:") {
+        m.source.clone()
+    } else {
+        s.resolve(std::path::Path::new(&m.source)).display().to_string()
+    };
+    body::load_model(&spec)
+        .map(|(m, _)| m)
+        .map_err(|e| input(format!("model {}: {e}", m.source)))
+}
+
+/// Measurements of the `[scale]` table (or the built-in model's default set).
+fn inline_measurements(s: &Session) -> Vec<fit::scale::Measurement> {
+    let c = &s.file.scale;
+    if c.measurement.is_empty() && s.file.model.source == "builtin:fullbody" {
+        return body::builtin::measurement_set()
+            .into_iter()
+            .map(|m| fit::scale::Measurement {
+                name: m.name,
+                apply: true,
+                marker_pairs: m.pairs,
+                bodies: m.bodies.into_iter().map(|b| (b, vec![0, 1, 2])).collect(),
+            })
+            .collect();
+    }
+    c.measurement
+        .iter()
+        .map(|m| fit::scale::Measurement {
+            name: m.name.clone(),
+            apply: true,
+            marker_pairs: m.pairs.iter().map(|[a, b]| (a.clone(), b.clone())).collect(),
+            bodies: m
+                .bodies
+                .iter()
+                .map(|b| {
+                    let axes = m.axes.chars().map(|c| (c as u8 - b'x') as usize).collect();
+                    (b.clone(), axes)
+                })
+                .collect(),
+        })
+        .collect()
+}
+
+impl StageDef<Session> for Scale {
+    fn name(&self) -> &'static str {
+        "scale"
+    }
+    fn version(&self) -> u32 {
+        1
+    }
+    fn about(&self) -> &'static str {
+        "scale the model from the static trial (measurement sets, mass) and place its markers"
+    }
+    fn plan(&self, s: &Session) -> Result<Vec<NodePlan>, String> {
+        if !s.file.scale.enabled {
+            return Ok(vec![]);
+        }
+        let st = s.static_trial()?;
+        Ok(vec![NodePlan {
+            unit: UNIT.into(),
+            files: files(s),
+            deps: vec![node("sync", &st.name)],
+            config: serde_json::json!({
+                "scale": section(&s.file.scale),
+                "model": s.file.model.source,
+                "mass_kg": s.file.subject.mass_kg,
+                "vertical_axis": s.file.events.vertical_axis,
+                // the effective measurement set (the built-in default is code, not config)
+                "measurements": inline_measurements(s).iter().map(|m| serde_json::json!({
+                    "name": m.name, "pairs": m.marker_pairs, "bodies": m.bodies,
+                })).collect::<Vec<_>>(),
+            }),
+        }])
+    }
+
+    fn run(&self, s: &Session, inp: &Inputs) -> Result<Outputs, StageError> {
+        let c = &s.file.scale;
+        let st = s.static_trial().map_err(input)?;
+        let generic = generic_model(s)?;
+        let mut def = generic.def().clone();
+        let md = MarkerData::from_table(&inp.table(&node("sync", &st.name), "markers")?)
+            .map_err(|e| StageError::Internal(e.to_string()))?;
+        if md.n_frames == 0 {
+            return Err(input(format!("static trial {}: no marker frames", st.name)));
+        }
+        let nm = md.labels.len();
+        let data = fit::MarkerFrames {
+            times: md.times_s(),
+            names: md.labels.clone(),
+            xyz: (0..md.n_frames)
+                .map(|f| (0..nm).map(|k| lab_to_model(s, md.get(f, k))).collect())
+                .collect(),
+            source: st.files[0].clone(),
+        };
+        let whole = [data.times[0], *data.times.last().unwrap()];
+        let model_src = if s.file.model.source.starts_with("builtin:") {
+            PathBuf::from(&s.file.model.source)
+        } else {
+            s.resolve(std::path::Path::new(&s.file.model.source))
+        };
+        // what to do: from the OpenSim setup, or from the [scale] table
+        let (mut settings, placer) = match &c.setup {
+            Some(p) => {
+                let p = s.resolve(p);
+                let parts = fit::setup::read_scale_setup_parts(&p).map_err(input)?;
+                if let Some(ms) = &parts.marker_set_file {
+                    let markers = fit::setup::read_marker_set(ms).map_err(input)?;
+                    fit::setup::update_marker_set(&mut def, &markers);
+                }
+                let settings = parts.scaler.unwrap_or(fit::scale::ScaleSettings {
+                    order: vec![],
+                    measurements: vec![],
+                    manual: vec![],
+                    time_range: whole,
+                    preserve_mass_distribution: false,
+                    subject_mass: -1.0,
+                    symmetric: false,
+                });
+                (settings, parts.placer.map(|pl| (pl, p.clone())))
+            }
+            None => (
+                fit::scale::ScaleSettings {
+                    order: vec![
+                        fit::scale::ScalingStep::Measurements,
+                        fit::scale::ScalingStep::ManualScale,
+                    ],
+                    measurements: inline_measurements(s),
+                    manual: c
+                        .manual
+                        .iter()
+                        .map(|m| fit::scale::ManualScale {
+                            segment: m.body.clone(),
+                            factors: m.factors,
+                            apply: true,
+                        })
+                        .collect(),
+                    time_range: whole,
+                    preserve_mass_distribution: c.preserve_mass_distribution,
+                    subject_mass: -1.0,
+                    symmetric: false,
+                },
+                None,
+            ),
+        };
+        if let Some(r) = c.time_range_s {
+            settings.time_range = r;
+        }
+        settings.subject_mass = s.file.subject.mass_kg;
+        settings.symmetric = c.symmetric;
+        data.frame_range(settings.time_range).map_err(input)?;
+        let generic =
+            body::Model::new(def.clone()).map_err(|e| input(format!("model {}: {e}", model_src.display())))?;
+        // OpenSim skips bodies a measurement names but the model lacks (gait2354's setup names
+        // patellae): so do we, and say so
+        let mut skipped = vec![];
+        for m in settings.measurements.iter().filter(|m| m.apply) {
+            for (b, _) in &m.bodies {
+                if generic.body_index(b).is_none() {
+                    skipped.push(format!("{} ({b})", m.name));
+                }
+            }
+        }
+        let uses_meas = settings.order.contains(&fit::scale::ScalingStep::Measurements);
+        if uses_meas {
+            fit::scale::check_measurement_markers(&generic, &model_src, &data, &settings.measurements)
+                .map_err(input)?;
+        }
+        let (factors, reports) = fit::scale::compute_scale_factors(&generic, Some(&data), &settings).map_err(input)?;
+        if let Some(r) = reports.iter().find(|r| !r.factor.is_finite()) {
+            return Err(input(format!(
+                "static trial {}: measurement '{}' has no valid marker distance (a marker is missing in every frame of the window)",
+                st.name, r.name
+            )));
+        }
+        let scaled = fit::scale::scale_model_def(
+            &def,
+            &factors,
+            settings.preserve_mass_distribution,
+            settings.subject_mass,
+        );
+        let smodel = body::Model::new(scaled.clone()).map_err(|e| StageError::Internal(e.to_string()))?;
+        // marker placement
+        let placement = if c.place_markers {
+            let range = c.time_range_s.unwrap_or(match &placer {
+                Some((pl, _)) => pl.time_range,
+                None => settings.time_range,
+            });
+            let (markers, coordinates, move_markers) = match &placer {
+                Some((pl, setup)) => {
+                    let t0 = range[0].max(data.times[0]);
+                    let coords = fit::setup::coordinate_tasks(
+                        &smodel,
+                        &pl.tasks.coordinates,
+                        pl.coordinate_file.as_deref(),
+                        &[t0],
+                        setup,
+                    )
+                    .map_err(input)?;
+                    (pl.tasks.markers.clone(), coords, pl.move_markers)
+                }
+                None => (
+                    smodel
+                        .marker_names()
+                        .iter()
+                        .filter(|n| data.index_of(n).is_some())
+                        .map(|n| fit::MarkerTask {
+                            name: n.to_string(),
+                            weight: c.weights.get(*n).copied().unwrap_or(c.default_weight),
+                        })
+                        .collect(),
+                    c.coordinate_weights
+                        .iter()
+                        .map(|(n, w)| fit::CoordinateTask {
+                            name: n.clone(),
+                            weight: *w,
+                            target: fit::CoordinateTarget::Default,
+                        })
+                        .collect(),
+                    true,
+                ),
+            };
+            for m in &markers {
+                if data.index_of(&m.name).is_none() {
+                    return Err(input(format!(
+                        "static trial {}: marker '{}' of the placement task set is not in the capture",
+                        st.name, m.name
+                    )));
+                }
+            }
+            if markers.len() < 4 {
+                return Err(input(format!(
+                    "static trial {}: only {} model markers to place the model with (need at least 4)",
+                    st.name,
+                    markers.len()
+                )));
+            }
+            let ps = fit::scale::PlacementSettings {
+                time_range: range,
+                markers,
+                coordinates,
+                move_markers,
+            };
+            Some(fit::scale::place_markers(&scaled, &data, &ps).map_err(input)?)
+        } else {
+            None
+        };
+        let final_def = placement.as_ref().map_or(scaled.clone(), |p| p.def.clone());
+        let final_model = body::Model::new(final_def).map_err(|e| StageError::Internal(e.to_string()))?;
+        let mut out = Outputs::new();
+        if !skipped.is_empty() {
+            out.note(format!(
+                "measurements name bodies the model lacks (not scaled): {}",
+                skipped.join(", ")
+            ));
+        }
+        out.file(MODEL_FILE, body::osim::to_osim_string(&final_model).into_bytes());
+        let segs: Vec<String> = def.bodies.iter().map(|b| b.name.clone()).collect();
+        out.file("scale_set.xml", fit::scale::scale_set_xml(&segs, &factors).into_bytes());
+        let mut js = serde_json::json!({
+            "static_trial": st.name,
+            "time_range_s": settings.time_range,
+            "symmetric": settings.symmetric,
+            "factors": factors,
+            "measurements": reports.iter().map(|r| serde_json::json!({
+                "name": r.name,
+                "factor": r.factor,
+                "pairs": r.pairs.iter().map(|(a, b, md, ed)| serde_json::json!({
+                    "markers": [a, b], "model_m": md, "experiment_m": ed,
+                })).collect::<Vec<_>>(),
+            })).collect::<Vec<_>>(),
+            "mass_kg": final_model.total_mass(),
+        });
+        if let Some(p) = &placement {
+            let mut pose = Table::new();
+            pose.push("time_s", vec![p.time]).expect("fresh");
+            for k in 0..smodel.n_coordinates() {
+                pose.push(smodel.coordinate(k).def.name.clone(), vec![p.coordinates[k]])
+                    .expect("one row");
+            }
+            out.table("static_pose", pose);
+            let mut err = Table::new();
+            for (n, e) in p.marker_names.iter().zip(&p.marker_errors) {
+                err.push(format!("{n}_m"), vec![*e]).expect("one row");
+            }
+            out.table("marker_errors", err);
+            let mut worst: Vec<(&String, f64)> = p
+                .marker_names
+                .iter()
+                .zip(p.marker_errors.iter().copied())
+                .filter(|(_, e)| e.is_finite())
+                .collect();
+            worst.sort_by(|a, b| b.1.total_cmp(&a.1));
+            js["placement"] = serde_json::json!({
+                "marker_rms_m": p.rms,
+                "marker_max_m": p.max,
+                "worst_markers": worst.iter().take(5).map(|(n, e)| serde_json::json!({"marker": n, "error_m": e})).collect::<Vec<_>>(),
+                "moved": p.moved,
+            });
+            if p.max > 0.03 {
+                out.note(format!(
+                    "static trial {}: largest marker error of the static pose {:.1} mm ({})",
+                    st.name,
+                    p.max * 1000.0,
+                    worst[0].0
+                ));
+            }
+        }
+        out.json("summary", js);
+        Ok(out)
+    }
+}
