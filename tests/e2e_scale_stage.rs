@@ -57,6 +57,7 @@ vertical_axis = "y"
 [scale]
 enabled = true
 setup = "{}"
+opensim_compatible = true
 "#,
             generic.display(),
             pipe.join("subject01_static.trc").display(),
@@ -109,8 +110,8 @@ setup = "{}"
         assert_eq!(o.body, m.body);
         let d = (o.offset - m.offset).norm();
         worst = worst.max(d);
-        // and OpenSim's own placement, away from the torso (see stages/fit/RESULTS.md)
-        if m.body != "torso" {
+        // and OpenSim's own placement
+        {
             let r = opensim.markers.iter().find(|x| x.name == m.name).unwrap();
             assert!(
                 (o.offset - r.offset).norm() < 1e-3,

@@ -370,6 +370,11 @@ pub struct ScaleConfig {
     /// Move the non-fixed model markers onto the static pose (default true).
     #[serde(default = "yes")]
     pub place_markers: bool,
+    /// Solve the static pose as OpenSim's MarkerPlacer does (Simbody's L-BFGS(-B) and its
+    /// early stop, accuracy 1e-4) to reproduce OpenSim's placed markers; false (default):
+    /// to the optimum (a lower marker error).
+    #[serde(default)]
+    pub opensim_compatible: bool,
     #[serde(default)]
     pub measurement: Vec<MeasurementConfig>,
     /// Manual scale factors per body, applied after the measurements.

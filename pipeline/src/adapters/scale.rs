@@ -1,7 +1,8 @@
 //! `scale`: scale the session's generic model from the static trial (OpenSim Scale Tool
 //! semantics, `gaitlab-fit`), then place its markers on the static pose. Outputs the scaled
-//! model (`model.osim`, read back by `ik` and `id`), the scale set (`scale_set.xml`, OpenSim
-//! format), the static pose, the marker errors of the static pose and a summary.
+//! model (`model.osim`, read back by `ik` and `id`; `model.json`, its internal description),
+//! the scale set (`scale_set.xml`, OpenSim format), the static pose, the marker errors of the
+//! static pose and a summary.
 
 use gaitlab_body as body;
 use gaitlab_fit as fit;
@@ -302,6 +303,11 @@ impl StageDef<Session> for Scale {
                 markers,
                 coordinates,
                 move_markers,
+                method: if c.opensim_compatible {
+                    fit::IkMethod::OpensimAssembler { accuracy: 1e-4 }
+                } else {
+                    fit::IkMethod::LevenbergMarquardt
+                },
             };
             Some(fit::scale::place_markers(&scaled, &data, &ps).map_err(input)?)
         } else {
@@ -317,6 +323,8 @@ impl StageDef<Session> for Scale {
             ));
         }
         out.file(MODEL_FILE, body::osim::to_osim_string(&final_model).into_bytes());
+        // the internal form (bodies, joints, coordinates, markers; `gaitlab model info --json`)
+        out.json("model", final_model.info_json());
         let segs: Vec<String> = def.bodies.iter().map(|b| b.name.clone()).collect();
         out.file("scale_set.xml", fit::scale::scale_set_xml(&segs, &factors).into_bytes());
         let mut js = serde_json::json!({

@@ -4,7 +4,7 @@
 //!
 //! ```text
 //! f(q) = Σ_i w_i |p_i(q) − e_i|² / (2 Σ_i w_i)   (markers present in the frame; NaN dropped)
-//!      + Σ_c w_c (q_c − r_c)²                    (coordinate tasks)
+//!      + Σ_c w_c (q_c − r_c)² / 2                (coordinate tasks; Simbody `QValue`)
 //! ```
 //!
 //! with the marker weights used as given (not squared; Simbody `Markers::calcGoal`), subject to
@@ -119,6 +119,22 @@ pub struct IkOptions {
     /// Stop when the relative objective decrease is below this.
     pub objective_tolerance: f64,
     pub max_iterations: usize,
+    /// The minimiser.
+    pub method: IkMethod,
+}
+
+/// How a frame is minimised.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum IkMethod {
+    /// Projected Levenberg–Marquardt to the optimum (default): the lowest objective.
+    LevenbergMarquardt,
+    /// OpenSim's own minimiser, Simbody's `Assembler`: L-BFGS-B (v2.1, memory 50, `factr`
+    /// 1e7, Simbody's scaled projected-gradient test with `pgtol` = `accuracy`) when a
+    /// coordinate is clamped, else Simbody's L-BFGS (memory 50, its scaled gradient test
+    /// with `eps` = `accuracy`). It stops early along directions the weights make flat: use
+    /// it to reproduce OpenSim's numbers, not for the best fit. (With coupler constraints
+    /// Simbody uses Ipopt instead; here the couplers are eliminated and L-BFGS(-B) used.)
+    OpensimAssembler { accuracy: f64 },
 }
 
 impl Default for IkOptions {
@@ -127,6 +143,7 @@ impl Default for IkOptions {
             step_tolerance: 1e-10,
             objective_tolerance: 1e-14,
             max_iterations: 200,
+            method: IkMethod::LevenbergMarquardt,
         }
     }
 }
@@ -296,10 +313,11 @@ impl<'m> IkSolver<'m> {
         }
         let base = 3 * self.markers.len();
         for (j, &(g, w, k)) in self.coords.iter().enumerate() {
-            let sw = w.sqrt();
+            // Simbody QValue goal: (q - r)^2 / 2, times the task weight
+            let sw = (0.5 * w).sqrt();
             let d = q[g] - coord_targets[k];
             s.r[base + j] = sw * d;
-            f += w * d * d;
+            f += 0.5 * w * d * d;
             if jac {
                 s.jr[(base + j, g)] = sw;
             }
@@ -311,6 +329,10 @@ impl<'m> IkSolver<'m> {
     pub fn solve(&self, s: &mut IkScratch, q: &mut [f64], targets: &[Vector3<f64>], coord_targets: &[f64]) -> FrameFit {
         let n = q.len();
         self.clamp(q);
+        if let IkMethod::OpensimAssembler { accuracy } = self.opts.method {
+            let (f, it) = self.solve_like_simbody(s, q, targets, coord_targets, accuracy);
+            return self.frame_fit(s, q, targets, coord_targets, f, it);
+        }
         let mut lambda = 1e-8;
         let mut f = self.eval(s, q, targets, coord_targets, true);
         let mut it = 0;
@@ -375,7 +397,58 @@ impl<'m> IkSolver<'m> {
                 break;
             }
         }
-        // final errors
+        self.frame_fit(s, q, targets, coord_targets, f, it)
+    }
+
+    /// Simbody `Assembler::assemble` on this frame's goals (see [`IkMethod::OpensimAssembler`]):
+    /// returns the objective and the iterations.
+    fn solve_like_simbody(
+        &self,
+        s: &mut IkScratch,
+        q: &mut [f64],
+        targets: &[Vector3<f64>],
+        coord_targets: &[f64],
+        accuracy: f64,
+    ) -> (f64, usize) {
+        let mut fg = |x: &[f64], g: &mut [f64]| {
+            let f = self.eval(s, x, targets, coord_targets, true);
+            // f = |r|^2: gradient 2 J^T r
+            for (k, gk) in g.iter_mut().enumerate() {
+                *gk = 2.0 * s.jr.column(k).dot(&s.r);
+            }
+            f
+        };
+        let bounded = self.lo.iter().chain(&self.hi).any(|v| v.is_finite());
+        if bounded {
+            let opts = crate::lbfgsb::Options {
+                m: 50,
+                factr: 1e7,
+                pgtol: accuracy,
+                max_iterations: 3000,
+            };
+            let rep = crate::lbfgsb::minimize(q, &self.lo, &self.hi, &opts, &mut fg);
+            (rep.f, rep.iterations)
+        } else {
+            let opts = crate::lbfgs::Options {
+                m: 50,
+                eps: accuracy,
+                ..crate::lbfgs::Options::default()
+            };
+            let rep = crate::lbfgs::minimize(q, &opts, &mut fg);
+            (rep.f, rep.iterations)
+        }
+    }
+
+    /// Marker errors of the solved frame.
+    fn frame_fit(
+        &self,
+        s: &mut IkScratch,
+        q: &[f64],
+        targets: &[Vector3<f64>],
+        coord_targets: &[f64],
+        f: f64,
+        it: usize,
+    ) -> FrameFit {
         self.eval(s, q, targets, coord_targets, false);
         let mut err = vec![f64::NAN; self.markers.len()];
         let (mut tot, mut mx, mut cnt, mut worst) = (0.0, 0.0, 0usize, None);

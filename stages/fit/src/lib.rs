@@ -20,12 +20,15 @@ pub mod gcv;
 pub mod id;
 pub mod ik;
 pub mod io;
+pub mod lbfgs;
+pub mod lbfgsb;
 pub mod modelinfo;
 
 pub use error::{FitError, Result};
 pub use id::{inverse_dynamics_trial, ExternalForceDef, ExternalLoadsData, IdOptions, IdResult};
 pub use ik::{
-    inverse_kinematics, CoordinateTarget, CoordinateTask, IkOptions, IkResult, IkSolver, MarkerFrames, MarkerTask,
+    inverse_kinematics, CoordinateTarget, CoordinateTask, IkMethod, IkOptions, IkResult, IkSolver, MarkerFrames,
+    MarkerTask,
 };
 pub mod osim_out;
 pub mod scale;

@@ -18,7 +18,7 @@
 //!   non-fixed markers moved onto the experimental positions (expressed in their body frame).
 
 use crate::error::{FitError, Result};
-use crate::ik::{CoordinateTarget, CoordinateTask, IkOptions, IkSolver, MarkerFrames, MarkerTask};
+use crate::ik::{CoordinateTarget, CoordinateTask, IkMethod, IkOptions, IkSolver, MarkerFrames, MarkerTask};
 use gaitlab_body::{forward_kinematics, marker_positions, Function, Model, ModelDef, Workspace, GROUND};
 use nalgebra::{Matrix3, Vector3};
 use std::collections::BTreeMap;
@@ -392,6 +392,9 @@ pub struct PlacementSettings {
     pub coordinates: Vec<CoordinateTask>,
     /// Move the non-fixed markers (OpenSim `move_model_markers`, default true).
     pub move_markers: bool,
+    /// Minimiser of the static pose ([`IkMethod::OpensimAssembler`] with accuracy 1e-4, the
+    /// `AssemblySolver` default, reproduces OpenSim's `MarkerPlacer`).
+    pub method: IkMethod,
 }
 
 /// Outcome of marker placement.
@@ -469,8 +472,12 @@ pub fn place_markers(def: &ModelDef, data: &MarkerFrames, settings: &PlacementSe
             target,
         });
     }
-    let solver = IkSolver::new(&model, &tasks, &ctasks, IkOptions::default())
-        .map_err(|e| FitError::data(&data.source, "IKTaskSet", e))?;
+    let opts = IkOptions {
+        method: settings.method,
+        ..IkOptions::default()
+    };
+    let solver =
+        IkSolver::new(&model, &tasks, &ctasks, opts).map_err(|e| FitError::data(&data.source, "IKTaskSet", e))?;
     let targets: Vec<Vector3<f64>> = solver
         .marker_names()
         .iter()

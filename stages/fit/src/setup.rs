@@ -712,6 +712,7 @@ pub fn run_scale_setup_with(setup: &Path, symmetric: bool) -> Result<ScaleSummar
             markers: tasks.markers.clone(),
             coordinates: coords,
             move_markers: boolean(mp, "move_model_markers", true),
+            method: crate::ik::IkMethod::OpensimAssembler { accuracy: 1e-4 },
         };
         let pl = scale::place_markers(&scaled, &data, &settings)?;
         final_def = pl.def.clone();

@@ -120,4 +120,6 @@ fn scale_standard() {
         over
     );
     assert_eq!(std.markers.len(), sum.model.markers.len());
+    // testScale.cpp: compareModelToStandard(..., 1.0e-6) on every marker location
+    assert!(over.is_empty(), "markers over the C++ test's 1e-6 m: {over:?}");
 }

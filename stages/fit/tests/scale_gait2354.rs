@@ -58,13 +58,13 @@ fn scale_matches_opensim() {
         if d > 0.002 {
             eprintln!("  marker {:16} on {:8} differs by {:.2} mm", m.name, m.body, 1e3 * d);
         }
-        if m.body != "torso" && d > worst.0 {
+        if d > worst.0 {
             worst = (d, m.name.clone());
         }
     }
     assert_eq!(rdef.markers.len(), sum.model.markers.len(), "marker count");
     eprintln!(
-        "placed markers (torso excluded): max {:.3} mm ({}), mean (all) {:.3} mm over {}",
+        "placed markers: max {:.3} mm ({}), mean (all) {:.3} mm over {}",
         1e3 * worst.0,
         worst.1,
         1e3 * sum_d / rdef.markers.len() as f64,
