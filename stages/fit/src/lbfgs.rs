@@ -147,43 +147,7 @@ const FTOL: f64 = 1e-4;
 const MAXFEV: usize = 20;
 const XTRAPF: f64 = 4.0;
 
-/// `std::max(a, b)`: `(a < b) ? b : a`.
-#[inline]
-fn cmax(a: f64, b: f64) -> f64 {
-    if a < b {
-        b
-    } else {
-        a
-    }
-}
-/// `std::min(a, b)`: `(b < a) ? b : a`.
-#[inline]
-fn cmin(a: f64, b: f64) -> f64 {
-    if b < a {
-        b
-    } else {
-        a
-    }
-}
-/// Reference BLAS ddot (incx = incy = 1).
-#[inline]
-fn ddot(x: &[f64], y: &[f64]) -> f64 {
-    let mut t = 0.0;
-    for (a, b) in x.iter().zip(y) {
-        t = t + a * b;
-    }
-    t
-}
-/// Reference BLAS daxpy (incx = incy = 1): y += a*x, no-op when a == 0.
-#[inline]
-fn daxpy(a: f64, x: &[f64], y: &mut [f64]) {
-    if a == 0.0 {
-        return;
-    }
-    for (yi, xi) in y.iter_mut().zip(x) {
-        *yi = *yi + a * xi;
-    }
-}
+use crate::refblas::{cmax, cmin, daxpy, ddot};
 
 /// Minimise `f` from `x` (overwritten with the final point).
 pub fn minimize<F: FnMut(&[f64], &mut [f64]) -> f64>(x: &mut [f64], opts: &Options, fg: F) -> Report {

@@ -5,7 +5,7 @@
 //! `LBFGSBOptimizer::optimize`), which is what OpenSim's Assembler-based
 //! marker placement / IK uses when the problem has parameter limits.
 //!
-//! Self-contained (std only): drop this file into a crate as `mod lbfgsb;`.
+//! Std only; the reference-BLAS helpers are shared with `lbfgs` (`refblas`).
 //!
 //! # What is reproduced
 //! * `mainlb` control flow: projection of x0 onto the box (`active`), the
@@ -216,44 +216,7 @@ fn minimize_v3_subsm<F: FnMut(&[f64], &mut [f64]) -> f64>(
 }
 
 // ---------------------------------------------------------------------------
-// helpers reproducing C++ std::max / std::min (argument order matters for NaN)
-#[inline]
-fn cmax(a: f64, b: f64) -> f64 {
-    if a < b {
-        b
-    } else {
-        a
-    }
-}
-#[inline]
-fn cmin(a: f64, b: f64) -> f64 {
-    if b < a {
-        b
-    } else {
-        a
-    }
-}
-
-/// Reference-BLAS `ddot` (incx = incy = 1): sequential left-to-right sum.
-#[inline]
-fn ddot(x: &[f64], y: &[f64]) -> f64 {
-    let mut s = 0.0;
-    for (a, b) in x.iter().zip(y) {
-        s += a * b;
-    }
-    s
-}
-
-/// Reference-BLAS `daxpy`: y += a*x (no-op when a == 0).
-#[inline]
-fn daxpy(a: f64, x: &[f64], y: &mut [f64]) {
-    if a == 0.0 {
-        return;
-    }
-    for (yi, xi) in y.iter_mut().zip(x) {
-        *yi += a * xi;
-    }
-}
+use crate::refblas::{cmax, cmin, daxpy, ddot};
 
 /// The reference `dpmeps` (machine precision estimate, Malcolm/Cody).
 fn dpmeps() -> f64 {

@@ -31,6 +31,7 @@ pub use ik::{
     MarkerTask,
 };
 pub mod osim_out;
+mod refblas;
 pub mod scale;
 pub mod setup;
 pub mod xml;
