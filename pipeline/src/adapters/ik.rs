@@ -31,10 +31,8 @@ pub fn load_model(s: &Session, inp: &Inputs) -> Result<body::Model, StageError> 
         inp.path(&node("scale", super::scale::UNIT), super::scale::MODEL_FILE)?
             .display()
             .to_string()
-    } else if m.source.starts_with("builtin:") {
-        m.source.clone()
     } else {
-        s.resolve(std::path::Path::new(&m.source)).display().to_string()
+        source_spec(s)
     };
     let spec = if m.variant.is_empty() || m.variant == "none" {
         base
@@ -44,6 +42,17 @@ pub fn load_model(s: &Session, inp: &Inputs) -> Result<body::Model, StageError> 
     body::load_model(&spec)
         .map(|(m, _)| m)
         .map_err(|e| StageError::input(format!("model {}: {e}", m.source)))
+}
+
+/// The `[model]` source as a `body::load_model` spec (no variant): `builtin:...` as given, a
+/// file resolved against the session folder.
+pub fn source_spec(s: &Session) -> String {
+    let src = &s.file.model.source;
+    if src.starts_with("builtin:") {
+        src.clone()
+    } else {
+        s.resolve(std::path::Path::new(src)).display().to_string()
+    }
 }
 
 /// Upstream nodes every model-using stage needs: the scaled model when scaling is on.

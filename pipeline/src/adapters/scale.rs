@@ -62,15 +62,9 @@ fn between<'a>(s: &'a str, a: &str, b: &str) -> Option<&'a str> {
 
 /// The generic model of the session (no variant).
 fn generic_model(s: &Session) -> Result<body::Model, StageError> {
-    let m = &s.file.model;
-    let spec = if m.source.starts_with("builtin:") {
-        m.source.clone()
-    } else {
-        s.resolve(std::path::Path::new(&m.source)).display().to_string()
-    };
-    body::load_model(&spec)
+    body::load_model(&super::ik::source_spec(s))
         .map(|(m, _)| m)
-        .map_err(|e| input(format!("model {}: {e}", m.source)))
+        .map_err(|e| input(format!("model {}: {e}", s.file.model.source)))
 }
 
 /// Measurements of the `[scale]` table (or the built-in model's default set).
@@ -157,11 +151,7 @@ impl StageDef<Session> for Scale {
             source: st.files[0].clone(),
         };
         let whole = [data.times[0], *data.times.last().unwrap()];
-        let model_src = if s.file.model.source.starts_with("builtin:") {
-            PathBuf::from(&s.file.model.source)
-        } else {
-            s.resolve(std::path::Path::new(&s.file.model.source))
-        };
+        let model_src = PathBuf::from(super::ik::source_spec(s));
         // what to do: from the OpenSim setup, or from the [scale] table
         let (mut settings, placer) = match &c.setup {
             Some(p) => {

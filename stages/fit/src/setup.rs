@@ -589,32 +589,18 @@ pub fn run_scale_setup_with(setup: &Path, symmetric: bool) -> Result<ScaleSummar
     }
     let generic_xml = xml::read_text(&model_path)?;
     let (mut def, _w) = gaitlab_body::osim::parse_osim(&generic_xml).map_err(|e| FitError::model(&model_path, e))?;
-    if let Some(ms) = text(gmm, "marker_set_file") {
-        let p = resolve(setup, ms);
-        if !p.exists() {
-            return Err(FitError::setup(
-                setup,
-                "marker_set_file",
-                format!("file '{}' does not exist", p.display()),
-            ));
-        }
-        update_marker_set(&mut def, &read_marker_set(&p)?);
+    let parts = scale_setup_parts(setup, tool)?;
+    if let Some(p) = &parts.marker_set_file {
+        update_marker_set(&mut def, &read_marker_set(p)?);
     }
     let generic = Model::new(def.clone()).map_err(|e| FitError::model(&model_path, e))?;
     let mut outputs = vec![];
     let mut factors: ScaleFactors = generic.body_names().iter().map(|b| (b.to_string(), [1.0; 3])).collect();
     let mut reports = vec![];
     let mut scaled = def.clone();
-    if let Some(ms) = child(tool, "ModelScaler").filter(|m| boolean(*m, "apply", true)) {
-        let order = scaling_order(setup, ms)?;
-        let measurements = match child(ms, "MeasurementSet") {
-            Some(n) => parse_measurement_set(setup, n)?,
-            None => vec![],
-        };
-        let manual = match child(ms, "ScaleSet") {
-            Some(n) => parse_manual_scales(setup, n)?,
-            None => vec![],
-        };
+    let ms_node = child(tool, "ModelScaler").filter(|m| boolean(*m, "apply", true));
+    if let (Some(ms), Some(mut settings)) = (ms_node, parts.scaler) {
+        settings.symmetric = symmetric;
         let data = match text(ms, "marker_file") {
             Some(f) => {
                 let p = resolve(setup, f);
@@ -629,8 +615,9 @@ pub fn run_scale_setup_with(setup: &Path, symmetric: bool) -> Result<ScaleSummar
             }
             None => None,
         };
-        let range = time_range(setup, ms)?;
-        let uses_meas = order.contains(&ScalingStep::Measurements) && measurements.iter().any(|m| m.apply);
+        let range = settings.time_range;
+        let uses_meas =
+            settings.order.contains(&ScalingStep::Measurements) && settings.measurements.iter().any(|m| m.apply);
         if uses_meas {
             let d = data.as_ref().ok_or_else(|| {
                 FitError::setup(
@@ -640,17 +627,8 @@ pub fn run_scale_setup_with(setup: &Path, symmetric: bool) -> Result<ScaleSummar
                 )
             })?;
             d.frame_range(range)?;
-            scale::check_measurement_markers(&generic, &model_path, d, &measurements)?;
+            scale::check_measurement_markers(&generic, &model_path, d, &settings.measurements)?;
         }
-        let settings = ScaleSettings {
-            order,
-            measurements,
-            manual,
-            time_range: range,
-            preserve_mass_distribution: boolean(ms, "preserve_mass_distribution", false),
-            subject_mass: mass,
-            symmetric,
-        };
         let (f, r) = scale::compute_scale_factors(&generic, data.as_ref(), &settings)?;
         factors = f;
         reports = r;
@@ -672,15 +650,13 @@ pub fn run_scale_setup_with(setup: &Path, symmetric: bool) -> Result<ScaleSummar
     let scaled_only = scaled.clone();
     let mut placement = None;
     let mut final_def = scaled.clone();
-    if let Some(mp) = child(tool, "MarkerPlacer").filter(|m| boolean(*m, "apply", true)) {
+    let mp_node = child(tool, "MarkerPlacer").filter(|m| boolean(*m, "apply", true));
+    if let (Some(mp), Some(placer)) = (mp_node, parts.placer) {
         let p = required_file(setup, mp, "marker_file")?;
         let data = MarkerFrames::read_trc(&p)?;
-        let range = time_range(setup, mp)?;
+        let range = placer.time_range;
         data.frame_range(range)?;
-        let tasks = match child(mp, "IKTaskSet") {
-            Some(n) => parse_ik_task_set(setup, n)?,
-            None => IkTaskSet::default(),
-        };
+        let tasks = placer.tasks;
         for m in &tasks.markers {
             if final_def.markers.iter().all(|x| x.name != m.name) {
                 return Err(FitError::data(
@@ -704,14 +680,19 @@ pub fn run_scale_setup_with(setup: &Path, symmetric: bool) -> Result<ScaleSummar
             }
         }
         let smodel = Model::new(scaled.clone()).map_err(|e| FitError::model(&model_path, e))?;
-        let coord_file = text(mp, "coordinate_file").map(|c| resolve(setup, c));
         let t0 = range[0].max(data.times[0]);
-        let coords = coordinate_tasks(&smodel, &tasks.coordinates, coord_file.as_deref(), &[t0], setup)?;
+        let coords = coordinate_tasks(
+            &smodel,
+            &tasks.coordinates,
+            placer.coordinate_file.as_deref(),
+            &[t0],
+            setup,
+        )?;
         let settings = PlacementSettings {
             time_range: range,
             markers: tasks.markers.clone(),
             coordinates: coords,
-            move_markers: boolean(mp, "move_model_markers", true),
+            move_markers: placer.move_markers,
             method: crate::ik::IkMethod::OpensimAssembler { accuracy: 1e-4 },
         };
         let pl = scale::place_markers(&scaled, &data, &settings)?;
@@ -802,7 +783,11 @@ pub struct PlacerParts {
 pub fn read_scale_setup_parts(setup: &Path) -> Result<ScaleSetupParts> {
     let txt = xml::read_text(setup)?;
     let doc = xml::parse(setup, &txt)?;
-    let tool = xml::top(&doc);
+    scale_setup_parts(setup, xml::top(&doc))
+}
+
+/// [`read_scale_setup_parts`] on the setup's parsed `ScaleTool` element.
+fn scale_setup_parts(setup: &Path, tool: Node) -> Result<ScaleSetupParts> {
     let mass = num(setup, tool, "mass", -1.0)?;
     let scaler = match child(tool, "ModelScaler").filter(|m| boolean(*m, "apply", true)) {
         Some(ms) => Some(ScaleSettings {
