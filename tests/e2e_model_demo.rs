@@ -26,7 +26,7 @@ fn model_driven_demo_runs_ik_and_id() {
     run_ok(&["run", sp]);
     let st = stdout(&run_ok(&["status", sp]));
     assert!(st.lines().all(|l| l.contains(" fresh")), "{st}");
-    for trial in ["walk_crutch", "walk_normal"] {
+    for trial in ["walk_pass", "walk_act60", "walk_normal"] {
         let ik = stdout(&run_ok(&["show", sp, &format!("ik/{trial}")]));
         let q = parquet_io::read(std::path::Path::new(
             ik.lines().find(|l| l.ends_with("q.parquet")).unwrap(),
@@ -60,11 +60,10 @@ fn model_driven_demo_runs_ik_and_id() {
 }
 
 /// Crutch tip forces from the calibrated load cells (`crutch_calibration` on the demo's
-/// calibration trial, `crutch_forces` on the crutch walk) against the generator's true crutch
-/// loads, per crutch and axis. Measured: 0.2-0.3 % of the peak on fx/fy, 2.7 % on fz; the
-/// issue's 2 % is not met through this path yet (the crate's own tests give 0.3 %). The likely
-/// cause is the generator's logger, which interpolates the 100 Hz truth linearly onto 80 Hz
-/// (kinks at contact ramps), so this check holds the chain to 3 % until that is fixed.
+/// calibration trial, `crutch_forces` on the PASS walk, whose crutch tips also land on the
+/// plates) against the generator's true crutch loads, per crutch and axis: the 2 % of
+/// the peak. Measured (seed 6): 0.1-0.13 % on fx/fy, 0.3-0.43 % on fz (the logger now samples
+/// the truth by a cubic, not a linear interpolation, which had cost 2.7 % on fz).
 #[test]
 fn crutch_forces_match_the_generators_truth() {
     let dir = tempfile::tempdir().unwrap();
@@ -79,12 +78,12 @@ fn crutch_forces_match_the_generators_truth() {
     let s = dir.path().join("session.toml");
     let sp = s.to_str().unwrap();
     run_ok(&["run", sp]);
-    let f = stdout(&run_ok(&["show", sp, "crutch_forces/walk_crutch"]));
+    let f = stdout(&run_ok(&["show", sp, "crutch_forces/walk_pass"]));
     let ours = parquet_io::read(std::path::Path::new(
         f.lines().find(|l| l.ends_with("crutch_forces.parquet")).unwrap(),
     ))
     .unwrap();
-    let truth = parquet_io::read(&dir.path().join("truth/walk_crutch_loads.parquet")).unwrap();
+    let truth = parquet_io::read(&dir.path().join("truth/walk_pass_loads.parquet")).unwrap();
     assert_eq!(ours.n_rows(), truth.n_rows());
     for (mine, theirs) in [("r_crutch", "right_crutch"), ("l_crutch", "left_crutch")] {
         let peak = ["fx", "fy", "fz"]
@@ -106,8 +105,8 @@ fn crutch_forces_match_the_generators_truth() {
             eprintln!("{mine}.{a}: RMS {rms:.2} N of peak {peak:.0} N ({} samples)", n);
             assert!(n > 0.8 * t.len() as f64, "{mine}.{a}: too few finite samples");
             assert!(
-                rms < 0.03 * peak,
-                "{mine}.{a}: RMS {rms:.2} N is over 3 % of the peak {peak:.0} N"
+                rms < 0.02 * peak,
+                "{mine}.{a}: RMS {rms:.2} N is over 2 % of the peak {peak:.0} N"
             );
         }
     }

@@ -7,7 +7,8 @@
 //!   own clock.
 //! * [`model_session`] (model-driven, dynamically consistent): parametric periodic motions of
 //!   the built-in 37-DOF model (+ crutch and orthosis variants) solved by a constrained IK so
-//!   that stance feet and crutch tips do not slip ([`motion`]); external loads distributed over
+//!   that stance feet and crutch tips do not slip ([`motion`]), balanced by a ZMP filter on the
+//!   pelvis path so that the contacts can carry them ([`balance`]); external loads distributed over
 //!   the contacts so that inverse dynamics leaves zero pelvis residuals ([`loads`]); markers by
 //!   forward kinematics, plate analogs, crutch load cells, static and crutch-calibration trials
 //!   ([`session`]). Truth: q/q̇/q̈, loads per contact element, transforms, clock offsets,
@@ -16,6 +17,7 @@
 //! Truth (what was put in, before noise): gait event times per foot, each foot's ground
 //! reaction in the lab frame, the plate geometry, the crutch channel transform and clock offset.
 
+pub mod balance;
 pub mod loads;
 pub mod motion;
 pub mod rng;

@@ -18,7 +18,10 @@
 //! down before release (loads start and end near zero). Crutch tips carry no moment.
 //!
 //! **Fallback.** Where the QP is infeasible — the motion's kinematics need a pull, a centre of
-//! pressure outside the soles or more friction — the frame falls back to the weighted least-norm
+//! pressure outside the soles, more friction or more free moment than the soles' friction
+//! couples give (the motions are balanced first, [`crate::balance`], so this is rare: none in
+//! the crutch-orthosis walks, a few frames after toe-off in normal walking) — the frame falls
+//! back to the weighted least-norm
 //! split `p = D Aᵀ (A D Aᵀ)⁻¹ (−τ₀)`, `D = diag(s_e I₃, s_e L_e² I₃)` (L_e: 25 cm for a foot,
 //! 0.1 mm for a crutch tip), which keeps the equality exact but not the physics; such frames are
 //! counted in [`LoadStats::fallback_frames`], and the min normal force / friction excess of the
@@ -111,7 +114,7 @@ pub fn share(p: &MotionParams, l: Limb, t: f64) -> f64 {
 }
 
 /// Prior contact point (floor, model frame) and the body of a limb at frame state `ws`.
-fn prior_point(info: &ModelInfo, p: &MotionParams, l: Limb, ws: &Workspace<f64>, t: f64) -> (usize, Vector3<f64>) {
+pub fn prior_point(info: &ModelInfo, p: &MotionParams, l: Limb, ws: &Workspace<f64>, t: f64) -> (usize, Vector3<f64>) {
     let side = if l.is_left() { 0 } else { 1 };
     if l.is_foot() {
         let b = info.calcn[side];
@@ -119,7 +122,8 @@ fn prior_point(info: &ModelInfo, p: &MotionParams, l: Limb, ws: &Workspace<f64>,
         match p.orthosis {
             None => {
                 let s = p.limb_state(l, t);
-                let x = 0.0 + 0.20 * s.frac;
+                // heel → forefoot, 6 cm inside either end of the sole patch
+                let x = 0.03 + 0.13 * s.frac;
                 let mut pt = ws.pos[b] + r * Vector3::new(x, -info.sole_y, 0.0);
                 pt.y = 0.0;
                 (b, pt)
@@ -223,6 +227,9 @@ pub fn consistent_loads(model: &Model, p: &MotionParams, m: &MotionFrames) -> Re
             Some(v) => v,
             None => {
                 out.stats.fallback_frames += 1;
+                if std::env::var("SYNTH_BALANCE_DEBUG").is_ok() {
+                    eprintln!("QP fallback at t = {t:.3} s, {} contacts", elems.len());
+                }
                 let ad = DMatrix::from_fn(6, np, |r, c| a[(r, c)] * dvec[c]);
                 let mmat = &ad * a.transpose();
                 let y = mmat.lu().solve(&rhs).ok_or_else(|| {
@@ -393,6 +400,9 @@ fn qp_split(
     };
     let mut solver = DefaultSolver::new(&pm, &qv, &am, &b, &cones, settings).ok()?;
     solver.solve();
+    if std::env::var("SYNTH_BALANCE_DEBUG").is_ok() && !matches!(solver.solution.status, SolverStatus::Solved) {
+        eprintln!("QP status {:?} rhs {:?}", solver.solution.status, rhs.as_slice());
+    }
     if !matches!(
         solver.solution.status,
         SolverStatus::Solved | SolverStatus::AlmostSolved

@@ -33,6 +33,7 @@ use gaitlab_body::jacobian::add_point_jacobian;
 use gaitlab_body::{forward_kinematics, Model, Workspace};
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 
+use crate::balance::PelvisCorrection;
 use crate::SynthError;
 
 /// Lab (z up, x forward, y left) from model (y up, x forward, z right): `p_lab = M p_model`.
@@ -139,6 +140,9 @@ pub struct MotionParams {
     pub kafo_kw: f64,
     /// Pelvis x at t = 0.
     pub x_start_m: f64,
+    /// Horizontal pelvis correction that balances the motion ([`crate::balance`]); None: the
+    /// plain parametric path.
+    pub balance: Option<PelvisCorrection>,
 }
 
 impl MotionParams {
@@ -159,6 +163,7 @@ impl MotionParams {
             kafo_ks: 0.3,
             kafo_kw: 0.1,
             x_start_m: -2.0,
+            balance: None,
         }
     }
     pub fn crutch(pattern: GaitPattern) -> Self {
@@ -186,6 +191,9 @@ impl MotionParams {
         MotionParams {
             orthosis: Some(o),
             speed_m_s: 0.25,
+            // a slow swing of the stiff (or KAFO-driven) leg: 0.6 s of the 2 s cycle; at
+            // 0.44 s the ACT60 knee trajectory needs more than body weight to balance
+            foot_swing: 0.3,
             foot_lift_m: 0.03,
             pelvis_height_m: 0.90,
             ..MotionParams::crutch(GaitPattern::FourPointAlternating)
@@ -630,18 +638,11 @@ fn reference(model: &Model, p: &MotionParams, t: f64) -> (Vec<f64>, Vec<f64>) {
             w[g] = wt;
         }
     };
-    // walking without crutches: a fore-aft surge of the pelvis at the step frequency (slow at
-    // mid single support, fast in double support) keeps the centre of pressure much closer to
-    // the stance foot than a constant speed does (inverted pendulum); tuned by hand, see
-    // `loads::LoadStats::fallback_frames`
-    let surge = if crutch || p.speed_m_s == 0.0 {
-        0.0
-    } else {
-        0.025 * (2.0 * ph + 1.8 * PI).sin()
-    };
+    // the balance filter's correction (keeps the zero-moment point over the support)
+    let (dx, dz) = p.balance.as_ref().map_or((0.0, 0.0), |c| c.at(t));
     set(
         "pelvis_tx",
-        p.x_start_m + p.speed_m_s * t + surge,
+        p.x_start_m + p.speed_m_s * t + dx,
         if crutch { 1000.0 } else { 100.0 },
     );
     set(
@@ -655,7 +656,7 @@ fn reference(model: &Model, p: &MotionParams, t: f64) -> (Vec<f64>, Vec<f64>) {
             10.0
         },
     );
-    set("pelvis_tz", 0.015 * ph.sin(), 10.0);
+    set("pelvis_tz", 0.015 * ph.sin() + dz, 100.0);
     set("pelvis_tilt", if crutch { -0.15 } else { -0.05 }, 10.0);
     set("pelvis_list", 0.04 * ph.sin(), if orth { 0.1 } else { 10.0 });
     set("pelvis_rotation", 0.06 * ph.cos(), 10.0);

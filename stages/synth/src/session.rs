@@ -52,31 +52,14 @@ pub struct SessionSpec {
 }
 
 impl SessionSpec {
-    /// The thesis' session 2 plus a normal walk: static, crutch calibration, PASS, ACT40,
-    /// ACT60 (crutches + orthoses, four-point alternating), normal walking.
-    /// The README demo: static, crutch calibration, four-point alternating crutch walking and
-    /// normal walking (the trials whose motions are balanceable today), thesis settings.
+    /// The README demo: the thesis session ([`SessionSpec::thesis`]).
     pub fn demo() -> Self {
-        let walk = |name: &str, cond: &str, p: MotionParams, d: f64| TrialSpec {
-            name: name.into(),
-            condition: cond.into(),
-            kind: TrialKind::Walk(p),
-            duration_s: d,
-        };
-        let mut spec = Self::thesis();
-        spec.trials
-            .retain(|t| matches!(t.kind, TrialKind::Static | TrialKind::CrutchCalibration { .. }));
-        spec.trials.push(walk(
-            "walk_crutch",
-            "4pt",
-            MotionParams::crutch(GaitPattern::FourPointAlternating),
-            6.0,
-        ));
-        spec.trials
-            .push(walk("walk_normal", "shoes", MotionParams::normal(), 3.0));
-        spec
+        Self::thesis()
     }
 
+    /// The thesis' session 2 plus a normal walk: static, crutch calibration, PASS, ACT40,
+    /// ACT60 (crutches + orthoses, four-point alternating; the crutch tips land on the plates),
+    /// normal walking.
     pub fn thesis() -> Self {
         let walk = |name: &str, cond: &str, p: MotionParams, d: f64| TrialSpec {
             name: name.into(),
@@ -432,11 +415,15 @@ pub fn solve_walk(p: &MotionParams, duration_s: f64, crutch_height_m: f64) -> Re
     let model = build_model(Some(p), crutch_height_m)?;
     let n = (duration_s * MARKER_RATE_HZ).round() as usize + 1;
     let times: Vec<f64> = (0..n).map(|f| f as f64 / MARKER_RATE_HZ).collect();
-    let frames = solve_motion(&model, p, &times)?;
-    let fl = consistent_loads(&model, p, &frames)?;
+    let mut p = p.clone();
+    if p.balance.is_none() {
+        p.balance = Some(crate::balance::balance(&model, &p)?.0);
+    }
+    let frames = solve_motion(&model, &p, &times)?;
+    let fl = consistent_loads(&model, &p, &frames)?;
     Ok(WalkSolution {
         model,
-        params: p.clone(),
+        params: p,
         frames,
         loads: fl.loads,
         stats: fl.stats,
@@ -640,24 +627,27 @@ fn loadcell_table(
     let n = fc[0].len();
     let m = ((duration + 0.6) * LOADCELL_RATE_HZ).floor() as usize;
     let mut cols: Vec<Vec<f64>> = vec![Vec::with_capacity(m); 7];
+    // the logger samples the tip force at its own times: not-a-knot cubic through the marker-rate
+    // truth (the loads are smooth; a linear interpolation's kinks at the contact ramps cost
+    // ~1 % of the peak), zero outside the capture
+    let t_frames: Vec<f64> = (0..n).map(|f| f as f64 / MARKER_RATE_HZ).collect();
+    let t_log: Vec<f64> = (0..m).map(|i| -0.3 + i as f64 / LOADCELL_RATE_HZ).collect();
+    let at_log: Vec<[Vec<f64>; 3]> = (0..2)
+        .map(|c| {
+            std::array::from_fn(|k| {
+                let y: Vec<f64> = fc[c].iter().map(|f| f[k]).collect();
+                gaitlab_mocap::signal::resample_cubic(&t_frames, &y, &t_log)
+                    .expect("increasing frame times")
+                    .into_iter()
+                    .map(|v| if v.is_finite() { v } else { 0.0 })
+                    .collect()
+            })
+        })
+        .collect();
     for i in 0..m {
-        let tl = -0.3 - offset + i as f64 / LOADCELL_RATE_HZ;
-        let t = tl + offset;
-        cols[0].push(tl);
-        let u = t * MARKER_RATE_HZ;
+        cols[0].push(t_log[i] - offset);
         for c in 0..2 {
-            let f = if u < 0.0 || u > (n - 1) as f64 {
-                [0.0; 3]
-            } else {
-                let f0 = (u.floor() as usize).min(n - 2);
-                let w = u - f0 as f64;
-                let (a, b) = (fc[c][f0], fc[c][f0 + 1]);
-                [
-                    a[0] + w * (b[0] - a[0]),
-                    a[1] + w * (b[1] - a[1]),
-                    a[2] + w * (b[2] - a[2]),
-                ]
-            };
+            let f = [at_log[c][0][i], at_log[c][1][i], at_log[c][2][i]];
             let cell = &cells[c];
             for r in 0..3 {
                 let raw =

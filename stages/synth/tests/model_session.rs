@@ -352,6 +352,19 @@ fn thesis_session_generates_all_trials() {
             st.fallback_frames,
             tr.truth.q.n_rows()
         );
+        // physically supportable loads (the balance filter keeps the ZMP over the support):
+        // unilateral contacts, friction cones, CoP inside the soles in every frame of the
+        // crutch-orthosis walks; normal walking keeps a few frames after toe-off where the swing
+        // leg's start needs more free moment than a sole's friction couple gives (least-norm
+        // split there, still pushing and inside friction)
+        assert!(min_n > -1e-6, "{}: a contact pulls ({min_n} N)", tr.name);
+        assert!(fr < 1e-6, "{}: friction exceeded by {fr} N", tr.name);
+        let rows = tr.truth.q.n_rows();
+        if tr.truth.motion.as_ref().unwrap().orthosis.is_some() {
+            assert_eq!(st.fallback_frames, 0, "{}", tr.name);
+        } else {
+            assert!(st.fallback_frames * 10 < rows, "{}: {} of {rows}", tr.name, st.fallback_frames);
+        }
         if tr.truth.motion.as_ref().unwrap().orthosis.is_some() {
             // crutch tips land on the plates
             for c in ["left_crutch", "right_crutch"] {
