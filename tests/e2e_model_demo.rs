@@ -169,3 +169,74 @@ fn hindfoot_wrench_gives_the_same_torques() {
     );
     assert!(worst.0 < 1e-3, "{}: {:.2e} of peak", worst.1, worst.0);
 }
+
+/// `crutch_calibration` on the generated calibration trial (the session states no clock
+/// offset for it, so the stage estimates it): per crutch, the fitted raw → tip-force matrix M
+/// within 1 % (relative Frobenius) of the inverse of the generator's raw = A·F + b, the
+/// offset within 1 N of −A⁻¹b, and the logger clock offset within one marker sample, on
+/// several seeds (not tuned).
+#[test]
+fn crutch_calibration_recovers_the_generators_transforms_and_clock() {
+    use nalgebra::{Matrix3, Vector3};
+    for seed in ["3", "9"] {
+        let dir = tempfile::tempdir().unwrap();
+        run_ok(&["demo", dir.path().to_str().unwrap(), "--seed", seed, "--generator", "model"]);
+        let s = dir.path().join("session.toml");
+        let sp = s.to_str().unwrap();
+        let toml = std::fs::read_to_string(&s).unwrap();
+        assert!(toml.contains("loadcell = { file = \"crutch_cal_crutches.csv\" }"), "{toml}");
+        run_ok(&["run", sp]);
+        let f = stdout(&run_ok(&["show", sp, "crutch_calibration/session"]));
+        let cal: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(f.lines().find(|l| l.ends_with(".json")).unwrap()).unwrap())
+                .unwrap();
+        let truth: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.path().join("truth/crutch_cal.json")).unwrap()).unwrap();
+        let m3 = |v: &serde_json::Value| Matrix3::from_fn(|i, j| v[i][j].as_f64().unwrap());
+        let v3 = |v: &serde_json::Value| Vector3::from_fn(|i, _| v[i].as_f64().unwrap());
+        let true_offset = truth["loadcell_clock_offset_s"].as_f64().unwrap();
+        let cells = truth["crutch_cells"].as_array().unwrap();
+        assert_eq!(cells.len(), 2);
+        for c in cal["crutches"].as_array().unwrap() {
+            let name = c["crutch"]["name"].as_str().unwrap();
+            // the session's crutch names vs the generator's contact elements
+            let element = if name == "r_crutch" { "right_crutch" } else { "left_crutch" };
+            let cell = cells.iter().find(|x| x["crutch"].as_str() == Some(element)).unwrap();
+            // the stage's crutch frame is built from the markers (its template); the generator's
+            // A acts in the crutch body frame: rotate by the Kabsch fit of the template onto the
+            // body-frame marker positions (F_stage = R F_body)
+            let markers: Vec<&str> = c["crutch"]["markers"].as_array().unwrap().iter().map(|m| m.as_str().unwrap()).collect();
+            let body: Vec<Vector3<f64>> = markers.iter().map(|m| v3(&cell["frame_markers_m"][m])).collect();
+            let tmpl: Vec<Vector3<f64>> = c["template_m"].as_array().unwrap().iter().map(v3).collect();
+            let r = kabsch(&body, &tmpl);
+            let a_inv = r * m3(&cell["matrix"]).try_inverse().unwrap();
+            let m = m3(&c["matrix"]);
+            let err = (m - a_inv).norm() / a_inv.norm();
+            let off_err = (v3(&c["offset"]) + a_inv * v3(&cell["offset"])).norm();
+            let fit_err = body.iter().zip(&tmpl).map(|(b, t)| (r * (b - body[0]) - (t - tmpl[0])).norm()).fold(0.0, f64::max);
+            assert!(fit_err < 1e-3, "{name}: template vs body markers {fit_err} m");
+            let dt = (c["clock_offset_s"].as_f64().unwrap() - true_offset).abs();
+            eprintln!(
+                "seed {seed} {name}: |M - A^-1|/|A^-1| = {:.3} %, offset error {off_err:.3} N, clock error {:.3} ms, fit RMS {:.2} N, cond {:.2}",
+                100.0 * err,
+                1e3 * dt,
+                c["fit_rms_n"].as_f64().unwrap(),
+                c["condition_number"].as_f64().unwrap()
+            );
+            assert!(err < 0.01, "seed {seed} {name}: matrix {:.3} % from the truth", 100.0 * err);
+            assert!(off_err < 1.0, "seed {seed} {name}: offset {off_err} N from the truth");
+            assert!(dt < 0.01, "seed {seed} {name}: clock offset {dt} s from the truth");
+        }
+    }
+}
+
+/// Rotation R minimising Σ |R (a_i − ā) − (b_i − b̄)|² (Kabsch).
+fn kabsch(a: &[nalgebra::Vector3<f64>], b: &[nalgebra::Vector3<f64>]) -> nalgebra::Matrix3<f64> {
+    let n = a.len() as f64;
+    let (ma, mb) = (a.iter().sum::<nalgebra::Vector3<f64>>() / n, b.iter().sum::<nalgebra::Vector3<f64>>() / n);
+    let h: nalgebra::Matrix3<f64> = a.iter().zip(b).map(|(x, y)| (x - ma) * (y - mb).transpose()).sum();
+    let svd = h.svd(true, true);
+    let (u, vt) = (svd.u.unwrap(), svd.v_t.unwrap());
+    let d = (vt.transpose() * u.transpose()).determinant().signum();
+    vt.transpose() * nalgebra::Matrix3::from_diagonal(&nalgebra::Vector3::new(1.0, 1.0, d)) * u.transpose()
+}

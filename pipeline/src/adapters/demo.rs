@@ -17,6 +17,14 @@ fn truth_json(t: &SynthTrial) -> serde_json::Value {
         "loadcell_clock_offset_s": tr.loadcell_clock_offset_s,
         "loadcell_matrix": tr.loadcell_matrix,
         "loadcell_offset": tr.loadcell_offset,
+        "crutch_cells": tr.crutch_cells.iter().map(|c| serde_json::json!({
+            "crutch": c.crutch,
+            "matrix": c.matrix,
+            "offset": c.offset,
+            // the crutch frame A acts in: the crutch body's (origin at the tip centre, y up the
+            // shaft); its frame markers there
+            "frame_markers_m": crutch_frame_markers(&c.crutch),
+        })).collect::<Vec<_>>(),
         "model": tr.model,
         "lab_from_model": tr.lab_from_model,
         "walk": tr.params.as_ref().map(|p| serde_json::json!({
@@ -27,6 +35,17 @@ fn truth_json(t: &SynthTrial) -> serde_json::Value {
             "step_width_m": p.step_width_m,
         })),
     })
+}
+
+/// The frame markers of a generated crutch (`right_crutch` / `left_crutch`) in its body frame.
+fn crutch_frame_markers(element: &str) -> serde_json::Value {
+    let (prefix, mirror) = if element.starts_with("left") { ("L", -1.0) } else { ("R", 1.0) };
+    let h = SessionSpec::demo().crutch_height_m;
+    let mut m = serde_json::Map::new();
+    for (name, o) in gaitlab_synth::session::crutch_marker_offsets(h) {
+        m.insert(format!("{prefix}{name}"), serde_json::json!([o[0], o[1], mirror * o[2]]));
+    }
+    serde_json::Value::Object(m)
 }
 
 /// Which generator writes the demo.
@@ -110,13 +129,18 @@ pub fn write(dir: &Path, seed: u64, generator: Generator) -> Result<String, Stri
                 blank_cells: 0,
             };
             mocap::loadcell::write_loadcell_csv(dir.join(&csv), &data).map_err(|e| e.to_string())?;
-            // The logger clock offset is part of the lab's synchronisation record; the demo
-            // states it as the lab would (measured once), the crutch calibration stage estimates it.
-            let _ = writeln!(
-                toml,
-                "loadcell = {{ file = \"{csv}\", clock_offset_s = {:.4} }}",
-                t.truth.loadcell_clock_offset_s
-            );
+            // The walking trials' logger clock offsets are part of the lab's synchronisation
+            // record (stated as the lab would); the calibration trial's is left to the
+            // crutch_calibration stage, which estimates it by cross-correlation.
+            if t.kind == "crutch_calibration" {
+                let _ = writeln!(toml, "loadcell = {{ file = \"{csv}\" }}");
+            } else {
+                let _ = writeln!(
+                    toml,
+                    "loadcell = {{ file = \"{csv}\", clock_offset_s = {:.4} }}",
+                    t.truth.loadcell_clock_offset_s
+                );
+            }
         }
         toml.push('\n');
         let tdir = dir.join("truth");
@@ -141,7 +165,8 @@ pub fn write(dir: &Path, seed: u64, generator: Generator) -> Result<String, Stri
     );
     write_atomic(&dir.join("session.toml"), toml.as_bytes())?;
     let readme = "Synthetic gaitlab session. truth/<trial>.json: true event times (s), crutch logger clock offset \
-(logger time + offset = marker time), raw-channel matrix and offset (raw = A * tip force in the crutch frame + b), \
+(logger time + offset = marker time), raw-channel matrix and offset (raw = A * tip force in the crutch frame + b; \
+loadcell_matrix/offset: the right crutch, crutch_cells: every crutch by name), \
 walking parameters. truth/<trial>_foot_grf.parquet: ground reaction on each foot (N, lab frame, z up) and its centre \
 of pressure (m) at 100 Hz.\n";
     write_atomic(&dir.join("truth").join("README.txt"), readme.as_bytes())?;

@@ -12,8 +12,8 @@ use crate::CrutchError;
 pub struct ClockConfig {
     /// Offsets searched: `|offset| <= max_offset_s`. Default 10 s.
     pub max_offset_s: f64,
-    /// Refuse when the best correlation (RMS over channels of Pearson's r) is below this.
-    /// Default 0.5.
+    /// Refuse when the best correlation (RMS over channels of the normalised
+    /// cross-correlation, see [`estimate_clock_offset`]) is below this. Default 0.5.
     pub min_correlation: f64,
     /// A lag is only scored when the two signals overlap on at least this fraction of the
     /// shorter one. Default 0.3.
@@ -34,7 +34,7 @@ impl Default for ClockConfig {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ClockOffset {
     pub offset_s: f64,
-    /// RMS over channels of Pearson's r at the integer-lag peak.
+    /// RMS over channels of the normalised cross-correlation at the integer-lag peak.
     pub correlation: f64,
     /// Grid step of the correlation (s): the reference sample interval.
     pub step_s: f64,
@@ -69,28 +69,37 @@ pub(crate) fn interp_bridged(t: &[f64], y: &[f64], at: &[f64]) -> Vec<f64> {
         .collect()
 }
 
-fn pearson(x: &[f64], y: &[f64]) -> (f64, usize) {
-    let (mut n, mut sx, mut sy, mut sxx, mut syy, mut sxy) = (0usize, 0.0, 0.0, 0.0, 0.0, 0.0);
+/// Mean and sum of squared deviations of the finite samples.
+fn moments(x: &[f64]) -> (f64, f64) {
+    let (mut n, mut sx) = (0usize, 0.0);
+    for &a in x.iter().filter(|a| a.is_finite()) {
+        n += 1;
+        sx += a;
+    }
+    if n == 0 {
+        return (0.0, 0.0);
+    }
+    let m = sx / n as f64;
+    (m, x.iter().filter(|a| a.is_finite()).map(|a| (a - m).powi(2)).sum())
+}
+
+/// Normalised cross-correlation at one lag: the covariance over the overlap `x`/`y` (samples
+/// finite in both) of the deviations from each *whole* signal's mean, over the whole signals'
+/// spreads. Unlike Pearson's r over the overlap, a lag that overlaps only part of the signals
+/// scores only that part's share, so a repetitive loading pattern (calibration holds) does
+/// not correlate as well one repetition off as at the true lag.
+fn xcorr(x: &[f64], (xm, xss): (f64, f64), y: &[f64], (ym, yss): (f64, f64)) -> (f64, usize) {
+    let (mut n, mut sxy) = (0usize, 0.0);
     for (&a, &b) in x.iter().zip(y) {
         if a.is_finite() && b.is_finite() {
             n += 1;
-            sx += a;
-            sy += b;
-            sxx += a * a;
-            syy += b * b;
-            sxy += a * b;
+            sxy += (a - xm) * (b - ym);
         }
     }
-    if n < 3 {
+    if !(xss > 1e-300 && yss > 1e-300) {
         return (0.0, n);
     }
-    let nf = n as f64;
-    let vx = sxx - sx * sx / nf;
-    let vy = syy - sy * sy / nf;
-    if !(vx > 1e-300 && vy > 1e-300) {
-        return (0.0, n);
-    }
-    ((sxy - sx * sy / nf) / (vx * vy).sqrt(), n)
+    (sxy / (xss * yss).sqrt(), n)
 }
 
 /// Estimate the logger clock offset by cross-correlation.
@@ -99,9 +108,10 @@ fn pearson(x: &[f64], y: &[f64]) -> (f64, usize) {
 /// `ref_start_s` (marker clock). `channels` (raw load-cell channels, or one calibrated force
 /// magnitude) are sampled at `logger_time_s` (logger clock, any rate, NaN cells bridged
 /// linearly); they are interpolated onto a grid of the reference step on the logger clock.
-/// For every integer lag the score is the mean over channels of Pearson's r² (so the unknown
-/// sign and scale of each raw channel do not matter; with one channel it is the usual
-/// normalised cross-correlation, squared). The peak is refined to sub-sample by fitting a
+/// For every integer lag the score is the mean over channels of r², r the normalised
+/// cross-correlation of the channel and the reference (deviations from each whole signal's
+/// mean, over the whole signals' spreads; so the unknown sign and scale of each raw channel do
+/// not matter, and a lag that overlaps only part of the signals is not favoured). The peak is refined to sub-sample by fitting a
 /// parabola through it and its two neighbours. Errors when the best correlation is below
 /// `cfg.min_correlation`, when the peak lies on the edge of the search range, or when no lag
 /// overlaps enough.
@@ -140,6 +150,8 @@ pub fn estimate_clock_offset(
         .map(|c| interp_bridged(logger_time_s, c, &grid))
         .collect();
     let nr = reference.len();
+    let chan_moments: Vec<(f64, f64)> = chans.iter().map(|c| moments(c)).collect();
+    let ref_moments = moments(reference);
     let base = ref_start_s - l0;
     let kmin = ((-cfg.max_offset_s - base) / dt).ceil() as i64;
     let kmax = ((cfg.max_offset_s - base) / dt).floor() as i64;
@@ -158,8 +170,8 @@ pub fn estimate_clock_offset(
         let y = &reference[(i0 as i64 + k) as usize..(i1 as i64 + k) as usize];
         let mut s = 0.0;
         let mut n_ov = 0;
-        for c in &chans {
-            let (r, n) = pearson(&c[i0..i1], y);
+        for (c, cm) in chans.iter().zip(&chan_moments) {
+            let (r, n) = xcorr(&c[i0..i1], *cm, y, ref_moments);
             s += r * r;
             n_ov = n_ov.max(n);
         }
