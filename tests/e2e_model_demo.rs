@@ -59,11 +59,21 @@ fn model_driven_demo_runs_ik_and_id() {
     }
 }
 
+/// The demo session's low-pass of plates and load cells (6 Hz, 3rd order, zero phase, as in
+/// the thesis) applied to a truth column at the marker rate: what the stages' outputs are to
+/// be compared with.
+fn lowpass_as_the_session(x: &[f64]) -> Vec<f64> {
+    let bw = gaitlab_mocap::signal::Butterworth::lowpass(3, 6.0, 100.0).unwrap();
+    gaitlab_mocap::signal::filtfilt(x, &bw)
+}
+
 /// Crutch tip forces from the calibrated load cells (`crutch_calibration` on the demo's
 /// calibration trial, `crutch_forces` on the PASS walk, whose crutch tips also land on the
-/// plates) against the generator's true crutch loads, per crutch and axis: the 2 % of
-/// the peak. Measured (seed 6): 0.1-0.13 % on fx/fy, 0.3-0.43 % on fz (the logger now samples
-/// the truth by a cubic, not a linear interpolation, which had cost 2.7 % on fz).
+/// plates) against the generator's true crutch loads through the session's filter, per crutch
+/// and axis: the 2 % of the peak; measured (seed 6) 0.1 % on fx/fy, 0.03 % on fz.
+/// (Before the stage took sync's filtered load cells,
+/// raw-channel forces against the unfiltered truth measured 0.1-0.43 %, once the generator's
+/// logger sampled the truth by a cubic instead of linearly, which had cost 2.7 % on fz.)
 #[test]
 fn crutch_forces_match_the_generators_truth() {
     let dir = tempfile::tempdir().unwrap();
@@ -91,7 +101,8 @@ fn crutch_forces_match_the_generators_truth() {
             .flat_map(|a| truth.get(&format!("{theirs}.{a}")).unwrap().iter().map(|v| v.abs()))
             .fold(0.0f64, f64::max);
         for a in ["fx", "fy", "fz"] {
-            let t = truth.get(&format!("{theirs}.{a}")).unwrap();
+            let t: Vec<f64> = truth.get(&format!("{theirs}.{a}")).unwrap().iter().map(|x| if x.is_finite() { *x } else { 0.0 }).collect();
+            let t = &lowpass_as_the_session(&t);
             let o = ours.get(&format!("{mine}.{a}")).unwrap();
             let (mut ss, mut n) = (0.0, 0.0);
             for (x, y) in t.iter().zip(o) {
@@ -239,4 +250,78 @@ fn kabsch(a: &[nalgebra::Vector3<f64>], b: &[nalgebra::Vector3<f64>]) -> nalgebr
     let (u, vt) = (svd.u.unwrap(), svd.v_t.unwrap());
     let d = (vt.transpose() * u.transpose()).determinant().signum();
     vt.transpose() * nalgebra::Matrix3::from_diagonal(&nalgebra::Vector3::new(1.0, 1.0, d)) * u.transpose()
+}
+
+/// The feet's wrenches after `crutch_forces` removed the crutch loads from the plates the tips
+/// stood on (the orthosis walks: tips land on the plates), against the generator's true foot
+/// loads per plate (filtered as the session filters the plates): force components within 2 %
+/// of the peak (RMS), and the frames flagged as inseparable reported. Both plates, PASS and
+/// ACT40.
+#[test]
+fn foot_wrenches_after_crutch_subtraction_match_the_truth() {
+    let dir = tempfile::tempdir().unwrap();
+    run_ok(&["demo", dir.path().to_str().unwrap(), "--seed", "4", "--generator", "model"]);
+    let s = dir.path().join("session.toml");
+    let sp = s.to_str().unwrap();
+    run_ok(&["run", sp]);
+    for trial in ["walk_pass", "walk_act40"] {
+        let f = stdout(&run_ok(&["show", sp, &format!("crutch_forces/{trial}")]));
+        let feet = parquet_io::read(std::path::Path::new(
+            f.lines().find(|l| l.ends_with("foot_plates.parquet")).unwrap(),
+        ))
+        .unwrap();
+        let truth = parquet_io::read(&dir.path().join(format!("truth/{trial}_loads.parquet"))).unwrap();
+        assert_eq!(feet.n_rows(), truth.n_rows());
+        let n = truth.n_rows();
+        let mut crutch_frames = 0;
+        for plate in 1..=2 {
+            // true foot force on this plate (feet standing on it), and whether a tip is on it too
+            let mut tf = vec![[0.0f64; 3]; n];
+            for fr in 0..n {
+                for e in ["left_foot", "right_foot"] {
+                    if truth.get(&format!("{e}.plate")).unwrap()[fr] == plate as f64 {
+                        for (k, a) in ["fx", "fy", "fz"].iter().enumerate() {
+                            tf[fr][k] += truth.get(&format!("{e}.{a}")).unwrap()[fr];
+                        }
+                    }
+                }
+                if ["left_crutch", "right_crutch"]
+                    .iter()
+                    .any(|c| truth.get(&format!("{c}.plate")).unwrap()[fr] == plate as f64)
+                {
+                    crutch_frames += 1;
+                }
+            }
+            // the session low-passes plates and load cells (6 Hz, 3rd order, zero phase, as in
+            // the thesis), so the reference is the truth through the same filter; unfiltered
+            // (cutoff 300/45 Hz) the same comparison measured 1.1-1.7 N RMS on fz, and 6-10 N
+            // while the crutch loads were subtracted unfiltered
+            for k in 0..3 {
+                let col: Vec<f64> = tf.iter().map(|v| v[k]).collect();
+                for (fr, v) in lowpass_as_the_session(&col).into_iter().enumerate() {
+                    tf[fr][k] = v;
+                }
+            }
+            let peak = tf.iter().flat_map(|v| v.iter().map(|x| x.abs())).fold(0.0f64, f64::max);
+            assert!(peak > 300.0, "{trial} plate {plate}: no foot on it ({peak} N)");
+            for (k, a) in ["fx", "fy", "fz"].iter().enumerate() {
+                let o = feet.get(&format!("fp{plate}.{a}")).unwrap();
+                let (mut ss, mut m) = (0.0, 0.0);
+                for fr in 0..n {
+                    if o[fr].is_finite() {
+                        ss += (o[fr] - tf[fr][k]).powi(2);
+                        m += 1.0;
+                    }
+                }
+                let rms = (ss / m).sqrt();
+                eprintln!("{trial} plate {plate} foot {a}: RMS {rms:.2} N of peak {peak:.0} N");
+                assert!(m > 0.9 * n as f64, "{trial} plate {plate}: too few samples");
+                assert!(rms < 0.02 * peak, "{trial} plate {plate} {a}: RMS {rms:.2} N over 2 % of {peak:.0} N");
+            }
+        }
+        assert!(crutch_frames > 40, "{trial}: the crutch tips never shared a plate ({crutch_frames} frames)");
+        let flags = f.lines().find(|l| l.ends_with("flags.json")).unwrap();
+        let flags: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(flags).unwrap()).unwrap();
+        eprintln!("{trial}: {} flagged frames, {crutch_frames} plate-frames with a tip", flags.as_array().unwrap().len());
+    }
 }

@@ -96,7 +96,7 @@ impl StageDef<Session> for CrutchForces {
         "crutch_forces"
     }
     fn version(&self) -> u32 {
-        1
+        2
     }
     fn about(&self) -> &'static str {
         "crutch tip forces in the lab frame, crutch events, plates with crutch loads removed"
@@ -119,7 +119,6 @@ impl StageDef<Session> for CrutchForces {
                 ],
                 config: serde_json::json!({
                     "crutches": section(&s.file.crutches),
-                    "clock_offset_s": t.loadcell.as_ref().and_then(|l| l.clock_offset_s),
                 }),
             })
             .collect())
@@ -130,10 +129,13 @@ impl StageDef<Session> for CrutchForces {
         let markers = MarkerData::from_table(&inp.table(&syn, "markers")?).map_err(internal)?;
         let plates = PlateData::from_table(&inp.table(&syn, "forceplates")?).map_err(internal)?;
         let geometry = super::ingest::plates_from_json(&inp.json(&ing, "plates")?).map_err(StageError::Internal)?;
-        let loadcell = inp.table(&ing, "loadcell")?;
+        // the load cells as sync left them: on the marker clock (the trial's clock offset
+        // applied) and low-passed like the plates, so that plate − crutch subtracts like from
+        // like (raw channels against filtered plates left tens of newtons at every crutch strike)
+        let loadcell = inp.table(&syn, "loadcell")?;
         let cal: crutch::CrutchCalibration =
             serde_json::from_value(inp.json(&node("crutch_calibration", UNIT), "calibration")?).map_err(internal)?;
-        let offset = trial.loadcell.as_ref().and_then(|l| l.clock_offset_s).unwrap_or(0.0);
+        let offset = 0.0;
         let streams = s
             .file
             .crutches

@@ -27,7 +27,7 @@ use crate::motion::{solve_motion, ModelInfo, MotionFrames, MotionParams};
 use crate::SynthError;
 
 /// Harmonics of the pelvis correction (cycle frequency multiples), at most.
-pub const HARMONICS: usize = 60;
+pub const HARMONICS: usize = 30;
 /// Sampling interval of the filter's measurements (s): the marker rate, so no feature of the
 /// trial's frames falls between samples.
 pub const SAMPLE_DT_S: f64 = 0.01;
