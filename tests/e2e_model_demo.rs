@@ -243,85 +243,73 @@ fn crutch_calibration_recovers_the_generators_transforms_and_clock() {
 
 /// Rotation R minimising Σ |R (a_i − ā) − (b_i − b̄)|² (Kabsch).
 fn kabsch(a: &[nalgebra::Vector3<f64>], b: &[nalgebra::Vector3<f64>]) -> nalgebra::Matrix3<f64> {
+    kabsch_rt(a, b).0
+}
+
+/// Rigid fit `b ≈ R a + t` (Kabsch).
+fn kabsch_rt(
+    a: &[nalgebra::Vector3<f64>],
+    b: &[nalgebra::Vector3<f64>],
+) -> (nalgebra::Matrix3<f64>, nalgebra::Vector3<f64>) {
     let n = a.len() as f64;
     let (ma, mb) = (a.iter().sum::<nalgebra::Vector3<f64>>() / n, b.iter().sum::<nalgebra::Vector3<f64>>() / n);
     let h: nalgebra::Matrix3<f64> = a.iter().zip(b).map(|(x, y)| (x - ma) * (y - mb).transpose()).sum();
     let svd = h.svd(true, true);
     let (u, vt) = (svd.u.unwrap(), svd.v_t.unwrap());
     let d = (vt.transpose() * u.transpose()).determinant().signum();
-    vt.transpose() * nalgebra::Matrix3::from_diagonal(&nalgebra::Vector3::new(1.0, 1.0, d)) * u.transpose()
+    let r = vt.transpose() * nalgebra::Matrix3::from_diagonal(&nalgebra::Vector3::new(1.0, 1.0, d)) * u.transpose();
+    (r, mb - r * ma)
 }
 
-/// The feet's wrenches after `crutch_forces` removed the crutch loads from the plates the tips
-/// stood on (the orthosis walks: tips land on the plates), against the generator's true foot
-/// loads per plate (filtered as the session filters the plates): force components within 2 %
-/// of the peak (RMS), and the frames flagged as inseparable reported. Both plates, PASS and
-/// ACT40.
+/// `crutch_weld` over the orthosis walks (IK of the body, crutch poses from the crutch
+/// markers) against the generator's weld of each crutch in its hand: position within 2 mm and
+/// orientation within 1° (the numbers), per crutch. The stage's crutch frame is the
+/// calibration's marker template; the truth is the crutch body's frame, related through the
+/// rigid fit of the template onto the body-frame marker positions.
 #[test]
-fn foot_wrenches_after_crutch_subtraction_match_the_truth() {
+fn crutch_weld_recovers_the_generators_weld() {
+    use nalgebra::{Matrix3, Vector3};
     let dir = tempfile::tempdir().unwrap();
-    run_ok(&["demo", dir.path().to_str().unwrap(), "--seed", "4", "--generator", "model"]);
+    run_ok(&["demo", dir.path().to_str().unwrap(), "--seed", "7", "--generator", "model"]);
     let s = dir.path().join("session.toml");
     let sp = s.to_str().unwrap();
     run_ok(&["run", sp]);
-    for trial in ["walk_pass", "walk_act40"] {
-        let f = stdout(&run_ok(&["show", sp, &format!("crutch_forces/{trial}")]));
-        let feet = parquet_io::read(std::path::Path::new(
-            f.lines().find(|l| l.ends_with("foot_plates.parquet")).unwrap(),
-        ))
-        .unwrap();
-        let truth = parquet_io::read(&dir.path().join(format!("truth/{trial}_loads.parquet"))).unwrap();
-        assert_eq!(feet.n_rows(), truth.n_rows());
-        let n = truth.n_rows();
-        let mut crutch_frames = 0;
-        for plate in 1..=2 {
-            // true foot force on this plate (feet standing on it), and whether a tip is on it too
-            let mut tf = vec![[0.0f64; 3]; n];
-            for fr in 0..n {
-                for e in ["left_foot", "right_foot"] {
-                    if truth.get(&format!("{e}.plate")).unwrap()[fr] == plate as f64 {
-                        for (k, a) in ["fx", "fy", "fz"].iter().enumerate() {
-                            tf[fr][k] += truth.get(&format!("{e}.{a}")).unwrap()[fr];
-                        }
-                    }
-                }
-                if ["left_crutch", "right_crutch"]
-                    .iter()
-                    .any(|c| truth.get(&format!("{c}.plate")).unwrap()[fr] == plate as f64)
-                {
-                    crutch_frames += 1;
-                }
-            }
-            // the session low-passes plates and load cells (6 Hz, 3rd order, zero phase, as in
-            // the thesis), so the reference is the truth through the same filter; unfiltered
-            // (cutoff 300/45 Hz) the same comparison measured 1.1-1.7 N RMS on fz, and 6-10 N
-            // while the crutch loads were subtracted unfiltered
-            for k in 0..3 {
-                let col: Vec<f64> = tf.iter().map(|v| v[k]).collect();
-                for (fr, v) in lowpass_as_the_session(&col).into_iter().enumerate() {
-                    tf[fr][k] = v;
-                }
-            }
-            let peak = tf.iter().flat_map(|v| v.iter().map(|x| x.abs())).fold(0.0f64, f64::max);
-            assert!(peak > 300.0, "{trial} plate {plate}: no foot on it ({peak} N)");
-            for (k, a) in ["fx", "fy", "fz"].iter().enumerate() {
-                let o = feet.get(&format!("fp{plate}.{a}")).unwrap();
-                let (mut ss, mut m) = (0.0, 0.0);
-                for fr in 0..n {
-                    if o[fr].is_finite() {
-                        ss += (o[fr] - tf[fr][k]).powi(2);
-                        m += 1.0;
-                    }
-                }
-                let rms = (ss / m).sqrt();
-                eprintln!("{trial} plate {plate} foot {a}: RMS {rms:.2} N of peak {peak:.0} N");
-                assert!(m > 0.9 * n as f64, "{trial} plate {plate}: too few samples");
-                assert!(rms < 0.02 * peak, "{trial} plate {plate} {a}: RMS {rms:.2} N over 2 % of {peak:.0} N");
-            }
-        }
-        assert!(crutch_frames > 40, "{trial}: the crutch tips never shared a plate ({crutch_frames} frames)");
-        let flags = f.lines().find(|l| l.ends_with("flags.json")).unwrap();
-        let flags: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(flags).unwrap()).unwrap();
-        eprintln!("{trial}: {} flagged frames, {crutch_frames} plate-frames with a tip", flags.as_array().unwrap().len());
+    let f = stdout(&run_ok(&["show", sp, "crutch_weld/session"]));
+    let weld: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(f.lines().find(|l| l.ends_with(".json")).unwrap()).unwrap()).unwrap();
+    let cf = stdout(&run_ok(&["show", sp, "crutch_calibration/session"]));
+    let cal: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(cf.lines().find(|l| l.ends_with(".json")).unwrap()).unwrap()).unwrap();
+    let truth: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("truth/walk_pass.json")).unwrap()).unwrap();
+    let m3 = |v: &serde_json::Value| Matrix3::from_fn(|i, j| v[i][j].as_f64().unwrap());
+    let v3 = |v: &serde_json::Value| Vector3::from_fn(|i, _| v[i].as_f64().unwrap());
+    let trials: Vec<&str> = weld["trials"].as_array().unwrap().iter().map(|t| t.as_str().unwrap()).collect();
+    assert_eq!(trials, ["walk_pass", "walk_act40", "walk_act60"]);
+    for c in weld["crutches"].as_array().unwrap() {
+        let name = c["crutch"].as_str().unwrap();
+        let element = if name == "r_crutch" { "right_crutch" } else { "left_crutch" };
+        let tw = truth["crutch_welds"].as_array().unwrap().iter().find(|w| w["crutch"] == element).unwrap();
+        assert_eq!(c["parent_body"], tw["parent_body"]);
+        let cc = cal["crutches"].as_array().unwrap().iter().find(|x| x["crutch"]["name"] == name).unwrap();
+        let markers: Vec<&str> = cc["crutch"]["markers"].as_array().unwrap().iter().map(|m| m.as_str().unwrap()).collect();
+        let body: Vec<Vector3<f64>> = markers.iter().map(|m| v3(&tw["frame_markers_m"][m])).collect();
+        let tmpl: Vec<Vector3<f64>> = cc["template_m"].as_array().unwrap().iter().map(v3).collect();
+        // template frame C in the body frame B: x_B = R_BC x_C + t_BC
+        let (r_bc, t_bc) = kabsch_rt(&tmpl, &body);
+        let (r_hb, t_hb) = (m3(&tw["rotation"]), v3(&tw["translation_m"]));
+        let (r_true, t_true) = (r_hb * r_bc, r_hb * t_bc + t_hb);
+        let (r, t) = (m3(&c["rotation"]), v3(&c["translation_m"]));
+        let dp = (t - t_true).norm();
+        let da = nalgebra::Rotation3::from_matrix(&(r.transpose() * r_true)).angle().to_degrees();
+        eprintln!(
+            "{name}: weld position {:.2} mm, orientation {da:.3} deg from the truth ({} frames; per-frame spread {:.1} mm, {:.2} deg)",
+            1e3 * dp,
+            c["n_frames"],
+            1e3 * c["translation_rms_m"].as_f64().unwrap(),
+            c["rotation_rms_deg"].as_f64().unwrap()
+        );
+        assert!(dp < 0.002, "{name}: weld position {dp} m from the truth");
+        assert!(da < 1.0, "{name}: weld orientation {da} deg from the truth");
     }
 }

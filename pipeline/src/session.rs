@@ -451,6 +451,35 @@ pub struct CrutchesConfig {
     pub crutch: Vec<gaitlab_crutch::CrutchDef>,
     pub calibration: Option<gaitlab_crutch::CalibrationConfig>,
     pub forces: Option<gaitlab_crutch::ForcesConfig>,
+    /// The `crutch_weld` stage (crutch pose in the hand or forearm, METHODS §2.6).
+    #[serde(default)]
+    pub weld: WeldConfig,
+}
+
+/// `[crutches.weld]`: where the crutches are attached and which trials give the mean pose.
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct WeldConfig {
+    /// Body the crutch is welded to: "hand" (`hand_r`/`hand_l`) or "forearm" (`ulna_r`/`ulna_l`).
+    #[serde(default = "hand")]
+    pub parent: String,
+    /// Walking trials whose frames are pooled (the capture group); empty: every walking trial
+    /// with load cells (crutch markers).
+    #[serde(default)]
+    pub trials: Vec<String>,
+}
+
+impl Default for WeldConfig {
+    fn default() -> Self {
+        WeldConfig {
+            parent: hand(),
+            trials: vec![],
+        }
+    }
+}
+
+fn hand() -> String {
+    "hand".into()
 }
 
 #[derive(Clone, Debug, Deserialize, Serialize)]

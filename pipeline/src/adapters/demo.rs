@@ -27,6 +27,7 @@ fn truth_json(t: &SynthTrial) -> serde_json::Value {
         })).collect::<Vec<_>>(),
         "model": tr.model,
         "lab_from_model": tr.lab_from_model,
+        "crutch_welds": tr.motion.as_ref().filter(|p| p.pattern.uses_crutches()).map(crutch_welds),
         "walk": tr.params.as_ref().map(|p| serde_json::json!({
             "speed_m_s": p.speed_m_s,
             "cycle_s": p.cycle_s,
@@ -46,6 +47,33 @@ fn crutch_frame_markers(element: &str) -> serde_json::Value {
         m.insert(format!("{prefix}{name}"), serde_json::json!([o[0], o[1], mirror * o[2]]));
     }
     serde_json::Value::Object(m)
+}
+
+/// The generator's crutch welds: each crutch body's frame in its hand's frame (model axes,
+/// `x_hand = rotation · x_crutch + translation_m`), from the model it walked with.
+fn crutch_welds(p: &gaitlab_synth::motion::MotionParams) -> serde_json::Value {
+    let h = SessionSpec::demo().crutch_height_m;
+    let Ok(model) = gaitlab_synth::session::build_model(Some(p), h) else {
+        return serde_json::Value::Null;
+    };
+    let mut ws = gaitlab_body::Workspace::<f64>::new(&model);
+    gaitlab_body::forward_kinematics(&model, &mut ws, &model.default_q());
+    let mut out = vec![];
+    for (element, s) in [("right_crutch", "r"), ("left_crutch", "l")] {
+        let (Some(hb), Some(cb)) = (model.body_index(&format!("hand_{s}")), model.body_index(&format!("crutch_{s}"))) else {
+            continue;
+        };
+        let r = ws.rot[hb].transpose() * ws.rot[cb];
+        let t = ws.rot[hb].transpose() * (ws.pos[cb] - ws.pos[hb]);
+        out.push(serde_json::json!({
+            "crutch": element,
+            "parent_body": format!("hand_{s}"),
+            "rotation": (0..3).map(|i| (0..3).map(|j| r[(i, j)]).collect::<Vec<_>>()).collect::<Vec<_>>(),
+            "translation_m": [t.x, t.y, t.z],
+            "frame_markers_m": crutch_frame_markers(element),
+        }));
+    }
+    serde_json::Value::Array(out)
 }
 
 /// Which generator writes the demo.
@@ -166,7 +194,8 @@ pub fn write(dir: &Path, seed: u64, generator: Generator) -> Result<String, Stri
     write_atomic(&dir.join("session.toml"), toml.as_bytes())?;
     let readme = "Synthetic gaitlab session. truth/<trial>.json: true event times (s), crutch logger clock offset \
 (logger time + offset = marker time), raw-channel matrix and offset (raw = A * tip force in the crutch frame + b; \
-loadcell_matrix/offset: the right crutch, crutch_cells: every crutch by name), \
+loadcell_matrix/offset: the right crutch, crutch_cells: every crutch by name), crutch_welds (walks with crutches): \
+each crutch body's pose in its hand (model axes) with its frame markers there, \
 walking parameters. truth/<trial>_foot_grf.parquet: ground reaction on each foot (N, lab frame, z up) and its centre \
 of pressure (m) at 100 Hz.\n";
     write_atomic(&dir.join("truth").join("README.txt"), readme.as_bytes())?;

@@ -14,6 +14,7 @@ pub mod parameters;
 pub mod report;
 pub mod scale;
 pub mod sync;
+pub mod weld;
 
 use crate::engine::{NodeId, StageError};
 use crate::session::{Session, Trial};

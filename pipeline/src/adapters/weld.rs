@@ -1,0 +1,220 @@
+//! `crutch_weld` (METHODS §2.6): the crutch's pose in the hand (or forearm) over a capture
+//! group, for welding the crutches to the model.
+//!
+//! Per frame of every walking trial of the group: the parent body's pose from the trial's IK
+//! (forward kinematics of the fitted model at the IK coordinates) and the crutch's pose from
+//! its markers (the marker template of `crutch_calibration`, Kabsch), both in the model frame;
+//! `T_rel = T_parent⁻¹ T_crutch`. The thesis fits a 6-DOF crutch joint by IK and averages its
+//! six coordinates; with the crutch's own markers the frame-wise relative pose is that IK's
+//! solution (a rigid crutch with ≥ 3 markers is determined by them), and the mean is taken on
+//! the rotation group (quaternion mean) rather than per Euler angle — the Euler-angle mean is
+//! reported beside it (`coordinate_mean_xyz_rad`).
+
+use gaitlab_body::{forward_kinematics, Workspace};
+use gaitlab_crutch as crutch;
+use gaitlab_mocap::MarkerData;
+use nalgebra::{Matrix3, Vector3};
+
+use super::ik::{lab_to_model, load_model, model_deps, model_files};
+use super::{node, section};
+use crate::engine::{Inputs, NodePlan, Outputs, StageDef, StageError};
+use crate::session::{Session, TrialKind};
+
+pub struct CrutchWeld;
+
+pub const UNIT: &str = "session";
+
+fn group(s: &Session) -> Vec<&crate::session::Trial> {
+    let want = &s.file.crutches.weld.trials;
+    s.file
+        .trials
+        .iter()
+        .filter(|t| {
+            if want.is_empty() {
+                t.kind == TrialKind::Walk && t.loadcell.is_some()
+            } else {
+                want.iter().any(|w| *w == t.name)
+            }
+        })
+        .collect()
+}
+
+fn parent_body(cfg: &crate::session::WeldConfig, side: &str) -> Result<String, String> {
+    let s = if side.to_ascii_lowercase().starts_with('l') { "l" } else { "r" };
+    match cfg.parent.as_str() {
+        "hand" => Ok(format!("hand_{s}")),
+        "forearm" => Ok(format!("ulna_{s}")),
+        other => Err(format!(
+            "crutches.weld.parent = \"{other}\": expected \"hand\" or \"forearm\""
+        )),
+    }
+}
+
+fn transform(r: &Matrix3<f64>, p: &Vector3<f64>) -> crutch::Transform {
+    let mut t = [[0.0; 4]; 4];
+    for i in 0..3 {
+        for j in 0..3 {
+            t[i][j] = r[(i, j)];
+        }
+        t[i][3] = p[i];
+    }
+    t[3][3] = 1.0;
+    t
+}
+
+impl StageDef<Session> for CrutchWeld {
+    fn name(&self) -> &'static str {
+        "crutch_weld"
+    }
+    fn version(&self) -> u32 {
+        1
+    }
+    fn about(&self) -> &'static str {
+        "mean crutch pose in the hand (or forearm) over the walking trials, for a weld"
+    }
+    fn plan(&self, s: &Session) -> Result<Vec<NodePlan>, String> {
+        let trials = group(s);
+        if !s.file.ik.enabled || s.file.crutches.crutch.is_empty() || trials.is_empty() {
+            return Ok(vec![]);
+        }
+        for t in &s.file.crutches.weld.trials {
+            match s.trial(t) {
+                None => return Err(format!("crutches.weld.trials: no trial named '{t}'")),
+                Some(tr) if tr.kind != TrialKind::Walk => {
+                    return Err(format!("crutches.weld.trials: '{t}' is not a walking trial"))
+                }
+                _ => {}
+            }
+        }
+        for c in &s.file.crutches.crutch {
+            parent_body(&s.file.crutches.weld, &c.side)?;
+        }
+        let mut deps = vec![node("crutch_calibration", super::crutch::UNIT)];
+        for t in &trials {
+            deps.push(node("sync", &t.name));
+            deps.push(node("ik", &t.name));
+        }
+        deps.extend(model_deps(s));
+        Ok(vec![NodePlan {
+            unit: UNIT.into(),
+            files: model_files(s),
+            deps,
+            config: serde_json::json!({
+                "weld": section(&s.file.crutches.weld),
+                "crutches": section(&s.file.crutches.crutch),
+                "model": section(&s.file.model),
+                "vertical_axis": s.file.events.vertical_axis,
+            }),
+        }])
+    }
+    fn run(&self, s: &Session, inp: &Inputs) -> Result<Outputs, StageError> {
+        let model = load_model(s, inp)?;
+        let cal: crutch::CrutchCalibration = serde_json::from_value(
+            inp.json(&node("crutch_calibration", super::crutch::UNIT), "calibration")?,
+        )
+        .map_err(|e| StageError::Internal(e.to_string()))?;
+        // lab → model axes as a matrix (columns: images of the lab axes)
+        let mut r_ml = Matrix3::zeros();
+        for k in 0..3 {
+            let mut e = [0.0; 3];
+            e[k] = 1.0;
+            r_ml.set_column(k, &lab_to_model(s, e));
+        }
+        let trials = group(s);
+        let mut ws = Workspace::<f64>::new(&model);
+        let mut crutches = vec![];
+        for def in &s.file.crutches.crutch {
+            let cc = cal
+                .crutches
+                .iter()
+                .find(|c| c.crutch.name == def.name)
+                .ok_or_else(|| StageError::Internal(format!("no calibration of crutch {}", def.name)))?;
+            let parent = parent_body(&s.file.crutches.weld, &def.side).map_err(StageError::input)?;
+            let b = model.body_index(&parent).ok_or_else(|| {
+                StageError::input(format!(
+                    "crutch {}: the model has no body '{parent}' to weld it to (crutches.weld.parent)",
+                    def.name
+                ))
+            })?;
+            let (mut parents, mut crutch_t) = (vec![], vec![]);
+            let mut per_trial = vec![];
+            for t in &trials {
+                let md = MarkerData::from_table(&inp.table(&node("sync", &t.name), "markers")?)
+                    .map_err(|e| StageError::Internal(e.to_string()))?;
+                let q = inp.table(&node("ik", &t.name), "q")?;
+                let cols: Vec<Option<&[f64]>> = model.dof_names().iter().map(|n| q.get(n)).collect();
+                let lab = crutch::crutch_transforms(&md, cc).map_err(|e| StageError::input(format!("trial {}: {e}", t.name)))?;
+                if q.n_rows() != md.n_frames {
+                    return Err(StageError::Internal(format!(
+                        "trial {}: {} IK frames for {} marker frames",
+                        t.name,
+                        q.n_rows(),
+                        md.n_frames
+                    )));
+                }
+                let (mut tp, mut tc) = (vec![], vec![]);
+                let mut qv = model.default_q();
+                for (f, ct) in lab.iter().enumerate() {
+                    let Some(ct) = ct else { continue };
+                    for (g, c) in cols.iter().enumerate() {
+                        if let Some(c) = c {
+                            qv[g] = c[f];
+                        }
+                    }
+                    if qv.iter().any(|v| !v.is_finite()) {
+                        continue;
+                    }
+                    forward_kinematics(&model, &mut ws, &qv);
+                    tp.push(transform(&ws.rot[b], &ws.pos[b]));
+                    let rc = Matrix3::from_fn(|i, j| ct[i][j]);
+                    let pc = Vector3::new(ct[0][3], ct[1][3], ct[2][3]);
+                    tc.push(transform(&(r_ml * rc), &(r_ml * pc)));
+                }
+                if let Ok(w) = crutch::mean_weld_pose(&tp, &tc) {
+                    per_trial.push(serde_json::json!({
+                        "trial": t.name,
+                        "n_frames": w.n_frames,
+                        "translation_m": w.translation_m,
+                        "orientation_xyz_rad": w.orientation_xyz_rad,
+                    }));
+                }
+                parents.extend(tp);
+                crutch_t.extend(tc);
+            }
+            let w = crutch::mean_weld_pose(&parents, &crutch_t).map_err(|e| {
+                StageError::input(format!(
+                    "crutch {}: {e} (trials {})",
+                    def.name,
+                    trials.iter().map(|t| t.name.as_str()).collect::<Vec<_>>().join(", ")
+                ))
+            })?;
+            // the tip in the parent frame (where the crutch touches the floor)
+            let rm = Matrix3::from_fn(|i, j| w.rotation[i][j]);
+            let tip = rm * Vector3::from(cc.tip_local_m) + Vector3::from(w.translation_m);
+            crutches.push(serde_json::json!({
+                "crutch": def.name,
+                "parent_body": parent,
+                "translation_m": w.translation_m,
+                "rotation": w.rotation,
+                "quaternion_wxyz": w.quaternion_wxyz,
+                "orientation_xyz_rad": w.orientation_xyz_rad,
+                "coordinate_mean_xyz_rad": w.coordinate_mean_xyz_rad,
+                "tip_in_parent_m": [tip.x, tip.y, tip.z],
+                "n_frames": w.n_frames,
+                "translation_rms_m": w.translation_rms_m,
+                "rotation_rms_deg": w.rotation_rms_rad.to_degrees(),
+                "per_trial": per_trial,
+            }));
+        }
+        let mut out = Outputs::new();
+        out.json(
+            "weld",
+            serde_json::json!({
+                "frames": "crutch frame: the crutch_calibration marker template (origin markers[0], z towards markers[1], x towards markers[2]); parent: the model body's frame; x_parent = rotation · x_crutch + translation_m (model axes, metres)",
+                "trials": trials.iter().map(|t| t.name.clone()).collect::<Vec<_>>(),
+                "crutches": crutches,
+            }),
+        );
+        Ok(out)
+    }
+}
