@@ -1,9 +1,12 @@
-//! End-to-end on the model-driven demo (`gaitlab demo --generator model`): every stage runs,
-//! `ik` fits the built-in model to the generated markers and `id` gives the pelvis residuals.
+//! End-to-end on the model-driven demo (`gaitlab demo`, the default generator): every stage
+//! runs, `ik` fits the built-in model to the generated markers and `id` gives the pelvis
+//! residuals; crutch calibration, crutch forces, foot wrenches and the crutch weld against the
+//! generator's truth.
 //!
-//! Not asserted yet (see the issue note): IK joint angles against the generator's truth. The
-//! generator currently drives the ankles past the model's range (44° dorsiflexion vs the 30°
-//! bound), which IK rightly refuses, so the foot chain cannot match there.
+//! IK against the truth is asserted on the crutch-orthosis walks (every coordinate within 1°
+//! RMS but the forearm rotation, see the test). Normal walking is not held to it: the
+//! generator's normal walk crouches (pelvis 0.86 m, stance knee ~60°) and drives the ankle
+//! past the model's 30° dorsiflexion bound, which IK rightly refuses.
 
 mod common;
 use common::*;
@@ -26,7 +29,7 @@ fn model_driven_demo_runs_ik_and_id() {
     run_ok(&["run", sp]);
     let st = stdout(&run_ok(&["status", sp]));
     assert!(st.lines().all(|l| l.contains(" fresh")), "{st}");
-    for trial in ["walk_pass", "walk_act60", "walk_normal"] {
+    for trial in ["walk_pass", "walk_act40", "walk_act60", "walk_normal"] {
         let ik = stdout(&run_ok(&["show", sp, &format!("ik/{trial}")]));
         let q = parquet_io::read(std::path::Path::new(
             ik.lines().find(|l| l.ends_with("q.parquet")).unwrap(),
@@ -39,6 +42,17 @@ fn model_driven_demo_runs_ik_and_id() {
             let (a, b) = (q.get(c).unwrap(), truth.get(c).unwrap());
             let rms = (a.iter().zip(b).map(|(x, y)| (x - y).powi(2)).sum::<f64>() / a.len() as f64).sqrt();
             assert!(rms < 0.01, "{trial} {c}: {rms} m RMS from the truth");
+        }
+        // crutch-orthosis walks: every rotational coordinate within 1° RMS of the truth with
+        // the generator's 0.5 mm marker noise, except the forearm rotation (pro_sup, seen only
+        // through the two wrist markers 5 cm apart: measured 1.1-1.2°, held to 2°)
+        if trial != "walk_normal" {
+            for c in truth.names().iter().filter(|c| **c != "time_s" && !c.starts_with("pelvis_t")) {
+                let (Some(a), Some(b)) = (q.get(c), truth.get(c)) else { continue };
+                let rms = (a.iter().zip(b).map(|(x, y)| (x - y).powi(2)).sum::<f64>() / a.len() as f64).sqrt().to_degrees();
+                let limit = if c.starts_with("pro_sup") { 2.0 } else { 1.0 };
+                assert!(rms < limit, "{trial} {c}: {rms:.2} deg RMS from the truth (limit {limit})");
+            }
         }
         let id = stdout(&run_ok(&["show", sp, &format!("id/{trial}")]));
         let tau = parquet_io::read(std::path::Path::new(

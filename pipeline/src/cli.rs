@@ -103,14 +103,16 @@ enum Cmd {
         #[arg(long, default_value_t = 120.0)]
         max_wall_s: f64,
     },
-    /// Write a small synthetic capture session to DIR.
+    /// Write a synthetic capture session with its ground truth to DIR.
     Demo {
         dir: PathBuf,
         #[arg(long, default_value_t = 1)]
         seed: u64,
-        /// `kinematic` (parametric marker walker) or `model` (built-in full-body model,
-        /// dynamically consistent loads; the session then runs ik and id).
-        #[arg(long, default_value = "kinematic")]
+        /// `model` (the thesis session from the built-in full-body model: static, crutch
+        /// calibration, PASS/ACT40/ACT60 crutch-orthosis walks, normal walk; balanced,
+        /// dynamically consistent loads; runs every stage) or `kinematic` (the small
+        /// parametric marker walker).
+        #[arg(long, default_value = "model")]
         generator: String,
     },
 }

@@ -79,11 +79,11 @@ fn crutch_welds(p: &gaitlab_synth::motion::MotionParams) -> serde_json::Value {
 /// Which generator writes the demo.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Generator {
-    /// Parametric marker walker (kinematic), the default until the model-driven generator
-    /// covers every trial of the thesis session.
+    /// Parametric marker walker (kinematic): small and fast, for the engine's tests.
     Kinematic,
-    /// Built-in full-body model: contact-constrained motion, dynamically consistent loads,
-    /// crutch markers and load cells; the session runs `ik` and `id`.
+    /// The default: the thesis session from the built-in full-body model (contact-constrained,
+    /// balanced motions, dynamically consistent loads, crutch markers and load cells); the
+    /// session runs every stage.
     Model,
 }
 
