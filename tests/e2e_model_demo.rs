@@ -327,3 +327,100 @@ fn crutch_weld_recovers_the_generators_weld() {
         assert!(da < 1.0, "{name}: weld orientation {da} deg from the truth");
     }
 }
+
+/// The feet's wrenches after `crutch_forces` removed the crutch loads from the plates the tips
+/// stood on (the orthosis walks: tips land on the plates), against the generator's true foot
+/// loads per plate (filtered as the session filters the plates): force components within 2 %
+/// of the peak (RMS), and the frames flagged as inseparable reported; the plate gait events
+/// (which use these plates) within 30 ms of the truth. Both plates, PASS and ACT40.
+#[test]
+fn foot_wrenches_after_crutch_subtraction_match_the_truth() {
+    let dir = tempfile::tempdir().unwrap();
+    run_ok(&["demo", dir.path().to_str().unwrap(), "--seed", "4", "--generator", "model"]);
+    let s = dir.path().join("session.toml");
+    let sp = s.to_str().unwrap();
+    run_ok(&["run", sp]);
+    for trial in ["walk_pass", "walk_act40"] {
+        let f = stdout(&run_ok(&["show", sp, &format!("crutch_forces/{trial}")]));
+        let feet = parquet_io::read(std::path::Path::new(
+            f.lines().find(|l| l.ends_with("foot_plates.parquet")).unwrap(),
+        ))
+        .unwrap();
+        let truth = parquet_io::read(&dir.path().join(format!("truth/{trial}_loads.parquet"))).unwrap();
+        assert_eq!(feet.n_rows(), truth.n_rows());
+        let n = truth.n_rows();
+        let mut crutch_frames = 0;
+        for plate in 1..=2 {
+            // true foot force on this plate (feet standing on it), and whether a tip is on it too
+            let mut tf = vec![[0.0f64; 3]; n];
+            for fr in 0..n {
+                for e in ["left_foot", "right_foot"] {
+                    if truth.get(&format!("{e}.plate")).unwrap()[fr] == plate as f64 {
+                        for (k, a) in ["fx", "fy", "fz"].iter().enumerate() {
+                            tf[fr][k] += truth.get(&format!("{e}.{a}")).unwrap()[fr];
+                        }
+                    }
+                }
+                if ["left_crutch", "right_crutch"]
+                    .iter()
+                    .any(|c| truth.get(&format!("{c}.plate")).unwrap()[fr] == plate as f64)
+                {
+                    crutch_frames += 1;
+                }
+            }
+            // the session low-passes plates and load cells (6 Hz, 3rd order, zero phase, as in
+            // the thesis), so the reference is the truth through the same filter; unfiltered
+            // (cutoff 300/45 Hz) the same comparison measured 1.1-1.7 N RMS on fz, and 6-10 N
+            // while the crutch loads were subtracted unfiltered
+            for k in 0..3 {
+                let col: Vec<f64> = tf.iter().map(|v| v[k]).collect();
+                for (fr, v) in lowpass_as_the_session(&col).into_iter().enumerate() {
+                    tf[fr][k] = v;
+                }
+            }
+            let peak = tf.iter().flat_map(|v| v.iter().map(|x| x.abs())).fold(0.0f64, f64::max);
+            assert!(peak > 300.0, "{trial} plate {plate}: no foot on it ({peak} N)");
+            for (k, a) in ["fx", "fy", "fz"].iter().enumerate() {
+                let o = feet.get(&format!("fp{plate}.{a}")).unwrap();
+                let (mut ss, mut m) = (0.0, 0.0);
+                for fr in 0..n {
+                    if o[fr].is_finite() {
+                        ss += (o[fr] - tf[fr][k]).powi(2);
+                        m += 1.0;
+                    }
+                }
+                let rms = (ss / m).sqrt();
+                eprintln!("{trial} plate {plate} foot {a}: RMS {rms:.2} N of peak {peak:.0} N");
+                assert!(m > 0.9 * n as f64, "{trial} plate {plate}: too few samples");
+                assert!(rms < 0.02 * peak, "{trial} plate {plate} {a}: RMS {rms:.2} N over 2 % of {peak:.0} N");
+            }
+        }
+        assert!(crutch_frames > 40, "{trial}: the crutch tips never shared a plate ({crutch_frames} frames)");
+        // gait events from these plates (the feet's share where a tip stood on them): each
+        // within 30 ms of the generator's event of the same kind and side
+        let ev = stdout(&run_ok(&["show", sp, &format!("events/{trial}")]));
+        let ev: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(ev.lines().find(|l| l.ends_with(".json")).unwrap()).unwrap())
+                .unwrap();
+        let tev: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.path().join(format!("truth/{trial}.json"))).unwrap()).unwrap();
+        let mut n_plate = 0;
+        for e in ev["events"].as_array().unwrap().iter().filter(|e| e["source"].as_str().unwrap().starts_with("plate")) {
+            let t = e["time_s"].as_f64().unwrap();
+            let d = tev["events"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .filter(|x| x["label"] == e["label"] && x["context"] == e["context"])
+                .map(|x| (x["time_s"].as_f64().unwrap() - t).abs())
+                .fold(f64::INFINITY, f64::min);
+            eprintln!("{trial}: {} {} {t:.3} s from {}: {:.1} ms from the truth", e["context"], e["label"], e["source"], 1e3 * d);
+            assert!(d < 0.03, "{trial}: {} {} at {t:.3} s is {d:.3} s from the truth", e["context"], e["label"]);
+            n_plate += 1;
+        }
+        assert!(n_plate >= 4, "{trial}: only {n_plate} plate events");
+        let flags = f.lines().find(|l| l.ends_with("flags.json")).unwrap();
+        let flags: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(flags).unwrap()).unwrap();
+        eprintln!("{trial}: {} flagged frames, {crutch_frames} plate-frames with a tip", flags.as_array().unwrap().len());
+    }
+}

@@ -86,12 +86,17 @@ fn plate_events_on_a_real_trial_are_plausible_and_consistent_with_the_plates() {
         .filter(|e| e["source"].as_str().unwrap().starts_with("plate"))
         .collect();
     // Plate 1 carries one complete right stance. On plate 2 only the left forefoot lands (the
-    // left heel stays 15 cm behind the plate), so its load is not a foot strike: no events.
-    assert_eq!(plate.len(), 2, "{list:?}");
+    // left heel stays 15 cm behind the plate), so its load is not a foot strike; its end is
+    // the left foot off (checked against the marker rule below).
+    let p1: Vec<&&serde_json::Value> = plate.iter().filter(|e| e["source"] == "plate1").collect();
+    assert_eq!(p1.len(), 2, "{list:?}");
+    assert!(p1.iter().all(|e| e["context"] == "Right"), "{plate:?}");
+    let p2: Vec<&&serde_json::Value> = plate.iter().filter(|e| e["source"] == "plate2").collect();
     assert!(
-        plate.iter().all(|e| e["source"] == "plate1" && e["context"] == "Right"),
+        p2.iter().all(|e| e["context"] == "Left" && e["label"] == "Foot Off") && p2.len() <= 1,
         "{plate:?}"
     );
+    let plate: Vec<&serde_json::Value> = p1.iter().map(|e| **e).chain(p2.iter().map(|e| **e)).collect();
     let stance = plate[1]["time_s"].as_f64().unwrap() - plate[0]["time_s"].as_f64().unwrap();
     assert_eq!(plate[0]["label"], "Foot Strike");
     assert!((0.45..0.9).contains(&stance), "stance {stance} s");

@@ -8,9 +8,10 @@ pub fn engine() -> Engine<Session> {
     let mut e = Engine::new();
     e.register(Box::new(adapters::ingest::Ingest));
     e.register(Box::new(adapters::sync::Sync));
-    e.register(Box::new(adapters::events::Events));
     e.register(Box::new(adapters::crutch::CrutchCalibration));
     e.register(Box::new(adapters::crutch::CrutchForces));
+    // events after crutch_forces: on plates a crutch tip stood on, contacts are the feet's
+    e.register(Box::new(adapters::events::Events));
     e.register(Box::new(adapters::scale::Scale));
     e.register(Box::new(adapters::ik::Ik));
     e.register(Box::new(adapters::weld::CrutchWeld));

@@ -91,6 +91,12 @@ impl StageDef<Session> for CrutchCalibration {
     }
 }
 
+/// Whether `crutch_forces` runs on this trial (a walk with load cells, crutches defined and a
+/// calibration trial in the session).
+pub fn has_crutch_forces(s: &Session, t: &crate::session::Trial) -> bool {
+    !cal_trials(s).is_empty() && !s.file.crutches.crutch.is_empty() && t.kind == TrialKind::Walk && t.loadcell.is_some()
+}
+
 impl StageDef<Session> for CrutchForces {
     fn name(&self) -> &'static str {
         "crutch_forces"
@@ -108,7 +114,7 @@ impl StageDef<Session> for CrutchForces {
         Ok(s.file
             .trials
             .iter()
-            .filter(|t| t.kind == TrialKind::Walk && t.loadcell.is_some())
+            .filter(|t| has_crutch_forces(s, t))
             .map(|t| NodePlan {
                 unit: t.name.clone(),
                 files: vec![],

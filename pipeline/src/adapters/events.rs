@@ -17,7 +17,9 @@ impl StageDef<Session> for Events {
     fn version(&self) -> u32 {
         // 4: plate contacts debounced, sign-aware, attributed at strike; swing-based marker
         // rule with heel check for toe off and heel-speed check for strikes; alternation
-        5
+        // 7: crutch walks: plate contacts on the feet's share of plates a crutch tip stood on;
+        //    attribution by the heel-toe segment, forefoot-only contacts give no strike
+        7
     }
     fn about(&self) -> &'static str {
         "gait events from plates, marker kinematics or the C3D file"
@@ -26,11 +28,17 @@ impl StageDef<Session> for Events {
         Ok(s.file
             .trials
             .iter()
-            .map(|t| NodePlan {
-                unit: t.name.clone(),
-                files: vec![],
-                deps: vec![node("ingest", &t.name), node("sync", &t.name)],
-                config: section(&s.file.events),
+            .map(|t| {
+                let mut deps = vec![node("ingest", &t.name), node("sync", &t.name)];
+                if super::crutch::has_crutch_forces(s, t) {
+                    deps.push(node("crutch_forces", &t.name));
+                }
+                NodePlan {
+                    unit: t.name.clone(),
+                    files: vec![],
+                    deps,
+                    config: section(&s.file.events),
+                }
             })
             .collect())
     }
@@ -45,9 +53,21 @@ impl StageDef<Session> for Events {
             MarkerData::from_table(&inp.table(&syn, "markers")?).map_err(|e| StageError::Internal(e.to_string()))?;
         // Plate events come from the unfiltered plates at the analog rate: a low-pass smears the
         // loading onset and would move the threshold crossing earlier.
-        let plates =
+        let mut plates =
             PlateData::from_table(&inp.table(&ing, "forceplates")?).map_err(|e| StageError::Internal(e.to_string()))?;
         let geometry = super::ingest::plates_from_json(&inp.json(&ing, "plates")?).map_err(StageError::Internal)?;
+        // Crutch walks: a plate a crutch tip stood on carries foot + crutch, so its contact
+        // would outlast the foot's; such a plate is taken as crutch_forces left it (the foot's
+        // share, filtered, onto the analog times) so that contacts are the feet's.
+        let cf = node("crutch_forces", inp.unit());
+        if inp.has(&cf, "foot_plates.parquet") {
+            let internal = |e: String| StageError::Internal(e);
+            let with = PlateData::from_table(&inp.table(&syn, "forceplates")?).map_err(|e| internal(e.to_string()))?;
+            let without =
+                PlateData::from_table(&inp.table(&cf, "foot_plates")?).map_err(|e| internal(e.to_string()))?;
+            plates = gaitlab_crutch::feet_only_plates(&plates, &with, &without, &geometry, cfg.plate_threshold_n)
+                .map_err(|e| internal(e.to_string()))?;
+        }
         let opts = EventOptions {
             plate_threshold_n: cfg.plate_threshold_n,
             vertical_axis: match cfg.vertical_axis.as_str() {

@@ -432,3 +432,71 @@ pub fn crutch_forces(
         warnings,
     })
 }
+
+/// The feet's plates at the rate of `raw` (e.g. the unfiltered plates at the analog rate):
+/// a plate no crutch tip stood on (`with_crutch` and `without_crutch` never differ by
+/// `threshold_n` in force) stays as it is in `raw`; a plate a tip stood on is
+/// `without_crutch` (e.g. [`CrutchForces::foot_plates`], on the marker time base, filtered like
+/// the crutch forces it was separated with) interpolated linearly onto `raw`'s times, the
+/// centre of pressure recomputed (plate surface from `geometry`, NaN below `threshold_n`).
+/// Subtracting the filtered crutch part from the raw plate instead leaves the crutch's
+/// loading transients in it, which cross a contact threshold. Used for gait events on plates
+/// the crutch tips also stood on.
+pub fn feet_only_plates(
+    raw: &PlateData,
+    with_crutch: &PlateData,
+    without_crutch: &PlateData,
+    geometry: &[ForcePlate],
+    threshold_n: f64,
+) -> Result<PlateData, CrutchError> {
+    if with_crutch.plates.len() != raw.plates.len() || without_crutch.plates.len() != raw.plates.len() {
+        return Err(CrutchError::Input(format!(
+            "plates: {} raw, {} with and {} without the crutch loads",
+            raw.plates.len(),
+            with_crutch.plates.len(),
+            without_crutch.plates.len()
+        )));
+    }
+    let n_low = without_crutch.n_samples();
+    let mut out = PlateData {
+        rate_hz: raw.rate_hz,
+        start_time_s: raw.start_time_s,
+        plates: vec![],
+    };
+    for (pi, p) in raw.plates.iter().enumerate() {
+        let (a, b) = (&with_crutch.plates[pi], &without_crutch.plates[pi]);
+        let shared = a.force_n.iter().zip(&b.force_n).any(|(x, y)| {
+            let d = ((x[0] - y[0]).powi(2) + (x[1] - y[1]).powi(2) + (x[2] - y[2]).powi(2)).sqrt();
+            d.is_finite() && d > threshold_n
+        });
+        if !shared || n_low < 2 {
+            out.plates.push(p.clone());
+            continue;
+        }
+        let geom = geometry
+            .get(pi)
+            .ok_or_else(|| CrutchError::Input(format!("plate {} has no geometry", pi + 1)))?;
+        let (nrm, c) = gaitlab_mocap::sync::plate_frame(geom);
+        let at = |v: &[[f64; 3]], t: f64| -> [f64; 3] {
+            let u = (t - without_crutch.start_time_s) * without_crutch.rate_hz;
+            if !(u >= 0.0) || u > (n_low - 1) as f64 {
+                return [f64::NAN; 3];
+            }
+            let i = (u.floor() as usize).min(n_low - 2);
+            let w = u - i as f64;
+            std::array::from_fn(|k| (1.0 - w) * v[i][k] + w * v[i + 1][k])
+        };
+        let mut w = gaitlab_mocap::PlateWrench::default();
+        for j in 0..p.force_n.len() {
+            let t = raw.start_time_s + j as f64 / raw.rate_hz;
+            let (f, m) = (at(&b.force_n, t), at(&b.moment_nm, t));
+            let (cop, tz) = cop_from_wrench(f, m, nrm, c, threshold_n);
+            w.force_n.push(f);
+            w.moment_nm.push(m);
+            w.cop_m.push(cop);
+            w.tz_nm.push(tz);
+        }
+        out.plates.push(w);
+    }
+    Ok(out)
+}

@@ -6,9 +6,11 @@
 //! samples; contacts separated by dips shorter than a tenth of `plate_min_contact_s` are merged
 //! and contacts shorter than it dropped, so an unloaded plate's noise is not a step). The
 //! normal force is signed so that loading is positive. A contact is attributed to the foot
-//! whose heel marker is horizontally nearest the mean centre of pressure over the first fifth
-//! of the contact (at foot strike the heel is over the CoP; later the other heel may swing past
-//! above it), provided that heel lies within 15 cm of the plate's outline. Contacts touching the
+//! whose heel–toe segment is horizontally nearest the mean centre of pressure over the first
+//! fifth of the contact (at foot strike the heel is over the CoP; later the other heel may
+//! swing past above it), among the feet with heel or toe within 15 cm of the plate's outline.
+//! A contact whose foot has only its toe there (a forefoot landing or a foot rolling onto the
+//! plate late in stance: the heel struck elsewhere) gives its foot off but no strike. Contacts touching the
 //! start or end of the record give only the event that lies inside.
 //!
 //! Marker rule: each marker's standing level is the 5th percentile of its height over the
@@ -124,8 +126,8 @@ pub fn plate_events(markers: &MarkerData, plates: &PlateData, geometry: &[ForceP
         .map(|i| plates.start_time_s + i as f64 / plates.rate_hz)
         .collect();
     let heels = [
-        ("Left", markers.index_of(&o.left_heel)),
-        ("Right", markers.index_of(&o.right_heel)),
+        ("Left", markers.index_of(&o.left_heel), markers.index_of(&o.left_toe)),
+        ("Right", markers.index_of(&o.right_heel), markers.index_of(&o.right_toe)),
     ];
     let horiz: Vec<usize> = (0..3).filter(|&k| k != o.vertical_axis).collect();
     for (pi, pw) in plates.plates.iter().enumerate() {
@@ -204,21 +206,33 @@ pub fn plate_events(markers: &MarkerData, plates: &PlateData, geometry: &[ForceP
                 c = [c[0] / k, c[1] / k, c[2] / k];
             }
             let mid = 0.5 * (wa + wb);
-            let mut best: Option<(&str, f64)> = None;
-            for (side, idx) in heels {
+            // (side, distance of the CoP from the heel–toe segment, heel over the plate)
+            let mut best: Option<(&str, f64, bool)> = None;
+            for (side, idx, toe) in heels {
                 let Some(idx) = idx else { continue };
                 let Some(p) = marker_at(markers, idx, mid) else {
                     continue;
                 };
-                if distance_to_plate(p, geom, o.vertical_axis) > 0.15 {
+                let q = toe.and_then(|i| marker_at(markers, i, mid));
+                let heel_on = distance_to_plate(p, geom, o.vertical_axis) <= 0.15;
+                let toe_on = q.is_some_and(|q| distance_to_plate(q, geom, o.vertical_axis) <= 0.15);
+                if !heel_on && !toe_on {
                     continue;
                 }
-                let d = horiz.iter().map(|&h| (p[h] - c[h]).powi(2)).sum::<f64>().sqrt();
-                if best.is_none_or(|(_, bd)| d < bd) {
-                    best = Some((side, d));
+                let q = q.unwrap_or(p);
+                let (dx, dy) = (q[horiz[0]] - p[horiz[0]], q[horiz[1]] - p[horiz[1]]);
+                let (cx, cy) = (c[horiz[0]] - p[horiz[0]], c[horiz[1]] - p[horiz[1]]);
+                let len2 = dx * dx + dy * dy;
+                let u = if len2 > 0.0 { ((cx * dx + cy * dy) / len2).clamp(0.0, 1.0) } else { 0.0 };
+                let d = (cx - u * dx).hypot(cy - u * dy);
+                if best.is_none_or(|(_, bd, _)| d < bd) {
+                    best = Some((side, d, heel_on));
                 }
             }
-            let Some((side, _)) = best else { continue };
+            let Some((side, _, heel_on)) = best else { continue };
+            // a forefoot-only contact (the heel struck off the plate, the foot rolled onto it)
+            // ends in a foot off but does not start with a strike
+            let s = s.filter(|_| heel_on);
             if let Some(s) = s {
                 out.push(Event {
                     label: FOOT_STRIKE.into(),
