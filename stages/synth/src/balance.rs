@@ -19,10 +19,10 @@
 //! [`ZMP_TOL_M`] of its target. The correction is a periodic function of time added to the
 //! `pelvis_tx`/`pelvis_tz` references; it is part of the truth's motion parameters.
 
-use gaitlab_body::{forward_kinematics, inverse_dynamics, momentum::com, ExternalLoad, Model, Workspace};
-use nalgebra::{Matrix6, Vector3, Vector6};
+use gaitlab_body::{forward_kinematics, inverse_dynamics, momentum::com, Model, Workspace};
+use nalgebra::{Vector3, Vector6};
 
-use crate::loads::{prior_point, share};
+use crate::loads::{prior_point, root_response, share};
 use crate::motion::{solve_motion, ModelInfo, MotionFrames, MotionParams};
 use crate::SynthError;
 
@@ -111,33 +111,8 @@ pub fn zmp_trace(model: &Model, p: &MotionParams, m: &MotionFrames) -> Result<Zm
         let (q, qd, qdd) = (&m.q[f], &m.qd[f], &m.qdd[f]);
         inverse_dynamics(model, &mut ws, q, qd, qdd, &[], &mut tau);
         let tau0 = Vector6::from_iterator(tau[..6].iter().copied());
-        // the root's six generalised forces are linear in a wrench applied at the floor origin
-        let mut a = Matrix6::zeros();
-        for k in 0..6 {
-            let (mut force, mut torque) = (Vector3::zeros(), Vector3::zeros());
-            if k < 3 {
-                force[k] = 1.0;
-            } else {
-                torque[k - 3] = 1.0;
-            }
-            inverse_dynamics(
-                model,
-                &mut ws,
-                q,
-                qd,
-                qdd,
-                &[ExternalLoad {
-                    body: root,
-                    force,
-                    point: Vector3::zeros(),
-                    torque,
-                }],
-                &mut tau,
-            );
-            for r in 0..6 {
-                a[(r, k)] = tau[r] - tau0[r];
-            }
-        }
+        // the root's six generalised forces are affine in a wrench applied at the floor origin
+        let a = root_response(model, &mut ws, (q, qd, qdd), &tau[..6], root, Vector3::zeros());
         let w = a
             .lu()
             .solve(&(-tau0))

@@ -181,30 +181,10 @@ pub fn consistent_loads(model: &Model, p: &MotionParams, m: &MotionFrames) -> Re
         let mut dvec = DVector::zeros(np);
         for (e, &(_, l, s, b, pt)) in elems.iter().enumerate() {
             let lm: f64 = if l.is_foot() { 0.25 } else { 1e-4 };
+            let resp = root_response(model, &mut ws, (q, qd, qdd), &tau0, b, pt);
             for k in 0..6 {
-                let mut force = Vector3::zeros();
-                let mut torque = Vector3::zeros();
-                if k < 3 {
-                    force[k] = 1.0;
-                } else {
-                    torque[k - 3] = 1.0;
-                }
-                inverse_dynamics(
-                    model,
-                    &mut ws,
-                    q,
-                    qd,
-                    qdd,
-                    &[ExternalLoad {
-                        body: b,
-                        force,
-                        point: pt,
-                        torque,
-                    }],
-                    &mut tau,
-                );
                 for r in 0..6 {
-                    a[(r, 6 * e + k)] = tau[r] - tau0[r];
+                    a[(r, 6 * e + k)] = resp[(r, k)];
                 }
                 dvec[6 * e + k] = if k < 3 { s } else { s * lm * lm };
             }
@@ -277,6 +257,34 @@ pub fn consistent_loads(model: &Model, p: &MotionParams, m: &MotionFrames) -> Re
         out.loads.push(frame);
     }
     Ok(out)
+}
+
+/// How the six root (pelvis) residuals respond to a unit force along each axis (columns 0–2)
+/// and a unit torque about each axis (columns 3–5) applied to `body` at the lab-frame `point`:
+/// column k = τ_root(with load k) − `tau0` (the residuals are affine in the loads).
+pub fn root_response(
+    model: &Model,
+    ws: &mut Workspace<f64>,
+    (q, qd, qdd): (&[f64], &[f64], &[f64]),
+    tau0: &[f64],
+    body: usize,
+    point: Vector3<f64>,
+) -> nalgebra::Matrix6<f64> {
+    let mut tau = vec![0.0; model.ndof()];
+    let mut out = nalgebra::Matrix6::zeros();
+    for k in 0..6 {
+        let (mut force, mut torque) = (Vector3::zeros(), Vector3::zeros());
+        if k < 3 {
+            force[k] = 1.0;
+        } else {
+            torque[k - 3] = 1.0;
+        }
+        inverse_dynamics(model, ws, q, qd, qdd, &[ExternalLoad { body, force, point, torque }], &mut tau);
+        for r in 0..6 {
+            out[(r, k)] = tau[r] - tau0[r];
+        }
+    }
+    out
 }
 
 /// Forward kinematics into `ws` (returns it for chaining).
