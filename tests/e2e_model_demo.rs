@@ -5,8 +5,9 @@
 //!
 //! IK against the truth is asserted on the crutch-orthosis walks (every coordinate within 1°
 //! RMS but the forearm rotation, see the test). Normal walking is not held to it: the
-//! generator's normal walk crouches (pelvis 0.86 m, stance knee ~60°) and drives the ankle
-//! past the model's 30° dorsiflexion bound, which IK rightly refuses.
+//! generator's stance foot stays flat until toe-off (no heel rise), so its ankle reaches 42°
+//! dorsiflexion, past the model's 30° bound, which IK rightly refuses (ankle 4-5°, mtp 12°
+//! RMS off there; the other leg coordinates 0.5-1.1°).
 
 mod common;
 use common::*;

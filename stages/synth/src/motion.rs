@@ -150,7 +150,10 @@ impl MotionParams {
         MotionParams {
             pattern: GaitPattern::Normal,
             orthosis: None,
-            speed_m_s: 1.0,
+            // 0.9 m/s with the pelvis at 0.88 m: stance knee 10-20° (at 1.0 m/s and 0.86 m the
+            // stance knee crouched at ~60°; a higher pelvis cannot bridge the double support
+            // with a stance foot that stays flat until toe-off)
+            speed_m_s: 0.9,
             cycle_s: 1.1,
             foot_swing: 0.4,
             crutch_swing: 0.0,
@@ -158,7 +161,7 @@ impl MotionParams {
             crutch_width_m: 0.0,
             foot_lift_m: 0.06,
             crutch_lift_m: 0.0,
-            pelvis_height_m: 0.86,
+            pelvis_height_m: 0.88,
             rocker_radius_m: 0.25,
             kafo_ks: 0.3,
             kafo_kw: 0.1,
