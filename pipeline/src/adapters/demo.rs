@@ -196,8 +196,12 @@ pub fn write(dir: &Path, seed: u64, generator: Generator) -> Result<String, Stri
 (logger time + offset = marker time), raw-channel matrix and offset (raw = A * tip force in the crutch frame + b; \
 loadcell_matrix/offset: the right crutch, crutch_cells: every crutch by name), crutch_welds (walks with crutches): \
 each crutch body's pose in its hand (model axes) with its frame markers there, \
-walking parameters. truth/<trial>_foot_grf.parquet: ground reaction on each foot (N, lab frame, z up) and its centre \
-of pressure (m) at 100 Hz.\n";
+walking parameters, model (the built-in model variant that generated the trial), lab_from_model (p_lab = R p_model). \
+truth/<trial>_foot_grf.parquet: ground reaction on each foot (N, lab frame, z up) and its centre \
+of pressure (m) at 100 Hz. Model-generated trials also: truth/<trial>_q.parquet: the generating model's \
+coordinates per frame (rad, m; model axes, y up); truth/<trial>_loads.parquet: per contact element \
+(left_foot, right_foot, left_crutch, right_crutch) the force fx fy fz (N), its point px py pz (m) and free moment \
+mx my mz (N m), lab frame, and plate (1-based plate it stood on, 0: none).\n";
     write_atomic(&dir.join("truth").join("README.txt"), readme.as_bytes())?;
     Ok(format!(
         "wrote demo session to {} (run: gaitlab run {})",
