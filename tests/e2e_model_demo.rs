@@ -280,7 +280,8 @@ fn kabsch_rt(
 /// markers) against the generator's weld of each crutch in its hand: position within 2 mm and
 /// orientation within 1° (the numbers), per crutch. The stage's crutch frame is the
 /// calibration's marker template; the truth is the crutch body's frame, related through the
-/// rigid fit of the template onto the body-frame marker positions.
+/// rigid fit of the template onto the body-frame marker positions. The welded model it writes
+/// reproduces the captured crutch markers from the body IK.
 #[test]
 fn crutch_weld_recovers_the_generators_weld() {
     use nalgebra::{Matrix3, Vector3};
@@ -326,6 +327,38 @@ fn crutch_weld_recovers_the_generators_weld() {
         );
         assert!(dp < 0.002, "{name}: weld position {dp} m from the truth");
         assert!(da < 1.0, "{name}: weld orientation {da} deg from the truth");
+    }
+    // the welded model puts the crutch markers where the capture has them: forward kinematics
+    // at PASS's IK coordinates against the synchronised crutch markers (lab z-up -> model y-up)
+    let osim = f.lines().find(|l| l.ends_with("model_with_crutches.osim")).unwrap();
+    let (model, _) = gaitlab_body::load_model(osim).unwrap();
+    let ik = stdout(&run_ok(&["show", sp, "ik/walk_pass"]));
+    let q = parquet_io::read(std::path::Path::new(ik.lines().find(|l| l.ends_with("q.parquet")).unwrap())).unwrap();
+    let sy = stdout(&run_ok(&["show", sp, "sync/walk_pass"]));
+    let mk = parquet_io::read(std::path::Path::new(sy.lines().find(|l| l.ends_with("markers.parquet")).unwrap())).unwrap();
+    let mut ws = gaitlab_body::Workspace::<f64>::new(&model);
+    let mut pos = vec![Vector3::zeros(); model.n_markers()];
+    for m in ["RCR1", "RCR2", "RCR3", "RCRUTCH_TIP", "LCR1", "LCR2", "LCR3", "LCRUTCH_TIP"] {
+        let k = model.marker_index(m).unwrap_or_else(|| panic!("welded model lacks marker {m}"));
+        let (mut ss, mut n) = (0.0, 0.0);
+        for fr in (0..q.n_rows()).step_by(5) {
+            let qv: Vec<f64> = model.dof_names().iter().map(|d| q.get(d).unwrap()[fr]).collect();
+            gaitlab_body::forward_kinematics(&model, &mut ws, &qv);
+            gaitlab_body::marker_positions(&model, &ws, &mut pos);
+            let lab = [mk.get(&format!("{m}.x")).unwrap()[fr], mk.get(&format!("{m}.y")).unwrap()[fr], mk.get(&format!("{m}.z")).unwrap()[fr]];
+            if lab.iter().all(|v| v.is_finite()) {
+                let meas = Vector3::new(lab[0], lab[2], -lab[1]);
+                ss += (pos[k] - meas).norm_squared();
+                n += 1.0;
+            }
+        }
+        let rms = (ss / n).sqrt();
+        eprintln!("welded model: {m} {:.1} mm RMS from the capture", 1e3 * rms);
+        // the body IK's hand orientation scatters by ~1.4° (the weld's per-frame spread), which
+        // the 0.94 m to the tip turns into up to ~2 cm; a wrong weld convention would be
+        // decimetres off
+        let limit = if m.contains("TIP") { 0.025 } else { 0.01 };
+        assert!(rms < limit, "welded model: {m} {rms} m RMS from the capture");
     }
 }
 

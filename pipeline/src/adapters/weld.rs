@@ -9,6 +9,11 @@
 //! solution (a rigid crutch with ≥ 3 markers is determined by them), and the mean is taken on
 //! the rotation group (quaternion mean) rather than per Euler angle — the Euler-angle mean is
 //! reported beside it (`coordinate_mean_xyz_rad`).
+//!
+//! Outputs: `weld.json` (per crutch: parent body, pose, tip in the parent, spread, per trial)
+//! and `model_with_crutches.osim`, the session model with each crutch welded to its parent at
+//! the mean pose (crutch body frame = the marker template frame, carrying the crutch markers
+//! and the tip marker), for IK with the crutch markers and for the crutch-model dynamics.
 
 use gaitlab_body::{forward_kinematics, Workspace};
 use gaitlab_crutch as crutch;
@@ -23,6 +28,10 @@ use crate::session::{Session, TrialKind};
 pub struct CrutchWeld;
 
 pub const UNIT: &str = "session";
+/// The session model with the crutches welded on (OpenSim format; crutch frame markers and tip).
+pub const WELDED_MODEL_FILE: &str = "model_with_crutches.osim";
+/// Mass of a welded crutch body (kg): a forearm crutch weighs about half a kilogram.
+pub const CRUTCH_MASS_KG: f64 = 0.5;
 
 fn group(s: &Session) -> Vec<&crate::session::Trial> {
     let want = &s.file.crutches.weld.trials;
@@ -123,6 +132,8 @@ impl StageDef<Session> for CrutchWeld {
         let trials = group(s);
         let mut ws = Workspace::<f64>::new(&model);
         let mut crutches = vec![];
+        // the session model with the crutches welded at the mean poses
+        let mut welded = model.def().clone();
         for def in &s.file.crutches.crutch {
             let cc = cal
                 .crutches
@@ -191,6 +202,45 @@ impl StageDef<Session> for CrutchWeld {
             // the tip in the parent frame (where the crutch touches the floor)
             let rm = Matrix3::from_fn(|i, j| w.rotation[i][j]);
             let tip = rm * Vector3::from(cc.tip_local_m) + Vector3::from(w.translation_m);
+            // crutch body = the template frame: its markers where the template puts them,
+            // the tip marker (if any) at the tip; a light rigid shaft for the dynamics
+            let cb = format!("{}_body", def.name);
+            let length = Vector3::from(cc.tip_local_m).norm().max(0.5);
+            let mass = CRUTCH_MASS_KG;
+            let it = mass * length * length / 12.0;
+            welded.bodies.push(gaitlab_body::BodyDef {
+                name: cb.clone(),
+                mass,
+                com: Vector3::from(cc.tip_local_m) / 2.0,
+                inertia: Matrix3::from_diagonal(&Vector3::new(it, it, it)),
+            });
+            welded.joints.push(gaitlab_body::JointDef::weld(
+                &format!("{}_weld", def.name),
+                &parent,
+                &cb,
+                gaitlab_body::OffsetFrame {
+                    name: format!("{parent}_{}_offset", def.name),
+                    translation: Vector3::from(w.translation_m),
+                    orientation: Vector3::from(w.orientation_xyz_rad),
+                },
+                gaitlab_body::OffsetFrame::identity(&format!("{cb}_offset")),
+            ));
+            for (m, p) in def.markers.iter().zip(&cc.template_m) {
+                welded.markers.push(gaitlab_body::MarkerDef {
+                    name: m.clone(),
+                    body: cb.clone(),
+                    offset: Vector3::from(*p),
+                    fixed: true,
+                });
+            }
+            if let crutch::Tip::Marker(m) = &def.tip {
+                welded.markers.push(gaitlab_body::MarkerDef {
+                    name: m.clone(),
+                    body: cb.clone(),
+                    offset: Vector3::from(cc.tip_local_m),
+                    fixed: true,
+                });
+            }
             crutches.push(serde_json::json!({
                 "crutch": def.name,
                 "parent_body": parent,
@@ -206,7 +256,14 @@ impl StageDef<Session> for CrutchWeld {
                 "per_trial": per_trial,
             }));
         }
+        welded.notes.push(format!(
+            "crutch_weld: crutches welded at their mean poses over {}",
+            trials.iter().map(|t| t.name.as_str()).collect::<Vec<_>>().join(", ")
+        ));
+        let welded = gaitlab_body::Model::new(welded)
+            .map_err(|e| StageError::Internal(format!("the crutch-welded model: {e}")))?;
         let mut out = Outputs::new();
+        out.file(WELDED_MODEL_FILE, gaitlab_body::osim::to_osim_string(&welded).into_bytes());
         out.json(
             "weld",
             serde_json::json!({
