@@ -3,8 +3,9 @@
 //! residuals; crutch calibration, crutch forces, foot wrenches and the crutch weld against the
 //! generator's truth.
 //!
-//! IK against the truth is asserted on the crutch-orthosis walks (every coordinate within 1°
-//! RMS but the forearm rotation, see the test). Normal walking is not held to it: the
+//! IK against the truth is asserted on the crutch-orthosis walks: every coordinate within 1°
+//! RMS on the crutch-welded model (`ik_crutch`); on the body alone (`ik`) too, but the forearm
+//! rotation (within 2°). Normal walking is not held to it: the
 //! generator's stance foot stays flat until toe-off (no heel rise), so its ankle reaches 42°
 //! dorsiflexion, past the model's 30° bound, which IK rightly refuses (ankle 4-5°, mtp 12°
 //! RMS off there; the other leg coordinates 0.5-1.1°).
@@ -47,12 +48,23 @@ fn model_driven_demo_runs_ik_and_id() {
         // crutch-orthosis walks: every rotational coordinate within 1° RMS of the truth with
         // the generator's 0.5 mm marker noise, except the forearm rotation (pro_sup, seen only
         // through the two wrist markers 5 cm apart: measured 1.1-1.2°, held to 2°)
+        // and with the crutches welded on (`ik_crutch`, the crutch markers pin the hands) every
+        // coordinate within 1° (measured: pro_sup 0.67-0.75°, the rest ≤ 0.46°)
         if trial != "walk_normal" {
+            let ikc = stdout(&run_ok(&["show", sp, &format!("ik_crutch/{trial}")]));
+            let qc = parquet_io::read(std::path::Path::new(ikc.lines().find(|l| l.ends_with("q.parquet")).unwrap())).unwrap();
             for c in truth.names().iter().filter(|c| **c != "time_s" && !c.starts_with("pelvis_t")) {
-                let (Some(a), Some(b)) = (q.get(c), truth.get(c)) else { continue };
-                let rms = (a.iter().zip(b).map(|(x, y)| (x - y).powi(2)).sum::<f64>() / a.len() as f64).sqrt().to_degrees();
+                let rms_of = |q: &gaitlab_table::Table| {
+                    let (a, b) = (q.get(c).unwrap(), truth.get(c).unwrap());
+                    (a.iter().zip(b).map(|(x, y)| (x - y).powi(2)).sum::<f64>() / a.len() as f64).sqrt().to_degrees()
+                };
+                if q.get(c).is_none() {
+                    continue;
+                }
+                let (body_only, welded) = (rms_of(&q), rms_of(&qc));
                 let limit = if c.starts_with("pro_sup") { 2.0 } else { 1.0 };
-                assert!(rms < limit, "{trial} {c}: {rms:.2} deg RMS from the truth (limit {limit})");
+                assert!(body_only < limit, "{trial} {c}: ik {body_only:.2} deg RMS from the truth (limit {limit})");
+                assert!(welded < 1.0, "{trial} {c}: ik_crutch {welded:.2} deg RMS from the truth");
             }
         }
         let id = stdout(&run_ok(&["show", sp, &format!("id/{trial}")]));

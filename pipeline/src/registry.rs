@@ -15,6 +15,7 @@ pub fn engine() -> Engine<Session> {
     e.register(Box::new(adapters::scale::Scale));
     e.register(Box::new(adapters::ik::Ik));
     e.register(Box::new(adapters::weld::CrutchWeld));
+    e.register(Box::new(adapters::weld::IkCrutch));
     e.register(Box::new(adapters::id::Id));
     e.register(Box::new(adapters::parameters::Parameters));
     e.register(Box::new(adapters::report::Report));

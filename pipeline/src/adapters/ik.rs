@@ -116,8 +116,17 @@ impl StageDef<Session> for Ik {
     }
 
     fn run(&self, s: &Session, inp: &Inputs) -> Result<Outputs, StageError> {
-        let trial = trial_of(s, inp.unit())?;
         let model = load_model(s, inp)?;
+        fit_trial(s, inp, &model)
+    }
+}
+
+/// IK of the trial `inp.unit()` on `model` (its synchronised markers that the model has):
+/// coordinates, marker errors, an OpenSim `.mot` and a summary.
+pub fn fit_trial(s: &Session, inp: &Inputs, model: &body::Model) -> Result<Outputs, StageError> {
+    {
+        let trial = trial_of(s, inp.unit())?;
+        let model = model;
         let md = MarkerData::from_table(&inp.table(&node("sync", inp.unit()), "markers")?)
             .map_err(|e| StageError::Internal(e.to_string()))?;
         let nm = md.labels.len();
@@ -160,7 +169,7 @@ impl StageDef<Session> for Ik {
             })
             .collect();
         let r = fit::inverse_kinematics(
-            &model,
+            model,
             &frames,
             &tasks,
             &coord_tasks,

@@ -275,3 +275,44 @@ impl StageDef<Session> for CrutchWeld {
         Ok(out)
     }
 }
+
+/// `ik_crutch`: IK of the crutch walks on the crutch-welded model (`model_with_crutches.osim`
+/// of `crutch_weld`): the crutch markers, far from the hand, pin the hand's orientation that the
+/// two wrist markers alone leave loose (forearm rotation).
+pub struct IkCrutch;
+
+impl StageDef<Session> for IkCrutch {
+    fn name(&self) -> &'static str {
+        "ik_crutch"
+    }
+    fn version(&self) -> u32 {
+        1
+    }
+    fn about(&self) -> &'static str {
+        "inverse kinematics of the crutch walks on the model with the crutches welded on"
+    }
+    fn plan(&self, s: &Session) -> Result<Vec<NodePlan>, String> {
+        let welds = CrutchWeld.plan(s)?;
+        if welds.is_empty() {
+            return Ok(vec![]);
+        }
+        Ok(group(s)
+            .into_iter()
+            .map(|t| NodePlan {
+                unit: t.name.clone(),
+                files: vec![],
+                deps: vec![node("sync", &t.name), node("crutch_weld", UNIT)],
+                config: serde_json::json!({
+                    "ik": section(&s.file.ik),
+                    "vertical_axis": s.file.events.vertical_axis,
+                }),
+            })
+            .collect())
+    }
+    fn run(&self, s: &Session, inp: &Inputs) -> Result<Outputs, StageError> {
+        let path = inp.path(&node("crutch_weld", UNIT), WELDED_MODEL_FILE)?;
+        let (model, _) = gaitlab_body::load_model(&path.display().to_string())
+            .map_err(|e| StageError::Internal(format!("{}: {e}", path.display())))?;
+        super::ik::fit_trial(s, inp, &model)
+    }
+}
