@@ -28,6 +28,22 @@ pub fn stdout(o: &Output) -> String {
     String::from_utf8_lossy(&o.stdout).to_string()
 }
 
+/// Path of the current artifact of `node` (e.g. `ik/walk1`) whose file name ends with `file`,
+/// as `gaitlab show` lists it.
+pub fn show(session: &Path, node: &str, file: &str) -> PathBuf {
+    let out = stdout(&run_ok(&["show", session.to_str().unwrap(), node]));
+    out.lines()
+        .find(|l| l.ends_with(file))
+        .unwrap_or_else(|| panic!("{node} has no {file}"))
+        .into()
+}
+
+/// A JSON file, parsed.
+pub fn read_json(path: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display())))
+        .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
 /// A fresh demo session in a temp folder.
 pub fn demo(seed: u64) -> (tempfile::TempDir, PathBuf) {
     let dir = tempfile::tempdir().expect("tempdir");

@@ -5,15 +5,6 @@ mod common;
 use common::*;
 
 use gaitlab_pipeline::engine::parquet_io;
-use std::path::Path;
-
-fn show(session: &Path, node: &str, file: &str) -> std::path::PathBuf {
-    let out = stdout(&run_ok(&["show", session.to_str().unwrap(), node]));
-    out.lines()
-        .find(|l| l.ends_with(file))
-        .unwrap_or_else(|| panic!("{node} has no {file}"))
-        .into()
-}
 
 #[test]
 fn plate_forces_after_sync_match_the_truth() {

@@ -32,11 +32,7 @@ fn model_driven_demo_runs_ik_and_id() {
     let st = stdout(&run_ok(&["status", sp]));
     assert!(st.lines().all(|l| l.contains(" fresh")), "{st}");
     for trial in ["walk_pass", "walk_act40", "walk_act60", "walk_normal"] {
-        let ik = stdout(&run_ok(&["show", sp, &format!("ik/{trial}")]));
-        let q = parquet_io::read(std::path::Path::new(
-            ik.lines().find(|l| l.ends_with("q.parquet")).unwrap(),
-        ))
-        .unwrap();
+        let q = parquet_io::read(&show(&s, &format!("ik/{trial}"), "q.parquet")).unwrap();
         let truth = parquet_io::read(&dir.path().join(format!("truth/{trial}_q.parquet"))).unwrap();
         assert_eq!(q.n_rows(), truth.n_rows(), "one IK frame per generated frame");
         // the pelvis position is recovered to a few millimetres (lab z-up -> model y-up)
@@ -51,8 +47,7 @@ fn model_driven_demo_runs_ik_and_id() {
         // and with the crutches welded on (`ik_crutch`, the crutch markers pin the hands) every
         // coordinate within 1° (measured: pro_sup 0.67-0.75°, the rest ≤ 0.46°)
         if trial != "walk_normal" {
-            let ikc = stdout(&run_ok(&["show", sp, &format!("ik_crutch/{trial}")]));
-            let qc = parquet_io::read(std::path::Path::new(ikc.lines().find(|l| l.ends_with("q.parquet")).unwrap())).unwrap();
+            let qc = parquet_io::read(&show(&s, &format!("ik_crutch/{trial}"), "q.parquet")).unwrap();
             for c in truth.names().iter().filter(|c| **c != "time_s" && !c.starts_with("pelvis_t")) {
                 let rms_of = |q: &gaitlab_table::Table| {
                     let (a, b) = (q.get(c).unwrap(), truth.get(c).unwrap());
@@ -67,11 +62,7 @@ fn model_driven_demo_runs_ik_and_id() {
                 assert!(welded < 1.0, "{trial} {c}: ik_crutch {welded:.2} deg RMS from the truth");
             }
         }
-        let id = stdout(&run_ok(&["show", sp, &format!("id/{trial}")]));
-        let tau = parquet_io::read(std::path::Path::new(
-            id.lines().find(|l| l.ends_with("tau.parquet")).unwrap(),
-        ))
-        .unwrap();
+        let tau = parquet_io::read(&show(&s, &format!("id/{trial}"), "tau.parquet")).unwrap();
         assert_eq!(
             &tau.names()[1..7],
             [
@@ -115,11 +106,7 @@ fn crutch_forces_match_the_generators_truth() {
     let s = dir.path().join("session.toml");
     let sp = s.to_str().unwrap();
     run_ok(&["run", sp]);
-    let f = stdout(&run_ok(&["show", sp, "crutch_forces/walk_pass"]));
-    let ours = parquet_io::read(std::path::Path::new(
-        f.lines().find(|l| l.ends_with("crutch_forces.parquet")).unwrap(),
-    ))
-    .unwrap();
+    let ours = parquet_io::read(&show(&s, "crutch_forces/walk_pass", "crutch_forces.parquet")).unwrap();
     let truth = parquet_io::read(&dir.path().join("truth/walk_pass_loads.parquet")).unwrap();
     assert_eq!(ours.n_rows(), truth.n_rows());
     for (mine, theirs) in [("r_crutch", "right_crutch"), ("l_crutch", "left_crutch")] {
@@ -169,11 +156,7 @@ fn hindfoot_wrench_gives_the_same_torques() {
     let sp = s.to_str().unwrap();
     run_ok(&["run", sp]);
     let read = |trial: &str, what: &str| {
-        let id = stdout(&run_ok(&["show", sp, &format!("id/{trial}")]));
-        parquet_io::read(std::path::Path::new(
-            id.lines().find(|l| l.ends_with(&format!("{what}.parquet"))).unwrap(),
-        ))
-        .unwrap()
+        parquet_io::read(&show(&s, &format!("id/{trial}"), &format!("{what}.parquet"))).unwrap()
     };
     let (tau_cop, w_cop) = (read("walk_normal", "tau"), read("walk_normal", "foot_wrenches"));
     let text = std::fs::read_to_string(&s)
@@ -224,12 +207,8 @@ fn crutch_calibration_recovers_the_generators_transforms_and_clock() {
         let toml = std::fs::read_to_string(&s).unwrap();
         assert!(toml.contains("loadcell = { file = \"crutch_cal_crutches.csv\" }"), "{toml}");
         run_ok(&["run", sp]);
-        let f = stdout(&run_ok(&["show", sp, "crutch_calibration/session"]));
-        let cal: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(f.lines().find(|l| l.ends_with(".json")).unwrap()).unwrap())
-                .unwrap();
-        let truth: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(dir.path().join("truth/crutch_cal.json")).unwrap()).unwrap();
+        let cal = read_json(&show(&s, "crutch_calibration/session", ".json"));
+        let truth = read_json(&dir.path().join("truth/crutch_cal.json"));
         let m3 = |v: &serde_json::Value| Matrix3::from_fn(|i, j| v[i][j].as_f64().unwrap());
         let v3 = |v: &serde_json::Value| Vector3::from_fn(|i, _| v[i].as_f64().unwrap());
         let true_offset = truth["loadcell_clock_offset_s"].as_f64().unwrap();
@@ -246,7 +225,7 @@ fn crutch_calibration_recovers_the_generators_transforms_and_clock() {
             let markers: Vec<&str> = c["crutch"]["markers"].as_array().unwrap().iter().map(|m| m.as_str().unwrap()).collect();
             let body: Vec<Vector3<f64>> = markers.iter().map(|m| v3(&cell["frame_markers_m"][m])).collect();
             let tmpl: Vec<Vector3<f64>> = c["template_m"].as_array().unwrap().iter().map(v3).collect();
-            let r = kabsch(&body, &tmpl);
+            let r = kabsch_rt(&body, &tmpl).0;
             let a_inv = r * m3(&cell["matrix"]).try_inverse().unwrap();
             let m = m3(&c["matrix"]);
             let err = (m - a_inv).norm() / a_inv.norm();
@@ -266,11 +245,6 @@ fn crutch_calibration_recovers_the_generators_transforms_and_clock() {
             assert!(dt < 0.01, "seed {seed} {name}: clock offset {dt} s from the truth");
         }
     }
-}
-
-/// Rotation R minimising Σ |R (a_i − ā) − (b_i − b̄)|² (Kabsch).
-fn kabsch(a: &[nalgebra::Vector3<f64>], b: &[nalgebra::Vector3<f64>]) -> nalgebra::Matrix3<f64> {
-    kabsch_rt(a, b).0
 }
 
 /// Rigid fit `b ≈ R a + t` (Kabsch).
@@ -302,14 +276,9 @@ fn crutch_weld_recovers_the_generators_weld() {
     let s = dir.path().join("session.toml");
     let sp = s.to_str().unwrap();
     run_ok(&["run", sp]);
-    let f = stdout(&run_ok(&["show", sp, "crutch_weld/session"]));
-    let weld: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(f.lines().find(|l| l.ends_with(".json")).unwrap()).unwrap()).unwrap();
-    let cf = stdout(&run_ok(&["show", sp, "crutch_calibration/session"]));
-    let cal: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(cf.lines().find(|l| l.ends_with(".json")).unwrap()).unwrap()).unwrap();
-    let truth: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.path().join("truth/walk_pass.json")).unwrap()).unwrap();
+    let weld = read_json(&show(&s, "crutch_weld/session", ".json"));
+    let cal = read_json(&show(&s, "crutch_calibration/session", ".json"));
+    let truth = read_json(&dir.path().join("truth/walk_pass.json"));
     let m3 = |v: &serde_json::Value| Matrix3::from_fn(|i, j| v[i][j].as_f64().unwrap());
     let v3 = |v: &serde_json::Value| Vector3::from_fn(|i, _| v[i].as_f64().unwrap());
     let trials: Vec<&str> = weld["trials"].as_array().unwrap().iter().map(|t| t.as_str().unwrap()).collect();
@@ -342,12 +311,10 @@ fn crutch_weld_recovers_the_generators_weld() {
     }
     // the welded model puts the crutch markers where the capture has them: forward kinematics
     // at PASS's IK coordinates against the synchronised crutch markers (lab z-up -> model y-up)
-    let osim = f.lines().find(|l| l.ends_with("model_with_crutches.osim")).unwrap();
-    let (model, _) = gaitlab_body::load_model(osim).unwrap();
-    let ik = stdout(&run_ok(&["show", sp, "ik/walk_pass"]));
-    let q = parquet_io::read(std::path::Path::new(ik.lines().find(|l| l.ends_with("q.parquet")).unwrap())).unwrap();
-    let sy = stdout(&run_ok(&["show", sp, "sync/walk_pass"]));
-    let mk = parquet_io::read(std::path::Path::new(sy.lines().find(|l| l.ends_with("markers.parquet")).unwrap())).unwrap();
+    let osim = show(&s, "crutch_weld/session", "model_with_crutches.osim");
+    let (model, _) = gaitlab_body::load_model(osim.to_str().unwrap()).unwrap();
+    let q = parquet_io::read(&show(&s, "ik/walk_pass", "q.parquet")).unwrap();
+    let mk = parquet_io::read(&show(&s, "sync/walk_pass", "markers.parquet")).unwrap();
     let mut ws = gaitlab_body::Workspace::<f64>::new(&model);
     let mut pos = vec![Vector3::zeros(); model.n_markers()];
     for m in ["RCR1", "RCR2", "RCR3", "RCRUTCH_TIP", "LCR1", "LCR2", "LCR3", "LCRUTCH_TIP"] {
@@ -387,11 +354,7 @@ fn foot_wrenches_after_crutch_subtraction_match_the_truth() {
     let sp = s.to_str().unwrap();
     run_ok(&["run", sp]);
     for trial in ["walk_pass", "walk_act40"] {
-        let f = stdout(&run_ok(&["show", sp, &format!("crutch_forces/{trial}")]));
-        let feet = parquet_io::read(std::path::Path::new(
-            f.lines().find(|l| l.ends_with("foot_plates.parquet")).unwrap(),
-        ))
-        .unwrap();
+        let feet = parquet_io::read(&show(&s, &format!("crutch_forces/{trial}"), "foot_plates.parquet")).unwrap();
         let truth = parquet_io::read(&dir.path().join(format!("truth/{trial}_loads.parquet"))).unwrap();
         assert_eq!(feet.n_rows(), truth.n_rows());
         let n = truth.n_rows();
@@ -444,12 +407,8 @@ fn foot_wrenches_after_crutch_subtraction_match_the_truth() {
         assert!(crutch_frames > 40, "{trial}: the crutch tips never shared a plate ({crutch_frames} frames)");
         // gait events from these plates (the feet's share where a tip stood on them): each
         // within 30 ms of the generator's event of the same kind and side
-        let ev = stdout(&run_ok(&["show", sp, &format!("events/{trial}")]));
-        let ev: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(ev.lines().find(|l| l.ends_with(".json")).unwrap()).unwrap())
-                .unwrap();
-        let tev: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(dir.path().join(format!("truth/{trial}.json"))).unwrap()).unwrap();
+        let ev = read_json(&show(&s, &format!("events/{trial}"), ".json"));
+        let tev = read_json(&dir.path().join(format!("truth/{trial}.json")));
         let mut n_plate = 0;
         for e in ev["events"].as_array().unwrap().iter().filter(|e| e["source"].as_str().unwrap().starts_with("plate")) {
             let t = e["time_s"].as_f64().unwrap();
@@ -465,8 +424,7 @@ fn foot_wrenches_after_crutch_subtraction_match_the_truth() {
             n_plate += 1;
         }
         assert!(n_plate >= 4, "{trial}: only {n_plate} plate events");
-        let flags = f.lines().find(|l| l.ends_with("flags.json")).unwrap();
-        let flags: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(flags).unwrap()).unwrap();
+        let flags = read_json(&show(&s, &format!("crutch_forces/{trial}"), "flags.json"));
         eprintln!("{trial}: {} flagged frames, {crutch_frames} plate-frames with a tip", flags.as_array().unwrap().len());
     }
 }

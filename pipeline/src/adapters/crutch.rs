@@ -141,7 +141,6 @@ impl StageDef<Session> for CrutchForces {
         let loadcell = inp.table(&syn, "loadcell")?;
         let cal: crutch::CrutchCalibration =
             serde_json::from_value(inp.json(&node("crutch_calibration", UNIT), "calibration")?).map_err(internal)?;
-        let offset = 0.0;
         let streams = s
             .file
             .crutches
@@ -150,7 +149,7 @@ impl StageDef<Session> for CrutchForces {
             .map(|c| crutch::CrutchStream {
                 crutch: &c.name,
                 loadcell: &loadcell,
-                clock_offset_s: offset,
+                clock_offset_s: 0.0, // sync's load cells are on the marker clock already
             })
             .collect();
         let input = crutch::WalkingInput {

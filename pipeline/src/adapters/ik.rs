@@ -124,109 +124,106 @@ impl StageDef<Session> for Ik {
 /// IK of the trial `inp.unit()` on `model` (its synchronised markers that the model has):
 /// coordinates, marker errors, an OpenSim `.mot` and a summary.
 pub fn fit_trial(s: &Session, inp: &Inputs, model: &body::Model) -> Result<Outputs, StageError> {
-    {
-        let trial = trial_of(s, inp.unit())?;
-        let model = model;
-        let md = MarkerData::from_table(&inp.table(&node("sync", inp.unit()), "markers")?)
-            .map_err(|e| StageError::Internal(e.to_string()))?;
-        let nm = md.labels.len();
-        let frames = fit::MarkerFrames {
-            times: md.times_s(),
-            names: md.labels.clone(),
-            xyz: (0..md.n_frames)
-                .map(|f| (0..nm).map(|k| lab_to_model(s, md.get(f, k))).collect())
-                .collect(),
-            source: trial.files[0].clone(),
-        };
-        let cfg = &s.file.ik;
-        let tasks: Vec<fit::MarkerTask> = model
-            .marker_names()
-            .iter()
-            .filter(|n| md.index_of(n).is_some() && !cfg.exclude.iter().any(|e| e == *n))
-            .map(|n| fit::MarkerTask {
-                name: n.to_string(),
-                weight: cfg.weights.get(*n).copied().unwrap_or(cfg.default_weight),
-            })
-            .collect();
-        if tasks.len() < 4 {
-            return Err(StageError::input(format!(
-                "trial {}: only {} of the model's markers are in the capture (need at least 4); model markers: {}",
-                trial.name,
-                tasks.len(),
-                model.marker_names().join(", ")
-            )));
-        }
-        if md.n_frames == 0 {
-            return Err(StageError::input(format!("trial {}: no marker frames", trial.name)));
-        }
-        let coord_tasks: Vec<fit::CoordinateTask> = cfg
-            .coordinate_weights
-            .iter()
-            .map(|(n, w)| fit::CoordinateTask {
-                name: n.clone(),
-                weight: *w,
-                target: fit::CoordinateTarget::Default,
-            })
-            .collect();
-        let r = fit::inverse_kinematics(
-            model,
-            &frames,
-            &tasks,
-            &coord_tasks,
-            (0, md.n_frames - 1),
-            fit::IkOptions::default(),
-            None,
-        )
-        .map_err(|e| StageError::input(e.to_string()))?;
-        let mut out = Outputs::new();
-        out.table("q", coordinates_table(&r.times, &r.coordinate_names, &r.coordinates));
-        let mut err = Table::new();
-        err.push("time_s", r.times.clone()).expect("fresh");
-        err.push("rms_m", r.frames.iter().map(|f| f.rms).collect())
-            .expect("len");
-        err.push("max_m", r.frames.iter().map(|f| f.max).collect())
-            .expect("len");
-        for (k, n) in r.marker_names.iter().enumerate() {
-            err.push(format!("{n}_m"), r.frames.iter().map(|f| f.marker_error[k]).collect())
-                .expect("len");
-        }
-        out.table("marker_errors", err);
-        // OpenSim motion file (degrees for rotations), as OpenSim's IK writes it
-        let mut mot = Table::new();
-        mot.push("time_s", r.times.clone()).expect("fresh");
-        for (k, n) in r.coordinate_names.iter().enumerate() {
-            let c = model.coordinate(k);
-            let deg = c.def.motion != body::MotionType::Translational;
-            mot.push(
-                n.clone(),
-                r.coordinates
-                    .iter()
-                    .map(|row| if deg { row[k].to_degrees() } else { row[k] })
-                    .collect(),
-            )
-            .expect("len");
-        }
-        let st = gaitlab_mocap::opensim_io::Storage::new("ik", Some(true), mot);
-        let tmp = std::env::temp_dir().join(format!("gaitlab-ik-{}-{}.mot", std::process::id(), inp.unit()));
-        gaitlab_mocap::opensim_io::write_storage(&tmp, &st).map_err(|e| StageError::Internal(e.to_string()))?;
-        let bytes = std::fs::read(&tmp).map_err(|e| StageError::Internal(e.to_string()))?;
-        let _ = std::fs::remove_file(&tmp);
-        out.file("ik.mot", bytes);
-        let (rms, mx) = r.summary();
-        let worst: Vec<serde_json::Value> = r
-            .worst_markers()
-            .into_iter()
-            .take(5)
-            .map(|(n, mean, max)| serde_json::json!({"marker": n, "mean_m": mean, "max_m": max}))
-            .collect();
-        out.json("summary", serde_json::json!({ "marker_rms_m": rms, "marker_max_m": mx, "worst_markers": worst, "tasks": tasks.len() }));
-        if mx > 0.05 {
-            out.note(format!(
-                "trial {}: largest marker error {:.1} mm",
-                trial.name,
-                mx * 1000.0
-            ));
-        }
-        Ok(out)
+    let trial = trial_of(s, inp.unit())?;
+    let md = MarkerData::from_table(&inp.table(&node("sync", inp.unit()), "markers")?)
+        .map_err(|e| StageError::Internal(e.to_string()))?;
+    let nm = md.labels.len();
+    let frames = fit::MarkerFrames {
+        times: md.times_s(),
+        names: md.labels.clone(),
+        xyz: (0..md.n_frames)
+            .map(|f| (0..nm).map(|k| lab_to_model(s, md.get(f, k))).collect())
+            .collect(),
+        source: trial.files[0].clone(),
+    };
+    let cfg = &s.file.ik;
+    let tasks: Vec<fit::MarkerTask> = model
+        .marker_names()
+        .iter()
+        .filter(|n| md.index_of(n).is_some() && !cfg.exclude.iter().any(|e| e == *n))
+        .map(|n| fit::MarkerTask {
+            name: n.to_string(),
+            weight: cfg.weights.get(*n).copied().unwrap_or(cfg.default_weight),
+        })
+        .collect();
+    if tasks.len() < 4 {
+        return Err(StageError::input(format!(
+            "trial {}: only {} of the model's markers are in the capture (need at least 4); model markers: {}",
+            trial.name,
+            tasks.len(),
+            model.marker_names().join(", ")
+        )));
     }
+    if md.n_frames == 0 {
+        return Err(StageError::input(format!("trial {}: no marker frames", trial.name)));
+    }
+    let coord_tasks: Vec<fit::CoordinateTask> = cfg
+        .coordinate_weights
+        .iter()
+        .map(|(n, w)| fit::CoordinateTask {
+            name: n.clone(),
+            weight: *w,
+            target: fit::CoordinateTarget::Default,
+        })
+        .collect();
+    let r = fit::inverse_kinematics(
+        model,
+        &frames,
+        &tasks,
+        &coord_tasks,
+        (0, md.n_frames - 1),
+        fit::IkOptions::default(),
+        None,
+    )
+    .map_err(|e| StageError::input(e.to_string()))?;
+    let mut out = Outputs::new();
+    out.table("q", coordinates_table(&r.times, &r.coordinate_names, &r.coordinates));
+    let mut err = Table::new();
+    err.push("time_s", r.times.clone()).expect("fresh");
+    err.push("rms_m", r.frames.iter().map(|f| f.rms).collect())
+        .expect("len");
+    err.push("max_m", r.frames.iter().map(|f| f.max).collect())
+        .expect("len");
+    for (k, n) in r.marker_names.iter().enumerate() {
+        err.push(format!("{n}_m"), r.frames.iter().map(|f| f.marker_error[k]).collect())
+            .expect("len");
+    }
+    out.table("marker_errors", err);
+    // OpenSim motion file (degrees for rotations), as OpenSim's IK writes it
+    let mut mot = Table::new();
+    mot.push("time_s", r.times.clone()).expect("fresh");
+    for (k, n) in r.coordinate_names.iter().enumerate() {
+        let c = model.coordinate(k);
+        let deg = c.def.motion != body::MotionType::Translational;
+        mot.push(
+            n.clone(),
+            r.coordinates
+                .iter()
+                .map(|row| if deg { row[k].to_degrees() } else { row[k] })
+                .collect(),
+        )
+        .expect("len");
+    }
+    let st = gaitlab_mocap::opensim_io::Storage::new("ik", Some(true), mot);
+    let tmp = std::env::temp_dir().join(format!("gaitlab-ik-{}-{}.mot", std::process::id(), inp.unit()));
+    gaitlab_mocap::opensim_io::write_storage(&tmp, &st).map_err(|e| StageError::Internal(e.to_string()))?;
+    let bytes = std::fs::read(&tmp).map_err(|e| StageError::Internal(e.to_string()))?;
+    let _ = std::fs::remove_file(&tmp);
+    out.file("ik.mot", bytes);
+    let (rms, mx) = r.summary();
+    let worst: Vec<serde_json::Value> = r
+        .worst_markers()
+        .into_iter()
+        .take(5)
+        .map(|(n, mean, max)| serde_json::json!({"marker": n, "mean_m": mean, "max_m": max}))
+        .collect();
+    out.json("summary", serde_json::json!({ "marker_rms_m": rms, "marker_max_m": mx, "worst_markers": worst, "tasks": tasks.len() }));
+    if mx > 0.05 {
+        out.note(format!(
+            "trial {}: largest marker error {:.1} mm",
+            trial.name,
+            mx * 1000.0
+        ));
+    }
+    Ok(out)
 }

@@ -72,15 +72,11 @@ impl PelvisCorrection {
     }
 }
 
-/// ZMP of the total ground wrench demanded at each frame, its target and the error (model
-/// frame, floor plane: (x, z)).
+/// ZMP of the total ground wrench demanded at each frame and its target (model frame, floor
+/// plane: (x, z)).
 pub struct ZmpTrace {
     pub zmp: Vec<[f64; 2]>,
     pub target: Vec<[f64; 2]>,
-    /// Vertical ground force demanded (N) and the free moment about the vertical at the ZMP
-    /// (N·m).
-    pub fy: Vec<f64>,
-    pub yaw_nm: Vec<f64>,
 }
 
 impl ZmpTrace {
@@ -104,8 +100,6 @@ pub fn zmp_trace(model: &Model, p: &MotionParams, m: &MotionFrames) -> Result<Zm
     let mut out = ZmpTrace {
         zmp: vec![],
         target: vec![],
-        fy: vec![],
-        yaw_nm: vec![],
     };
     for (f, &t) in m.times.iter().enumerate() {
         let (q, qd, qdd) = (&m.q[f], &m.qd[f], &m.qdd[f]);
@@ -124,10 +118,7 @@ pub fn zmp_trace(model: &Model, p: &MotionParams, m: &MotionFrames) -> Result<Zm
             )));
         }
         // moment about (px, 0, pz): M − p × F; horizontal components vanish at the ZMP
-        let (px, pz) = (w[5] / fy, -w[3] / fy);
-        out.zmp.push([px, pz]);
-        out.fy.push(fy);
-        out.yaw_nm.push(w[4] - (pz * w[0] - px * w[2]));
+        out.zmp.push([w[5] / fy, -w[3] / fy]);
         forward_kinematics(model, &mut ws, q);
         let (mut sx, mut sz, mut sw) = (0.0, 0.0, 0.0);
         for l in p.limbs() {
@@ -193,8 +184,8 @@ pub fn balance(model: &Model, p: &MotionParams) -> Result<(PelvisCorrection, Bal
         if std::env::var("SYNTH_BALANCE_DEBUG").is_ok() {
             let worst = (0..times.len()).max_by(|&a, &b| tr.error(a).total_cmp(&tr.error(b))).unwrap_or(0);
             eprintln!(
-                "balance pass {pass}: max {err:.4} m at t {:.3} (zmp {:?}, target {:?}, yaw {:.1} N·m)",
-                times[worst], tr.zmp[worst], tr.target[worst], tr.yaw_nm[worst]
+                "balance pass {pass}: max {err:.4} m at t {:.3} (zmp {:?}, target {:?})",
+                times[worst], tr.zmp[worst], tr.target[worst]
             );
         }
         // done when on target, or when a pass no longer helps (what is left is above the

@@ -207,9 +207,6 @@ pub fn consistent_loads(model: &Model, p: &MotionParams, m: &MotionFrames) -> Re
             Some(v) => v,
             None => {
                 out.stats.fallback_frames += 1;
-                if std::env::var("SYNTH_BALANCE_DEBUG").is_ok() {
-                    eprintln!("QP fallback at t = {t:.3} s, {} contacts", elems.len());
-                }
                 let ad = DMatrix::from_fn(6, np, |r, c| a[(r, c)] * dvec[c]);
                 let mmat = &ad * a.transpose();
                 let y = mmat.lu().solve(&rhs).ok_or_else(|| {
@@ -408,9 +405,6 @@ fn qp_split(
     };
     let mut solver = DefaultSolver::new(&pm, &qv, &am, &b, &cones, settings).ok()?;
     solver.solve();
-    if std::env::var("SYNTH_BALANCE_DEBUG").is_ok() && !matches!(solver.solution.status, SolverStatus::Solved) {
-        eprintln!("QP status {:?} rhs {:?}", solver.solution.status, rhs.as_slice());
-    }
     if !matches!(
         solver.solution.status,
         SolverStatus::Solved | SolverStatus::AlmostSolved
