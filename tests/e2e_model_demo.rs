@@ -428,3 +428,21 @@ fn foot_wrenches_after_crutch_subtraction_match_the_truth() {
         eprintln!("{trial}: {} flagged frames, {crutch_frames} plate-frames with a tip", flags.as_array().unwrap().len());
     }
 }
+
+/// A crutch session without a crutch-calibration trial plans: the crutch stages that need the
+/// calibration (`crutch_forces`, `crutch_weld`, `ik_crutch`) are left out, not an error.
+#[test]
+fn crutch_session_without_calibration_trial_plans_without_crutch_stages() {
+    let dir = tempfile::tempdir().unwrap();
+    run_ok(&["demo", dir.path().to_str().unwrap(), "--seed", "8"]);
+    let s = dir.path().join("session.toml");
+    let text = std::fs::read_to_string(&s).unwrap();
+    let i = text.find("[[trial]]\nname = \"crutch_cal\"").unwrap();
+    let j = i + 5 + text[i + 5..].find("[[trial]]").unwrap();
+    std::fs::write(&s, format!("{}{}", &text[..i], &text[j..])).unwrap();
+    let st = stdout(&run_ok(&["status", s.to_str().unwrap()]));
+    assert!(st.contains("ik/walk_pass"), "{st}");
+    for stage in ["crutch_calibration/", "crutch_forces/", "crutch_weld/", "ik_crutch/"] {
+        assert!(!st.contains(stage), "{stage} planned without a calibration trial:\n{st}");
+    }
+}

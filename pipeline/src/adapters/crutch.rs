@@ -38,10 +38,10 @@ impl StageDef<Session> for CrutchCalibration {
         "fit each crutch's load-cell transform (clock offset, 3x3 + offset) against the plates"
     }
     fn plan(&self, s: &Session) -> Result<Vec<NodePlan>, String> {
-        let trials = cal_trials(s);
-        if trials.is_empty() || s.file.crutches.crutch.is_empty() {
+        if !has_calibration(s) {
             return Ok(vec![]);
         }
+        let trials = cal_trials(s);
         let deps = trials
             .iter()
             .flat_map(|t| [node("ingest", &t.name), node("sync", &t.name)])
@@ -94,7 +94,12 @@ impl StageDef<Session> for CrutchCalibration {
 /// Whether `crutch_forces` runs on this trial (a walk with load cells, crutches defined and a
 /// calibration trial in the session).
 pub fn has_crutch_forces(s: &Session, t: &crate::session::Trial) -> bool {
-    !cal_trials(s).is_empty() && !s.file.crutches.crutch.is_empty() && t.kind == TrialKind::Walk && t.loadcell.is_some()
+    has_calibration(s) && t.kind == TrialKind::Walk && t.loadcell.is_some()
+}
+
+/// Whether `crutch_calibration` runs: crutches defined and a calibration trial with load cells.
+pub fn has_calibration(s: &Session) -> bool {
+    !cal_trials(s).is_empty() && !s.file.crutches.crutch.is_empty()
 }
 
 impl StageDef<Session> for CrutchForces {
@@ -108,7 +113,7 @@ impl StageDef<Session> for CrutchForces {
         "crutch tip forces in the lab frame, crutch events, plates with crutch loads removed"
     }
     fn plan(&self, s: &Session) -> Result<Vec<NodePlan>, String> {
-        if cal_trials(s).is_empty() || s.file.crutches.crutch.is_empty() {
+        if !has_calibration(s) {
             return Ok(vec![]);
         }
         Ok(s.file

@@ -83,7 +83,8 @@ impl StageDef<Session> for CrutchWeld {
     }
     fn plan(&self, s: &Session) -> Result<Vec<NodePlan>, String> {
         let trials = group(s);
-        if !s.file.ik.enabled || s.file.crutches.crutch.is_empty() || trials.is_empty() {
+        // the crutch frames come from crutch_calibration's marker templates
+        if !s.file.ik.enabled || !super::crutch::has_calibration(s) || trials.is_empty() {
             return Ok(vec![]);
         }
         for t in &s.file.crutches.weld.trials {
