@@ -47,7 +47,14 @@ pub fn read_json(path: &Path) -> serde_json::Value {
 /// A fresh demo session in a temp folder.
 pub fn demo(seed: u64) -> (tempfile::TempDir, PathBuf) {
     let dir = tempfile::tempdir().expect("tempdir");
-    run_ok(&["demo", dir.path().to_str().unwrap(), "--seed", &seed.to_string(), "--generator", "kinematic"]);
+    run_ok(&[
+        "demo",
+        dir.path().to_str().unwrap(),
+        "--seed",
+        &seed.to_string(),
+        "--generator",
+        "kinematic",
+    ]);
     let s = dir.path().join("session.toml");
     (dir, s)
 }

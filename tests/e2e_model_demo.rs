@@ -48,18 +48,30 @@ fn model_driven_demo_runs_ik_and_id() {
         // coordinate within 1° (measured: pro_sup 0.67-0.75°, the rest ≤ 0.46°)
         if trial != "walk_normal" {
             let qc = parquet_io::read(&show(&s, &format!("ik_crutch/{trial}"), "q.parquet")).unwrap();
-            for c in truth.names().iter().filter(|c| **c != "time_s" && !c.starts_with("pelvis_t")) {
+            for c in truth
+                .names()
+                .iter()
+                .filter(|c| **c != "time_s" && !c.starts_with("pelvis_t"))
+            {
                 let rms_of = |q: &gaitlab_table::Table| {
                     let (a, b) = (q.get(c).unwrap(), truth.get(c).unwrap());
-                    (a.iter().zip(b).map(|(x, y)| (x - y).powi(2)).sum::<f64>() / a.len() as f64).sqrt().to_degrees()
+                    (a.iter().zip(b).map(|(x, y)| (x - y).powi(2)).sum::<f64>() / a.len() as f64)
+                        .sqrt()
+                        .to_degrees()
                 };
                 if q.get(c).is_none() {
                     continue;
                 }
                 let (body_only, welded) = (rms_of(&q), rms_of(&qc));
                 let limit = if c.starts_with("pro_sup") { 2.0 } else { 1.0 };
-                assert!(body_only < limit, "{trial} {c}: ik {body_only:.2} deg RMS from the truth (limit {limit})");
-                assert!(welded < 1.0, "{trial} {c}: ik_crutch {welded:.2} deg RMS from the truth");
+                assert!(
+                    body_only < limit,
+                    "{trial} {c}: ik {body_only:.2} deg RMS from the truth (limit {limit})"
+                );
+                assert!(
+                    welded < 1.0,
+                    "{trial} {c}: ik_crutch {welded:.2} deg RMS from the truth"
+                );
             }
         }
         let tau = parquet_io::read(&show(&s, &format!("id/{trial}"), "tau.parquet")).unwrap();
@@ -115,7 +127,12 @@ fn crutch_forces_match_the_generators_truth() {
             .flat_map(|a| truth.get(&format!("{theirs}.{a}")).unwrap().iter().map(|v| v.abs()))
             .fold(0.0f64, f64::max);
         for a in ["fx", "fy", "fz"] {
-            let t: Vec<f64> = truth.get(&format!("{theirs}.{a}")).unwrap().iter().map(|x| if x.is_finite() { *x } else { 0.0 }).collect();
+            let t: Vec<f64> = truth
+                .get(&format!("{theirs}.{a}"))
+                .unwrap()
+                .iter()
+                .map(|x| if x.is_finite() { *x } else { 0.0 })
+                .collect();
             let t = &lowpass_as_the_session(&t);
             let o = ours.get(&format!("{mine}.{a}")).unwrap();
             let (mut ss, mut n) = (0.0, 0.0);
@@ -201,11 +218,21 @@ fn crutch_calibration_recovers_the_generators_transforms_and_clock() {
     use nalgebra::{Matrix3, Vector3};
     for seed in ["3", "9"] {
         let dir = tempfile::tempdir().unwrap();
-        run_ok(&["demo", dir.path().to_str().unwrap(), "--seed", seed, "--generator", "model"]);
+        run_ok(&[
+            "demo",
+            dir.path().to_str().unwrap(),
+            "--seed",
+            seed,
+            "--generator",
+            "model",
+        ]);
         let s = dir.path().join("session.toml");
         let sp = s.to_str().unwrap();
         let toml = std::fs::read_to_string(&s).unwrap();
-        assert!(toml.contains("loadcell = { file = \"crutch_cal_crutches.csv\" }"), "{toml}");
+        assert!(
+            toml.contains("loadcell = { file = \"crutch_cal_crutches.csv\" }"),
+            "{toml}"
+        );
         run_ok(&["run", sp]);
         let cal = read_json(&show(&s, "crutch_calibration/session", ".json"));
         let truth = read_json(&dir.path().join("truth/crutch_cal.json"));
@@ -217,12 +244,21 @@ fn crutch_calibration_recovers_the_generators_transforms_and_clock() {
         for c in cal["crutches"].as_array().unwrap() {
             let name = c["crutch"]["name"].as_str().unwrap();
             // the session's crutch names vs the generator's contact elements
-            let element = if name == "r_crutch" { "right_crutch" } else { "left_crutch" };
+            let element = if name == "r_crutch" {
+                "right_crutch"
+            } else {
+                "left_crutch"
+            };
             let cell = cells.iter().find(|x| x["crutch"].as_str() == Some(element)).unwrap();
             // the stage's crutch frame is built from the markers (its template); the generator's
             // A acts in the crutch body frame: rotate by the Kabsch fit of the template onto the
             // body-frame marker positions (F_stage = R F_body)
-            let markers: Vec<&str> = c["crutch"]["markers"].as_array().unwrap().iter().map(|m| m.as_str().unwrap()).collect();
+            let markers: Vec<&str> = c["crutch"]["markers"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|m| m.as_str().unwrap())
+                .collect();
             let body: Vec<Vector3<f64>> = markers.iter().map(|m| v3(&cell["frame_markers_m"][m])).collect();
             let tmpl: Vec<Vector3<f64>> = c["template_m"].as_array().unwrap().iter().map(v3).collect();
             let r = kabsch_rt(&body, &tmpl).0;
@@ -230,7 +266,11 @@ fn crutch_calibration_recovers_the_generators_transforms_and_clock() {
             let m = m3(&c["matrix"]);
             let err = (m - a_inv).norm() / a_inv.norm();
             let off_err = (v3(&c["offset"]) + a_inv * v3(&cell["offset"])).norm();
-            let fit_err = body.iter().zip(&tmpl).map(|(b, t)| (r * (b - body[0]) - (t - tmpl[0])).norm()).fold(0.0, f64::max);
+            let fit_err = body
+                .iter()
+                .zip(&tmpl)
+                .map(|(b, t)| (r * (b - body[0]) - (t - tmpl[0])).norm())
+                .fold(0.0, f64::max);
             assert!(fit_err < 1e-3, "{name}: template vs body markers {fit_err} m");
             let dt = (c["clock_offset_s"].as_f64().unwrap() - true_offset).abs();
             eprintln!(
@@ -240,7 +280,11 @@ fn crutch_calibration_recovers_the_generators_transforms_and_clock() {
                 c["fit_rms_n"].as_f64().unwrap(),
                 c["condition_number"].as_f64().unwrap()
             );
-            assert!(err < 0.01, "seed {seed} {name}: matrix {:.3} % from the truth", 100.0 * err);
+            assert!(
+                err < 0.01,
+                "seed {seed} {name}: matrix {:.3} % from the truth",
+                100.0 * err
+            );
             assert!(off_err < 1.0, "seed {seed} {name}: offset {off_err} N from the truth");
             assert!(dt < 0.01, "seed {seed} {name}: clock offset {dt} s from the truth");
         }
@@ -253,7 +297,10 @@ fn kabsch_rt(
     b: &[nalgebra::Vector3<f64>],
 ) -> (nalgebra::Matrix3<f64>, nalgebra::Vector3<f64>) {
     let n = a.len() as f64;
-    let (ma, mb) = (a.iter().sum::<nalgebra::Vector3<f64>>() / n, b.iter().sum::<nalgebra::Vector3<f64>>() / n);
+    let (ma, mb) = (
+        a.iter().sum::<nalgebra::Vector3<f64>>() / n,
+        b.iter().sum::<nalgebra::Vector3<f64>>() / n,
+    );
     let h: nalgebra::Matrix3<f64> = a.iter().zip(b).map(|(x, y)| (x - ma) * (y - mb).transpose()).sum();
     let svd = h.svd(true, true);
     let (u, vt) = (svd.u.unwrap(), svd.v_t.unwrap());
@@ -272,7 +319,14 @@ fn kabsch_rt(
 fn crutch_weld_recovers_the_generators_weld() {
     use nalgebra::{Matrix3, Vector3};
     let dir = tempfile::tempdir().unwrap();
-    run_ok(&["demo", dir.path().to_str().unwrap(), "--seed", "7", "--generator", "model"]);
+    run_ok(&[
+        "demo",
+        dir.path().to_str().unwrap(),
+        "--seed",
+        "7",
+        "--generator",
+        "model",
+    ]);
     let s = dir.path().join("session.toml");
     let sp = s.to_str().unwrap();
     run_ok(&["run", sp]);
@@ -281,15 +335,39 @@ fn crutch_weld_recovers_the_generators_weld() {
     let truth = read_json(&dir.path().join("truth/walk_pass.json"));
     let m3 = |v: &serde_json::Value| Matrix3::from_fn(|i, j| v[i][j].as_f64().unwrap());
     let v3 = |v: &serde_json::Value| Vector3::from_fn(|i, _| v[i].as_f64().unwrap());
-    let trials: Vec<&str> = weld["trials"].as_array().unwrap().iter().map(|t| t.as_str().unwrap()).collect();
+    let trials: Vec<&str> = weld["trials"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|t| t.as_str().unwrap())
+        .collect();
     assert_eq!(trials, ["walk_pass", "walk_act40", "walk_act60"]);
     for c in weld["crutches"].as_array().unwrap() {
         let name = c["crutch"].as_str().unwrap();
-        let element = if name == "r_crutch" { "right_crutch" } else { "left_crutch" };
-        let tw = truth["crutch_welds"].as_array().unwrap().iter().find(|w| w["crutch"] == element).unwrap();
+        let element = if name == "r_crutch" {
+            "right_crutch"
+        } else {
+            "left_crutch"
+        };
+        let tw = truth["crutch_welds"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|w| w["crutch"] == element)
+            .unwrap();
         assert_eq!(c["parent_body"], tw["parent_body"]);
-        let cc = cal["crutches"].as_array().unwrap().iter().find(|x| x["crutch"]["name"] == name).unwrap();
-        let markers: Vec<&str> = cc["crutch"]["markers"].as_array().unwrap().iter().map(|m| m.as_str().unwrap()).collect();
+        let cc = cal["crutches"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|x| x["crutch"]["name"] == name)
+            .unwrap();
+        let markers: Vec<&str> = cc["crutch"]["markers"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|m| m.as_str().unwrap())
+            .collect();
         let body: Vec<Vector3<f64>> = markers.iter().map(|m| v3(&tw["frame_markers_m"][m])).collect();
         let tmpl: Vec<Vector3<f64>> = cc["template_m"].as_array().unwrap().iter().map(v3).collect();
         // template frame C in the body frame B: x_B = R_BC x_C + t_BC
@@ -298,7 +376,9 @@ fn crutch_weld_recovers_the_generators_weld() {
         let (r_true, t_true) = (r_hb * r_bc, r_hb * t_bc + t_hb);
         let (r, t) = (m3(&c["rotation"]), v3(&c["translation_m"]));
         let dp = (t - t_true).norm();
-        let da = nalgebra::Rotation3::from_matrix(&(r.transpose() * r_true)).angle().to_degrees();
+        let da = nalgebra::Rotation3::from_matrix(&(r.transpose() * r_true))
+            .angle()
+            .to_degrees();
         eprintln!(
             "{name}: weld position {:.2} mm, orientation {da:.3} deg from the truth ({} frames; per-frame spread {:.1} mm, {:.2} deg)",
             1e3 * dp,
@@ -317,14 +397,29 @@ fn crutch_weld_recovers_the_generators_weld() {
     let mk = parquet_io::read(&show(&s, "sync/walk_pass", "markers.parquet")).unwrap();
     let mut ws = gaitlab_body::Workspace::<f64>::new(&model);
     let mut pos = vec![Vector3::zeros(); model.n_markers()];
-    for m in ["RCR1", "RCR2", "RCR3", "RCRUTCH_TIP", "LCR1", "LCR2", "LCR3", "LCRUTCH_TIP"] {
-        let k = model.marker_index(m).unwrap_or_else(|| panic!("welded model lacks marker {m}"));
+    for m in [
+        "RCR1",
+        "RCR2",
+        "RCR3",
+        "RCRUTCH_TIP",
+        "LCR1",
+        "LCR2",
+        "LCR3",
+        "LCRUTCH_TIP",
+    ] {
+        let k = model
+            .marker_index(m)
+            .unwrap_or_else(|| panic!("welded model lacks marker {m}"));
         let (mut ss, mut n) = (0.0, 0.0);
         for fr in (0..q.n_rows()).step_by(5) {
             let qv: Vec<f64> = model.dof_names().iter().map(|d| q.get(d).unwrap()[fr]).collect();
             gaitlab_body::forward_kinematics(&model, &mut ws, &qv);
             gaitlab_body::marker_positions(&model, &ws, &mut pos);
-            let lab = [mk.get(&format!("{m}.x")).unwrap()[fr], mk.get(&format!("{m}.y")).unwrap()[fr], mk.get(&format!("{m}.z")).unwrap()[fr]];
+            let lab = [
+                mk.get(&format!("{m}.x")).unwrap()[fr],
+                mk.get(&format!("{m}.y")).unwrap()[fr],
+                mk.get(&format!("{m}.z")).unwrap()[fr],
+            ];
             if lab.iter().all(|v| v.is_finite()) {
                 let meas = Vector3::new(lab[0], lab[2], -lab[1]);
                 ss += (pos[k] - meas).norm_squared();
@@ -349,7 +444,14 @@ fn crutch_weld_recovers_the_generators_weld() {
 #[test]
 fn foot_wrenches_after_crutch_subtraction_match_the_truth() {
     let dir = tempfile::tempdir().unwrap();
-    run_ok(&["demo", dir.path().to_str().unwrap(), "--seed", "4", "--generator", "model"]);
+    run_ok(&[
+        "demo",
+        dir.path().to_str().unwrap(),
+        "--seed",
+        "4",
+        "--generator",
+        "model",
+    ]);
     let s = dir.path().join("session.toml");
     let sp = s.to_str().unwrap();
     run_ok(&["run", sp]);
@@ -401,16 +503,27 @@ fn foot_wrenches_after_crutch_subtraction_match_the_truth() {
                 let rms = (ss / m).sqrt();
                 eprintln!("{trial} plate {plate} foot {a}: RMS {rms:.2} N of peak {peak:.0} N");
                 assert!(m > 0.9 * n as f64, "{trial} plate {plate}: too few samples");
-                assert!(rms < 0.02 * peak, "{trial} plate {plate} {a}: RMS {rms:.2} N over 2 % of {peak:.0} N");
+                assert!(
+                    rms < 0.02 * peak,
+                    "{trial} plate {plate} {a}: RMS {rms:.2} N over 2 % of {peak:.0} N"
+                );
             }
         }
-        assert!(crutch_frames > 40, "{trial}: the crutch tips never shared a plate ({crutch_frames} frames)");
+        assert!(
+            crutch_frames > 40,
+            "{trial}: the crutch tips never shared a plate ({crutch_frames} frames)"
+        );
         // gait events from these plates (the feet's share where a tip stood on them): each
         // within 30 ms of the generator's event of the same kind and side
         let ev = read_json(&show(&s, &format!("events/{trial}"), ".json"));
         let tev = read_json(&dir.path().join(format!("truth/{trial}.json")));
         let mut n_plate = 0;
-        for e in ev["events"].as_array().unwrap().iter().filter(|e| e["source"].as_str().unwrap().starts_with("plate")) {
+        for e in ev["events"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|e| e["source"].as_str().unwrap().starts_with("plate"))
+        {
             let t = e["time_s"].as_f64().unwrap();
             let d = tev["events"]
                 .as_array()
@@ -419,13 +532,27 @@ fn foot_wrenches_after_crutch_subtraction_match_the_truth() {
                 .filter(|x| x["label"] == e["label"] && x["context"] == e["context"])
                 .map(|x| (x["time_s"].as_f64().unwrap() - t).abs())
                 .fold(f64::INFINITY, f64::min);
-            eprintln!("{trial}: {} {} {t:.3} s from {}: {:.1} ms from the truth", e["context"], e["label"], e["source"], 1e3 * d);
-            assert!(d < 0.03, "{trial}: {} {} at {t:.3} s is {d:.3} s from the truth", e["context"], e["label"]);
+            eprintln!(
+                "{trial}: {} {} {t:.3} s from {}: {:.1} ms from the truth",
+                e["context"],
+                e["label"],
+                e["source"],
+                1e3 * d
+            );
+            assert!(
+                d < 0.03,
+                "{trial}: {} {} at {t:.3} s is {d:.3} s from the truth",
+                e["context"],
+                e["label"]
+            );
             n_plate += 1;
         }
         assert!(n_plate >= 4, "{trial}: only {n_plate} plate events");
         let flags = read_json(&show(&s, &format!("crutch_forces/{trial}"), "flags.json"));
-        eprintln!("{trial}: {} flagged frames, {crutch_frames} plate-frames with a tip", flags.as_array().unwrap().len());
+        eprintln!(
+            "{trial}: {} flagged frames, {crutch_frames} plate-frames with a tip",
+            flags.as_array().unwrap().len()
+        );
     }
 }
 
@@ -443,6 +570,9 @@ fn crutch_session_without_calibration_trial_plans_without_crutch_stages() {
     let st = stdout(&run_ok(&["status", s.to_str().unwrap()]));
     assert!(st.contains("ik/walk_pass"), "{st}");
     for stage in ["crutch_calibration/", "crutch_forces/", "crutch_weld/", "ik_crutch/"] {
-        assert!(!st.contains(stage), "{stage} planned without a calibration trial:\n{st}");
+        assert!(
+            !st.contains(stage),
+            "{stage} planned without a calibration trial:\n{st}"
+        );
     }
 }

@@ -176,7 +176,12 @@ fn example_session_config_is_valid() {
     std::fs::create_dir_all(dir.path().join("configs")).unwrap();
     let example = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs/example_session.toml");
     std::fs::copy(&example, dir.path().join("configs/example_session.toml")).unwrap();
-    run_ok(&["demo", dir.path().join("data/demo").to_str().unwrap(), "--generator", "kinematic"]);
+    run_ok(&[
+        "demo",
+        dir.path().join("data/demo").to_str().unwrap(),
+        "--generator",
+        "kinematic",
+    ]);
     let st = stdout(&run_ok(&[
         "status",
         dir.path().join("configs/example_session.toml").to_str().unwrap(),

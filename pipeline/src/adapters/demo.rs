@@ -40,11 +40,18 @@ fn truth_json(t: &SynthTrial) -> serde_json::Value {
 
 /// The frame markers of a generated crutch (`right_crutch` / `left_crutch`) in its body frame.
 fn crutch_frame_markers(element: &str) -> serde_json::Value {
-    let (prefix, mirror) = if element.starts_with("left") { ("L", -1.0) } else { ("R", 1.0) };
+    let (prefix, mirror) = if element.starts_with("left") {
+        ("L", -1.0)
+    } else {
+        ("R", 1.0)
+    };
     let h = SessionSpec::demo().crutch_height_m;
     let mut m = serde_json::Map::new();
     for (name, o) in gaitlab_synth::session::crutch_marker_offsets(h) {
-        m.insert(format!("{prefix}{name}"), serde_json::json!([o[0], o[1], mirror * o[2]]));
+        m.insert(
+            format!("{prefix}{name}"),
+            serde_json::json!([o[0], o[1], mirror * o[2]]),
+        );
     }
     serde_json::Value::Object(m)
 }
@@ -60,7 +67,10 @@ fn crutch_welds(p: &gaitlab_synth::motion::MotionParams) -> serde_json::Value {
     gaitlab_body::forward_kinematics(&model, &mut ws, &model.default_q());
     let mut out = vec![];
     for (element, s) in [("right_crutch", "r"), ("left_crutch", "l")] {
-        let (Some(hb), Some(cb)) = (model.body_index(&format!("hand_{s}")), model.body_index(&format!("crutch_{s}"))) else {
+        let (Some(hb), Some(cb)) = (
+            model.body_index(&format!("hand_{s}")),
+            model.body_index(&format!("crutch_{s}")),
+        ) else {
             continue;
         };
         let r = ws.rot[hb].transpose() * ws.rot[cb];

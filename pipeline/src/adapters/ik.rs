@@ -217,7 +217,10 @@ pub fn fit_trial(s: &Session, inp: &Inputs, model: &body::Model) -> Result<Outpu
         .take(5)
         .map(|(n, mean, max)| serde_json::json!({"marker": n, "mean_m": mean, "max_m": max}))
         .collect();
-    out.json("summary", serde_json::json!({ "marker_rms_m": rms, "marker_max_m": mx, "worst_markers": worst, "tasks": tasks.len() }));
+    out.json(
+        "summary",
+        serde_json::json!({ "marker_rms_m": rms, "marker_max_m": mx, "worst_markers": worst, "tasks": tasks.len() }),
+    );
     if mx > 0.05 {
         out.note(format!(
             "trial {}: largest marker error {:.1} mm",

@@ -49,7 +49,11 @@ fn group(s: &Session) -> Vec<&crate::session::Trial> {
 }
 
 fn parent_body(cfg: &crate::session::WeldConfig, side: &str) -> Result<String, String> {
-    let s = if side.to_ascii_lowercase().starts_with('l') { "l" } else { "r" };
+    let s = if side.to_ascii_lowercase().starts_with('l') {
+        "l"
+    } else {
+        "r"
+    };
     match cfg.parent.as_str() {
         "hand" => Ok(format!("hand_{s}")),
         "forearm" => Ok(format!("ulna_{s}")),
@@ -119,10 +123,9 @@ impl StageDef<Session> for CrutchWeld {
     }
     fn run(&self, s: &Session, inp: &Inputs) -> Result<Outputs, StageError> {
         let model = load_model(s, inp)?;
-        let cal: crutch::CrutchCalibration = serde_json::from_value(
-            inp.json(&node("crutch_calibration", super::crutch::UNIT), "calibration")?,
-        )
-        .map_err(|e| StageError::Internal(e.to_string()))?;
+        let cal: crutch::CrutchCalibration =
+            serde_json::from_value(inp.json(&node("crutch_calibration", super::crutch::UNIT), "calibration")?)
+                .map_err(|e| StageError::Internal(e.to_string()))?;
         // lab → model axes as a matrix (columns: images of the lab axes)
         let mut r_ml = Matrix3::zeros();
         for k in 0..3 {
@@ -155,7 +158,8 @@ impl StageDef<Session> for CrutchWeld {
                     .map_err(|e| StageError::Internal(e.to_string()))?;
                 let q = inp.table(&node("ik", &t.name), "q")?;
                 let cols: Vec<Option<&[f64]>> = model.dof_names().iter().map(|n| q.get(n)).collect();
-                let lab = crutch::crutch_transforms(&md, cc).map_err(|e| StageError::input(format!("trial {}: {e}", t.name)))?;
+                let lab = crutch::crutch_transforms(&md, cc)
+                    .map_err(|e| StageError::input(format!("trial {}: {e}", t.name)))?;
                 if q.n_rows() != md.n_frames {
                     return Err(StageError::Internal(format!(
                         "trial {}: {} IK frames for {} marker frames",
@@ -264,7 +268,10 @@ impl StageDef<Session> for CrutchWeld {
         let welded = gaitlab_body::Model::new(welded)
             .map_err(|e| StageError::Internal(format!("the crutch-welded model: {e}")))?;
         let mut out = Outputs::new();
-        out.file(WELDED_MODEL_FILE, gaitlab_body::osim::to_osim_string(&welded).into_bytes());
+        out.file(
+            WELDED_MODEL_FILE,
+            gaitlab_body::osim::to_osim_string(&welded).into_bytes(),
+        );
         out.json(
             "weld",
             serde_json::json!({

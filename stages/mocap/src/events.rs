@@ -223,7 +223,11 @@ pub fn plate_events(markers: &MarkerData, plates: &PlateData, geometry: &[ForceP
                 let (dx, dy) = (q[horiz[0]] - p[horiz[0]], q[horiz[1]] - p[horiz[1]]);
                 let (cx, cy) = (c[horiz[0]] - p[horiz[0]], c[horiz[1]] - p[horiz[1]]);
                 let len2 = dx * dx + dy * dy;
-                let u = if len2 > 0.0 { ((cx * dx + cy * dy) / len2).clamp(0.0, 1.0) } else { 0.0 };
+                let u = if len2 > 0.0 {
+                    ((cx * dx + cy * dy) / len2).clamp(0.0, 1.0)
+                } else {
+                    0.0
+                };
                 let d = (cx - u * dx).hypot(cy - u * dy);
                 if best.is_none_or(|(_, bd, _)| d < bd) {
                     best = Some((side, d, heel_on));

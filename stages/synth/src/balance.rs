@@ -131,7 +131,9 @@ pub fn zmp_trace(model: &Model, p: &MotionParams, m: &MotionFrames) -> Result<Zm
             }
         }
         if sw <= 0.0 {
-            return Err(SynthError::Dynamics(format!("no contact at t = {t:.3} s (flight phase)")));
+            return Err(SynthError::Dynamics(format!(
+                "no contact at t = {t:.3} s (flight phase)"
+            )));
         }
         out.target.push([sx / sw, sz / sw]);
     }
@@ -182,7 +184,9 @@ pub fn balance(model: &Model, p: &MotionParams) -> Result<(PelvisCorrection, Bal
         }
         after = err;
         if std::env::var("SYNTH_BALANCE_DEBUG").is_ok() {
-            let worst = (0..times.len()).max_by(|&a, &b| tr.error(a).total_cmp(&tr.error(b))).unwrap_or(0);
+            let worst = (0..times.len())
+                .max_by(|&a, &b| tr.error(a).total_cmp(&tr.error(b)))
+                .unwrap_or(0);
             eprintln!(
                 "balance pass {pass}: max {err:.4} m at t {:.3} (zmp {:?}, target {:?})",
                 times[worst], tr.zmp[worst], tr.target[worst]

@@ -276,7 +276,20 @@ pub fn root_response(
         } else {
             torque[k - 3] = 1.0;
         }
-        inverse_dynamics(model, ws, q, qd, qdd, &[ExternalLoad { body, force, point, torque }], &mut tau);
+        inverse_dynamics(
+            model,
+            ws,
+            q,
+            qd,
+            qdd,
+            &[ExternalLoad {
+                body,
+                force,
+                point,
+                torque,
+            }],
+            &mut tau,
+        );
         for r in 0..6 {
             out[(r, k)] = tau[r] - tau0[r];
         }

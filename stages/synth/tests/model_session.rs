@@ -363,7 +363,12 @@ fn thesis_session_generates_all_trials() {
         if tr.truth.motion.as_ref().unwrap().orthosis.is_some() {
             assert_eq!(st.fallback_frames, 0, "{}", tr.name);
         } else {
-            assert!(st.fallback_frames * 10 < rows, "{}: {} of {rows}", tr.name, st.fallback_frames);
+            assert!(
+                st.fallback_frames * 10 < rows,
+                "{}: {} of {rows}",
+                tr.name,
+                st.fallback_frames
+            );
         }
         if tr.truth.motion.as_ref().unwrap().orthosis.is_some() {
             // crutch tips land on the plates
