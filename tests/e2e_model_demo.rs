@@ -3,12 +3,8 @@
 //! residuals; crutch calibration, crutch forces, foot wrenches and the crutch weld against the
 //! generator's truth.
 //!
-//! IK against the truth is asserted on the crutch-orthosis walks: every coordinate within 1°
-//! RMS on the crutch-welded model (`ik_crutch`); on the body alone (`ik`) too, but the forearm
-//! rotation (within 2°). Normal walking is not held to it: the
-//! generator's stance foot stays flat until toe-off (no heel rise), so its ankle reaches 42°
-//! dorsiflexion, past the model's 30° bound, which IK rightly refuses (ankle 4-5°, mtp 12°
-//! RMS off there; the other leg coordinates 0.5-1.1°).
+//! IK against the truth: every rotational coordinate within 1° RMS on every walk (normal
+//! walking included), on the body alone (`ik`) and on the crutch-welded model (`ik_crutch`).
 
 mod common;
 use common::*;
@@ -17,12 +13,19 @@ use gaitlab_pipeline::engine::parquet_io;
 
 #[test]
 fn model_driven_demo_runs_ik_and_id() {
+    // two seeds (not tuned): the IK bounds are about the marker noise, not one draw of it
+    for seed in ["5", "11"] {
+        demo_runs_ik_and_id(seed);
+    }
+}
+
+fn demo_runs_ik_and_id(seed: &str) {
     let dir = tempfile::tempdir().unwrap();
     run_ok(&[
         "demo",
         dir.path().to_str().unwrap(),
         "--seed",
-        "5",
+        seed,
         "--generator",
         "model",
     ]);
@@ -41,36 +44,36 @@ fn model_driven_demo_runs_ik_and_id() {
             let rms = (a.iter().zip(b).map(|(x, y)| (x - y).powi(2)).sum::<f64>() / a.len() as f64).sqrt();
             assert!(rms < 0.01, "{trial} {c}: {rms} m RMS from the truth");
         }
-        // crutch-orthosis walks: every rotational coordinate within 1° RMS of the truth with
-        // the generator's 0.5 mm marker noise, except the forearm rotation (pro_sup, seen only
-        // through the two wrist markers 5 cm apart: measured 1.1-1.2°, held to 2°)
-        // and with the crutches welded on (`ik_crutch`, the crutch markers pin the hands) every
-        // coordinate within 1° (measured: pro_sup 0.67-0.75°, the rest ≤ 0.46°)
-        if trial != "walk_normal" {
-            let qc = parquet_io::read(&show(&s, &format!("ik_crutch/{trial}"), "q.parquet")).unwrap();
-            for c in truth
-                .names()
-                .iter()
-                .filter(|c| **c != "time_s" && !c.starts_with("pelvis_t"))
-            {
-                let rms_of = |q: &gaitlab_table::Table| {
-                    let (a, b) = (q.get(c).unwrap(), truth.get(c).unwrap());
-                    (a.iter().zip(b).map(|(x, y)| (x - y).powi(2)).sum::<f64>() / a.len() as f64)
-                        .sqrt()
-                        .to_degrees()
-                };
-                if q.get(c).is_none() {
-                    continue;
-                }
-                let (body_only, welded) = (rms_of(&q), rms_of(&qc));
-                let limit = if c.starts_with("pro_sup") { 2.0 } else { 1.0 };
-                assert!(
-                    body_only < limit,
-                    "{trial} {c}: ik {body_only:.2} deg RMS from the truth (limit {limit})"
-                );
+        // every rotational coordinate within 1° RMS of the truth with the generator's 0.5 mm
+        // marker noise, on the body alone (`ik`) and with the crutches welded on (`ik_crutch`)
+        // (seed 5, `ik`: mtp 0.79-0.82°, pro_sup 0.64-0.72°, the rest ≤ 0.72°)
+        let crutches = trial != "walk_normal";
+        let qc = crutches.then(|| parquet_io::read(&show(&s, &format!("ik_crutch/{trial}"), "q.parquet")).unwrap());
+        for c in truth
+            .names()
+            .iter()
+            .filter(|c| **c != "time_s" && !c.starts_with("pelvis_t"))
+        {
+            let rms_of = |q: &gaitlab_table::Table| {
+                let (a, b) = (q.get(c).unwrap(), truth.get(c).unwrap());
+                (a.iter().zip(b).map(|(x, y)| (x - y).powi(2)).sum::<f64>() / a.len() as f64)
+                    .sqrt()
+                    .to_degrees()
+            };
+            if q.get(c).is_none() {
+                continue;
+            }
+            let body_only = rms_of(&q);
+            eprintln!("seed {seed} {trial} {c}: ik {body_only:.3} deg RMS");
+            assert!(
+                body_only < 1.0,
+                "seed {seed} {trial} {c}: ik {body_only:.2} deg RMS from the truth"
+            );
+            if let Some(qc) = &qc {
+                let welded = rms_of(qc);
                 assert!(
                     welded < 1.0,
-                    "{trial} {c}: ik_crutch {welded:.2} deg RMS from the truth"
+                    "seed {seed} {trial} {c}: ik_crutch {welded:.2} deg RMS from the truth"
                 );
             }
         }

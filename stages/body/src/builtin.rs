@@ -373,7 +373,7 @@ pub fn fullbody_def() -> ModelDef {
         d.markers.push(mk("MED", &tibia, [0.005, -SHANK.len() + 0.015, -0.04]));
         d.markers.push(mk("HEE", &calcn, [heel_x, 0.02, 0.0]));
         d.markers.push(mk("MT5", &calcn, [0.16, 0.0, 0.04]));
-        d.markers.push(mk("TOE", &toes, [0.05, 0.005, -0.01]));
+        d.markers.push(mk("TOE", &toes, [0.06, 0.01, -0.01]));
     }
     // trunk markers
     d.markers.push(marker("C7", "torso", [-0.08, y_supr + 0.05, 0.0]));
@@ -418,12 +418,15 @@ pub fn fullbody_def() -> ModelDef {
             rd(&n("elbow_flex"), 0., 150.),
         ));
         d.bodies.push(body(&rad, FARM.mass() * 0.5, fcm, FARM.inertia(0.5)));
+        // pronation axis from the radial head (elbow centre) to the ulnar head (beside the
+        // ulnar styloid marker), as in anatomy and OpenSim's arm models: the radial styloid
+        // (WRA) swings about it 7 cm out, which is what makes pro_sup observable
         d.joints.push(hinge(
             &n("radioulnar"),
             &uln,
             &rad,
             [0.0, 0.0, 0.0],
-            a([0., 1., 0.]),
+            a([0., 1., 0.035 / FARM.len()]),
             rd(&n("pro_sup"), -90., 90.),
         ));
         d.bodies.push(body(

@@ -30,7 +30,7 @@
 //! pelvis residuals at round-off (tested < 1e-6).
 
 use gaitlab_body::{forward_kinematics, inverse_dynamics, ExternalLoad, Model, Workspace};
-use nalgebra::{DMatrix, DVector, Vector3};
+use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 
 use crate::motion::{pitch_of, quintic, Limb, ModelInfo, MotionFrames, MotionParams};
 use crate::SynthError;
@@ -122,11 +122,16 @@ pub fn prior_point(info: &ModelInfo, p: &MotionParams, l: Limb, ws: &Workspace<f
         match p.orthosis {
             None => {
                 let s = p.limb_state(l, t);
-                // heel → forefoot, 6 cm inside either end of the sole patch
-                let x = 0.03 + 0.13 * s.frac;
-                let mut pt = ws.pos[b] + r * Vector3::new(x, -info.sole_y, 0.0);
-                pt.y = 0.0;
-                (b, pt)
+                // heel → forefoot (6 cm inside either end of the flat sole patch) over stance,
+                // or, with a heel rise, by heel off, then 2 cm behind the MTP line it turns about
+                let (o, ex) = flat_sole_frame(info, side, ws);
+                let flat = if p.heel_rise_rad > 0.0 {
+                    (s.frac / p.heel_off_frac.max(1e-9)).min(1.0)
+                } else {
+                    s.frac
+                };
+                let x = 0.03 + 0.13 * flat;
+                (b, o + ex * x)
             }
             Some(_) => {
                 let c = ws.pos[b] + r * info.rocker_centre;
@@ -303,6 +308,26 @@ fn ws_fk<'w>(model: &Model, ws: &'w mut Workspace<f64>, q: &[f64]) -> &'w Worksp
     ws
 }
 
+/// Horizontal unit vector along a body's x axis.
+fn horizontal_x(r: &Matrix3<f64>) -> Vector3<f64> {
+    let mut ex = r * Vector3::x();
+    ex.y = 0.0;
+    ex.normalize()
+}
+
+/// Floor frame of a free foot's sole as if it were flat: origin under the calcaneus origin of
+/// the flat foot (the MTP line, which a heel rise turns about, projected and moved back by its
+/// x in the calcaneus), and the horizontal forward axis.
+fn flat_sole_frame(info: &ModelInfo, side: usize, ws: &Workspace<f64>) -> (Vector3<f64>, Vector3<f64>) {
+    let b = info.calcn[side];
+    let r = ws.rot[b];
+    let ex = horizontal_x(&r);
+    let m = info.mtp[side];
+    let mut o = ws.pos[b] + r * m - ex * m.x;
+    o.y = 0.0;
+    (o, ex)
+}
+
 /// Floor points a contact element can push at: the four corners of the sole patch
 /// ([`sole_patch`], in the foot's horizontal axes) or the crutch tip.
 pub fn contact_points(info: &ModelInfo, p: &MotionParams, l: Limb, ws: &Workspace<f64>) -> Vec<Vector3<f64>> {
@@ -315,17 +340,24 @@ pub fn contact_points(info: &ModelInfo, p: &MotionParams, l: Limb, ws: &Workspac
     }
     let b = info.calcn[side];
     let r = ws.rot[b];
-    let mut o = match p.orthosis {
-        None => ws.pos[b] + r * Vector3::new(0.0, -info.sole_y, 0.0),
-        Some(_) => ws.pos[b] + r * info.rocker_centre,
+    let (o, ex) = match p.orthosis {
+        None => flat_sole_frame(info, side, ws),
+        Some(_) => {
+            let mut o = ws.pos[b] + r * info.rocker_centre;
+            o.y = 0.0;
+            (o, horizontal_x(&r))
+        }
     };
-    o.y = 0.0;
-    let mut ex = r * Vector3::x();
-    ex.y = 0.0;
-    let ex = ex.normalize();
     let ez = ex.cross(&Vector3::y()).normalize() * -1.0;
     let ez = if ez.dot(&(r * Vector3::z())) < 0.0 { -ez } else { ez };
-    let (ax, hw) = sole_patch(p);
+    let (mut ax, hw) = sole_patch(p);
+    if p.orthosis.is_none() {
+        // a rising heel leaves the forefoot: the patch's heel edge moves to 3 cm behind the MTP
+        // line over the first 3° of rise (continuous, so the split stays continuous)
+        let rise = pitch_of(&r).max(0.0);
+        let back = info.mtp[side].x - 0.03;
+        ax[0] += (back - ax[0]) * quintic(rise / 3f64.to_radians()).0;
+    }
     let mut v = vec![];
     for a in ax {
         for w in [-hw, hw] {

@@ -15,7 +15,10 @@
 //!
 //! with smooth (Fourier) references for the pelvis, trunk and arms:
 //! * free feet (normal leg): the calcaneus pose (origin + orientation, 6 equations) follows the
-//!   support/swing target, so a stance foot is flat and fixed (no slip by construction);
+//!   support/swing target, so a stance foot is fixed (no slip by construction): flat until heel
+//!   off, then (normal walking) rolling about the MTP axis with the toes flat on the floor (heel
+//!   rise to `heel_rise_rad` at toe-off, shed over the first half of swing); the swing foot
+//!   pitches toes-down through initial swing and lands flat;
 //! * orthosis legs (ankle/subtalar/MTP locked, knee locked in stance or on the KAFO swing
 //!   trajectory, METHODS Eq. 3.8): the foot rolls without slip on a rocker sole of radius
 //!   `rocker_radius_m` (arc centre C fixed in the calcaneus): `C_x − ρ φ`, `C_y`, `C_z` (φ = foot
@@ -140,6 +143,11 @@ pub struct MotionParams {
     pub kafo_kw: f64,
     /// Pelvis x at t = 0.
     pub x_start_m: f64,
+    /// Heel rise of a free (non-orthosis) foot in terminal stance: the calcaneus rolls about
+    /// the MTP axis by up to this pitch at toe-off (toes stay flat), from `heel_off_frac` of
+    /// stance on; the swing sheds it over its first [`HEEL_RISE_SHED`]. 0: flat until toe-off.
+    pub heel_rise_rad: f64,
+    pub heel_off_frac: f64,
     /// Horizontal pelvis correction that balances the motion ([`crate::balance`]); None: the
     /// plain parametric path.
     pub balance: Option<PelvisCorrection>,
@@ -150,10 +158,10 @@ impl MotionParams {
         MotionParams {
             pattern: GaitPattern::Normal,
             orthosis: None,
-            // 0.9 m/s with the pelvis at 0.88 m: stance knee 10-20° (at 1.0 m/s and 0.86 m the
-            // stance knee crouched at ~60°; a higher pelvis cannot bridge the double support
-            // with a stance foot that stays flat until toe-off)
-            speed_m_s: 0.9,
+            // a slow walk (0.8 m/s, 0.88 m strides) with a heel rise in terminal stance: at
+            // 0.9-1.0 m/s the flat-foot strike cannot bridge the double support without the
+            // pelvis dropping (a downward ground force) or a deep crouch; stance knee 26-38°
+            speed_m_s: 0.8,
             cycle_s: 1.1,
             foot_swing: 0.4,
             crutch_swing: 0.0,
@@ -161,11 +169,15 @@ impl MotionParams {
             crutch_width_m: 0.0,
             foot_lift_m: 0.06,
             crutch_lift_m: 0.0,
-            pelvis_height_m: 0.88,
+            pelvis_height_m: 0.92,
             rocker_radius_m: 0.25,
             kafo_ks: 0.3,
             kafo_kw: 0.1,
             x_start_m: -2.0,
+            // heel off at 45 % of stance, 23° at toe-off (normal walking: ~20° of plantar
+            // flexion at toe-off, Perry's terminal stance)
+            heel_rise_rad: 0.4,
+            heel_off_frac: 0.45,
             balance: None,
         }
     }
@@ -186,6 +198,7 @@ impl MotionParams {
             crutch_lift_m: 0.06,
             pelvis_height_m: 0.90,
             x_start_m: -1.5,
+            heel_rise_rad: 0.0,
             ..MotionParams::normal()
         }
     }
@@ -295,9 +308,18 @@ pub struct LimbState {
     pub x: f64,
     pub lift: f64,
     pub z: f64,
-    /// Swing foot pitch (toe down positive).
+    /// Swing foot pitch (toe down positive), without the heel rise.
     pub pitch: f64,
+    /// Heel rise (rad, toe down positive): the calcaneus pitched about the MTP axis, the
+    /// toes flat (terminal stance, and shed over the start of swing).
+    pub rise: f64,
 }
+
+/// Half the vertical excursion of the pelvis reference in normal walking.
+pub const PELVIS_BOB_M: f64 = 0.015;
+
+/// Fraction of swing over which the toe-off heel rise is shed.
+pub const HEEL_RISE_SHED: f64 = 0.5;
 
 impl MotionParams {
     fn support_x(&self, l: Limb, k: i64) -> f64 {
@@ -326,8 +348,17 @@ impl MotionParams {
             } else {
                 self.crutch_lift_m
             };
-            let pitch = if l.is_foot() && self.orthosis.is_none() {
-                0.25 * bump(tau) * (PI * tau).cos()
+            let free = l.is_foot() && self.orthosis.is_none();
+            // toes down through initial swing (the foot follows the shank as the knee flexes,
+            // so the ankle stays near neutral), level again by strike
+            // (normal walking; the slower crutch gaits keep a small toe-down-then-up profile)
+            let pitch = match (free, self.pattern) {
+                (false, _) => 0.0,
+                (true, GaitPattern::Normal) => 0.6 * bump(tau) * (0.6 * PI * tau).cos(),
+                (true, _) => 0.25 * bump(tau) * (PI * tau).cos(),
+            };
+            let rise = if free {
+                self.heel_rise_rad * (1.0 - quintic(tau / HEEL_RISE_SHED).0)
             } else {
                 0.0
             };
@@ -339,16 +370,24 @@ impl MotionParams {
                 lift: h * bump(tau),
                 z,
                 pitch,
+                rise,
             }
         } else {
+            let sf = (frac - d) / (1.0 - d);
+            let rise = if l.is_foot() && self.orthosis.is_none() {
+                self.heel_rise_rad * quintic((sf - self.heel_off_frac) / (1.0 - self.heel_off_frac)).0
+            } else {
+                0.0
+            };
             LimbState {
                 contact: true,
                 support: k,
-                frac: (frac - d) / (1.0 - d),
+                frac: sf,
                 x: self.support_x(l, k),
                 lift: 0.0,
                 z,
                 pitch: 0.0,
+                rise,
             }
         }
     }
@@ -580,6 +619,8 @@ pub struct ModelInfo {
     pub tip_radius: f64,
     /// Sole height of the calcaneus origin in a flat stance.
     pub sole_y: f64,
+    /// MTP joint centre in the calcaneus frame (left, right): the heel-rise pivot.
+    pub mtp: [Vector3<f64>; 2],
     pub rocker_centre: Vector3<f64>,
 }
 
@@ -607,6 +648,16 @@ impl ModelInfo {
             })
             .unwrap_or(0.02);
         let sole_y = 0.02;
+        let mtp_at = |j: &str| {
+            model
+                .def()
+                .joints
+                .iter()
+                .find(|d| d.name == j)
+                .map(|d| d.parent_frame.translation)
+                .ok_or_else(|| SynthError::Model(format!("no joint {j}")))
+        };
+        let mtp = [mtp_at("mtp_l")?, mtp_at("mtp_r")?];
         let rocker_centre = Vector3::new(0.09, -sole_y + p.rocker_radius_m, 0.0);
         Ok(ModelInfo {
             ndof: model.ndof(),
@@ -615,6 +666,7 @@ impl ModelInfo {
             crutch,
             tip_radius,
             sole_y,
+            mtp,
             rocker_centre,
         })
     }
@@ -648,9 +700,17 @@ fn reference(model: &Model, p: &MotionParams, t: f64) -> (Vec<f64>, Vec<f64>) {
         p.x_start_m + p.speed_m_s * t + dx,
         if crutch { 1000.0 } else { 100.0 },
     );
+    // normal walking: lowest in the middle of each double support (right strike at phase 0,
+    // left off at 0.5 − swing), highest at mid-stance
+    let ty = if p.pattern == GaitPattern::Normal {
+        let ds_mid = 2.0 * PI * (0.5 - p.foot_swing) / 2.0;
+        p.pelvis_height_m - PELVIS_BOB_M * (2.0 * (ph - ds_mid)).cos()
+    } else {
+        p.pelvis_height_m + 0.01 * (2.0 * ph).cos()
+    };
     set(
         "pelvis_ty",
-        p.pelvis_height_m + 0.01 * (2.0 * ph).cos(),
+        ty,
         if orth {
             1.0
         } else if crutch {
@@ -695,7 +755,9 @@ fn reference(model: &Model, p: &MotionParams, t: f64) -> (Vec<f64>, Vec<f64>) {
             };
             set(&format!("{d}_{s}"), v, wt);
         }
-        set(&format!("mtp_angle_{s}"), 0.0, 10.0);
+        // the toes stay flat under a heel rise (nothing else holds them: the reference is met)
+        let foot = if sign > 0.0 { Limb::RightFoot } else { Limb::LeftFoot };
+        set(&format!("mtp_angle_{s}"), p.limb_state(foot, t).rise, 10.0);
         if crutch {
             set(&format!("arm_flex_{s}"), 0.25, 1.0);
             set(&format!("arm_add_{s}"), -0.15, 1.0);
@@ -727,15 +789,23 @@ fn constraints(model: &Model, info: &ModelInfo, p: &MotionParams, t: f64) -> Vec
             let b = info.calcn[side];
             match p.orthosis {
                 None => {
+                    // pitch about the lateral axis (toe down positive = rotation about −z); the
+                    // heel rise turns the calcaneus about the MTP centre m: o = o_flat + m − R m
+                    let pitch_z = |a: f64| {
+                        let (c, sn) = (a.cos(), a.sin());
+                        Matrix3::new(c, sn, 0.0, -sn, c, 0.0, 0.0, 0.0, 1.0)
+                    };
+                    let m = info.mtp[side];
+                    let rise = m - pitch_z(s.rise) * m;
                     out.push(Constraint::Point {
                         body: b,
                         local: Vector3::zeros(),
-                        target: Vector3::new(s.x, info.sole_y + s.lift, s.z),
+                        target: Vector3::new(s.x, info.sole_y + s.lift, s.z) + rise,
                     });
-                    // pitch about the lateral axis (toe down positive = rotation about −z)
-                    let (c, sn) = (s.pitch.cos(), s.pitch.sin());
-                    let r = Matrix3::new(c, sn, 0.0, -sn, c, 0.0, 0.0, 0.0, 1.0);
-                    out.push(Constraint::Orient { body: b, target: r });
+                    out.push(Constraint::Orient {
+                        body: b,
+                        target: pitch_z(s.pitch + s.rise),
+                    });
                 }
                 Some(_) => {
                     out.push(Constraint::Rolling {

@@ -899,6 +899,7 @@ pub fn model_session(seed: u64, spec: &SessionSpec) -> Result<SynthSession, Synt
                     speed_m_s: 0.0,
                     foot_swing: 0.0,
                     pelvis_height_m: 0.93,
+                    heel_rise_rad: 0.0,
                     ..MotionParams::normal()
                 };
                 walk_trial(spec, ts, &p, &mut rng, &cells)?

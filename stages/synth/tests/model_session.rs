@@ -111,17 +111,24 @@ fn max_slip(s: &SynthSession) -> f64 {
             let body = model
                 .body_index(ELEMS.iter().find(|e| e.0 == l.name()).unwrap().1)
                 .unwrap();
-            // body-fixed contact points: heel and toe of the sole, or the crutch tip; a rocker
-            // sole (orthosis) rolls, so there the rolling invariant (C_x − ρφ, C_y, C_z) of its
-            // arc centre C is checked (constant in stance = rolling without slip)
+            // body-fixed contact points: the crutch tip, or for a free foot the MTP centre, the
+            // toe tip (toes body) and the heel (checked until the heel rises); a rocker sole
+            // (orthosis) rolls, so there the rolling invariant (C_x − ρφ, C_y, C_z) of its arc
+            // centre C is checked (constant in stance = rolling without slip)
             let info = ModelInfo::new(&model, &p).unwrap();
             let rocker = l.is_foot() && p.orthosis.is_some();
-            let pts: Vec<Vector3<f64>> = if rocker {
-                vec![info.rocker_centre]
+            let side = usize::from(!l.is_left());
+            let toes = model.body_index(if l.is_left() { "toes_l" } else { "toes_r" }).unwrap();
+            let pts: Vec<(usize, Vector3<f64>)> = if rocker {
+                vec![(body, info.rocker_centre)]
             } else if l.is_foot() {
-                vec![Vector3::new(0.0, -0.02, 0.0), Vector3::new(0.2, -0.02, 0.0)]
+                vec![
+                    (body, info.mtp[side]),
+                    (toes, Vector3::new(0.05, -0.018, 0.0)),
+                    (body, Vector3::new(0.0, -0.02, 0.0)),
+                ]
             } else {
-                vec![Vector3::zeros()]
+                vec![(body, Vector3::zeros())]
             };
             let mut anchor: Option<(i64, Vec<Vector3<f64>>)> = None;
             for f in 0..tr.truth.q.n_rows() {
@@ -132,10 +139,16 @@ fn max_slip(s: &SynthSession) -> f64 {
                 }
                 let q: Vec<f64> = names.iter().map(|n| tr.truth.q.get(n).unwrap()[f]).collect();
                 forward_kinematics(&model, &mut ws, &q);
-                let now: Vec<_> = pts
+                // the heel (last point of a free foot) leaves the floor once the heel rises
+                let n_pts = if l.is_foot() && !rocker && st.rise > 0.0 {
+                    2
+                } else {
+                    pts.len()
+                };
+                let now: Vec<_> = pts[..n_pts]
                     .iter()
-                    .map(|c| {
-                        let mut v = ws.pos[body] + ws.rot[body] * c;
+                    .map(|(bb, c)| {
+                        let mut v = ws.pos[*bb] + ws.rot[*bb] * c;
                         if rocker {
                             v.x -= p.rocker_radius_m * pitch_of(&ws.rot[body]);
                         }
@@ -368,6 +381,42 @@ fn thesis_session_generates_all_trials() {
                 "{}: {} of {rows}",
                 tr.name,
                 st.fallback_frames
+            );
+        }
+        // the truth is a pose IK can reach: every coordinate inside the model's range (a flat
+        // stance foot until toe-off once drove the normal walk's ankle to 42° against 30°)
+        let p = tr.truth.motion.clone().unwrap();
+        let model = build_model(Some(&p), tr.truth.crutch_height_m).unwrap();
+        for c in model.def().joints.iter().flat_map(|j| j.coordinates.iter()) {
+            let Some(col) = tr.truth.q.get(&c.name) else { continue };
+            let (lo, hi) = col
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |a, &v| (a.0.min(v), a.1.max(v)));
+            assert!(
+                lo >= c.range[0] - 1e-9 && hi <= c.range[1] + 1e-9,
+                "{}: {} spans [{lo:.4}, {hi:.4}] outside its range {:?}",
+                tr.name,
+                c.name,
+                c.range
+            );
+        }
+        if p.heel_rise_rad > 0.0 {
+            // the heel leaves the floor before toe-off: heel marker ≥ 3 cm above its flat height
+            let mk = &tr.capture.markers;
+            let hee = mk.index_of("RHEE").unwrap();
+            let z: Vec<f64> = (0..mk.n_frames).map(|f| mk.get(f, hee)[2]).collect();
+            let (mut rise, mut flat) = (0.0f64, f64::INFINITY);
+            for (f, &t) in tr.truth.q.get("time_s").unwrap().iter().enumerate() {
+                if p.limb_state(gaitlab_synth::motion::Limb::RightFoot, t).contact {
+                    flat = flat.min(z[f]);
+                    rise = rise.max(z[f]);
+                }
+            }
+            assert!(
+                rise - flat > 0.03,
+                "{}: heel rises {:.3} m in stance",
+                tr.name,
+                rise - flat
             );
         }
         if tr.truth.motion.as_ref().unwrap().orthosis.is_some() {
