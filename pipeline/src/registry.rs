@@ -17,6 +17,7 @@ pub fn engine() -> Engine<Session> {
     e.register(Box::new(adapters::weld::CrutchWeld));
     e.register(Box::new(adapters::weld::IkCrutch));
     e.register(Box::new(adapters::id::Id));
+    e.register(Box::new(adapters::track::Track));
     e.register(Box::new(adapters::parameters::Parameters));
     e.register(Box::new(adapters::report::Report));
     e

@@ -33,6 +33,8 @@ pub struct SessionFile {
     #[serde(default)]
     pub id: IdConfig,
     #[serde(default)]
+    pub track: TrackStageConfig,
+    #[serde(default)]
     pub parameters: gaitlab_report::ParamConfig,
     #[serde(default)]
     pub report: gaitlab_report::ReportConfig,
@@ -508,6 +510,65 @@ pub struct IdConfig {
     /// are written as the `foot_wrenches` artifact either way.
     #[serde(default = "cop")]
     pub wrench_point: WrenchPoint,
+}
+
+/// Dynamically consistent tracking (METHODS P4.1) of one gait cycle per walking trial: the
+/// `ik` coordinates and the plate wrenches `id` applies, on the session model.
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrackStageConfig {
+    /// Run the `track` stage (needs `[ik]` and `[id]` enabled).
+    #[serde(default)]
+    pub enabled: bool,
+    /// `A1` … `D2` (METHODS P4.1); D2 (coordinates + ground reactions, jerk controls) default.
+    #[serde(default = "d2")]
+    pub formulation: String,
+    /// Residual tolerance: `full` (±5 % of the experimental residual RMS) or `half` (±50 %).
+    #[serde(default = "full")]
+    pub residual_reduction: String,
+    /// Mesh intervals over the cycle (nodes = intervals + 1).
+    #[serde(default = "fifty")]
+    pub intervals: usize,
+    /// Low-pass cut-off (Hz) of the IK coordinates before tracking (0 = none).
+    #[serde(default = "six_hz")]
+    pub lowpass_hz: f64,
+    /// Side whose consecutive foot strikes bound the cycle: `right`, `left` or `any` (the
+    /// earliest cycle whose every foot contact is on a plate).
+    #[serde(default = "any_side")]
+    pub side: String,
+    /// Walking trials to track (empty: every walking trial without crutches).
+    #[serde(default)]
+    pub trials: Vec<String>,
+    /// Interior-point iteration limit and wall-time limit (s, 0 = none).
+    #[serde(default = "thousand")]
+    pub max_iterations: usize,
+    #[serde(default)]
+    pub max_wall_time_s: f64,
+}
+
+fn d2() -> String {
+    "D2".into()
+}
+fn full() -> String {
+    "full".into()
+}
+fn fifty() -> usize {
+    50
+}
+fn six_hz() -> f64 {
+    6.0
+}
+fn any_side() -> String {
+    "any".into()
+}
+fn thousand() -> usize {
+    1000
+}
+
+impl Default for TrackStageConfig {
+    fn default() -> Self {
+        toml::from_str("").expect("defaults")
+    }
 }
 
 #[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq, Eq)]

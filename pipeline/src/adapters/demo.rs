@@ -119,7 +119,7 @@ pub fn write(dir: &Path, seed: u64, generator: Generator) -> Result<String, Stri
         // the captures come from the built-in model: fit it and compute joint torques
         let _ = writeln!(
             toml,
-            "[scale]\nenabled = true\nsymmetric = true\n\n[ik]\nenabled = true\n\n[id]\nenabled = true\nlowpass_hz = 6.0\n"
+            "[scale]\nenabled = true\nsymmetric = true\n\n[ik]\nenabled = true\n\n[id]\nenabled = true\nlowpass_hz = 6.0\n\n# dynamically consistent tracking (D2) of one plate-measured gait cycle per walk\n[track]\nenabled = true\n"
         );
         // the instrumented crutches: three frame markers up the shaft, a tip marker, 3 channels
         for (side, s, c) in [("Right", "R", "r_crutch"), ("Left", "L", "l_crutch")] {

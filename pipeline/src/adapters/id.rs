@@ -19,7 +19,7 @@ pub struct Id;
 /// plate, applied to the foot body of the side whose plate events cover it; zero outside the
 /// contacts. Plates with no foot contact are left out (returned in the notes).
 /// Foot-body origins (model frame) over the IK frames, per side, for the hindfoot point.
-struct Hindfoot {
+pub(crate) struct Hindfoot {
     time: Vec<f64>,
     left: Vec<[f64; 3]>,
     right: Vec<[f64; 3]>,
@@ -79,7 +79,7 @@ impl Hindfoot {
     }
 }
 
-fn plate_loads(
+pub(crate) fn plate_loads(
     s: &Session,
     plates: &PlateData,
     events: &[Event],

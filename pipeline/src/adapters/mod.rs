@@ -14,6 +14,7 @@ pub mod parameters;
 pub mod report;
 pub mod scale;
 pub mod sync;
+pub mod track;
 pub mod weld;
 
 use crate::engine::{NodeId, StageError};

@@ -97,14 +97,15 @@ pub fn summary_json(r: &TrackResult) -> serde_json::Value {
     })
 }
 
-/// Write `solution.sto` (radians/metres; q, q̇, q̈, τ, ground reactions) and `summary.json`.
-pub fn write_outputs(r: &TrackResult, dir: &Path) -> Result<serde_json::Value, GaitError> {
-    std::fs::create_dir_all(dir).map_err(|e| GaitError::Io(format!("{}: {e}", dir.display())))?;
+/// The solution as a table: time, q, q̇ (`_u`), q̈ (`_udot`), τ (`_residual` for the six pelvis
+/// DOFs, `_moment` otherwise), ground reactions per body (`<body>_grf_force_x` … `moment_z`,
+/// force and moment about the body origin, ground frame). SI units.
+pub fn solution_table(r: &TrackResult) -> Result<Table, GaitError> {
     let io = |e: gaitlab_table::TableError| GaitError::Io(format!("{e:?}"));
     let mut t = Table::new();
     t.push("time_s", r.time.clone()).map_err(io)?;
     for (i, n) in r.dof_names.iter().enumerate() {
-        t.push(format!("{n}"), r.q[i].clone()).map_err(io)?;
+        t.push(n.to_string(), r.q[i].clone()).map_err(io)?;
     }
     for (i, n) in r.dof_names.iter().enumerate() {
         t.push(format!("{n}_u"), r.qd[i].clone()).map_err(io)?;
@@ -125,6 +126,13 @@ pub fn write_outputs(r: &TrackResult, dir: &Path) -> Result<serde_json::Value, G
                 .map_err(io)?;
         }
     }
+    Ok(t)
+}
+
+/// Write `solution.sto` (radians/metres; [`solution_table`]) and `summary.json`.
+pub fn write_outputs(r: &TrackResult, dir: &Path) -> Result<serde_json::Value, GaitError> {
+    std::fs::create_dir_all(dir).map_err(|e| GaitError::Io(format!("{}: {e}", dir.display())))?;
+    let t = solution_table(r)?;
     let st = Storage {
         name: "gaitlab_track_solution".into(),
         header: vec![

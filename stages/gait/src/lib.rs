@@ -17,8 +17,10 @@ pub mod reference;
 pub mod study;
 pub mod track;
 
-pub use command::{run_track_command, summary_json, write_outputs, TrackArgs, TrackSummary};
-pub use reference::{load_opensim_reference, FootGrf, LoadOptions, MarkerReference, Spline, TrackingReference};
+pub use command::{run_track_command, solution_table, summary_json, write_outputs, TrackArgs, TrackSummary};
+pub use reference::{
+    coordinates_on_grid, load_opensim_reference, FootGrf, LoadOptions, MarkerReference, Spline, TrackingReference,
+};
 pub use study::{formulation_study, run_formulation_study_command, FormulationStudy, ALL_FORMULATIONS};
 pub use track::{track, Formulation, Reduction, TrackConfig, TrackResult, Tracked};
 

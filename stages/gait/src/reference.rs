@@ -247,6 +247,47 @@ impl Default for LoadOptions {
     }
 }
 
+/// Coordinates (`cols[g]` per model DOF `g`, SI, sampled at `time`) low-pass filtered
+/// (4th-order zero-phase Butterworth at `cutoff_hz`, 0 = none) over the whole record, then
+/// resampled by a natural cubic spline on a uniform grid spanning exactly `[t0, t1]` at the
+/// record's rate. Returns (grid, DOF names, `q[g][k]`).
+pub fn coordinates_on_grid(
+    model: &Model,
+    time: &[f64],
+    cols: &[Vec<f64>],
+    t0: f64,
+    t1: f64,
+    cutoff_hz: f64,
+) -> Result<(Vec<f64>, Vec<String>, Vec<Vec<f64>>), GaitError> {
+    if time.len() < 4 {
+        return Err(GaitError::Input("fewer than 4 coordinate samples".into()));
+    }
+    let rate = (time.len() - 1) as f64 / (time[time.len() - 1] - time[0]);
+    let bw = if cutoff_hz > 0.0 {
+        Some(Butterworth::lowpass(4, cutoff_hz, rate).map_err(|e| GaitError::Input(format!("{e:?}")))?)
+    } else {
+        None
+    };
+    let inside = time.iter().filter(|&&t| t >= t0 - 1e-9 && t <= t1 + 1e-9).count();
+    if inside < 4 {
+        return Err(GaitError::Input(format!(
+            "fewer than 4 coordinate samples in [{t0}, {t1}]"
+        )));
+    }
+    let ns = (((t1 - t0) * rate).round() as usize).max(3) + 1;
+    let tq: Vec<f64> = (0..ns).map(|k| t0 + (t1 - t0) * k as f64 / (ns - 1) as f64).collect();
+    let mut q = vec![];
+    for col in cols {
+        let v = match &bw {
+            Some(b) => filtfilt(col, b),
+            None => col.clone(),
+        };
+        let sp = Spline::new(time, &v);
+        q.push(tq.iter().map(|&t| sp.eval(t)[0]).collect());
+    }
+    Ok((tq, model.dof_names().iter().map(|s| s.to_string()).collect(), q))
+}
+
 /// Load coordinates (`.mot`/`.sto`) and ExternalLoads (`.xml` naming a GRF `.mot`, or `grf`
 /// given explicitly) for `[t0, t1]`.
 pub fn load_opensim_reference(
@@ -278,24 +319,7 @@ pub fn load_opensim_reference(
             time[time.len() - 1]
         )));
     }
-    let rate = (time.len() - 1) as f64 / (time[time.len() - 1] - time[0]);
-    let bw = if opts.coordinate_cutoff_hz > 0.0 {
-        Some(Butterworth::lowpass(4, opts.coordinate_cutoff_hz, rate).map_err(|e| GaitError::Input(format!("{e:?}")))?)
-    } else {
-        None
-    };
-    let keep: Vec<usize> = (0..time.len())
-        .filter(|&k| time[k] >= t0 - 1e-9 && time[k] <= t1 + 1e-9)
-        .collect();
-    if keep.len() < 4 {
-        return Err(GaitError::Input(format!(
-            "fewer than 4 coordinate samples in [{t0}, {t1}]"
-        )));
-    }
-    let ns = (((t1 - t0) * rate).round() as usize).max(3) + 1;
-    let tq: Vec<f64> = (0..ns).map(|k| t0 + (t1 - t0) * k as f64 / (ns - 1) as f64).collect();
-    let mut dof_names = vec![];
-    let mut q = vec![];
+    let mut cols = vec![];
     for name in model.dof_names() {
         let col = st
             .table
@@ -312,18 +336,13 @@ pub fn load_opensim_reference(
             .ok_or_else(|| GaitError::Input(format!("coordinate '{name}' missing from {}", coordinates.display())))?;
         let g = model.dof_index(name).unwrap();
         let rot = model.coordinate(model.gen_coordinate(g)).def.motion != MotionType::Translational;
-        let mut v: Vec<f64> = col
-            .iter()
-            .map(|x| if deg && rot { x.to_radians() } else { *x })
-            .collect();
-        if let Some(b) = &bw {
-            v = filtfilt(&v, b);
-        }
-        dof_names.push(name.to_string());
-        // Resample the filtered record on a uniform grid spanning exactly [t0, t1].
-        let sp = Spline::new(&time, &v);
-        q.push(tq.iter().map(|&t| sp.eval(t)[0]).collect());
+        cols.push(
+            col.iter()
+                .map(|x| if deg && rot { x.to_radians() } else { *x })
+                .collect::<Vec<f64>>(),
+        );
     }
+    let (tq, dof_names, q) = coordinates_on_grid(model, &time, &cols, t0, t1, opts.coordinate_cutoff_hz)?;
 
     let mut feet = vec![];
     if let Some(xml) = loads_xml {

@@ -442,6 +442,82 @@ fn alternate(ev: Vec<Event>) -> Vec<Event> {
     out
 }
 
+/// A gait cycle between two consecutive foot strikes of one side.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Cycle {
+    /// `Left` or `Right`: the side whose strikes bound it.
+    pub side: String,
+    pub start_s: f64,
+    pub end_s: f64,
+}
+
+/// The earliest cycle (consecutive strikes of `side`: `Left`, `Right`, or `any`) inside
+/// `[t_min, t_max]` whose every foot contact overlapping it was measured by a plate (its strike
+/// and its off both come from a `plate…` source), apart from the bounding side's contact that
+/// begins at the cycle's end. What dynamically consistent tracking needs: no foot on the floor
+/// without a measured ground reaction.
+pub fn measured_cycle(events: &[Event], side: &str, t_min: f64, t_max: f64) -> Option<Cycle> {
+    let mut ev: Vec<&Event> = events
+        .iter()
+        .filter(|e| (e.label == FOOT_STRIKE || e.label == FOOT_OFF) && (e.context == "Left" || e.context == "Right"))
+        .collect();
+    ev.sort_by(|a, b| a.time_s.total_cmp(&b.time_s));
+    // contact intervals per side: (start, end, measured)
+    let contacts = |ctx: &str| {
+        let mut out = vec![];
+        let mut open: Option<&Event> = None;
+        let mut first = true;
+        for e in ev.iter().filter(|e| e.context == ctx) {
+            if e.label == FOOT_STRIKE {
+                open = Some(e);
+            } else {
+                let measured = open.is_some_and(|s| s.source.starts_with("plate")) && e.source.starts_with("plate");
+                let start = open.map_or(if first { f64::NEG_INFINITY } else { e.time_s }, |s| s.time_s);
+                out.push((start, e.time_s, measured));
+                open = None;
+            }
+            first = false;
+        }
+        if let Some(s) = open {
+            out.push((s.time_s, f64::INFINITY, false));
+        }
+        out
+    };
+    let (left, right) = (contacts("Left"), contacts("Right"));
+    let mut best: Option<Cycle> = None;
+    for ctx in ["Left", "Right"] {
+        if !(side.eq_ignore_ascii_case("any") || side.eq_ignore_ascii_case(ctx)) {
+            continue;
+        }
+        let strikes: Vec<f64> = ev
+            .iter()
+            .filter(|e| e.context == ctx && e.label == FOOT_STRIKE)
+            .map(|e| e.time_s)
+            .collect();
+        for w in strikes.windows(2) {
+            let (a, b) = (w[0], w[1]);
+            if a < t_min || b > t_max {
+                continue;
+            }
+            let ok = [("Left", &left), ("Right", &right)].iter().all(|(c, list)| {
+                list.iter().all(|&(s, e, measured)| {
+                    let overlaps = s.max(a) < e.min(b) - 1e-9;
+                    let starts_at_end = *c == ctx && (s - b).abs() < 1e-9;
+                    !overlaps || measured || starts_at_end
+                })
+            });
+            if ok && best.as_ref().is_none_or(|c| a < c.start_s) {
+                best = Some(Cycle {
+                    side: ctx.to_string(),
+                    start_s: a,
+                    end_s: b,
+                });
+            }
+        }
+    }
+    best
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -552,5 +628,37 @@ mod tests {
         assert!((ev[0].time_s - t_on).abs() < 2e-3, "{}", ev[0].time_s);
         assert_eq!(ev[0].label, FOOT_STRIKE);
         assert_eq!(ev[1].label, FOOT_OFF);
+    }
+
+    #[test]
+    fn measured_cycle_needs_every_contact_on_a_plate() {
+        let e = |label: &str, ctx: &str, t: f64, src: &str| Event {
+            label: label.into(),
+            context: ctx.into(),
+            time_s: t,
+            source: src.into(),
+        };
+        // the demo's normal walk: three plates (L, R, L), markers elsewhere
+        let mut ev = vec![
+            e(FOOT_OFF, "Left", 0.34, "kinematic"),
+            e(FOOT_STRIKE, "Left", 0.57, "plate1"),
+            e(FOOT_OFF, "Right", 0.90, "kinematic"),
+            e(FOOT_STRIKE, "Right", 1.12, "plate2"),
+            e(FOOT_OFF, "Left", 1.20, "plate1"),
+            e(FOOT_STRIKE, "Left", 1.67, "plate3"),
+            e(FOOT_OFF, "Right", 1.75, "plate2"),
+            e(FOOT_STRIKE, "Right", 2.18, "kinematic"),
+            e(FOOT_OFF, "Left", 2.30, "plate3"),
+            e(FOOT_STRIKE, "Left", 2.72, "kinematic"),
+        ];
+        let c = measured_cycle(&ev, "any", 0.0, 3.0).unwrap();
+        assert_eq!((c.side.as_str(), c.start_s, c.end_s), ("Right", 1.12, 2.18));
+        // the left cycle 0.57 -> 1.67 has the right foot's unmeasured contact before 0.90
+        assert!(measured_cycle(&ev, "left", 0.0, 3.0).is_none());
+        // outside the coordinates' time range
+        assert!(measured_cycle(&ev, "any", 0.0, 2.0).is_none());
+        // the left contact from 0.57 measured by markers only: no cycle
+        ev[1].source = "kinematic".into();
+        assert!(measured_cycle(&ev, "any", 0.0, 3.0).is_none());
     }
 }

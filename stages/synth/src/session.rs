@@ -503,6 +503,30 @@ fn walk_trial(
         if p.orthosis.is_some() {
             let c = (xl + xr) / 2.0;
             side_by_side_plates(c, c)
+        } else if p.pattern == GaitPattern::Normal {
+            // three plates, so one whole right-strike-to-right-strike cycle has every ground
+            // reaction measured (what dynamically consistent tracking needs): the right support
+            // nearest mid-trial, the left one it strikes beside and the left one that follows
+            let kr = (-2..((ts.duration_s / p.cycle_s) as i64 + 3))
+                .min_by(|&a, &b| {
+                    let d = |k| {
+                        let (s, e) = p.support_times(Limb::RightFoot, k);
+                        ((s + e) / 2.0 - mid).abs()
+                    };
+                    d(a).total_cmp(&d(b))
+                })
+                .unwrap_or(0);
+            let (sr, er) = p.support_times(Limb::RightFoot, kr);
+            let left_x = |inside: &dyn Fn(f64, f64) -> bool| {
+                (-2..((ts.duration_s / p.cycle_s) as i64 + 3))
+                    .map(|k| p.support_times(Limb::LeftFoot, k))
+                    .find(|&(s, e)| inside(s, e))
+                    .map(|(s, e)| p.limb_state(Limb::LeftFoot, (s + e) / 2.0).x + 0.09)
+            };
+            let la = left_x(&|s, e| s < sr && sr < e).unwrap_or(xl - p.stride_m());
+            let lb = left_x(&|s, _| sr < s && s < er).unwrap_or(xl);
+            let xr = p.limb_state(Limb::RightFoot, (sr + er) / 2.0).x + 0.09;
+            vec![plate(la, 0.2, 0), plate(xr, -0.2, 6), plate(lb, 0.2, 12)]
         } else {
             side_by_side_plates(xl, xr)
         }

@@ -1,0 +1,262 @@
+//! `track`: dynamically consistent tracking (METHODS P4.1, `gaitlab-gait`) of one gait cycle
+//! per walking trial. The cycle is the earliest pair of consecutive foot strikes of one side
+//! (`[track] side`) in which every foot contact was measured by a plate
+//! ([`gaitlab_mocap::events::measured_cycle`]); the tracked data are the `ik` coordinates
+//! (low-passed, resampled on a uniform grid) and the plate wrenches exactly as `id` applies
+//! them (plate → foot by the plate events, at the centre of pressure), summed per foot body; the
+//! model is the session model (scaled when `[scale]` is on). A solve that does not converge
+//! fails the node: nothing is cached, the solver's reason is in the message.
+
+use gaitlab_gait as gait;
+use gaitlab_mocap::{Event, MarkerData, PlateData};
+
+use super::ik::{lab_to_model, load_model, model_files};
+use super::{node, section, trial_of};
+use crate::engine::{Inputs, NodePlan, Outputs, StageDef, StageError};
+use crate::session::{Session, TrialKind};
+
+pub struct Track;
+
+/// Plate wrenches (model frame, force at `point` plus `torque`) summed per applied body into one
+/// [`gait::FootGrf`] per body: force Σ F, applied at the ground origin with torque
+/// Σ (T + p × F). Stance where the summed vertical force exceeds `stance_n`.
+fn foot_grfs(
+    defs: &[gaitlab_fit::ExternalForceDef],
+    series: &gaitlab_fit::filter::Series,
+    t0: f64,
+    t1: f64,
+    stance_n: f64,
+) -> Vec<gait::FootGrf> {
+    let margin = 0.05;
+    let keep: Vec<usize> = (0..series.time.len())
+        .filter(|&k| series.time[k] >= t0 - margin && series.time[k] <= t1 + margin)
+        .collect();
+    let col = |id: &str| series.names.iter().position(|n| n == id).map(|c| &series.cols[c]);
+    let mut out: Vec<gait::FootGrf> = vec![];
+    for d in defs {
+        let get3 = |prefix: &str| -> Option<[&Vec<f64>; 3]> {
+            Some([
+                col(&format!("{prefix}x"))?,
+                col(&format!("{prefix}y"))?,
+                col(&format!("{prefix}z"))?,
+            ])
+        };
+        let (Some(f), Some(p), Some(t)) = (
+            get3(&d.force_identifier),
+            get3(&d.point_identifier),
+            get3(&d.torque_identifier),
+        ) else {
+            continue;
+        };
+        let i = match out.iter().position(|g| g.body == d.applied_to_body) {
+            Some(i) => i,
+            None => {
+                out.push(gait::FootGrf {
+                    body: d.applied_to_body.clone(),
+                    time: keep.iter().map(|&k| series.time[k]).collect(),
+                    force: vec![[0.0; 3]; keep.len()],
+                    point: vec![[0.0; 3]; keep.len()],
+                    torque: vec![[0.0; 3]; keep.len()],
+                    stance: vec![false; keep.len()],
+                });
+                out.len() - 1
+            }
+        };
+        for (j, &k) in keep.iter().enumerate() {
+            let fv = nalgebra::Vector3::new(f[0][k], f[1][k], f[2][k]);
+            let pv = nalgebra::Vector3::new(p[0][k], p[1][k], p[2][k]);
+            let m = pv.cross(&fv);
+            for a in 0..3 {
+                out[i].force[j][a] += fv[a];
+                out[i].torque[j][a] += t[a][k] + m[a];
+            }
+        }
+    }
+    for g in &mut out {
+        for j in 0..g.time.len() {
+            g.stance[j] = g.force[j][1] > stance_n;
+        }
+    }
+    out
+}
+
+/// Experimental markers (model frame) on the reference grid, linearly interpolated between
+/// frames; only markers of the model with no gap in the window.
+fn marker_reference(s: &Session, md: &MarkerData, model: &gaitlab_body::Model, grid: &[f64]) -> gait::MarkerReference {
+    let times = md.times_s();
+    let mut names = vec![];
+    let mut tracks: Vec<Vec<[f64; 3]>> = vec![];
+    for name in model.marker_names() {
+        let Some(m) = md.index_of(name) else { continue };
+        let at = |t: f64| -> Option<[f64; 3]> {
+            let j = times.partition_point(|&x| x <= t).clamp(1, times.len() - 1);
+            let w = ((t - times[j - 1]) / (times[j] - times[j - 1])).clamp(0.0, 1.0);
+            let (a, b) = (md.get(j - 1, m), md.get(j, m));
+            let v: [f64; 3] = std::array::from_fn(|k| a[k] * (1.0 - w) + b[k] * w);
+            v.iter().all(|x| x.is_finite()).then(|| {
+                let p = lab_to_model(s, v);
+                [p.x, p.y, p.z]
+            })
+        };
+        let tr: Option<Vec<[f64; 3]>> = grid.iter().map(|&t| at(t)).collect();
+        if let Some(tr) = tr {
+            names.push(name.to_string());
+            tracks.push(tr);
+        }
+    }
+    let rows = (0..grid.len())
+        .map(|k| tracks.iter().flat_map(|tr| tr[k]).collect())
+        .collect();
+    gait::MarkerReference { names, rows }
+}
+
+fn tracked_trials(s: &Session) -> Vec<&crate::session::Trial> {
+    let cfg = &s.file.track;
+    s.file
+        .trials
+        .iter()
+        .filter(|t| t.kind == TrialKind::Walk)
+        .filter(|t| {
+            if cfg.trials.is_empty() {
+                !super::crutch::has_crutch_forces(s, t)
+            } else {
+                cfg.trials.iter().any(|n| n == &t.name)
+            }
+        })
+        .collect()
+}
+
+impl StageDef<Session> for Track {
+    fn name(&self) -> &'static str {
+        "track"
+    }
+    fn version(&self) -> u32 {
+        1
+    }
+    fn about(&self) -> &'static str {
+        "dynamically consistent tracking of one measured gait cycle (direct collocation, D2 default)"
+    }
+    fn plan(&self, s: &Session) -> Result<Vec<NodePlan>, String> {
+        let cfg = &s.file.track;
+        if !(cfg.enabled && s.file.ik.enabled && s.file.id.enabled) {
+            return Ok(vec![]);
+        }
+        for n in &cfg.trials {
+            match s.trial(n) {
+                Some(t) if t.kind == TrialKind::Walk => {}
+                _ => return Err(format!("[track] trials: '{n}' is not a walking trial of the session")),
+            }
+        }
+        gait::Formulation::parse(&cfg.formulation).map_err(|e| format!("[track] formulation: {e}"))?;
+        gait::Reduction::parse(&cfg.residual_reduction).map_err(|e| format!("[track] residual_reduction: {e}"))?;
+        if !["any", "left", "right"].contains(&cfg.side.to_lowercase().as_str()) {
+            return Err(format!("[track] side: '{}' is not left, right or any", cfg.side));
+        }
+        Ok(tracked_trials(s)
+            .into_iter()
+            .map(|t| NodePlan {
+                unit: t.name.clone(),
+                files: model_files(s),
+                deps: [
+                    vec![node("ik", &t.name), node("sync", &t.name), node("events", &t.name)],
+                    super::ik::model_deps(s),
+                ]
+                .concat(),
+                config: serde_json::json!({
+                    "track": section(&s.file.track),
+                    "id": section(&s.file.id),
+                    "model": section(&s.file.model),
+                    "vertical_axis": s.file.events.vertical_axis,
+                }),
+            })
+            .collect())
+    }
+
+    fn run(&self, s: &Session, inp: &Inputs) -> Result<Outputs, StageError> {
+        let trial = trial_of(s, inp.unit())?;
+        let cfg = &s.file.track;
+        let model = load_model(s, inp)?;
+        let internal = |e: String| StageError::Internal(e);
+        let q = inp.table(&node("ik", inp.unit()), "q")?;
+        let time = q.require("time_s").map_err(|e| internal(e.to_string()))?.to_vec();
+        let cols: Vec<Vec<f64>> = model
+            .dof_names()
+            .iter()
+            .map(|d| {
+                q.get(d).map(|c| c.to_vec()).ok_or_else(|| {
+                    StageError::input(format!("trial {}: ik has no coordinate '{d}' of the model", trial.name))
+                })
+            })
+            .collect::<Result<_, _>>()?;
+        let ev = inp.json(&node("events", inp.unit()), "events")?;
+        let events: Vec<Event> = serde_json::from_value(ev["events"].clone()).map_err(|e| internal(e.to_string()))?;
+        let (tmin, tmax) = (time[0], time[time.len() - 1]);
+        let cycle = gaitlab_mocap::events::measured_cycle(&events, &cfg.side, tmin, tmax).ok_or_else(|| {
+            StageError::input(format!(
+                "trial {}: no gait cycle (consecutive {} foot strikes in {tmin:.3}-{tmax:.3} s) with every foot contact on a force plate; {} events",
+                trial.name,
+                if cfg.side.eq_ignore_ascii_case("any") { "same-side".to_string() } else { cfg.side.clone() },
+                events.len()
+            ))
+        })?;
+        let (t0, t1) = (cycle.start_s, cycle.end_s);
+        let (grid, dof_names, qg) = gait::coordinates_on_grid(&model, &time, &cols, t0, t1, cfg.lowpass_hz)
+            .map_err(|e| StageError::input(format!("trial {}: {e}", trial.name)))?;
+        let plates = PlateData::from_table(&inp.table(&node("sync", inp.unit()), "forceplates")?)
+            .map_err(|e| internal(e.to_string()))?;
+        let (defs, series, _) = super::id::plate_loads(s, &plates, &events, None);
+        let grf = foot_grfs(&defs, &series, t0, t1, 20.0);
+        let formulation = gait::Formulation::parse(&cfg.formulation).map_err(StageError::input)?;
+        let markers = if formulation.tracked == gait::Tracked::Markers {
+            let md = MarkerData::from_table(&inp.table(&node("sync", inp.unit()), "markers")?)
+                .map_err(|e| internal(e.to_string()))?;
+            Some(marker_reference(s, &md, &model, &grid))
+        } else {
+            None
+        };
+        let reference = gait::TrackingReference {
+            time: grid,
+            dof_names,
+            q: qg,
+            markers,
+            grf,
+        };
+        let tc = gait::TrackConfig {
+            formulation,
+            reduction: gait::Reduction::parse(&cfg.residual_reduction).map_err(StageError::input)?,
+            intervals: cfg.intervals,
+            max_iter: cfg.max_iterations,
+            max_wall_time_s: cfg.max_wall_time_s,
+            ..gait::TrackConfig::default()
+        };
+        let r = gait::track(&model, &reference, &tc)
+            .map_err(|e| StageError::input(format!("trial {}: {e}", trial.name)))?;
+        if !r.converged {
+            return Err(StageError::Failed(format!(
+                "trial {}: {} tracking of {t0:.3}-{t1:.3} s: {} after {} iterations ({:.1} s); nothing cached",
+                trial.name, r.formulation, r.status, r.iterations, r.solve_s
+            )));
+        }
+        let mut out = Outputs::new();
+        out.table(
+            "solution",
+            gait::solution_table(&r).map_err(|e| internal(e.to_string()))?,
+        );
+        let mut summary = gait::summary_json(&r);
+        summary["cycle"] = serde_json::json!({ "side": cycle.side, "start_s": t0, "end_s": t1 });
+        summary["grf_bodies"] = serde_json::json!(r.grf_bodies);
+        out.json("summary", summary);
+        out.note(format!(
+            "trial {}: {} {}-{:.3}-{:.3} s converged in {} iterations, {:.1} s; residual RMS reduced {:.1} %",
+            trial.name,
+            r.formulation,
+            cycle.side,
+            t0,
+            t1,
+            r.iterations,
+            r.solve_s,
+            r.mean_reduction_percent()
+        ));
+        Ok(out)
+    }
+}
