@@ -114,3 +114,15 @@ pub fn assert_cache_consistent(cache: &Path) {
         }
     }
 }
+
+/// Switch off the `track` stage of a generated session (tests of other stages: tracking the
+/// demo's four walks costs about a minute of CPU; `e2e_track_stage` covers it).
+pub fn no_track(session: &Path) {
+    let text = std::fs::read_to_string(session).unwrap();
+    assert!(text.contains("[track]\nenabled = true\n"), "the demo tracks its walks");
+    std::fs::write(
+        session,
+        text.replace("[track]\nenabled = true\n", "[track]\nenabled = false\n"),
+    )
+    .unwrap();
+}

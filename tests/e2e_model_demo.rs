@@ -30,6 +30,7 @@ fn demo_runs_ik_and_id(seed: &str) {
         "model",
     ]);
     let s = dir.path().join("session.toml");
+    no_track(&s);
     let sp = s.to_str().unwrap();
     run_ok(&["run", sp]);
     let st = stdout(&run_ok(&["status", sp]));
@@ -119,6 +120,7 @@ fn crutch_forces_match_the_generators_truth() {
         "model",
     ]);
     let s = dir.path().join("session.toml");
+    no_track(&s);
     let sp = s.to_str().unwrap();
     run_ok(&["run", sp]);
     let ours = parquet_io::read(&show(&s, "crutch_forces/walk_pass", "crutch_forces.parquet")).unwrap();
@@ -173,6 +175,7 @@ fn hindfoot_wrench_gives_the_same_torques() {
         "model",
     ]);
     let s = dir.path().join("session.toml");
+    no_track(&s);
     let sp = s.to_str().unwrap();
     run_ok(&["run", sp]);
     let read = |trial: &str, what: &str| {
@@ -230,6 +233,7 @@ fn crutch_calibration_recovers_the_generators_transforms_and_clock() {
             "model",
         ]);
         let s = dir.path().join("session.toml");
+        no_track(&s);
         let sp = s.to_str().unwrap();
         let toml = std::fs::read_to_string(&s).unwrap();
         assert!(
@@ -331,6 +335,7 @@ fn crutch_weld_recovers_the_generators_weld() {
         "model",
     ]);
     let s = dir.path().join("session.toml");
+    no_track(&s);
     let sp = s.to_str().unwrap();
     run_ok(&["run", sp]);
     let weld = read_json(&show(&s, "crutch_weld/session", ".json"));
@@ -456,6 +461,7 @@ fn foot_wrenches_after_crutch_subtraction_match_the_truth() {
         "model",
     ]);
     let s = dir.path().join("session.toml");
+    no_track(&s);
     let sp = s.to_str().unwrap();
     run_ok(&["run", sp]);
     for trial in ["walk_pass", "walk_act40"] {
@@ -566,6 +572,7 @@ fn crutch_session_without_calibration_trial_plans_without_crutch_stages() {
     let dir = tempfile::tempdir().unwrap();
     run_ok(&["demo", dir.path().to_str().unwrap(), "--seed", "8"]);
     let s = dir.path().join("session.toml");
+    no_track(&s);
     let text = std::fs::read_to_string(&s).unwrap();
     let i = text.find("[[trial]]\nname = \"crutch_cal\"").unwrap();
     let j = i + 5 + text[i + 5..].find("[[trial]]").unwrap();

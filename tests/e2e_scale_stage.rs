@@ -149,6 +149,7 @@ fn scale_stage_recovers_the_model_demo_subject() {
         "model",
     ]);
     let s = dir.path().join("session.toml");
+    no_track(&s);
     let o = run_ok(&["run", s.to_str().unwrap()]);
     assert!(ran_nodes(&o).contains(&"scale/session".to_string()));
     let (art, js) = summary(&dir.path().join(".gaitlab"));
@@ -211,6 +212,7 @@ fn scale_stage_names_a_missing_marker() {
         "model",
     ]);
     let s = dir.path().join("session.toml");
+    no_track(&s);
     let text = std::fs::read_to_string(&s).unwrap().replace(
         "[scale]\nenabled = true\n",
         "[scale]\nenabled = true\nmeasurement = [{ name = \"shank_r\", pairs = [[\"RKNE\", \"RNOPE\"]], bodies = [\"tibia_r\"] }]\n",

@@ -212,6 +212,7 @@ impl StageDef<Session> for Id {
                     config: serde_json::json!({
                         "id": section(&s.file.id),
                         "model": section(&s.file.model),
+                        "model_variant": super::ik::model_variant(s, Some(t)),
                         "vertical_axis": s.file.events.vertical_axis,
                         "external_loads": t.external_loads,
                     }),

@@ -23,9 +23,41 @@ pub fn lab_to_model(s: &Session, p: [f64; 3]) -> Vector3<f64> {
     }
 }
 
-/// The session model: the `scale` stage's scaled model when `[scale]` is enabled, else the
-/// `[model]` source; the `[model]` variant applied on top.
+/// The model variant of a trial: the `[model]` variant, plus `orthoses` (the KAFO segments'
+/// mass, ankle/subtalar/MTP locked) when the trial's `device` lists orthoses and the variant
+/// does not have them already. `None` (session-level stages): the `[model]` variant.
+pub fn model_variant(s: &Session, trial: Option<&crate::session::Trial>) -> String {
+    let v = &s.file.model.variant;
+    let base = if v.is_empty() || v == "none" {
+        String::new()
+    } else {
+        v.clone()
+    };
+    let orth = trial.is_some_and(|t| t.devices().contains(&crate::session::Device::Orthoses));
+    if orth && !base.split('+').any(|p| p == "orthoses") {
+        if base.is_empty() {
+            "full+orthoses".into()
+        } else {
+            format!("{base}+orthoses")
+        }
+    } else {
+        base
+    }
+}
+
+/// The model of node `inp.unit()`: the `scale` stage's scaled model when `[scale]` is
+/// enabled, else the `[model]` source; the trial's [`model_variant`] applied on top (the
+/// `[model]` variant for session-level units).
 pub fn load_model(s: &Session, inp: &Inputs) -> Result<body::Model, StageError> {
+    load_model_for(s, inp, s.trial(inp.unit()))
+}
+
+/// [`load_model`] for a given trial (or none: the session model).
+pub fn load_model_for(
+    s: &Session,
+    inp: &Inputs,
+    trial: Option<&crate::session::Trial>,
+) -> Result<body::Model, StageError> {
     let m = &s.file.model;
     let base = if s.file.scale.enabled {
         inp.path(&node("scale", super::scale::UNIT), super::scale::MODEL_FILE)?
@@ -34,10 +66,11 @@ pub fn load_model(s: &Session, inp: &Inputs) -> Result<body::Model, StageError> 
     } else {
         source_spec(s)
     };
-    let spec = if m.variant.is_empty() || m.variant == "none" {
+    let variant = model_variant(s, trial);
+    let spec = if variant.is_empty() {
         base
     } else {
-        format!("{base}?variant={}", m.variant)
+        format!("{base}?variant={variant}")
     };
     body::load_model(&spec)
         .map(|(m, _)| m)
@@ -109,6 +142,7 @@ impl StageDef<Session> for Ik {
                 config: serde_json::json!({
                     "ik": section(&s.file.ik),
                     "model": section(&s.file.model),
+                    "model_variant": model_variant(s, Some(t)),
                     "vertical_axis": s.file.events.vertical_axis,
                 }),
             })

@@ -4,8 +4,12 @@
 //! ([`gaitlab_mocap::events::measured_cycle`]); the tracked data are the `ik` coordinates
 //! (low-passed, resampled on a uniform grid) and the plate wrenches exactly as `id` applies
 //! them (plate → foot by the plate events, at the centre of pressure), summed per foot body; the
-//! model is the session model (scaled when `[scale]` is on). A solve that does not converge
-//! fails the node: nothing is cached, the solver's reason is in the message.
+//! model is the session model (scaled when `[scale]` is on). Walks with instrumented crutches
+//! are tracked on the crutch-welded model (`crutch_weld`) with its IK (`ik_crutch`): the feet
+//! get the plates with the crutch loads removed (`crutch_forces`), each crutch body its measured
+//! tip force at the tip (over the whole walk: the load cells see every crutch contact). A solve
+//! that does not converge fails the node: nothing is cached, the solver's reason is in the
+//! message.
 
 use gaitlab_gait as gait;
 use gaitlab_mocap::{Event, MarkerData, PlateData};
@@ -110,20 +114,77 @@ fn marker_reference(s: &Session, md: &MarkerData, model: &gaitlab_body::Model, g
     gait::MarkerReference { names, rows }
 }
 
-fn tracked_trials(s: &Session) -> Vec<&crate::session::Trial> {
+/// Whether a trial is tracked with its crutches (crutch-welded model, `ik_crutch`, tip loads).
+fn with_crutches(s: &Session, t: &crate::session::Trial) -> bool {
+    super::crutch::has_crutch_forces(s, t) && super::weld::group(s).iter().any(|g| g.name == t.name)
+}
+
+fn tracked_trials<'a>(s: &'a Session) -> Result<Vec<&'a crate::session::Trial>, String> {
     let cfg = &s.file.track;
-    s.file
-        .trials
-        .iter()
-        .filter(|t| t.kind == TrialKind::Walk)
-        .filter(|t| {
+    let welds = !super::weld::CrutchWeld.plan(s)?.is_empty();
+    let mut out = vec![];
+    for t in s.file.trials.iter().filter(|t| t.kind == TrialKind::Walk) {
+        let listed = cfg.trials.is_empty() || cfg.trials.iter().any(|n| n == &t.name);
+        if !listed {
+            continue;
+        }
+        if super::crutch::has_crutch_forces(s, t) && !(welds && with_crutches(s, t)) {
             if cfg.trials.is_empty() {
-                !super::crutch::has_crutch_forces(s, t)
-            } else {
-                cfg.trials.iter().any(|n| n == &t.name)
+                continue; // no crutch model for it: not tracked by default
             }
-        })
-        .collect()
+            return Err(format!(
+                "[track] trials: '{}' has crutch load cells but no crutch-welded model to track it on (it needs [crutches.weld] and its IK, ik_crutch)",
+                t.name
+            ));
+        }
+        out.push(t);
+    }
+    Ok(out)
+}
+
+/// Measured crutch tip forces (ground on crutch, model frame) applied at the tip, one
+/// [`gait::FootGrf`] per crutch body; stance = the crutch_forces contact flag.
+fn crutch_grfs(s: &Session, cf: &gaitlab_table::Table, t0: f64, t1: f64) -> Result<Vec<gait::FootGrf>, StageError> {
+    let time = cf.require("time_s").map_err(|e| StageError::Internal(e.to_string()))?;
+    let margin = 0.05;
+    let keep: Vec<usize> = (0..time.len())
+        .filter(|&k| time[k] >= t0 - margin && time[k] <= t1 + margin)
+        .collect();
+    let mut out = vec![];
+    for c in &s.file.crutches.crutch {
+        let col = |k: &str| {
+            cf.get(&format!("{}.{k}", c.name))
+                .ok_or_else(|| StageError::Internal(format!("crutch_forces has no {}.{k}", c.name)))
+        };
+        let (f, p, on) = (
+            [col("fx")?, col("fy")?, col("fz")?],
+            [col("tipx")?, col("tipy")?, col("tipz")?],
+            col("contact")?,
+        );
+        let mut g = gait::FootGrf {
+            body: format!("{}_body", c.name),
+            time: keep.iter().map(|&k| time[k]).collect(),
+            force: vec![],
+            point: vec![],
+            torque: vec![[0.0; 3]; keep.len()],
+            stance: vec![],
+        };
+        for &k in &keep {
+            let fin = |v: f64| if v.is_finite() { v } else { 0.0 };
+            let contact = on[k] > 0.5;
+            let fm = lab_to_model(s, [fin(f[0][k]), fin(f[1][k]), fin(f[2][k])]);
+            let pm = lab_to_model(s, [p[0][k], p[1][k], p[2][k]]);
+            g.force.push(if contact { [fm.x, fm.y, fm.z] } else { [0.0; 3] });
+            g.point.push(if pm.iter().all(|v| v.is_finite()) {
+                [pm.x, pm.y, pm.z]
+            } else {
+                [0.0; 3]
+            });
+            g.stance.push(contact);
+        }
+        out.push(g);
+    }
+    Ok(out)
 }
 
 impl StageDef<Session> for Track {
@@ -152,22 +213,38 @@ impl StageDef<Session> for Track {
         if !["any", "left", "right"].contains(&cfg.side.to_lowercase().as_str()) {
             return Err(format!("[track] side: '{}' is not left, right or any", cfg.side));
         }
-        Ok(tracked_trials(s)
+        Ok(tracked_trials(s)?
             .into_iter()
-            .map(|t| NodePlan {
-                unit: t.name.clone(),
-                files: model_files(s),
-                deps: [
-                    vec![node("ik", &t.name), node("sync", &t.name), node("events", &t.name)],
-                    super::ik::model_deps(s),
-                ]
-                .concat(),
-                config: serde_json::json!({
-                    "track": section(&s.file.track),
-                    "id": section(&s.file.id),
-                    "model": section(&s.file.model),
-                    "vertical_axis": s.file.events.vertical_axis,
-                }),
+            .map(|t| {
+                let crutch = with_crutches(s, t);
+                let deps = if crutch {
+                    vec![
+                        node("ik_crutch", &t.name),
+                        node("sync", &t.name),
+                        node("events", &t.name),
+                        node("crutch_forces", &t.name),
+                        node("crutch_weld", super::weld::UNIT),
+                    ]
+                } else {
+                    [
+                        vec![node("ik", &t.name), node("sync", &t.name), node("events", &t.name)],
+                        super::ik::model_deps(s),
+                    ]
+                    .concat()
+                };
+                NodePlan {
+                    unit: t.name.clone(),
+                    files: model_files(s),
+                    deps,
+                    config: serde_json::json!({
+                        "track": section(&s.file.track),
+                        "id": section(&s.file.id),
+                        "model": section(&s.file.model),
+                        "model_variant": super::ik::model_variant(s, Some(t)),
+                        "vertical_axis": s.file.events.vertical_axis,
+                        "crutches": crutch,
+                    }),
+                }
             })
             .collect())
     }
@@ -175,9 +252,17 @@ impl StageDef<Session> for Track {
     fn run(&self, s: &Session, inp: &Inputs) -> Result<Outputs, StageError> {
         let trial = trial_of(s, inp.unit())?;
         let cfg = &s.file.track;
-        let model = load_model(s, inp)?;
+        let crutch = with_crutches(s, trial);
         let internal = |e: String| StageError::Internal(e);
-        let q = inp.table(&node("ik", inp.unit()), "q")?;
+        let model = if crutch {
+            let path = inp.path(&node("crutch_weld", super::weld::UNIT), super::weld::WELDED_MODEL_FILE)?;
+            gaitlab_body::load_model(&path.display().to_string())
+                .map_err(|e| internal(format!("{}: {e}", path.display())))?
+                .0
+        } else {
+            load_model(s, inp)?
+        };
+        let q = inp.table(&node(if crutch { "ik_crutch" } else { "ik" }, inp.unit()), "q")?;
         let time = q.require("time_s").map_err(|e| internal(e.to_string()))?.to_vec();
         let cols: Vec<Vec<f64>> = model
             .dof_names()
@@ -202,10 +287,19 @@ impl StageDef<Session> for Track {
         let (t0, t1) = (cycle.start_s, cycle.end_s);
         let (grid, dof_names, qg) = gait::coordinates_on_grid(&model, &time, &cols, t0, t1, cfg.lowpass_hz)
             .map_err(|e| StageError::input(format!("trial {}: {e}", trial.name)))?;
-        let plates = PlateData::from_table(&inp.table(&node("sync", inp.unit()), "forceplates")?)
-            .map_err(|e| internal(e.to_string()))?;
+        // the feet's plates (crutch walks: with the crutch loads removed) and the crutch tips
+        let cf = node("crutch_forces", inp.unit());
+        let plates = if crutch {
+            inp.table(&cf, "foot_plates")?
+        } else {
+            inp.table(&node("sync", inp.unit()), "forceplates")?
+        };
+        let plates = PlateData::from_table(&plates).map_err(|e| internal(e.to_string()))?;
         let (defs, series, _) = super::id::plate_loads(s, &plates, &events, None);
-        let grf = foot_grfs(&defs, &series, t0, t1, 20.0);
+        let mut grf = foot_grfs(&defs, &series, t0, t1, 20.0);
+        if crutch {
+            grf.extend(crutch_grfs(s, &inp.table(&cf, "crutch_forces")?, t0, t1)?);
+        }
         let formulation = gait::Formulation::parse(&cfg.formulation).map_err(StageError::input)?;
         let markers = if formulation.tracked == gait::Tracked::Markers {
             let md = MarkerData::from_table(&inp.table(&node("sync", inp.unit()), "markers")?)

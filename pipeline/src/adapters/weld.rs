@@ -20,7 +20,7 @@ use gaitlab_crutch as crutch;
 use gaitlab_mocap::MarkerData;
 use nalgebra::{Matrix3, Vector3};
 
-use super::ik::{lab_to_model, load_model, model_deps, model_files};
+use super::ik::{lab_to_model, model_deps, model_files};
 use super::{node, section};
 use crate::engine::{Inputs, NodePlan, Outputs, StageDef, StageError};
 use crate::session::{Session, TrialKind};
@@ -33,7 +33,7 @@ pub const WELDED_MODEL_FILE: &str = "model_with_crutches.osim";
 /// Mass of a welded crutch body (kg): a forearm crutch weighs about half a kilogram.
 pub const CRUTCH_MASS_KG: f64 = 0.5;
 
-fn group(s: &Session) -> Vec<&crate::session::Trial> {
+pub(crate) fn group(s: &Session) -> Vec<&crate::session::Trial> {
     let want = &s.file.crutches.weld.trials;
     s.file
         .trials
@@ -103,6 +103,14 @@ impl StageDef<Session> for CrutchWeld {
         for c in &s.file.crutches.crutch {
             parent_body(&s.file.crutches.weld, &c.side)?;
         }
+        // one model for the group (its IK and the welded model): the trials' variants agree
+        let variants: Vec<String> = trials.iter().map(|t| super::ik::model_variant(s, Some(t))).collect();
+        if let Some(i) = variants.iter().position(|v| *v != variants[0]) {
+            return Err(format!(
+                "crutches.weld: the group's trials need different models ({} '{}', {} '{}': their devices differ); list trials of one kind in [crutches.weld] trials",
+                trials[0].name, variants[0], trials[i].name, variants[i]
+            ));
+        }
         let mut deps = vec![node("crutch_calibration", super::crutch::UNIT)];
         for t in &trials {
             deps.push(node("sync", &t.name));
@@ -117,12 +125,14 @@ impl StageDef<Session> for CrutchWeld {
                 "weld": section(&s.file.crutches.weld),
                 "crutches": section(&s.file.crutches.crutch),
                 "model": section(&s.file.model),
+                "model_variant": variants[0],
                 "vertical_axis": s.file.events.vertical_axis,
             }),
         }])
     }
     fn run(&self, s: &Session, inp: &Inputs) -> Result<Outputs, StageError> {
-        let model = load_model(s, inp)?;
+        let group_trials = group(s);
+        let model = super::ik::load_model_for(s, inp, group_trials.first().copied())?;
         let cal: crutch::CrutchCalibration =
             serde_json::from_value(inp.json(&node("crutch_calibration", super::crutch::UNIT), "calibration")?)
                 .map_err(|e| StageError::Internal(e.to_string()))?;

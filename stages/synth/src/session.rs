@@ -20,7 +20,8 @@ use crate::motion::{
 };
 use crate::rng::Rng;
 use crate::{
-    plate, SynthError, SynthSession, SynthTrial, Truth, ANALOG_RATE_HZ, GRAVITY, LOADCELL_RATE_HZ, MARKER_RATE_HZ,
+    plate, plate_sized, SynthError, SynthSession, SynthTrial, Truth, ANALOG_RATE_HZ, GRAVITY, LOADCELL_RATE_HZ,
+    MARKER_RATE_HZ,
 };
 
 /// One trial of a [`SessionSpec`].
@@ -397,6 +398,42 @@ fn markers_of(
     }
 }
 
+/// Three plates under one whole right-strike-to-right-strike cycle, so that every ground
+/// reaction of that cycle is measured (what dynamically consistent tracking needs): the right
+/// support nearest `mid`, the left one it strikes beside and the left one that strikes during
+/// its stance. Normal walking: 0.6 m plates; the crutch-orthosis walks' 0.5 m strides: 0.5 m
+/// plates, touching, with the crutch tips landing on them as in the thesis.
+fn measured_cycle_plates(p: &MotionParams, duration_s: f64, mid: f64) -> Vec<ForcePlate> {
+    let ks = -2..((duration_s / p.cycle_s) as i64 + 3);
+    let kr = ks
+        .clone()
+        .min_by(|&a, &b| {
+            let d = |k| {
+                let (s, e) = p.support_times(Limb::RightFoot, k);
+                ((s + e) / 2.0 - mid).abs()
+            };
+            d(a).total_cmp(&d(b))
+        })
+        .unwrap_or(0);
+    let centre = |l: Limb, (s, e): (f64, f64)| p.limb_state(l, (s + e) / 2.0).x + 0.09;
+    let (sr, er) = p.support_times(Limb::RightFoot, kr);
+    let left = |inside: &dyn Fn(f64, f64) -> bool| {
+        ks.clone()
+            .map(|k| p.support_times(Limb::LeftFoot, k))
+            .find(|&(s, e)| inside(s, e))
+            .map(|se| centre(Limb::LeftFoot, se))
+    };
+    let xr = centre(Limb::RightFoot, (sr, er));
+    let la = left(&|s, e| s < sr && sr < e).unwrap_or(xr - p.stride_m() / 2.0);
+    let lb = left(&|s, _| sr < s && s < er).unwrap_or(xr + p.stride_m() / 2.0);
+    let hx = (p.stride_m() / 2.0).min(0.3);
+    vec![
+        plate_sized(la, 0.2, hx, 0),
+        plate_sized(xr, -0.2, hx, 6),
+        plate_sized(lb, 0.2, hx, 12),
+    ]
+}
+
 fn side_by_side_plates(cx_left: f64, cx_right: f64) -> Vec<ForcePlate> {
     vec![plate(cx_left, 0.2, 0), plate(cx_right, -0.2, 6)]
 }
@@ -500,33 +537,8 @@ fn walk_trial(
             best.1 + 0.09
         };
         let (xl, xr) = (pick(Limb::LeftFoot), pick(Limb::RightFoot));
-        if p.orthosis.is_some() {
-            let c = (xl + xr) / 2.0;
-            side_by_side_plates(c, c)
-        } else if p.pattern == GaitPattern::Normal {
-            // three plates, so one whole right-strike-to-right-strike cycle has every ground
-            // reaction measured (what dynamically consistent tracking needs): the right support
-            // nearest mid-trial, the left one it strikes beside and the left one that follows
-            let kr = (-2..((ts.duration_s / p.cycle_s) as i64 + 3))
-                .min_by(|&a, &b| {
-                    let d = |k| {
-                        let (s, e) = p.support_times(Limb::RightFoot, k);
-                        ((s + e) / 2.0 - mid).abs()
-                    };
-                    d(a).total_cmp(&d(b))
-                })
-                .unwrap_or(0);
-            let (sr, er) = p.support_times(Limb::RightFoot, kr);
-            let left_x = |inside: &dyn Fn(f64, f64) -> bool| {
-                (-2..((ts.duration_s / p.cycle_s) as i64 + 3))
-                    .map(|k| p.support_times(Limb::LeftFoot, k))
-                    .find(|&(s, e)| inside(s, e))
-                    .map(|(s, e)| p.limb_state(Limb::LeftFoot, (s + e) / 2.0).x + 0.09)
-            };
-            let la = left_x(&|s, e| s < sr && sr < e).unwrap_or(xl - p.stride_m());
-            let lb = left_x(&|s, _| sr < s && s < er).unwrap_or(xl);
-            let xr = p.limb_state(Limb::RightFoot, (sr + er) / 2.0).x + 0.09;
-            vec![plate(la, 0.2, 0), plate(xr, -0.2, 6), plate(lb, 0.2, 12)]
+        if p.pattern == GaitPattern::Normal || p.orthosis.is_some() {
+            measured_cycle_plates(p, ts.duration_s, mid)
         } else {
             side_by_side_plates(xl, xr)
         }

@@ -163,7 +163,12 @@ fn stance_grf(p: &WalkParams, f: &FootState) -> ([f64; 3], [f64; 3]) {
 /// centre (ORIGIN = 0). Channels: type 2 (Fx Fy Fz Mx My Mz in the plate frame: the ground
 /// reaction on the subject and its moment about the transducer origin, as real plates read).
 pub fn plate(cx: f64, cy: f64, first_channel: usize) -> ForcePlate {
-    let (hx, hy) = (0.3, 0.2);
+    plate_sized(cx, cy, 0.3, first_channel)
+}
+
+/// A type-2 plate 2·`hx` long (x) and 0.4 m wide centred at (cx, cy) on the floor.
+pub fn plate_sized(cx: f64, cy: f64, hx: f64, first_channel: usize) -> ForcePlate {
+    let hy = 0.2;
     // C3D corner order: (+x_p,+y_p), (−x_p,+y_p), (−x_p,−y_p), (+x_p,−y_p)
     let c = |sx: f64, sy: f64| [cx + sx * hx, cy - sy * hy, 0.0];
     ForcePlate {
