@@ -211,3 +211,31 @@ fn id_stage_matches_opensim_on_subject01() {
         worst.1
     );
 }
+
+/// `track` on subject01 through the pipeline: gaitlab's own IK of the whole walk and OpenSim's
+/// ExternalLoads; the cycle is heel strike to heel strike of one foot from the GRF file. D2
+/// converges at full residual reduction within the RMSE bounds (≤ 2°, ≤ 1 cm mean).
+#[test]
+fn track_stage_on_a_whole_subject01_cycle() {
+    let Some(data) = shared_data() else { return };
+    let (_dir, s) = subject01_session(&data);
+    let text = std::fs::read_to_string(&s).unwrap();
+    std::fs::write(&s, format!("{text}\n[track]\nenabled = true\n")).unwrap();
+    let sp = s.to_str().unwrap();
+    let o = run_ok(&["run", sp, "--only", "track"]);
+    assert!(ran_nodes(&o).contains(&"track/walk1".to_string()), "{}", stderr(&o));
+    let sum = read_json(&show(&s, "track/walk1", "summary.json"));
+    eprintln!("{sum}");
+    // measured: 20 iterations, 8.4 s, 95.05 %, 0.30 deg, 0.12 cm
+    assert_eq!(sum["status"], "converged");
+    // right heel strike 0.6183 s -> 1.8533 s in subject01_walk1_grf.mot (> 20 N)
+    let (t0, t1) = (sum["t0"].as_f64().unwrap(), sum["tf"].as_f64().unwrap());
+    assert!(
+        (t0 - 0.6183).abs() < 1e-3 && (t1 - 1.8533).abs() < 1e-3,
+        "cycle {t0}-{t1}"
+    );
+    assert_eq!(sum["cycle"]["side"], "calcn_r");
+    assert!(sum["residual_reduction_percent_mean"].as_f64().unwrap() >= 95.0);
+    assert!(sum["rmse_deg_mean"].as_f64().unwrap() <= 2.0);
+    assert!(sum["rmse_cm_mean"].as_f64().unwrap() <= 1.0);
+}

@@ -141,6 +141,9 @@ struct TrackInputs {
     /// full (±5 % of the experimental residual RMS) or half (±50 %).
     #[arg(long, default_value = "full")]
     residual_reduction: String,
+    /// Threads evaluating the collocation points (results are bit-identical for any count).
+    #[arg(long, default_value_t = 1)]
+    threads: usize,
     #[arg(long)]
     out: PathBuf,
 }
@@ -157,6 +160,7 @@ impl TrackInputs {
             formulation,
             nodes: self.nodes,
             residual_reduction: self.residual_reduction,
+            threads: self.threads,
             out: self.out,
         }
     }

@@ -544,6 +544,14 @@ pub struct TrackStageConfig {
     pub max_iterations: usize,
     #[serde(default)]
     pub max_wall_time_s: f64,
+    /// Threads evaluating the collocation blocks of one solve (results are bit-identical for
+    /// any count; trials already run in parallel, so 1 unless few trials are tracked).
+    #[serde(default = "one_thread")]
+    pub threads: usize,
+}
+
+fn one_thread() -> usize {
+    1
 }
 
 fn d2() -> String {

@@ -3,7 +3,9 @@
 //! (`[track] side`) in which every foot contact was measured by a plate
 //! ([`gaitlab_mocap::events::measured_cycle`]); the tracked data are the `ik` coordinates
 //! (low-passed, resampled on a uniform grid) and the plate wrenches exactly as `id` applies
-//! them (plate → foot by the plate events, at the centre of pressure), summed per foot body; the
+//! them (plate → foot by the plate events, at the centre of pressure), summed per foot body. A
+//! trial with an OpenSim ExternalLoads file (`external_loads`) is tracked with those loads, on
+//! the earliest cycle between two stance onsets of one foot ([`gait::stance_cycle`]). The
 //! model is the session model (scaled when `[scale]` is on). Walks with instrumented crutches
 //! are tracked on the crutch-welded model (`crutch_weld`) with its IK (`ik_crutch`): the feet
 //! get the plates with the crutch loads removed (`crutch_forces`), each crutch body its measured
@@ -232,9 +234,17 @@ impl StageDef<Session> for Track {
                     ]
                     .concat()
                 };
+                let mut files = model_files(s);
+                if let Some(x) = &t.external_loads {
+                    let xml = s.resolve(x);
+                    if let Ok((_, Some(d))) = gait::reference::read_external_loads(&xml) {
+                        files.push(xml.parent().unwrap_or(std::path::Path::new(".")).join(d));
+                    }
+                    files.push(xml);
+                }
                 NodePlan {
                     unit: t.name.clone(),
-                    files: model_files(s),
+                    files,
                     deps,
                     config: serde_json::json!({
                         "track": section(&s.file.track),
@@ -273,33 +283,66 @@ impl StageDef<Session> for Track {
                 })
             })
             .collect::<Result<_, _>>()?;
-        let ev = inp.json(&node("events", inp.unit()), "events")?;
-        let events: Vec<Event> = serde_json::from_value(ev["events"].clone()).map_err(|e| internal(e.to_string()))?;
         let (tmin, tmax) = (time[0], time[time.len() - 1]);
-        let cycle = gaitlab_mocap::events::measured_cycle(&events, &cfg.side, tmin, tmax).ok_or_else(|| {
-            StageError::input(format!(
-                "trial {}: no gait cycle (consecutive {} foot strikes in {tmin:.3}-{tmax:.3} s) with every foot contact on a force plate; {} events",
-                trial.name,
-                if cfg.side.eq_ignore_ascii_case("any") { "same-side".to_string() } else { cfg.side.clone() },
-                events.len()
-            ))
-        })?;
+        let (cycle, grf) = match &trial.external_loads {
+            // an OpenSim ExternalLoads file covers every contact: the cycle from its stances
+            Some(x) => {
+                let xml = s.resolve(x);
+                let all = gait::external_loads_grf(
+                    &model,
+                    &xml,
+                    None,
+                    f64::NEG_INFINITY,
+                    f64::INFINITY,
+                    &gait::LoadOptions::default(),
+                )
+                .map_err(|e| StageError::input(format!("trial {} ({}): {e}", trial.name, xml.display())))?;
+                let (body, a, b) = gait::stance_cycle(&all, tmin, tmax).ok_or_else(|| {
+                    StageError::input(format!(
+                        "trial {}: no two stance onsets of one foot in {} within the coordinates' {tmin:.3}-{tmax:.3} s",
+                        trial.name,
+                        xml.display()
+                    ))
+                })?;
+                let c = gaitlab_mocap::events::Cycle {
+                    side: body,
+                    start_s: a,
+                    end_s: b,
+                };
+                (c, all)
+            }
+            None => {
+                let ev = inp.json(&node("events", inp.unit()), "events")?;
+                let events: Vec<Event> =
+                    serde_json::from_value(ev["events"].clone()).map_err(|e| internal(e.to_string()))?;
+                let cycle = gaitlab_mocap::events::measured_cycle(&events, &cfg.side, tmin, tmax).ok_or_else(|| {
+                    StageError::input(format!(
+                        "trial {}: no gait cycle (consecutive {} foot strikes in {tmin:.3}-{tmax:.3} s) with every foot contact on a force plate; {} events",
+                        trial.name,
+                        if cfg.side.eq_ignore_ascii_case("any") { "same-side".to_string() } else { cfg.side.clone() },
+                        events.len()
+                    ))
+                })?;
+                let (t0, t1) = (cycle.start_s, cycle.end_s);
+                // the feet's plates (crutch walks: with the crutch loads removed) and the crutch tips
+                let cf = node("crutch_forces", inp.unit());
+                let plates = if crutch {
+                    inp.table(&cf, "foot_plates")?
+                } else {
+                    inp.table(&node("sync", inp.unit()), "forceplates")?
+                };
+                let plates = PlateData::from_table(&plates).map_err(|e| internal(e.to_string()))?;
+                let (defs, series, _) = super::id::plate_loads(s, &plates, &events, None);
+                let mut grf = foot_grfs(&defs, &series, t0, t1, 20.0);
+                if crutch {
+                    grf.extend(crutch_grfs(s, &inp.table(&cf, "crutch_forces")?, t0, t1)?);
+                }
+                (cycle, grf)
+            }
+        };
         let (t0, t1) = (cycle.start_s, cycle.end_s);
         let (grid, dof_names, qg) = gait::coordinates_on_grid(&model, &time, &cols, t0, t1, cfg.lowpass_hz)
             .map_err(|e| StageError::input(format!("trial {}: {e}", trial.name)))?;
-        // the feet's plates (crutch walks: with the crutch loads removed) and the crutch tips
-        let cf = node("crutch_forces", inp.unit());
-        let plates = if crutch {
-            inp.table(&cf, "foot_plates")?
-        } else {
-            inp.table(&node("sync", inp.unit()), "forceplates")?
-        };
-        let plates = PlateData::from_table(&plates).map_err(|e| internal(e.to_string()))?;
-        let (defs, series, _) = super::id::plate_loads(s, &plates, &events, None);
-        let mut grf = foot_grfs(&defs, &series, t0, t1, 20.0);
-        if crutch {
-            grf.extend(crutch_grfs(s, &inp.table(&cf, "crutch_forces")?, t0, t1)?);
-        }
         let formulation = gait::Formulation::parse(&cfg.formulation).map_err(StageError::input)?;
         let markers = if formulation.tracked == gait::Tracked::Markers {
             let md = MarkerData::from_table(&inp.table(&node("sync", inp.unit()), "markers")?)
@@ -321,6 +364,7 @@ impl StageDef<Session> for Track {
             intervals: cfg.intervals,
             max_iter: cfg.max_iterations,
             max_wall_time_s: cfg.max_wall_time_s,
+            threads: cfg.threads.max(1),
             ..gait::TrackConfig::default()
         };
         let r = gait::track(&model, &reference, &tc)
@@ -339,6 +383,8 @@ impl StageDef<Session> for Track {
         let mut summary = gait::summary_json(&r);
         summary["cycle"] = serde_json::json!({ "side": cycle.side, "start_s": t0, "end_s": t1 });
         summary["grf_bodies"] = serde_json::json!(r.grf_bodies);
+        summary["n_dof"] = serde_json::json!(model.ndof());
+        summary["threads"] = serde_json::json!(tc.threads);
         out.json("summary", summary);
         out.note(format!(
             "trial {}: {} {}-{:.3}-{:.3} s converged in {} iterations, {:.1} s; residual RMS reduced {:.1} %",

@@ -19,6 +19,7 @@ fn main() {
         start: a.get(3).map(|s| s.parse().unwrap()).unwrap_or(0.6183),
         end: a.get(4).map(|s| s.parse().unwrap()).unwrap_or(1.6),
         residual_reduction: a.get(5).cloned().unwrap_or("full".into()),
+        threads: std::env::var("THREADS").ok().and_then(|v| v.parse().ok()).unwrap_or(1),
         out: PathBuf::from(a.get(6).cloned().unwrap_or("/tmp/gait_track".into())),
     };
     if std::env::var("GN").is_ok() || std::env::var("PRINT").is_ok() || std::env::var("WARM").is_ok() {

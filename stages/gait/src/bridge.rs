@@ -31,13 +31,34 @@ pub trait BodyEval: Send + Sync + 'static {
     fn eval<T: BodyScalar>(&self, model: &Model, ws: &mut Workspace<T>, pt: &PointInfo, z: &[T], out: &mut [T]);
 }
 
+/// Scratch values shared by the threads evaluating one function: a caller takes one (or makes
+/// a new one when all are in use) and puts it back, so concurrent evaluations never wait.
+pub(crate) struct Pool<T> {
+    items: Mutex<Vec<T>>,
+}
+
+impl<T> Pool<T> {
+    pub fn new(first: T) -> Self {
+        Pool {
+            items: Mutex::new(vec![first]),
+        }
+    }
+    pub fn with<R>(&self, make: impl FnOnce() -> T, f: impl FnOnce(&mut T) -> R) -> R {
+        let taken = self.items.lock().unwrap_or_else(|e| e.into_inner()).pop();
+        let mut item = taken.unwrap_or_else(make);
+        let r = f(&mut item);
+        self.items.lock().unwrap_or_else(|e| e.into_inner()).push(item);
+        r
+    }
+}
+
 /// A [`BodyEval`] with preallocated workspaces, callable with ocp's scalar types.
 pub struct Bridged<F> {
     pub f: F,
     pub model: std::sync::Arc<Model>,
-    ws_f: Mutex<Workspace<f64>>,
-    ws_j: Mutex<Workspace<JacDual>>,
-    ws_4: Mutex<Workspace<D4>>,
+    ws_f: Pool<Workspace<f64>>,
+    ws_j: Pool<Workspace<JacDual>>,
+    ws_4: Pool<Workspace<D4>>,
     /// `false`: report zero second derivatives (the transcription then finds no Hessian
     /// entries for this function: a Gauss–Newton-type Hessian that ignores its curvature).
     pub second_order: bool,
@@ -63,9 +84,9 @@ const FD_H: f64 = 1e-5;
 
 impl<F: BodyEval> Bridged<F> {
     pub fn new(f: F, model: std::sync::Arc<Model>) -> Self {
-        let ws_f = Mutex::new(Workspace::new(&model));
-        let ws_j = Mutex::new(Workspace::new(&model));
-        let ws_4 = Mutex::new(Workspace::new(&model));
+        let ws_f = Pool::new(Workspace::new(&model));
+        let ws_j = Pool::new(Workspace::new(&model));
+        let ws_4 = Pool::new(Workspace::new(&model));
         Bridged {
             f,
             model,
@@ -80,17 +101,20 @@ impl<F: BodyEval> Bridged<F> {
     pub fn call<D: OcpScalar>(&self, pt: &PointInfo, z: &[D], out: &mut [D]) {
         let id = TypeId::of::<D>();
         if id == TypeId::of::<f64>() {
-            let mut ws = self.ws_f.lock().unwrap();
-            self.f
-                .eval(&self.model, &mut ws, pt, cast::<D, f64>(z), cast_mut::<D, f64>(out));
+            self.ws_f.with(
+                || Workspace::new(&self.model),
+                |ws| {
+                    self.f
+                        .eval(&self.model, ws, pt, cast::<D, f64>(z), cast_mut::<D, f64>(out))
+                },
+            );
         } else if id == TypeId::of::<JacDual>() {
-            let mut ws = self.ws_j.lock().unwrap();
-            self.f.eval(
-                &self.model,
-                &mut ws,
-                pt,
-                cast::<D, JacDual>(z),
-                cast_mut::<D, JacDual>(out),
+            self.ws_j.with(
+                || Workspace::new(&self.model),
+                |ws| {
+                    self.f
+                        .eval(&self.model, ws, pt, cast::<D, JacDual>(z), cast_mut::<D, JacDual>(out))
+                },
             );
         } else if id == TypeId::of::<HessDual>() {
             self.hess(pt, cast::<D, HessDual>(z), cast_mut::<D, HessDual>(out));
@@ -144,12 +168,29 @@ impl<F: BodyEval> Bridged<F> {
                 }
             }
         }
-        let mut ws = self.ws_4.lock().unwrap();
+        self.ws_4.with(
+            || Workspace::new(&self.model),
+            |ws| self.hess_with(ws, pt, &re, &d1, &d2, out),
+        );
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn hess_with(
+        &self,
+        ws: &mut Workspace<D4>,
+        pt: &PointInfo,
+        re: &[f64],
+        d1: &[[f64; HESS_CHUNK]],
+        d2: &[[f64; HESS_CHUNK]],
+        out: &mut [HessDual],
+    ) {
+        const K: usize = HESS_CHUNK;
+        let n = re.len();
         let no = self.f.n_out();
         let mut o1 = Vec::new();
         let mut o2 = Vec::new();
-        self.dual4(&mut ws, pt, &re, &d1, &mut o1);
-        self.dual4(&mut ws, pt, &re, &d2, &mut o2);
+        self.dual4(ws, pt, re, d1, &mut o1);
+        self.dual4(ws, pt, re, d2, &mut o2);
         let mut h = vec![SMatrix::<f64, K, K>::zeros(); no];
         let mut op = Vec::new();
         let mut om = Vec::new();
@@ -161,8 +202,8 @@ impl<F: BodyEval> Bridged<F> {
                 }
                 let zp: Vec<f64> = (0..n).map(|i| re[i] + FD_H * d2[i][b]).collect();
                 let zm: Vec<f64> = (0..n).map(|i| re[i] - FD_H * d2[i][b]).collect();
-                self.dual4(&mut ws, pt, &zp, &d1, &mut op);
-                self.dual4(&mut ws, pt, &zm, &d1, &mut om);
+                self.dual4(ws, pt, &zp, d1, &mut op);
+                self.dual4(ws, pt, &zm, d1, &mut om);
                 for r in 0..no {
                     let (p, m) = (op[r].eps.0.as_ref(), om[r].eps.0.as_ref());
                     for a in 0..K {

@@ -30,6 +30,8 @@ pub struct TrackArgs {
     pub nodes: Option<usize>,
     /// `full` (default) or `half`.
     pub residual_reduction: String,
+    /// Threads evaluating the collocation points (1 = serial; bit-identical results).
+    pub threads: usize,
     pub out: PathBuf,
 }
 
@@ -61,6 +63,7 @@ pub fn run_track_command(args: &TrackArgs) -> Result<TrackSummary, GaitError> {
     if let Some(n) = args.nodes {
         cfg.intervals = n;
     }
+    cfg.threads = args.threads.max(1);
     let result = track(&model, &reference, &cfg)?;
     let json = write_outputs(&result, &args.out)?;
     Ok(TrackSummary { json, result })

@@ -19,7 +19,8 @@ pub mod track;
 
 pub use command::{run_track_command, solution_table, summary_json, write_outputs, TrackArgs, TrackSummary};
 pub use reference::{
-    coordinates_on_grid, load_opensim_reference, FootGrf, LoadOptions, MarkerReference, Spline, TrackingReference,
+    coordinates_on_grid, external_loads_grf, load_opensim_reference, stance_cycle, FootGrf, LoadOptions,
+    MarkerReference, Spline, TrackingReference,
 };
 pub use study::{formulation_study, run_formulation_study_command, FormulationStudy, ALL_FORMULATIONS};
 pub use track::{track, Formulation, Reduction, TrackConfig, TrackResult, Tracked};

@@ -11,7 +11,6 @@
 //!   derivatives, ~10 FK passes per 4×4 block instead of one).
 
 use std::any::TypeId;
-use std::sync::Mutex;
 
 use gaitlab_body::{forward_kinematics, marker_jacobian, marker_positions, Model, Scalar as BodyScalar, Workspace};
 use gaitlab_ocp::scalar::{HessDual, JacDual, HESS_CHUNK, JAC_CHUNK};
@@ -19,7 +18,7 @@ use gaitlab_ocp::{Dims, PointFunction, PointInfo, Scalar, Var};
 use nalgebra::{DMatrix, SMatrix, SVector, Vector3};
 use num_dual::Derivative;
 
-use crate::bridge::{cast, cast_mut, BodyEval, Bridged};
+use crate::bridge::{cast, cast_mut, BodyEval, Bridged, Pool};
 use crate::reference::interp;
 
 /// Marker reference on a fine grid and the weight.
@@ -70,7 +69,7 @@ pub(crate) struct MarkerGoal {
     md: MarkerData,
     vars: Vec<Var>,
     model: std::sync::Arc<Model>,
-    scratch: Mutex<Scratch>,
+    scratch: Pool<Scratch>,
     /// `Some`: exact second derivatives through the bridge.
     exact: Option<Bridged<MarkerData>>,
 }
@@ -87,7 +86,7 @@ impl MarkerGoal {
             md,
             vars,
             model,
-            scratch: Mutex::new(scratch),
+            scratch: Pool::new(scratch),
             exact,
         }
     }
@@ -96,8 +95,25 @@ impl MarkerGoal {
     /// (`jr[k]` = row of residual k, ndof long); returns f.
     fn eval_f64(&self, t: f64, q: &[f64], want_jac: bool, r: &mut Vec<f64>, jr: &mut Vec<f64>) -> f64 {
         let model = &*self.model;
-        let mut s = self.scratch.lock().unwrap();
-        let Scratch { ws, mk, jac } = &mut *s;
+        let make = || Scratch {
+            ws: Workspace::new(model),
+            mk: vec![Vector3::zeros(); model.n_markers()],
+            jac: DMatrix::zeros(3 * model.n_markers(), model.ndof()),
+        };
+        self.scratch.with(make, |s| self.eval_with(s, t, q, want_jac, r, jr))
+    }
+
+    fn eval_with(
+        &self,
+        s: &mut Scratch,
+        t: f64,
+        q: &[f64],
+        want_jac: bool,
+        r: &mut Vec<f64>,
+        jr: &mut Vec<f64>,
+    ) -> f64 {
+        let model = &*self.model;
+        let Scratch { ws, mk, jac } = s;
         forward_kinematics(model, ws, q);
         marker_positions(model, ws, mk);
         if want_jac {

@@ -288,6 +288,87 @@ pub fn coordinates_on_grid(
     Ok((tq, model.dof_names().iter().map(|s| s.to_string()).collect(), q))
 }
 
+/// The ground reactions of an OpenSim ExternalLoads XML (its `<datafile>`, relative to the XML,
+/// or `grf` given explicitly) on `[t0, t1]`, one [`FootGrf`] per ExternalForce, stance where the
+/// vertical force exceeds `opts.stance_threshold_n`.
+pub fn external_loads_grf(
+    model: &Model,
+    xml: &Path,
+    grf: Option<&Path>,
+    t0: f64,
+    t1: f64,
+    opts: &LoadOptions,
+) -> Result<Vec<FootGrf>, GaitError> {
+    let mut feet = vec![];
+    let (forces, datafile) = read_external_loads(xml)?;
+    let grf_path = match (grf, datafile) {
+        (Some(p), _) => p.to_path_buf(),
+        (None, Some(d)) => xml.parent().unwrap_or(Path::new(".")).join(d),
+        (None, None) => return Err(GaitError::Input("no GRF data file (give one or set <datafile>)".into())),
+    };
+    let gs = read_storage(&grf_path).map_err(|e| GaitError::Input(e.to_string()))?;
+    let gt = gs
+        .table
+        .require("time_s")
+        .map_err(|e| GaitError::Input(e.to_string()))?
+        .to_vec();
+    let gk: Vec<usize> = (0..gt.len()).filter(|&k| gt[k] >= t0 && gt[k] <= t1).collect();
+    for (body, fid, pid, tid) in forces {
+        if model.body_index(&body).is_none() {
+            return Err(GaitError::Input(format!(
+                "ExternalForce body '{body}' not in the model"
+            )));
+        }
+        let col3 = |id: &str| -> Result<Vec<[f64; 3]>, GaitError> {
+            let c: Vec<&[f64]> = ["x", "y", "z"]
+                .iter()
+                .map(|a| {
+                    gs.table.get(&format!("{id}{a}")).ok_or_else(|| {
+                        GaitError::Input(format!("GRF column '{id}{a}' missing in {}", grf_path.display()))
+                    })
+                })
+                .collect::<Result<_, _>>()?;
+            Ok(gk.iter().map(|&k| [c[0][k], c[1][k], c[2][k]]).collect())
+        };
+        let force = col3(&fid)?;
+        let point = col3(&pid)?;
+        let torque = col3(&tid)?;
+        let stance = force
+            .iter()
+            .map(|f| f[opts.vertical] > opts.stance_threshold_n)
+            .collect();
+        feet.push(FootGrf {
+            body,
+            time: gk.iter().map(|&k| gt[k]).collect(),
+            force,
+            point,
+            torque,
+            stance,
+        });
+    }
+    Ok(feet)
+}
+
+/// The earliest gait cycle in a set of ground reactions: consecutive stance onsets of one
+/// body inside `[t_min, t_max]` (a whole cycle of that foot; the loads file covers every
+/// contact). Returns (body, start, end).
+pub fn stance_cycle(grf: &[FootGrf], t_min: f64, t_max: f64) -> Option<(String, f64, f64)> {
+    let mut best: Option<(String, f64, f64)> = None;
+    for f in grf {
+        let onsets: Vec<f64> = (1..f.time.len())
+            .filter(|&k| f.stance[k] && !f.stance[k - 1])
+            .map(|k| f.time[k])
+            .filter(|&t| t >= t_min && t <= t_max)
+            .collect();
+        if let Some(w) = onsets.windows(2).next() {
+            if best.as_ref().is_none_or(|b| w[0] < b.1) {
+                best = Some((f.body.clone(), w[0], w[1]));
+            }
+        }
+    }
+    best
+}
+
 /// Load coordinates (`.mot`/`.sto`) and ExternalLoads (`.xml` naming a GRF `.mot`, or `grf`
 /// given explicitly) for `[t0, t1]`.
 pub fn load_opensim_reference(
@@ -344,58 +425,10 @@ pub fn load_opensim_reference(
     }
     let (tq, dof_names, q) = coordinates_on_grid(model, &time, &cols, t0, t1, opts.coordinate_cutoff_hz)?;
 
-    let mut feet = vec![];
-    if let Some(xml) = loads_xml {
-        let (forces, datafile) = read_external_loads(xml)?;
-        let grf_path = match (grf, datafile) {
-            (Some(p), _) => p.to_path_buf(),
-            (None, Some(d)) => xml.parent().unwrap_or(Path::new(".")).join(d),
-            (None, None) => return Err(GaitError::Input("no GRF data file (give one or set <datafile>)".into())),
-        };
-        let gs = read_storage(&grf_path).map_err(|e| GaitError::Input(e.to_string()))?;
-        let gt = gs
-            .table
-            .require("time_s")
-            .map_err(|e| GaitError::Input(e.to_string()))?
-            .to_vec();
-        let margin = 0.05;
-        let gk: Vec<usize> = (0..gt.len())
-            .filter(|&k| gt[k] >= t0 - margin && gt[k] <= t1 + margin)
-            .collect();
-        for (body, fid, pid, tid) in forces {
-            if model.body_index(&body).is_none() {
-                return Err(GaitError::Input(format!(
-                    "ExternalForce body '{body}' not in the model"
-                )));
-            }
-            let col3 = |id: &str| -> Result<Vec<[f64; 3]>, GaitError> {
-                let c: Vec<&[f64]> = ["x", "y", "z"]
-                    .iter()
-                    .map(|a| {
-                        gs.table.get(&format!("{id}{a}")).ok_or_else(|| {
-                            GaitError::Input(format!("GRF column '{id}{a}' missing in {}", grf_path.display()))
-                        })
-                    })
-                    .collect::<Result<_, _>>()?;
-                Ok(gk.iter().map(|&k| [c[0][k], c[1][k], c[2][k]]).collect())
-            };
-            let force = col3(&fid)?;
-            let point = col3(&pid)?;
-            let torque = col3(&tid)?;
-            let stance = force
-                .iter()
-                .map(|f| f[opts.vertical] > opts.stance_threshold_n)
-                .collect();
-            feet.push(FootGrf {
-                body,
-                time: gk.iter().map(|&k| gt[k]).collect(),
-                force,
-                point,
-                torque,
-                stance,
-            });
-        }
-    }
+    let feet = match loads_xml {
+        Some(xml) => external_loads_grf(model, xml, grf, t0 - 0.05, t1 + 0.05, opts)?,
+        None => vec![],
+    };
     Ok(TrackingReference {
         time: tq,
         dof_names,

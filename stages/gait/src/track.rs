@@ -168,6 +168,9 @@ pub struct TrackConfig {
     /// METHODS §4.13 continuation): its q, q̇, q̈ and ground reactions, linearly resampled;
     /// jerk from the reference. `None` (default): the experimental data.
     pub warm_start: Option<Arc<TrackResult>>,
+    /// Threads evaluating the collocation blocks (1 = serial; results bit-identical for any
+    /// count).
+    pub threads: usize,
 }
 
 impl Default for TrackConfig {
@@ -197,6 +200,7 @@ impl Default for TrackConfig {
             residual_hessian: false,
             marker_hessian_exact: false,
             warm_start: None,
+            threads: 1,
         }
     }
 }
@@ -751,6 +755,7 @@ pub fn track(model: &Model, reference: &TrackingReference, cfg: &TrackConfig) ->
         hessian: cfg.hessian,
         print_level: cfg.print_level,
         max_wall_time_s: cfg.max_wall_time_s,
+        threads: cfg.threads,
     };
     let sol = ocp.solve(&RipoptSolver::default(), &opts);
 

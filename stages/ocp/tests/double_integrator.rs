@@ -61,6 +61,33 @@ fn deterministic_bit_identical() {
     }
 }
 
+/// The collocation blocks evaluated on 1, 2 and 3 threads: per-block results are combined in
+/// block order, so the solves are bit-identical.
+#[test]
+fn thread_count_does_not_change_a_bit() {
+    let ph = common::double_integrator();
+    let ocp = transcribe(&ph, &Mesh::uniform(30).unwrap(), Transcription::hermite_simpson()).unwrap();
+    let run = |threads| {
+        let opts = NlpOptions {
+            threads,
+            ..Default::default()
+        };
+        ocp.solve(&RipoptSolver::default(), &opts)
+    };
+    let a = run(1);
+    for threads in [2, 3] {
+        let b = run(threads);
+        assert_eq!(a.iterations, b.iterations, "{threads} threads");
+        assert_eq!(a.objective.to_bits(), b.objective.to_bits(), "{threads} threads");
+        for (x, y) in a.states.iter().flatten().zip(b.states.iter().flatten()) {
+            assert_eq!(x.to_bits(), y.to_bits(), "{threads} threads");
+        }
+        for (x, y) in a.controls.iter().flatten().zip(b.controls.iter().flatten()) {
+            assert_eq!(x.to_bits(), y.to_bits(), "{threads} threads");
+        }
+    }
+}
+
 #[test]
 fn limited_memory_also_reaches_optimum() {
     let s = solve(10, Transcription::hermite_simpson(), HessianMode::LimitedMemory);

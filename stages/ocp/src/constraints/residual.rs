@@ -9,7 +9,7 @@ use crate::problem::{Dims, KinematicLayout, PointFunction, PointInfo, Var};
 use crate::scalar::Scalar;
 
 /// A residual function of `(q, q̇, q̈, extra)`, generic over the scalar type.
-pub trait Residual {
+pub trait Residual: Send + Sync {
     /// Number of residual components.
     fn n_out(&self) -> usize;
     /// Evaluate into `out` (zero-initialised).

@@ -61,6 +61,9 @@ pub struct NlpOptions {
     pub print_level: u8,
     /// Wall-time limit in seconds (0 = none).
     pub max_wall_time_s: f64,
+    /// Threads evaluating the NLP functions (the collocation blocks; 1 = serial). Results are
+    /// bit-identical for any thread count (per-block results are combined in block order).
+    pub threads: usize,
 }
 
 impl Default for NlpOptions {
@@ -71,6 +74,7 @@ impl Default for NlpOptions {
             hessian: HessianMode::Exact,
             print_level: 0,
             max_wall_time_s: 0.0,
+            threads: 1,
         }
     }
 }
@@ -117,7 +121,7 @@ pub struct NlpResult {
 }
 
 /// An NLP solver.
-pub trait NlpSolver {
+pub trait NlpSolver: Sync {
     /// Solve `nlp` from its initial point.
     fn solve(&self, nlp: &dyn Nlp, opts: &NlpOptions) -> NlpResult;
 }

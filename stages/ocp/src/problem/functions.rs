@@ -48,8 +48,9 @@ pub struct PointInfo {
     pub probe: bool,
 }
 
-/// A vector function of one point's `(x, u, p)`.
-pub trait PointFunction {
+/// A vector function of one point's `(x, u, p)` (`Send + Sync`: the transcription may
+/// evaluate the collocation points on several threads, [`crate::NlpOptions::threads`]).
+pub trait PointFunction: Send + Sync {
     /// Number of outputs.
     fn n_out(&self) -> usize;
     /// Evaluate. `x.len() == nx`, `u.len() == nu`, `p.len() == np`, `out.len() == n_out()`;
@@ -80,8 +81,8 @@ pub struct Endpoints<'a, D> {
     pub tf: D,
 }
 
-/// A vector function of the endpoints.
-pub trait EndpointFunction {
+/// A vector function of the endpoints (`Send + Sync`, as [`PointFunction`]).
+pub trait EndpointFunction: Send + Sync {
     /// Number of outputs.
     fn n_out(&self) -> usize;
     /// Evaluate; `out` is zero-initialised.
@@ -96,7 +97,7 @@ pub trait EndpointFunction {
 // Type erasure: the generic methods above are monomorphised for the three scalar types the
 // crate uses, behind object-safe traits.
 
-pub(crate) trait ErasedPoint {
+pub(crate) trait ErasedPoint: Send + Sync {
     fn n_out(&self) -> usize;
     fn validate(&self, dims: &Dims) -> Result<()>;
     fn ev_f(&self, pt: &PointInfo, x: &[f64], u: &[f64], p: &[f64], out: &mut [f64]);
@@ -122,7 +123,7 @@ impl<T: PointFunction> ErasedPoint for T {
     }
 }
 
-pub(crate) trait ErasedEnd {
+pub(crate) trait ErasedEnd: Send + Sync {
     fn n_out(&self) -> usize;
     fn validate(&self, dims: &Dims) -> Result<()>;
     fn ev_f(&self, e: &Endpoints<'_, f64>, out: &mut [f64]);

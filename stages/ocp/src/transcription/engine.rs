@@ -26,12 +26,12 @@ use crate::problem::functions::AdScalar;
 use crate::scalar::{HessDual, JacDual, HESS_CHUNK, JAC_CHUNK};
 
 /// A block function of its local inputs (NLP-scaled variables).
-pub(crate) trait BlockFn {
+pub(crate) trait BlockFn: Send + Sync {
     fn n_out(&self) -> usize;
     fn eval<S: AdScalar>(&self, z: &[S], out: &mut [S], probe: bool);
 }
 
-pub(crate) trait ErasedBlock {
+pub(crate) trait ErasedBlock: Send + Sync {
     fn n_out(&self) -> usize;
     fn ev_f(&self, z: &[f64], out: &mut [f64], probe: bool);
     fn ev_j(&self, z: &[JacDual], out: &mut [JacDual], probe: bool);
@@ -344,25 +344,49 @@ impl Engine {
         b.vars.iter().map(|&g| z[g]).collect()
     }
 
+    /// `f` over the blocks, in block order: on the current rayon pool when the solve runs
+    /// with several threads ([`parallel`]), else serially. Callers combine the per-block
+    /// results in block order, so the floating-point operations (and the result) do not
+    /// depend on the thread count.
+    fn map_blocks<T: Send>(&self, f: impl Fn(&Entry) -> T + Sync + Send) -> Vec<T> {
+        if parallel() {
+            use rayon::prelude::*;
+            self.blocks.par_iter().map(f).collect()
+        } else {
+            self.blocks.iter().map(f).collect()
+        }
+    }
+
     /// Objective value.
     pub fn objective(&self, z: &[f64]) -> f64 {
+        let parts = self.map_blocks(|b| {
+            let mut out = [0.0];
+            if b.row0.is_none() {
+                b.f.ev_f(&self.local(b, z), &mut out, false);
+            }
+            out[0]
+        });
         let mut acc = 0.0;
-        let mut out = [0.0];
-        for b in self.blocks.iter().filter(|b| b.row0.is_none()) {
-            out[0] = 0.0;
-            b.f.ev_f(&self.local(b, z), &mut out, false);
-            acc += out[0];
+        for (b, v) in self.blocks.iter().zip(parts) {
+            if b.row0.is_none() {
+                acc += v;
+            }
         }
         acc
     }
 
     /// Constraint values.
     pub fn constraints(&self, z: &[f64], g: &mut [f64]) {
-        for b in &self.blocks {
+        let parts = self.map_blocks(|b| {
+            let mut out = vec![0.0; if b.row0.is_some() { b.n_out } else { 0 }];
+            if b.row0.is_some() {
+                b.f.ev_f(&self.local(b, z), &mut out, false);
+            }
+            out
+        });
+        for (b, out) in self.blocks.iter().zip(parts) {
             if let Some(r0) = b.row0 {
-                let out = &mut g[r0..r0 + b.n_out];
-                out.iter_mut().for_each(|v| *v = 0.0);
-                b.f.ev_f(&self.local(b, z), out, false);
+                g[r0..r0 + b.n_out].copy_from_slice(&out);
             }
         }
     }
@@ -382,60 +406,113 @@ impl Engine {
         }
     }
 
+    /// (slot, value) pairs of a block's Jacobian (or gradient) entries, in evaluation order.
+    fn jac_entries(b: &Entry, zl: &[f64]) -> Vec<(usize, f64)> {
+        let mut v = vec![];
+        Self::jac_block(b, zl, |slot, x| v.push((slot, x)));
+        v
+    }
+
     /// Objective gradient.
     pub fn gradient(&self, z: &[f64], grad: &mut [f64]) {
         grad.iter_mut().for_each(|v| *v = 0.0);
-        for b in self.blocks.iter().filter(|b| b.row0.is_none()) {
-            Self::jac_block(b, &self.local(b, z), |slot, v| grad[slot] += v);
+        let parts = self.map_blocks(|b| {
+            if b.row0.is_none() {
+                Self::jac_entries(b, &self.local(b, z))
+            } else {
+                vec![]
+            }
+        });
+        for (slot, v) in parts.into_iter().flatten() {
+            grad[slot] += v;
         }
     }
 
     /// Jacobian values in the order of `jac_rows/jac_cols`.
     pub fn jacobian(&self, z: &[f64], vals: &mut [f64]) {
         vals.iter_mut().for_each(|v| *v = 0.0);
-        for b in self.blocks.iter().filter(|b| b.row0.is_some()) {
-            Self::jac_block(b, &self.local(b, z), |slot, v| vals[slot] = v);
+        let parts = self.map_blocks(|b| {
+            if b.row0.is_some() {
+                Self::jac_entries(b, &self.local(b, z))
+            } else {
+                vec![]
+            }
+        });
+        for (slot, v) in parts.into_iter().flatten() {
+            vals[slot] = v;
         }
     }
 
     /// Lower-triangle Hessian of `sigma f + lambdaᵀ g`.
     pub fn hessian(&self, z: &[f64], sigma: f64, lambda: &[f64], vals: &mut [f64]) {
         vals.iter_mut().for_each(|v| *v = 0.0);
-        for b in &self.blocks {
-            if b.hess.is_empty() {
-                continue;
+        let parts = self.map_blocks(|b| Self::hess_entries(b, &self.local(b, z), sigma, lambda));
+        for (slot, s) in parts.into_iter().flatten() {
+            vals[slot] += s;
+        }
+    }
+
+    /// (slot, value) contributions of one block to the Hessian of the Lagrangian, in order.
+    fn hess_entries(b: &Entry, zl: &[f64], sigma: f64, lambda: &[f64]) -> Vec<(usize, f64)> {
+        let mut acc = vec![];
+        if b.hess.is_empty() {
+            return acc;
+        }
+        let w: Vec<f64> = match b.row0 {
+            Some(r0) => lambda[r0..r0 + b.n_out].to_vec(),
+            None => vec![sigma],
+        };
+        if w.iter().all(|v| *v == 0.0) {
+            return acc;
+        }
+        let mut out = vec![HessDual::from_re(0.0); b.n_out];
+        for grp in &b.hess {
+            let mut zh: Vec<HessDual> = zl.iter().map(|&v| HessDual::from_re(v)).collect();
+            for (pa, &j) in grp.a.iter().enumerate() {
+                zh[j] = seed_h(zl[j], Some(pa), None);
             }
-            let w: Vec<f64> = match b.row0 {
-                Some(r0) => lambda[r0..r0 + b.n_out].to_vec(),
-                None => vec![sigma],
-            };
-            if w.iter().all(|v| *v == 0.0) {
-                continue;
+            for (pb, &j) in grp.b.iter().enumerate() {
+                let prev = zh[j].eps1.clone();
+                zh[j] = seed_h(zl[j], None, Some(pb));
+                zh[j].eps1 = prev;
             }
-            let zl = self.local(b, z);
-            let mut out = vec![HessDual::from_re(0.0); b.n_out];
-            for grp in &b.hess {
-                let mut zh: Vec<HessDual> = zl.iter().map(|&v| HessDual::from_re(v)).collect();
-                for (pa, &j) in grp.a.iter().enumerate() {
-                    zh[j] = seed_h(zl[j], Some(pa), None);
-                }
-                for (pb, &j) in grp.b.iter().enumerate() {
-                    let prev = zh[j].eps1.clone();
-                    zh[j] = seed_h(zl[j], None, Some(pb));
-                    zh[j].eps1 = prev;
-                }
-                out.iter_mut().for_each(|o| *o = HessDual::from_re(0.0));
-                b.f.ev_h(&zh, &mut out, false);
-                for &(pa, pb, slot) in &grp.entries {
-                    let mut s = 0.0;
-                    for (r, o) in out.iter().enumerate() {
-                        if w[r] != 0.0 {
-                            s += w[r] * hd(o, pa, pb);
-                        }
+            out.iter_mut().for_each(|o| *o = HessDual::from_re(0.0));
+            b.f.ev_h(&zh, &mut out, false);
+            for &(pa, pb, slot) in &grp.entries {
+                let mut s = 0.0;
+                for (r, o) in out.iter().enumerate() {
+                    if w[r] != 0.0 {
+                        s += w[r] * hd(o, pa, pb);
                     }
-                    vals[slot] += s;
                 }
+                acc.push((slot, s));
             }
         }
+        acc
+    }
+}
+
+thread_local! {
+    static PARALLEL: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+/// Whether the NLP evaluations on this thread run on the current rayon pool.
+fn parallel() -> bool {
+    PARALLEL.with(|p| p.get())
+}
+
+/// Run `f` with the NLP evaluations spread over `threads` threads (1: serially, here).
+pub(crate) fn with_threads<R: Send>(threads: usize, f: impl FnOnce() -> R + Send) -> R {
+    if threads <= 1 {
+        return f();
+    }
+    match rayon::ThreadPoolBuilder::new().num_threads(threads).build() {
+        Ok(pool) => pool.install(|| {
+            PARALLEL.with(|p| p.set(true));
+            let r = f();
+            PARALLEL.with(|p| p.set(false));
+            r
+        }),
+        Err(_) => f(),
     }
 }

@@ -522,7 +522,7 @@ impl TranscribedOcp {
 
     /// Solve with `solver` from the initial guess.
     pub fn solve(&self, solver: &dyn NlpSolver, opts: &NlpOptions) -> OcpSolution {
-        let r = solver.solve(self, opts);
+        let r = engine::with_threads(opts.threads, || solver.solve(self, opts));
         self.solution(&r)
     }
 }
