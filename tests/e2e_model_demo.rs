@@ -470,7 +470,7 @@ fn foot_wrenches_after_crutch_subtraction_match_the_truth() {
         assert_eq!(feet.n_rows(), truth.n_rows());
         let n = truth.n_rows();
         let mut crutch_frames = 0;
-        for plate in 1..=2 {
+        for plate in 1..=3 {
             // true foot force on this plate (feet standing on it), and whether a tip is on it too
             let mut tf = vec![[0.0f64; 3]; n];
             for fr in 0..n {
@@ -522,6 +522,29 @@ fn foot_wrenches_after_crutch_subtraction_match_the_truth() {
             crutch_frames > 40,
             "{trial}: the crutch tips never shared a plate ({crutch_frames} frames)"
         );
+        // id loads the feet with these plates (crutch loads removed), not with the raw plates:
+        // its applied vertical force (model y = lab z) is the feet's plate fz wherever applied
+        let fw = parquet_io::read(&show(&s, &format!("id/{trial}"), "foot_wrenches.parquet")).unwrap();
+        assert_eq!(fw.n_rows(), n);
+        let mut applied = 0;
+        for plate in 1..=3 {
+            let (a, b) = (
+                fw.get(&format!("fp{plate}_force_vy")).unwrap(),
+                feet.get(&format!("fp{plate}.fz")).unwrap(),
+            );
+            for fr in 0..n {
+                if a[fr] != 0.0 {
+                    applied += 1;
+                    assert!(
+                        (a[fr] - b[fr]).abs() < 1e-9 * b[fr].abs().max(1.0),
+                        "{trial} plate {plate} frame {fr}: id applies {} N, the feet's plate has {} N",
+                        a[fr],
+                        b[fr]
+                    );
+                }
+            }
+        }
+        assert!(applied > n / 2, "{trial}: id applied foot loads in {applied} samples");
         // gait events from these plates (the feet's share where a tip stood on them): each
         // within 30 ms of the generator's event of the same kind and side
         let ev = read_json(&show(&s, &format!("events/{trial}"), ".json"));

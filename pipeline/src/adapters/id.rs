@@ -183,7 +183,8 @@ impl StageDef<Session> for Id {
         "id"
     }
     fn version(&self) -> u32 {
-        2
+        // 3: crutch walks load the feet with crutch_forces' foot plates (crutch loads removed)
+        3
     }
     fn about(&self) -> &'static str {
         "inverse dynamics (RNEA) with plate or ExternalLoads wrenches; pelvis residuals first"
@@ -201,14 +202,14 @@ impl StageDef<Session> for Id {
                 if let Some(x) = &t.external_loads {
                     files.push(s.resolve(x));
                 }
+                let mut deps = vec![node("ik", &t.name), node("sync", &t.name), node("events", &t.name)];
+                if super::crutch::has_crutch_forces(s, t) {
+                    deps.push(node("crutch_forces", &t.name));
+                }
                 NodePlan {
                     unit: t.name.clone(),
                     files,
-                    deps: [
-                        vec![node("ik", &t.name), node("sync", &t.name), node("events", &t.name)],
-                        super::ik::model_deps(s),
-                    ]
-                    .concat(),
+                    deps: [deps, super::ik::model_deps(s)].concat(),
                     config: serde_json::json!({
                         "id": section(&s.file.id),
                         "model": section(&s.file.model),
@@ -238,8 +239,23 @@ impl StageDef<Session> for Id {
         let loads = match &trial.external_loads {
             Some(x) => fit::setup::read_external_loads(&s.resolve(x)).map_err(|e| StageError::input(e.to_string()))?,
             None => {
-                let plates = PlateData::from_table(&inp.table(&node("sync", inp.unit()), "forceplates")?)
-                    .map_err(|e| StageError::Internal(e.to_string()))?;
+                // crutch walks: the feet get the plates with the crutch loads removed (the body
+                // model has no crutches to apply the tip loads to: the pelvis residuals then
+                // carry them; `track` applies them on the crutch-welded model)
+                let cf = node("crutch_forces", inp.unit());
+                let crutch = inp.has(&cf, "foot_plates.parquet");
+                let table = if crutch {
+                    inp.table(&cf, "foot_plates")?
+                } else {
+                    inp.table(&node("sync", inp.unit()), "forceplates")?
+                };
+                if crutch {
+                    out.note(format!(
+                        "trial {}: feet loaded with the plates minus the crutch tip loads; the tip loads themselves are not applied (no crutch bodies in the model), so the pelvis residuals include them",
+                        trial.name
+                    ));
+                }
+                let plates = PlateData::from_table(&table).map_err(|e| StageError::Internal(e.to_string()))?;
                 let ev = inp.json(&node("events", inp.unit()), "events")?;
                 let events: Vec<Event> =
                     serde_json::from_value(ev["events"].clone()).map_err(|e| StageError::Internal(e.to_string()))?;
