@@ -115,6 +115,23 @@ pub fn assert_cache_consistent(cache: &Path) {
     }
 }
 
+/// A fresh model-driven demo session (`gaitlab demo --generator model`, the thesis session) in
+/// a temp folder, with the `track` stage switched off ([`no_track`]).
+pub fn model_demo(seed: u64) -> (tempfile::TempDir, PathBuf) {
+    let dir = tempfile::tempdir().expect("tempdir");
+    run_ok(&[
+        "demo",
+        dir.path().to_str().unwrap(),
+        "--seed",
+        &seed.to_string(),
+        "--generator",
+        "model",
+    ]);
+    let s = dir.path().join("session.toml");
+    no_track(&s);
+    (dir, s)
+}
+
 /// Switch off the `track` stage of a generated session (tests of other stages: tracking the
 /// demo's four walks costs about a minute of CPU; `e2e_track_stage` covers it).
 pub fn no_track(session: &Path) {

@@ -14,23 +14,13 @@ use gaitlab_pipeline::engine::parquet_io;
 #[test]
 fn model_driven_demo_runs_ik_and_id() {
     // two seeds (not tuned): the IK bounds are about the marker noise, not one draw of it
-    for seed in ["5", "11"] {
+    for seed in [5, 11] {
         demo_runs_ik_and_id(seed);
     }
 }
 
-fn demo_runs_ik_and_id(seed: &str) {
-    let dir = tempfile::tempdir().unwrap();
-    run_ok(&[
-        "demo",
-        dir.path().to_str().unwrap(),
-        "--seed",
-        seed,
-        "--generator",
-        "model",
-    ]);
-    let s = dir.path().join("session.toml");
-    no_track(&s);
+fn demo_runs_ik_and_id(seed: u64) {
+    let (dir, s) = model_demo(seed);
     let sp = s.to_str().unwrap();
     run_ok(&["run", sp]);
     let st = stdout(&run_ok(&["status", sp]));
@@ -110,17 +100,7 @@ fn lowpass_as_the_session(x: &[f64]) -> Vec<f64> {
 /// logger sampled the truth by a cubic instead of linearly, which had cost 2.7 % on fz.)
 #[test]
 fn crutch_forces_match_the_generators_truth() {
-    let dir = tempfile::tempdir().unwrap();
-    run_ok(&[
-        "demo",
-        dir.path().to_str().unwrap(),
-        "--seed",
-        "6",
-        "--generator",
-        "model",
-    ]);
-    let s = dir.path().join("session.toml");
-    no_track(&s);
+    let (dir, s) = model_demo(6);
     let sp = s.to_str().unwrap();
     run_ok(&["run", sp]);
     let ours = parquet_io::read(&show(&s, "crutch_forces/walk_pass", "crutch_forces.parquet")).unwrap();
@@ -165,17 +145,7 @@ fn crutch_forces_match_the_generators_truth() {
 /// hindfoot must differ from the free moment (else nothing was moved).
 #[test]
 fn hindfoot_wrench_gives_the_same_torques() {
-    let dir = tempfile::tempdir().unwrap();
-    run_ok(&[
-        "demo",
-        dir.path().to_str().unwrap(),
-        "--seed",
-        "2",
-        "--generator",
-        "model",
-    ]);
-    let s = dir.path().join("session.toml");
-    no_track(&s);
+    let (_dir, s) = model_demo(2);
     let sp = s.to_str().unwrap();
     run_ok(&["run", sp]);
     let read = |trial: &str, what: &str| {
@@ -222,18 +192,8 @@ fn hindfoot_wrench_gives_the_same_torques() {
 #[test]
 fn crutch_calibration_recovers_the_generators_transforms_and_clock() {
     use nalgebra::{Matrix3, Vector3};
-    for seed in ["3", "9"] {
-        let dir = tempfile::tempdir().unwrap();
-        run_ok(&[
-            "demo",
-            dir.path().to_str().unwrap(),
-            "--seed",
-            seed,
-            "--generator",
-            "model",
-        ]);
-        let s = dir.path().join("session.toml");
-        no_track(&s);
+    for seed in [3u64, 9] {
+        let (dir, s) = model_demo(seed);
         let sp = s.to_str().unwrap();
         let toml = std::fs::read_to_string(&s).unwrap();
         assert!(
@@ -325,17 +285,7 @@ fn kabsch_rt(
 #[test]
 fn crutch_weld_recovers_the_generators_weld() {
     use nalgebra::{Matrix3, Vector3};
-    let dir = tempfile::tempdir().unwrap();
-    run_ok(&[
-        "demo",
-        dir.path().to_str().unwrap(),
-        "--seed",
-        "7",
-        "--generator",
-        "model",
-    ]);
-    let s = dir.path().join("session.toml");
-    no_track(&s);
+    let (dir, s) = model_demo(7);
     let sp = s.to_str().unwrap();
     run_ok(&["run", sp]);
     let weld = read_json(&show(&s, "crutch_weld/session", ".json"));
@@ -451,17 +401,7 @@ fn crutch_weld_recovers_the_generators_weld() {
 /// (which use these plates) within 30 ms of the truth. Both plates, PASS and ACT40.
 #[test]
 fn foot_wrenches_after_crutch_subtraction_match_the_truth() {
-    let dir = tempfile::tempdir().unwrap();
-    run_ok(&[
-        "demo",
-        dir.path().to_str().unwrap(),
-        "--seed",
-        "4",
-        "--generator",
-        "model",
-    ]);
-    let s = dir.path().join("session.toml");
-    no_track(&s);
+    let (dir, s) = model_demo(4);
     let sp = s.to_str().unwrap();
     run_ok(&["run", sp]);
     for trial in ["walk_pass", "walk_act40"] {
@@ -592,10 +532,7 @@ fn foot_wrenches_after_crutch_subtraction_match_the_truth() {
 /// calibration (`crutch_forces`, `crutch_weld`, `ik_crutch`) are left out, not an error.
 #[test]
 fn crutch_session_without_calibration_trial_plans_without_crutch_stages() {
-    let dir = tempfile::tempdir().unwrap();
-    run_ok(&["demo", dir.path().to_str().unwrap(), "--seed", "8"]);
-    let s = dir.path().join("session.toml");
-    no_track(&s);
+    let (_dir, s) = model_demo(8);
     let text = std::fs::read_to_string(&s).unwrap();
     let i = text.find("[[trial]]\nname = \"crutch_cal\"").unwrap();
     let j = i + 5 + text[i + 5..].find("[[trial]]").unwrap();

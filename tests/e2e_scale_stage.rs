@@ -139,17 +139,7 @@ opensim_compatible = true
 
 #[test]
 fn scale_stage_recovers_the_model_demo_subject() {
-    let dir = tempfile::tempdir().unwrap();
-    run_ok(&[
-        "demo",
-        dir.path().to_str().unwrap(),
-        "--seed",
-        "3",
-        "--generator",
-        "model",
-    ]);
-    let s = dir.path().join("session.toml");
-    no_track(&s);
+    let (dir, s) = model_demo(3);
     let o = run_ok(&["run", s.to_str().unwrap()]);
     assert!(ran_nodes(&o).contains(&"scale/session".to_string()));
     let (art, js) = summary(&dir.path().join(".gaitlab"));
@@ -202,17 +192,7 @@ fn scale_stage_recovers_the_model_demo_subject() {
 /// checked by `stages/fit/tests/bad_input.rs` through the same function.)
 #[test]
 fn scale_stage_names_a_missing_marker() {
-    let dir = tempfile::tempdir().unwrap();
-    run_ok(&[
-        "demo",
-        dir.path().to_str().unwrap(),
-        "--seed",
-        "4",
-        "--generator",
-        "model",
-    ]);
-    let s = dir.path().join("session.toml");
-    no_track(&s);
+    let (dir, s) = model_demo(4);
     let text = std::fs::read_to_string(&s).unwrap().replace(
         "[scale]\nenabled = true\n",
         "[scale]\nenabled = true\nmeasurement = [{ name = \"shank_r\", pairs = [[\"RKNE\", \"RNOPE\"]], bodies = [\"tibia_r\"] }]\n",
