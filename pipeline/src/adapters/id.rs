@@ -243,18 +243,15 @@ impl StageDef<Session> for Id {
                 // model has no crutches to apply the tip loads to: the pelvis residuals then
                 // carry them; `track` applies them on the crutch-welded model)
                 let cf = node("crutch_forces", inp.unit());
-                let crutch = inp.has(&cf, "foot_plates.parquet");
-                let table = if crutch {
-                    inp.table(&cf, "foot_plates")?
-                } else {
-                    inp.table(&node("sync", inp.unit()), "forceplates")?
-                };
-                if crutch {
+                let table = if inp.has(&cf, "foot_plates.parquet") {
                     out.note(format!(
                         "trial {}: feet loaded with the plates minus the crutch tip loads; the tip loads themselves are not applied (no crutch bodies in the model), so the pelvis residuals include them",
                         trial.name
                     ));
-                }
+                    inp.table(&cf, "foot_plates")?
+                } else {
+                    inp.table(&node("sync", inp.unit()), "forceplates")?
+                };
                 let plates = PlateData::from_table(&table).map_err(|e| StageError::Internal(e.to_string()))?;
                 let ev = inp.json(&node("events", inp.unit()), "events")?;
                 let events: Vec<Event> =

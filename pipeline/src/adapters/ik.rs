@@ -155,21 +155,26 @@ impl StageDef<Session> for Ik {
     }
 }
 
+/// Synchronised markers (lab frame) as `fit`'s frames in the model axes.
+pub fn marker_frames(s: &Session, md: &MarkerData, source: &std::path::Path) -> fit::MarkerFrames {
+    let nm = md.labels.len();
+    fit::MarkerFrames {
+        times: md.times_s(),
+        names: md.labels.clone(),
+        xyz: (0..md.n_frames)
+            .map(|f| (0..nm).map(|k| lab_to_model(s, md.get(f, k))).collect())
+            .collect(),
+        source: source.to_path_buf(),
+    }
+}
+
 /// IK of the trial `inp.unit()` on `model` (its synchronised markers that the model has):
 /// coordinates, marker errors, an OpenSim `.mot` and a summary.
 pub fn fit_trial(s: &Session, inp: &Inputs, model: &body::Model) -> Result<Outputs, StageError> {
     let trial = trial_of(s, inp.unit())?;
     let md = MarkerData::from_table(&inp.table(&node("sync", inp.unit()), "markers")?)
         .map_err(|e| StageError::Internal(e.to_string()))?;
-    let nm = md.labels.len();
-    let frames = fit::MarkerFrames {
-        times: md.times_s(),
-        names: md.labels.clone(),
-        xyz: (0..md.n_frames)
-            .map(|f| (0..nm).map(|k| lab_to_model(s, md.get(f, k))).collect())
-            .collect(),
-        source: trial.files[0].clone(),
-    };
+    let frames = marker_frames(s, &md, &trial.files[0]);
     let cfg = &s.file.ik;
     let tasks: Vec<fit::MarkerTask> = model
         .marker_names()

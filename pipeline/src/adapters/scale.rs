@@ -10,7 +10,6 @@ use gaitlab_mocap::MarkerData;
 use gaitlab_table::Table;
 use std::path::PathBuf;
 
-use super::ik::lab_to_model;
 use super::{node, section};
 use crate::engine::{Inputs, NodePlan, Outputs, StageDef, StageError};
 use crate::session::Session;
@@ -141,15 +140,7 @@ impl StageDef<Session> for Scale {
         if md.n_frames == 0 {
             return Err(input(format!("static trial {}: no marker frames", st.name)));
         }
-        let nm = md.labels.len();
-        let data = fit::MarkerFrames {
-            times: md.times_s(),
-            names: md.labels.clone(),
-            xyz: (0..md.n_frames)
-                .map(|f| (0..nm).map(|k| lab_to_model(s, md.get(f, k))).collect())
-                .collect(),
-            source: st.files[0].clone(),
-        };
+        let data = super::ik::marker_frames(s, &md, &st.files[0]);
         let whole = [data.times[0], *data.times.last().unwrap()];
         let model_src = PathBuf::from(super::ik::source_spec(s));
         // what to do: from the OpenSim setup, or from the [scale] table

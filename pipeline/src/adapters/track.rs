@@ -333,7 +333,7 @@ impl StageDef<Session> for Track {
                 };
                 let plates = PlateData::from_table(&plates).map_err(|e| internal(e.to_string()))?;
                 let (defs, series, _) = super::id::plate_loads(s, &plates, &events, None);
-                let mut grf = foot_grfs(&defs, &series, t0, t1, 20.0);
+                let mut grf = foot_grfs(&defs, &series, t0, t1, gait::LoadOptions::default().stance_threshold_n);
                 if crutch {
                     grf.extend(crutch_grfs(s, &inp.table(&cf, "crutch_forces")?, t0, t1)?);
                 }
