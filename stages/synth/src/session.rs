@@ -398,32 +398,38 @@ fn markers_of(
     }
 }
 
+/// Support indices a trial of `duration_s` can touch (with a margin either side).
+fn support_indices(p: &MotionParams, duration_s: f64) -> std::ops::Range<i64> {
+    -2..((duration_s / p.cycle_s) as i64 + 3)
+}
+
+/// Strike and off times of the support of `l` whose middle is nearest `t`.
+fn nearest_support(p: &MotionParams, l: Limb, duration_s: f64, t: f64) -> (f64, f64) {
+    support_indices(p, duration_s)
+        .map(|k| p.support_times(l, k))
+        .min_by(|a, b| ((a.0 + a.1) / 2.0 - t).abs().total_cmp(&((b.0 + b.1) / 2.0 - t).abs()))
+        .unwrap_or((0.0, 0.0))
+}
+
+/// Centre of a plate under a support: mid-foot, 9 cm ahead of the support target.
+fn support_centre(p: &MotionParams, l: Limb, (s, e): (f64, f64)) -> f64 {
+    p.limb_state(l, (s + e) / 2.0).x + 0.09
+}
+
 /// Three plates under one whole right-strike-to-right-strike cycle, so that every ground
 /// reaction of that cycle is measured (what dynamically consistent tracking needs): the right
 /// support nearest `mid`, the left one it strikes beside and the left one that strikes during
 /// its stance. Normal walking: 0.6 m plates; the crutch-orthosis walks' 0.5 m strides: 0.5 m
 /// plates, touching, with the crutch tips landing on them as in the thesis.
 fn measured_cycle_plates(p: &MotionParams, duration_s: f64, mid: f64) -> Vec<ForcePlate> {
-    let ks = -2..((duration_s / p.cycle_s) as i64 + 3);
-    let kr = ks
-        .clone()
-        .min_by(|&a, &b| {
-            let d = |k| {
-                let (s, e) = p.support_times(Limb::RightFoot, k);
-                ((s + e) / 2.0 - mid).abs()
-            };
-            d(a).total_cmp(&d(b))
-        })
-        .unwrap_or(0);
-    let centre = |l: Limb, (s, e): (f64, f64)| p.limb_state(l, (s + e) / 2.0).x + 0.09;
-    let (sr, er) = p.support_times(Limb::RightFoot, kr);
+    let (sr, er) = nearest_support(p, Limb::RightFoot, duration_s, mid);
     let left = |inside: &dyn Fn(f64, f64) -> bool| {
-        ks.clone()
+        support_indices(p, duration_s)
             .map(|k| p.support_times(Limb::LeftFoot, k))
             .find(|&(s, e)| inside(s, e))
-            .map(|se| centre(Limb::LeftFoot, se))
+            .map(|se| support_centre(p, Limb::LeftFoot, se))
     };
-    let xr = centre(Limb::RightFoot, (sr, er));
+    let xr = support_centre(p, Limb::RightFoot, (sr, er));
     let la = left(&|s, e| s < sr && sr < e).unwrap_or(xr - p.stride_m() / 2.0);
     let lb = left(&|s, _| sr < s && s < er).unwrap_or(xr + p.stride_m() / 2.0);
     let hx = (p.stride_m() / 2.0).min(0.3);
@@ -525,22 +531,12 @@ fn walk_trial(
         ]
     } else {
         let mid = ts.duration_s / 2.0;
-        let pick = |l: Limb| {
-            let mut best = (f64::INFINITY, 0.0);
-            for k in -2..((ts.duration_s / p.cycle_s) as i64 + 3) {
-                let (a, b) = p.support_times(l, k);
-                let d = ((a + b) / 2.0 - mid).abs();
-                if d < best.0 {
-                    best = (d, p.limb_state(l, (a + b) / 2.0).x);
-                }
-            }
-            best.1 + 0.09
-        };
-        let (xl, xr) = (pick(Limb::LeftFoot), pick(Limb::RightFoot));
         if p.pattern == GaitPattern::Normal || p.orthosis.is_some() {
             measured_cycle_plates(p, ts.duration_s, mid)
         } else {
-            side_by_side_plates(xl, xr)
+            // the supports of each foot nearest mid-trial
+            let pick = |l: Limb| support_centre(p, l, nearest_support(p, l, ts.duration_s, mid));
+            side_by_side_plates(pick(Limb::LeftFoot), pick(Limb::RightFoot))
         }
     };
     let elems: Vec<Vec<Option<_>>> = (0..limbs.len())
