@@ -391,7 +391,9 @@ impl Engine {
         }
     }
 
-    fn jac_block(b: &Entry, zl: &[f64], mut sink: impl FnMut(usize, f64)) {
+    /// (slot, value) pairs of a block's Jacobian (or gradient) entries, in evaluation order.
+    fn jac_entries(b: &Entry, zl: &[f64]) -> Vec<(usize, f64)> {
+        let mut entries = vec![];
         let mut out = vec![JacDual::from_re(0.0); b.n_out];
         for grp in &b.jac {
             let mut zd: Vec<JacDual> = zl.iter().map(|&v| JacDual::from_re(v)).collect();
@@ -401,29 +403,30 @@ impl Engine {
             out.iter_mut().for_each(|o| *o = JacDual::from_re(0.0));
             b.f.ev_j(&zd, &mut out, false);
             for &(r, d, slot) in &grp.entries {
-                sink(slot, jd(&out[r], d));
+                entries.push((slot, jd(&out[r], d)));
             }
         }
+        entries
     }
 
-    /// (slot, value) pairs of a block's Jacobian (or gradient) entries, in evaluation order.
-    fn jac_entries(b: &Entry, zl: &[f64]) -> Vec<(usize, f64)> {
-        let mut v = vec![];
-        Self::jac_block(b, zl, |slot, x| v.push((slot, x)));
-        v
+    /// First-derivative entries of the objective blocks (`objective`) or of the constraint
+    /// blocks, block by block in block order.
+    fn first_derivatives(&self, z: &[f64], objective: bool) -> impl Iterator<Item = (usize, f64)> {
+        self.map_blocks(|b| {
+            if b.row0.is_none() == objective {
+                Self::jac_entries(b, &self.local(b, z))
+            } else {
+                vec![]
+            }
+        })
+        .into_iter()
+        .flatten()
     }
 
     /// Objective gradient.
     pub fn gradient(&self, z: &[f64], grad: &mut [f64]) {
         grad.iter_mut().for_each(|v| *v = 0.0);
-        let parts = self.map_blocks(|b| {
-            if b.row0.is_none() {
-                Self::jac_entries(b, &self.local(b, z))
-            } else {
-                vec![]
-            }
-        });
-        for (slot, v) in parts.into_iter().flatten() {
+        for (slot, v) in self.first_derivatives(z, true) {
             grad[slot] += v;
         }
     }
@@ -431,14 +434,7 @@ impl Engine {
     /// Jacobian values in the order of `jac_rows/jac_cols`.
     pub fn jacobian(&self, z: &[f64], vals: &mut [f64]) {
         vals.iter_mut().for_each(|v| *v = 0.0);
-        let parts = self.map_blocks(|b| {
-            if b.row0.is_some() {
-                Self::jac_entries(b, &self.local(b, z))
-            } else {
-                vec![]
-            }
-        });
-        for (slot, v) in parts.into_iter().flatten() {
+        for (slot, v) in self.first_derivatives(z, false) {
             vals[slot] = v;
         }
     }
