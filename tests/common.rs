@@ -44,8 +44,12 @@ pub fn read_json(path: &Path) -> serde_json::Value {
         .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
 }
 
-/// A fresh demo session in a temp folder.
+/// A fresh demo session in a temp folder (`--generator kinematic`).
 pub fn demo(seed: u64) -> (tempfile::TempDir, PathBuf) {
+    write_demo(seed, "kinematic")
+}
+
+fn write_demo(seed: u64, generator: &str) -> (tempfile::TempDir, PathBuf) {
     let dir = tempfile::tempdir().expect("tempdir");
     run_ok(&[
         "demo",
@@ -53,7 +57,7 @@ pub fn demo(seed: u64) -> (tempfile::TempDir, PathBuf) {
         "--seed",
         &seed.to_string(),
         "--generator",
-        "kinematic",
+        generator,
     ]);
     let s = dir.path().join("session.toml");
     (dir, s)
@@ -118,16 +122,7 @@ pub fn assert_cache_consistent(cache: &Path) {
 /// A fresh model-driven demo session (`gaitlab demo --generator model`, the thesis session) in
 /// a temp folder, with the `track` stage switched off ([`no_track`]).
 pub fn model_demo(seed: u64) -> (tempfile::TempDir, PathBuf) {
-    let dir = tempfile::tempdir().expect("tempdir");
-    run_ok(&[
-        "demo",
-        dir.path().to_str().unwrap(),
-        "--seed",
-        &seed.to_string(),
-        "--generator",
-        "model",
-    ]);
-    let s = dir.path().join("session.toml");
+    let (dir, s) = write_demo(seed, "model");
     no_track(&s);
     (dir, s)
 }
@@ -142,4 +137,26 @@ pub fn no_track(session: &Path) {
         text.replace("[track]\nenabled = true\n", "[track]\nenabled = false\n"),
     )
     .unwrap();
+}
+
+/// The plate-sourced events of an `events` artifact, each with its distance (s) to the nearest
+/// event of the same label and side in the generator's truth JSON (`truth/<trial>.json`).
+pub fn plate_events_vs_truth(ev: &serde_json::Value, truth: &serde_json::Value) -> Vec<(serde_json::Value, f64)> {
+    ev["events"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|e| e["source"].as_str().unwrap().starts_with("plate"))
+        .map(|e| {
+            let t = e["time_s"].as_f64().unwrap();
+            let d = truth["events"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .filter(|x| x["label"] == e["label"] && x["context"] == e["context"])
+                .map(|x| (x["time_s"].as_f64().unwrap() - t).abs())
+                .fold(f64::INFINITY, f64::min);
+            (e.clone(), d)
+        })
+        .collect()
 }

@@ -50,26 +50,11 @@ fn plate_forces_after_sync_match_the_truth() {
 fn plate_events_are_within_one_frame_of_the_truth() {
     let (dir, s) = demo(23);
     run_ok(&["run", s.to_str().unwrap()]);
-    let ev: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(show(&s, "events/walk_normal", "events.json")).unwrap()).unwrap();
-    let truth: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.path().join("truth/walk_normal.json")).unwrap()).unwrap();
-    let plate_ev: Vec<&serde_json::Value> = ev["events"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .filter(|e| e["source"].as_str().unwrap().starts_with("plate"))
-        .collect();
+    let ev = read_json(&show(&s, "events/walk_normal", "events.json"));
+    let truth = read_json(&dir.path().join("truth/walk_normal.json"));
+    let plate_ev = plate_events_vs_truth(&ev, &truth);
     assert_eq!(plate_ev.len(), 4, "{ev}");
-    for e in plate_ev {
-        let t = e["time_s"].as_f64().unwrap();
-        let nearest = truth["events"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .filter(|x| x["label"] == e["label"] && x["context"] == e["context"])
-            .map(|x| (x["time_s"].as_f64().unwrap() - t).abs())
-            .fold(f64::INFINITY, f64::min);
+    for (e, nearest) in plate_ev {
         // threshold 20 N on a force rising from zero: the crossing lags the true contact by a
         // few ms; a marker frame is 10 ms
         assert!(nearest < 0.010, "{e}: {nearest} s from the truth");

@@ -489,21 +489,10 @@ fn foot_wrenches_after_crutch_subtraction_match_the_truth() {
         // within 30 ms of the generator's event of the same kind and side
         let ev = read_json(&show(&s, &format!("events/{trial}"), ".json"));
         let tev = read_json(&dir.path().join(format!("truth/{trial}.json")));
-        let mut n_plate = 0;
-        for e in ev["events"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .filter(|e| e["source"].as_str().unwrap().starts_with("plate"))
-        {
+        let plate_ev = plate_events_vs_truth(&ev, &tev);
+        let n_plate = plate_ev.len();
+        for (e, d) in plate_ev {
             let t = e["time_s"].as_f64().unwrap();
-            let d = tev["events"]
-                .as_array()
-                .unwrap()
-                .iter()
-                .filter(|x| x["label"] == e["label"] && x["context"] == e["context"])
-                .map(|x| (x["time_s"].as_f64().unwrap() - t).abs())
-                .fold(f64::INFINITY, f64::min);
             eprintln!(
                 "{trial}: {} {} {t:.3} s from {}: {:.1} ms from the truth",
                 e["context"],
@@ -517,7 +506,6 @@ fn foot_wrenches_after_crutch_subtraction_match_the_truth() {
                 e["context"],
                 e["label"]
             );
-            n_plate += 1;
         }
         assert!(n_plate >= 4, "{trial}: only {n_plate} plate events");
         let flags = read_json(&show(&s, &format!("crutch_forces/{trial}"), "flags.json"));
