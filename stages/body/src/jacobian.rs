@@ -3,7 +3,7 @@
 
 use crate::model::Model;
 use crate::scalar::Scalar;
-use crate::spatial::lift_v;
+use crate::spatial::{cross, mat_cvec, scale};
 use crate::workspace::Workspace;
 use nalgebra::{DMatrix, Vector3};
 
@@ -23,7 +23,7 @@ pub fn add_point_jacobian<T: Scalar>(
         let r = p - ws.m_pos[j];
         for &c in &jt.coords {
             if let Some(g) = ws.cgen[c] {
-                let col = (ws.part_v[c] + ws.part_w[c].cross(&r)) * ws.cdq[c];
+                let col = scale(&(ws.part_v[c] + cross(&ws.part_w[c], &r)), ws.cdq[c]);
                 for k in 0..3 {
                     out[(row + k, g)] += col[k];
                 }
@@ -43,7 +43,7 @@ pub fn point_jacobian<T: Scalar>(
 ) {
     assert_eq!(out.shape(), (3, model.ndof()));
     out.fill(T::zero());
-    let p = ws.pos[b] + ws.rot[b] * lift_v::<T>(local);
+    let p = ws.pos[b] + mat_cvec(&ws.rot[b], local);
     add_point_jacobian(model, ws, b, &p, 0, out);
 }
 
@@ -54,7 +54,7 @@ pub fn marker_jacobian<T: Scalar>(model: &Model, ws: &Workspace<T>, out: &mut DM
     out.fill(T::zero());
     for (k, m) in model.markers.iter().enumerate() {
         if let Some(b) = m.body {
-            let p = ws.pos[b] + ws.rot[b] * lift_v::<T>(&m.offset);
+            let p = ws.pos[b] + mat_cvec(&ws.rot[b], &m.offset);
             add_point_jacobian(model, ws, b, &p, 3 * k, out);
         }
     }

@@ -3,9 +3,9 @@
 use crate::coords::expand;
 use crate::model::Model;
 use crate::scalar::Scalar;
-use crate::spatial::{axis_angle, lift_m, lift_v};
+use crate::spatial::{cross, lift_m, lift_v, mat_cmat, mat_cmat_tr, mat_cvec, mul_axis_angle, scale, scale_cst};
 use crate::workspace::Workspace;
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::Vector3;
 
 /// Positions only (level 1).
 pub fn forward_kinematics<T: Scalar>(model: &Model, ws: &mut Workspace<T>, q: &[T]) {
@@ -26,8 +26,14 @@ pub fn forward_kinematics_acc<T: Scalar>(model: &Model, ws: &mut Workspace<T>, q
 }
 
 /// Core pass over bodies in topological order, using the already expanded coordinates.
+///
+/// Everything is expressed in ground as soon as possible: the joint's rotation axes `wg[k]`
+/// (`R_F R_0 … R_{k-1} a_k`) and translation axes `bg[k]` (`R_F b_k`) are formed once and the
+/// partial velocities, relative velocities and accelerations are their linear combinations.
+/// Axes without a coordinate whose constant value is zero (identity rotations, zero
+/// translations) are skipped; so are identity / zero joint-frame constants.
 pub(crate) fn run<T: Scalar>(model: &Model, ws: &mut Workspace<T>, level: u8) {
-    let two = T::cst(2.0);
+    let zero = Vector3::<T>::zeros();
     for (i, j) in model.joints.iter().enumerate() {
         // --- axis functions
         let mut val = [T::zero(); 6];
@@ -52,49 +58,60 @@ pub(crate) fn run<T: Scalar>(model: &Model, ws: &mut Workspace<T>, level: u8) {
                 }
             }
         }
-        let a0: Vector3<T> = lift_v(&j.axes[0].axis);
-        let a1: Vector3<T> = lift_v(&j.axes[1].axis);
-        let a2: Vector3<T> = lift_v(&j.axes[2].axis);
-        let r1 = axis_angle(&j.axes[0].axis, val[0]);
-        let r2 = axis_angle(&j.axes[1].axis, val[1]);
-        let r3 = axis_angle(&j.axes[2].axis, val[2]);
-        let r12 = r1 * r2;
-        let w = [a0, r1 * a1, r12 * a2];
-        let r_fm = r12 * r3;
-        let b = [
-            lift_v::<T>(&j.axes[3].axis),
-            lift_v::<T>(&j.axes[4].axis),
-            lift_v::<T>(&j.axes[5].axis),
-        ];
-        let p = b[0] * val[3] + b[1] * val[4] + b[2] * val[5];
+        // moving: driven by a coordinate; active: moving or a nonzero constant
+        let moving = |k: usize| j.axes[k].coord.is_some();
+        let active = |k: usize| moving(k) || val[k].re() != 0.0;
 
-        // --- parent frame F
-        let (rp, op) = match j.parent {
-            Some(pb) => (ws.rot[pb], ws.pos[pb]),
-            None => (Matrix3::identity(), Vector3::zeros()),
+        // --- parent frame F (rotation, and offset of its origin from the parent origin)
+        let (r_f, o_pf, op) = match j.parent {
+            Some(pb) => (
+                mat_cmat(&ws.rot[pb], &j.r_pf),
+                mat_cvec(&ws.rot[pb], &j.p_pf),
+                ws.pos[pb],
+            ),
+            None => (lift_m::<T>(&j.r_pf), lift_v::<T>(&j.p_pf), zero),
         };
-        let r_f = rp * lift_m::<T>(&j.r_pf);
-        let o_f = op + rp * lift_v::<T>(&j.p_pf);
-        let r_m = r_f * r_fm;
-        let d = r_f * p;
-        let o_m = o_f + d;
-        let r_b = r_m * lift_m::<T>(&j.r_bm).transpose();
-        let o_b = o_m - r_b * lift_v::<T>(&j.p_bm);
+
+        // --- joint rotation R_M = R_F R_0 R_1 R_2, ground rotation axes wg
+        let mut wg = [zero; 3];
+        let mut r_m = r_f;
+        for k in 0..3 {
+            if moving(k) {
+                wg[k] = mat_cvec(&r_m, &j.axes[k].axis);
+            }
+            if active(k) {
+                mul_axis_angle(&mut r_m, &j.axes[k].axis, val[k]);
+            }
+        }
+        // --- joint translation d = R_F p, ground translation axes bg
+        let mut bg = [zero; 3];
+        let mut d = zero;
+        for k in 0..3 {
+            if active(k + 3) {
+                bg[k] = mat_cvec(&r_f, &j.axes[k + 3].axis);
+                d += scale(&bg[k], val[k + 3]);
+            }
+        }
+        let o_m = op + o_pf + d;
+        let r_b = mat_cmat_tr(&r_m, &j.r_bm);
+        let has_e = j.p_bm != Vector3::zeros();
+        let e = -mat_cvec(&r_b, &j.p_bm); // M origin to body origin
+        let o_b = o_m + e;
         ws.rot[i] = r_b;
         ws.pos[i] = o_b;
         ws.m_pos[i] = o_m;
 
         // --- partial velocities of the joint's coordinates (ground, at M origin)
         for &c in &j.coords {
-            ws.part_w[c] = Vector3::zeros();
-            ws.part_v[c] = Vector3::zeros();
+            ws.part_w[c] = zero;
+            ws.part_v[c] = zero;
         }
         for k in 0..3 {
             if let Some(c) = j.axes[k].coord {
-                ws.part_w[c] += r_f * (w[k] * d1[k]);
+                ws.part_w[c] += scale(&wg[k], d1[k]);
             }
             if let Some(c) = j.axes[k + 3].coord {
-                ws.part_v[c] += r_f * (b[k] * d1[k + 3]);
+                ws.part_v[c] += scale(&bg[k], d1[k + 3]);
             }
         }
         if level < 2 {
@@ -102,52 +119,76 @@ pub(crate) fn run<T: Scalar>(model: &Model, ws: &mut Workspace<T>, level: u8) {
         }
         // --- velocities
         let (wp, vp) = match j.parent {
-            Some(pb) => (ws.omega[pb], ws.vel[pb]),
-            None => (Vector3::zeros(), Vector3::zeros()),
+            Some(pb) => (&ws.omega[pb], &ws.vel[pb]),
+            None => (&zero, &zero),
         };
-        let w_rel = w[0] * vd[0] + w[1] * vd[1] + w[2] * vd[2];
-        let pd = b[0] * vd[3] + b[1] * vd[4] + b[2] * vd[5];
-        let r = o_f - op;
-        let v_f = vp + wp.cross(&r);
-        let w_rel_g = r_f * w_rel;
-        let pd_g = r_f * pd;
-        let w_m = wp + w_rel_g;
-        let v_m = v_f + wp.cross(&d) + pd_g;
-        let e = o_b - o_m;
-        ws.omega[i] = w_m;
-        ws.vel[i] = v_m + w_m.cross(&e);
-        if level < 3 {
-            continue;
+        let mut wv = [zero; 3]; // wg[k] vd[k]
+        let mut w_rel = zero;
+        let mut pd = zero;
+        for k in 0..3 {
+            if moving(k) {
+                wv[k] = scale(&wg[k], vd[k]);
+                w_rel += wv[k];
+            }
+            if moving(k + 3) {
+                pd += scale(&bg[k], vd[k + 3]);
+            }
         }
-        // --- accelerations
-        let (x1, x2) = if ws.simbody_hdot {
-            // Simbody FunctionBased::buildHdot: angular velocity of mobility 0 only, and of
-            // all mobilities but #2 (when the joint has more than 2).
-            let n = j.coords.len();
-            let mut x1 = Vector3::zeros();
-            let mut x2 = w_rel;
+        let rd = o_pf + d; // parent origin to M origin
+        let w_m = wp + w_rel;
+        let v_m = vp + cross(wp, &rd) + pd;
+        let v_b = if has_e { v_m + cross(&w_m, &e) } else { v_m };
+        if level >= 3 {
+            // --- accelerations
+            let (x1, x2) = if ws.simbody_hdot {
+                // Simbody FunctionBased::buildHdot: angular velocity of mobility 0 only, and of
+                // all mobilities but #2 (when the joint has more than 2).
+                let n = j.coords.len();
+                let mut x1 = zero;
+                let mut x2 = w_rel;
+                for (ax, wvk) in j.axes[..3].iter().zip(&wv) {
+                    match ax.local {
+                        Some(0) => x1 += wvk,
+                        Some(2) if n > 2 => x2 -= wvk,
+                        _ => {}
+                    }
+                }
+                (x1, x2)
+            } else {
+                (wv[0], wv[0] + wv[1])
+            };
+            let mut al_rel = zero;
+            let mut pdd = zero;
             for k in 0..3 {
-                match j.axes[k].local {
-                    Some(0) => x1 += w[k] * vd[k],
-                    Some(2) if n > 2 => x2 -= w[k] * vd[k],
-                    _ => {}
+                if moving(k) {
+                    al_rel += scale(&wg[k], vdd[k]);
+                }
+                if moving(k + 3) {
+                    pdd += scale(&bg[k], vdd[k + 3]);
                 }
             }
-            (x1, x2)
-        } else {
-            (w[0] * vd[0], w[0] * vd[0] + w[1] * vd[1])
-        };
-        let al_rel = w[0] * vdd[0] + w[1] * vdd[1] + w[2] * vdd[2] + x1.cross(&w[1]) * vd[1] + x2.cross(&w[2]) * vd[2];
-        let pdd = b[0] * vdd[3] + b[1] * vdd[4] + b[2] * vdd[5];
-        let (alp, ap) = match j.parent {
-            Some(pb) => (ws.alpha[pb], ws.acc[pb]),
-            None => (Vector3::zeros(), Vector3::zeros()),
-        };
-        let a_f = ap + alp.cross(&r) + wp.cross(&wp.cross(&r));
-        let al_m = alp + r_f * al_rel + wp.cross(&w_rel_g);
-        let a_m = a_f + alp.cross(&d) + wp.cross(&wp.cross(&d)) + wp.cross(&pd_g) * two + r_f * pdd;
-        ws.alpha[i] = al_m;
-        ws.acc[i] = a_m + al_m.cross(&e) + w_m.cross(&w_m.cross(&e));
+            if moving(1) {
+                al_rel += scale(&cross(&x1, &wg[1]), vd[1]);
+            }
+            if moving(2) {
+                al_rel += scale(&cross(&x2, &wg[2]), vd[2]);
+            }
+            let (alp, ap) = match j.parent {
+                Some(pb) => (&ws.alpha[pb], &ws.acc[pb]),
+                None => (&zero, &zero),
+            };
+            let al_m = alp + al_rel + cross(wp, &w_rel);
+            let a_m = ap + cross(alp, &rd) + cross(wp, &cross(wp, &rd)) + scale_cst(&cross(wp, &pd), 2.0) + pdd;
+            let a_b = if has_e {
+                a_m + cross(&al_m, &e) + cross(&w_m, &cross(&w_m, &e))
+            } else {
+                a_m
+            };
+            ws.alpha[i] = al_m;
+            ws.acc[i] = a_b;
+        }
+        ws.omega[i] = w_m;
+        ws.vel[i] = v_b;
     }
     ws.level = level;
 }
@@ -162,12 +203,12 @@ pub fn marker_positions<T: Scalar>(model: &Model, ws: &Workspace<T>, out: &mut [
 
 /// Ground velocity of a point fixed on body `b` (given in the body frame); needs level >= 2.
 pub fn point_velocity<T: Scalar>(ws: &Workspace<T>, b: usize, p: &Vector3<f64>) -> Vector3<T> {
-    let r = ws.rot[b] * lift_v::<T>(p);
-    ws.vel[b] + ws.omega[b].cross(&r)
+    let r = mat_cvec(&ws.rot[b], p);
+    ws.vel[b] + cross(&ws.omega[b], &r)
 }
 
 /// Ground acceleration of a point fixed on body `b`; needs level 3.
 pub fn point_acceleration<T: Scalar>(ws: &Workspace<T>, b: usize, p: &Vector3<f64>) -> Vector3<T> {
-    let r = ws.rot[b] * lift_v::<T>(p);
-    ws.acc[b] + ws.alpha[b].cross(&r) + ws.omega[b].cross(&ws.omega[b].cross(&r))
+    let r = mat_cvec(&ws.rot[b], p);
+    ws.acc[b] + cross(&ws.alpha[b], &r) + cross(&ws.omega[b], &cross(&ws.omega[b], &r))
 }

@@ -2,26 +2,26 @@
 
 use crate::model::Model;
 use crate::scalar::Scalar;
-use crate::spatial::{lift_m, lift_v};
+use crate::spatial::{cmat_vec, cross, mat_cvec, mat_tr_vec, mat_vec};
 use crate::workspace::Workspace;
 use nalgebra::Vector3;
 
 /// Ground position of body `b`'s COM.
 pub fn body_com<T: Scalar>(model: &Model, ws: &Workspace<T>, b: usize) -> Vector3<T> {
-    ws.pos[b] + ws.rot[b] * lift_v::<T>(&model.def.bodies[b].com)
+    ws.pos[b] + mat_cvec(&ws.rot[b], &model.def.bodies[b].com)
 }
 
 /// Ground velocity of body `b`'s COM (needs velocity level).
 pub fn body_com_velocity<T: Scalar>(model: &Model, ws: &Workspace<T>, b: usize) -> Vector3<T> {
-    let r = ws.rot[b] * lift_v::<T>(&model.def.bodies[b].com);
-    ws.vel[b] + ws.omega[b].cross(&r)
+    let r = mat_cvec(&ws.rot[b], &model.def.bodies[b].com);
+    ws.vel[b] + cross(&ws.omega[b], &r)
 }
 
 /// Ground acceleration of body `b`'s COM (needs acceleration level).
 pub fn body_com_acceleration<T: Scalar>(model: &Model, ws: &Workspace<T>, b: usize) -> Vector3<T> {
-    let r = ws.rot[b] * lift_v::<T>(&model.def.bodies[b].com);
-    let w = ws.omega[b];
-    ws.acc[b] + ws.alpha[b].cross(&r) + w.cross(&w.cross(&r))
+    let r = mat_cvec(&ws.rot[b], &model.def.bodies[b].com);
+    let w = &ws.omega[b];
+    ws.acc[b] + cross(&ws.alpha[b], &r) + cross(w, &cross(w, &r))
 }
 
 /// Whole-body COM.
@@ -45,8 +45,8 @@ pub fn body_linear_momentum<T: Scalar>(model: &Model, ws: &Workspace<T>, b: usiz
 
 /// Angular momentum of body `b` about its own COM (ground frame).
 pub fn body_angular_momentum<T: Scalar>(model: &Model, ws: &Workspace<T>, b: usize) -> Vector3<T> {
-    let r = ws.rot[b];
-    r * (lift_m::<T>(&model.def.bodies[b].inertia) * (r.transpose() * ws.omega[b]))
+    let r = &ws.rot[b];
+    mat_vec(r, &cmat_vec(&model.def.bodies[b].inertia, &mat_tr_vec(r, &ws.omega[b])))
 }
 
 /// Whole-body linear momentum.

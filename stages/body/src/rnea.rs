@@ -4,7 +4,7 @@ use crate::coords::expand;
 use crate::kinematics::{forward_kinematics_acc, run};
 use crate::model::Model;
 use crate::scalar::Scalar;
-use crate::spatial::{lift_m, lift_v};
+use crate::spatial::{cmat_vec, cross, dot, lift_v, mat_cvec, mat_tr_vec, mat_vec, scale_cst};
 use crate::workspace::Workspace;
 use nalgebra::Vector3;
 
@@ -69,36 +69,37 @@ pub(crate) fn backward<T: Scalar>(
         Vector3::zeros()
     };
     for (i, b) in model.def.bodies.iter().enumerate() {
-        let r = ws.rot[i];
-        let rc = r * lift_v::<T>(&b.com);
-        let w = ws.omega[i];
-        let al = ws.alpha[i];
-        let ac = ws.acc[i] + al.cross(&rc) + w.cross(&w.cross(&rc));
-        let m = T::cst(b.mass);
-        let iw = r * lift_m::<T>(&b.inertia) * r.transpose();
-        let f = (ac - g) * m;
-        let nc = iw * al + w.cross(&(iw * w));
+        let r = &ws.rot[i];
+        let rc = mat_cvec(r, &b.com);
+        let w = &ws.omega[i];
+        let al = &ws.alpha[i];
+        let ac = ws.acc[i] + cross(al, &rc) + cross(w, &cross(w, &rc));
+        let f = scale_cst(&(ac - g), b.mass);
+        // rate of angular momentum about the COM, I α + ω × I ω, in the body frame
+        let (wb, ab) = (mat_tr_vec(r, w), mat_tr_vec(r, al));
+        let nb = cmat_vec(&b.inertia, &ab) + cross(&wb, &cmat_vec(&b.inertia, &wb));
+        let nc = mat_vec(r, &nb);
+        ws.n[i] = nc + cross(&rc, &f);
         ws.f[i] = f;
-        ws.n[i] = nc + rc.cross(&f);
     }
     for l in loads {
         let i = l.body;
         ws.f[i] -= l.force;
         let arm = l.point - ws.pos[i];
-        ws.n[i] -= l.torque + arm.cross(&l.force);
+        ws.n[i] -= l.torque + cross(&arm, &l.force);
     }
     for i in (0..model.joints.len()).rev() {
         let j = &model.joints[i];
         let f = ws.f[i];
-        let n_m = ws.n[i] + (ws.pos[i] - ws.m_pos[i]).cross(&f);
+        let n_m = ws.n[i] + cross(&(ws.pos[i] - ws.m_pos[i]), &f);
         for &c in &j.coords {
-            ws.ctau[c] = ws.part_w[c].dot(&n_m) + ws.part_v[c].dot(&f);
+            ws.ctau[c] = dot(&ws.part_w[c], &n_m) + dot(&ws.part_v[c], &f);
         }
         if let Some(p) = j.parent {
             let arm = ws.pos[i] - ws.pos[p];
             let ni = ws.n[i];
             ws.f[p] += f;
-            ws.n[p] += ni + arm.cross(&f);
+            ws.n[p] += ni + cross(&arm, &f);
         }
     }
     project(model, ws, tau);

@@ -13,6 +13,13 @@ pub trait Scalar: RealField + Copy {
     fn cst(x: f64) -> Self;
     /// Real (value) part.
     fn re(&self) -> f64;
+    /// `self * c` for an `f64` constant `c`: same result as `self * Self::cst(c)` (up to the
+    /// sign of zero derivative parts), but dual types skip the multiplications by the
+    /// constant's zero derivative parts.
+    #[inline(always)]
+    fn mul_cst(self, c: f64) -> Self {
+        self * Self::cst(c)
+    }
 }
 
 impl Scalar for f64 {
@@ -23,6 +30,10 @@ impl Scalar for f64 {
     #[inline(always)]
     fn re(&self) -> f64 {
         *self
+    }
+    #[inline(always)]
+    fn mul_cst(self, c: f64) -> Self {
+        self * c
     }
 }
 
@@ -35,6 +46,10 @@ impl Scalar for Dual64 {
     fn re(&self) -> f64 {
         self.re
     }
+    #[inline(always)]
+    fn mul_cst(self, c: f64) -> Self {
+        self * c
+    }
 }
 
 impl<const N: usize> Scalar for DualSVec64<N> {
@@ -45,5 +60,26 @@ impl<const N: usize> Scalar for DualSVec64<N> {
     #[inline(always)]
     fn re(&self) -> f64 {
         self.re
+    }
+    #[inline(always)]
+    fn mul_cst(self, c: f64) -> Self {
+        self * c
+    }
+}
+
+/// Second-order forward mode (`M × N` blocks of second derivatives per pass): exact Hessians
+/// of kinematics and dynamics (the optimal-control layer's `HessDual`).
+impl<const M: usize, const N: usize> Scalar for num_dual::HyperDualSVec64<M, N> {
+    #[inline(always)]
+    fn cst(x: f64) -> Self {
+        num_dual::HyperDualSVec64::<M, N>::from_re(x)
+    }
+    #[inline(always)]
+    fn re(&self) -> f64 {
+        self.re
+    }
+    #[inline(always)]
+    fn mul_cst(self, c: f64) -> Self {
+        self * c
     }
 }

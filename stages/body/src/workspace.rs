@@ -2,6 +2,7 @@
 
 use crate::model::Model;
 use crate::scalar::Scalar;
+use crate::spatial::mat_cvec;
 use nalgebra::{Matrix3, Vector3};
 
 /// Evaluation scratch. Create once per model and scalar type, reuse for every call:
@@ -105,10 +106,9 @@ impl<T: Scalar> Workspace<T> {
     }
     /// Ground position of a point given in body `b`'s frame (None = ground).
     pub fn point_in_ground(&self, b: Option<usize>, p: &Vector3<f64>) -> Vector3<T> {
-        let p: Vector3<T> = p.map(T::cst);
         match b {
-            None => p,
-            Some(b) => self.pos[b] + self.rot[b] * p,
+            None => p.map(T::cst),
+            Some(b) => self.pos[b] + mat_cvec(&self.rot[b], p),
         }
     }
 }
