@@ -405,6 +405,22 @@ pub struct Model {
 }
 
 impl Model {
+    /// The same model with every spline function (joint axes, couplers) replaced by its C³
+    /// smoothing ([`crate::SimmSpline::smoothed`]) for gradient-based optimal control: the
+    /// cubic splines make inverse dynamics' gradient jump at the knots.
+    pub fn with_smooth_splines(&self) -> Result<Model> {
+        let mut def = self.def.clone();
+        for j in &mut def.joints {
+            for a in &mut j.axes {
+                a.function = a.function.smoothed();
+            }
+        }
+        for c in &mut def.couplers {
+            c.function = c.function.smoothed();
+        }
+        Model::new(def)
+    }
+
     /// Validate and resolve a description. Bodies and joints are put in topological order
     /// (parent before child, stable with respect to the given order) and joint `i` moves
     /// body `i`; model coordinates follow joint order.
