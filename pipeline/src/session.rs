@@ -548,6 +548,30 @@ pub struct TrackStageConfig {
     /// any count; trials already run in parallel, so 1 unless few trials are tracked).
     #[serde(default = "one_thread")]
     pub threads: usize,
+    /// Collocation scheme: `trapezoidal` (default) or `hermite-simpson` (separated form,
+    /// midpoint controls free).
+    #[serde(default = "trapezoidal")]
+    pub transcription: String,
+    /// Curvature of the residual constraint in the solver's Hessian: `auto` (dropped for B2
+    /// and D2, exact for the other formulations), `exact` or `dropped`.
+    #[serde(default = "auto")]
+    pub residual_curvature: String,
+    /// Formulation study (METHODS P4.1) on the same cycle after the main solve: `all` or a
+    /// comma-separated list (`B2,D2`); empty = none. Writes `formulation_study.md|json` (the
+    /// thesis' Tables 4.2–4.5 layout); a formulation that fails is reported, not fatal.
+    #[serde(default)]
+    pub study: String,
+    /// Print the interior-point solver's iteration log to stderr (0 = quiet, 5 = per iteration).
+    #[serde(default)]
+    pub solver_print_level: u8,
+}
+
+fn auto() -> String {
+    "auto".into()
+}
+
+fn trapezoidal() -> String {
+    "trapezoidal".into()
 }
 
 fn one_thread() -> usize {

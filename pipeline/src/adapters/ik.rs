@@ -168,6 +168,12 @@ pub fn marker_frames(s: &Session, md: &MarkerData, source: &std::path::Path) -> 
     }
 }
 
+/// The `[ik]` weight of marker `name` (`None` when excluded), as the IK task set uses it.
+pub fn marker_weight(s: &Session, name: &str) -> Option<f64> {
+    let cfg = &s.file.ik;
+    (!cfg.exclude.iter().any(|e| e == name)).then(|| cfg.weights.get(name).copied().unwrap_or(cfg.default_weight))
+}
+
 /// IK of the trial `inp.unit()` on `model` (its synchronised markers that the model has):
 /// coordinates, marker errors, an OpenSim `.mot` and a summary.
 pub fn fit_trial(s: &Session, inp: &Inputs, model: &body::Model) -> Result<Outputs, StageError> {
@@ -179,10 +185,12 @@ pub fn fit_trial(s: &Session, inp: &Inputs, model: &body::Model) -> Result<Outpu
     let tasks: Vec<fit::MarkerTask> = model
         .marker_names()
         .iter()
-        .filter(|n| md.index_of(n).is_some() && !cfg.exclude.iter().any(|e| e == *n))
-        .map(|n| fit::MarkerTask {
-            name: n.to_string(),
-            weight: cfg.weights.get(*n).copied().unwrap_or(cfg.default_weight),
+        .filter(|n| md.index_of(n).is_some())
+        .filter_map(|n| {
+            marker_weight(s, n).map(|weight| fit::MarkerTask {
+                name: n.to_string(),
+                weight,
+            })
         })
         .collect();
     if tasks.len() < 4 {

@@ -87,13 +87,17 @@ fn foot_grfs(
 }
 
 /// Experimental markers (model frame) on the reference grid, linearly interpolated between
-/// frames; only markers of the model with no gap in the window.
+/// frames; only markers of the model with no gap in the window and a positive `[ik]` weight,
+/// weighted as IK weights them (markers IK does not fit, e.g. excluded or weight 0, are not
+/// tracked either).
 fn marker_reference(s: &Session, md: &MarkerData, model: &gaitlab_body::Model, grid: &[f64]) -> gait::MarkerReference {
     let times = md.times_s();
     let mut names = vec![];
+    let mut weights = vec![];
     let mut tracks: Vec<Vec<[f64; 3]>> = vec![];
     for name in model.marker_names() {
         let Some(m) = md.index_of(name) else { continue };
+        let Some(w) = super::ik::marker_weight(s, name).filter(|w| *w > 0.0) else { continue };
         let at = |t: f64| -> Option<[f64; 3]> {
             let j = times.partition_point(|&x| x <= t).clamp(1, times.len() - 1);
             let w = ((t - times[j - 1]) / (times[j] - times[j - 1])).clamp(0.0, 1.0);
@@ -107,13 +111,14 @@ fn marker_reference(s: &Session, md: &MarkerData, model: &gaitlab_body::Model, g
         let tr: Option<Vec<[f64; 3]>> = grid.iter().map(|&t| at(t)).collect();
         if let Some(tr) = tr {
             names.push(name.to_string());
+            weights.push(w);
             tracks.push(tr);
         }
     }
     let rows = (0..grid.len())
         .map(|k| tracks.iter().flat_map(|tr| tr[k]).collect())
         .collect();
-    gait::MarkerReference { names, rows }
+    gait::MarkerReference { names, rows, weights }
 }
 
 /// Whether a trial is tracked with its crutches (crutch-welded model, `ik_crutch`, tip loads).
@@ -194,7 +199,8 @@ impl StageDef<Session> for Track {
         "track"
     }
     fn version(&self) -> u32 {
-        1
+        // 2: exact marker Hessian, IK-weighted markers, C³ splines, case-1 residual curvature
+        2
     }
     fn about(&self) -> &'static str {
         "dynamically consistent tracking of one measured gait cycle (direct collocation, D2 default)"
@@ -212,6 +218,9 @@ impl StageDef<Session> for Track {
         }
         gait::Formulation::parse(&cfg.formulation).map_err(|e| format!("[track] formulation: {e}"))?;
         gait::Reduction::parse(&cfg.residual_reduction).map_err(|e| format!("[track] residual_reduction: {e}"))?;
+        gait::parse_transcription(&cfg.transcription).map_err(|e| format!("[track] transcription: {e}"))?;
+        gait::parse_formulations(&cfg.study).map_err(|e| format!("[track] study: {e}"))?;
+        gait::ResidualCurvature::parse(&cfg.residual_curvature).map_err(|e| format!("[track] residual_curvature: {e}"))?;
         if !["any", "left", "right"].contains(&cfg.side.to_lowercase().as_str()) {
             return Err(format!("[track] side: '{}' is not left, right or any", cfg.side));
         }
@@ -344,7 +353,8 @@ impl StageDef<Session> for Track {
         let (grid, dof_names, qg) = gait::coordinates_on_grid(&model, &time, &cols, t0, t1, cfg.lowpass_hz)
             .map_err(|e| StageError::input(format!("trial {}: {e}", trial.name)))?;
         let formulation = gait::Formulation::parse(&cfg.formulation).map_err(StageError::input)?;
-        let markers = if formulation.tracked == gait::Tracked::Markers {
+        let study = gait::parse_formulations(&cfg.study).map_err(StageError::input)?;
+        let markers = if std::iter::once(&formulation).chain(&study).any(|f| f.tracked == gait::Tracked::Markers) {
             let md = MarkerData::from_table(&inp.table(&node("sync", inp.unit()), "markers")?)
                 .map_err(|e| internal(e.to_string()))?;
             Some(marker_reference(s, &md, &model, &grid))
@@ -365,6 +375,9 @@ impl StageDef<Session> for Track {
             max_iter: cfg.max_iterations,
             max_wall_time_s: cfg.max_wall_time_s,
             threads: cfg.threads.max(1),
+            transcription: gait::parse_transcription(&cfg.transcription).map_err(StageError::input)?,
+            print_level: cfg.solver_print_level,
+            residual_curvature: gait::ResidualCurvature::parse(&cfg.residual_curvature).map_err(StageError::input)?,
             ..gait::TrackConfig::default()
         };
         let r = gait::track(&model, &reference, &tc)
@@ -386,6 +399,20 @@ impl StageDef<Session> for Track {
         summary["n_dof"] = serde_json::json!(model.ndof());
         summary["threads"] = serde_json::json!(tc.threads);
         out.json("summary", summary);
+        if !study.is_empty() {
+            let case = format!(
+                "trial {}, {} {t0:.4}–{t1:.4} s, {} DOF, {} intervals, {} reduction",
+                trial.name,
+                cycle.side,
+                model.ndof(),
+                tc.intervals,
+                cfg.residual_reduction
+            );
+            let st = gait::formulation_study(&model, &reference, &tc, &study, &case, |_| {})
+                .map_err(|e| StageError::input(format!("trial {}: study: {e}", trial.name)))?;
+            out.file("formulation_study.md", st.markdown().into_bytes());
+            out.json("formulation_study", st.json());
+        }
         out.note(format!(
             "trial {}: {} {}-{:.3}-{:.3} s converged in {} iterations, {:.1} s; residual RMS reduced {:.1} %",
             trial.name,

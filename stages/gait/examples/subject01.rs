@@ -11,7 +11,9 @@ fn main() {
             .join("opensim-reference/gait2354_subject01/subject01_simbody.osim")
             .display()
             .to_string(),
-        coordinates: data.join("opensim-reference/gait2354_subject01/subject01_walk1_ik.mot"),
+        coordinates: std::env::var("COORDS")
+            .map(PathBuf::from)
+            .unwrap_or_else(|_| data.join("opensim-reference/gait2354_subject01/subject01_walk1_ik.mot")),
         loads: data.join("opensim-models/Pipelines/Gait2354_Simbody/subject01_walk1_grf.xml"),
         grf: None,
         formulation: a.get(1).cloned().unwrap_or("D2".into()),
@@ -22,7 +24,7 @@ fn main() {
         threads: std::env::var("THREADS").ok().and_then(|v| v.parse().ok()).unwrap_or(1),
         out: PathBuf::from(a.get(6).cloned().unwrap_or("/tmp/gait_track".into())),
     };
-    if std::env::var("GN").is_ok() || std::env::var("PRINT").is_ok() || std::env::var("WARM").is_ok() {
+    if ["GN", "PRINT", "WARM", "HS", "SIGACC", "LBFGS", "CURVATURE"].iter().any(|v| std::env::var(v).is_ok()) {
         // Variant: residual curvature dropped from the Hessian.
         let (model, _) = gaitlab_body::load_model(&args.model).unwrap();
         let r = load_opensim_reference(
@@ -38,11 +40,18 @@ fn main() {
         let cfg = TrackConfig {
             formulation: Formulation::parse(&args.formulation).unwrap(),
             intervals: args.nodes.unwrap(),
-            residual_hessian: std::env::var("RESHESS").is_ok(),
+            residual_curvature: ResidualCurvature::parse(&std::env::var("CURVATURE").unwrap_or("auto".into())).unwrap(),
             reduction: Reduction::parse(&args.residual_reduction).unwrap(),
             print_level: std::env::var("PRINT").ok().and_then(|v| v.parse().ok()).unwrap_or(0),
             max_wall_time_s: std::env::var("WALL").ok().and_then(|v| v.parse().ok()).unwrap_or(0.0),
-            marker_hessian_exact: std::env::var("EXACT_MARKERS").is_ok(),
+            marker_hessian_exact: std::env::var("GN_MARKERS").is_err(),
+            transcription: parse_transcription(if std::env::var("HS").is_ok() { "hs" } else { "trapezoidal" }).unwrap(),
+            sigma_acc: std::env::var("SIGACC").ok().and_then(|v| v.parse().ok()).unwrap_or(100.0),
+            hessian: if std::env::var("LBFGS").is_ok() {
+                gaitlab_ocp::HessianMode::LimitedMemory
+            } else {
+                gaitlab_ocp::HessianMode::Exact
+            },
             ..Default::default()
         };
         let mut cfg = cfg;

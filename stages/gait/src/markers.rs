@@ -29,7 +29,10 @@ pub(crate) struct MarkerData {
     pub time: Vec<f64>,
     /// per tracked marker, per axis, per sample
     pub data: Vec<[Vec<f64>; 3]>,
+    /// weight of the whole goal (1/σ²)
     pub weight: f64,
+    /// square roots of the relative marker weights, per tracked marker
+    pub sqrt_w: Vec<f64>,
 }
 
 impl MarkerData {
@@ -50,7 +53,7 @@ impl BodyEval for MarkerData {
         let mut acc = T::cst(0.0);
         for (j, &m) in self.markers.iter().enumerate() {
             for a in 0..3 {
-                let d = mk[m][a] - T::cst(self.target(j, a, pt.time));
+                let d = (mk[m][a] - T::cst(self.target(j, a, pt.time))) * T::cst(self.sqrt_w[j]);
                 acc += d * d;
             }
         }
@@ -124,12 +127,13 @@ impl MarkerGoal {
         jr.clear();
         let mut acc = 0.0;
         for (j, &m) in self.md.markers.iter().enumerate() {
+            let sw = self.md.sqrt_w[j];
             for a in 0..3 {
-                let d = mk[m][a] - self.md.target(j, a, t);
+                let d = (mk[m][a] - self.md.target(j, a, t)) * sw;
                 acc += d * d;
                 r.push(d);
                 if want_jac {
-                    jr.extend((0..n).map(|c| jac[(3 * m + a, c)]));
+                    jr.extend((0..n).map(|c| jac[(3 * m + a, c)] * sw));
                 }
             }
         }
@@ -261,6 +265,7 @@ mod tests {
             time: vec![0.0, 1.0],
             data,
             weight: 1e4,
+            sqrt_w: (0..nm).map(|m| 0.5 + 0.5 * (m % 3) as f64).collect(),
         };
         let vars = (0..n).map(Var::State).collect();
         (MarkerGoal::new(md, vars, Arc::new(model), exact), q, n)

@@ -29,6 +29,9 @@ pub struct FootGrf {
 pub struct MarkerReference {
     pub names: Vec<String>,
     pub rows: Vec<Vec<f64>>,
+    /// Relative weight per marker (e.g. the IK task set's); empty = all equal. Normalised to
+    /// a mean of 1 over the tracked markers, so `sigma_marker_m` stays the typical tolerance.
+    pub weights: Vec<f64>,
 }
 
 /// What is tracked: coordinates per DOF (radians / metres; smooth — filter first), optional

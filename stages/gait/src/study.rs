@@ -15,6 +15,17 @@ use crate::GaitError;
 /// The eight P4.1 formulations in table order.
 pub const ALL_FORMULATIONS: [&str; 8] = ["A1", "A2", "B1", "B2", "C1", "C2", "D1", "D2"];
 
+/// `all` (the eight, in table order) or a comma-separated list such as `B2,D2`.
+pub fn parse_formulations(list: &str) -> Result<Vec<Formulation>, GaitError> {
+    if list.trim().eq_ignore_ascii_case("all") {
+        return ALL_FORMULATIONS.iter().map(|s| Formulation::parse(s)).collect();
+    }
+    list.split(',')
+        .filter(|s| !s.trim().is_empty())
+        .map(|s| Formulation::parse(s.trim()))
+        .collect()
+}
+
 /// Result of [`formulation_study`]: one [`TrackResult`] per formulation (failed solves included,
 /// with their last iterate).
 #[derive(Debug, Clone)]
@@ -149,15 +160,8 @@ pub fn run_formulation_study_command(args: &TrackArgs, max_wall_time_s: f64) -> 
         args.end,
         &LoadOptions::default(),
     )?;
-    let list: Vec<&str> = if args.formulation.trim().eq_ignore_ascii_case("all") || args.formulation.trim().is_empty() {
-        ALL_FORMULATIONS.to_vec()
-    } else {
-        args.formulation.split(',').collect()
-    };
-    let forms = list
-        .iter()
-        .map(|s| Formulation::parse(s))
-        .collect::<Result<Vec<_>, _>>()?;
+    let list = if args.formulation.trim().is_empty() { "all" } else { &args.formulation };
+    let forms = parse_formulations(list)?;
     let mut base = TrackConfig {
         reduction: Reduction::parse(&args.residual_reduction)?,
         max_wall_time_s,

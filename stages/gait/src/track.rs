@@ -127,6 +127,56 @@ impl Reduction {
     }
 }
 
+/// How the residual path constraint's curvature enters the Hessian of the Lagrangian.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ResidualCurvature {
+    /// Dropped for B2 and D2 (coordinates tracked, jerk controls), exact for the others.
+    /// Measured on subject01's whole cycle (50 intervals): with the curvature dropped B1 and
+    /// D1 creep (> 999 iterations) and A2 stalls, and with it they converge in 14–28
+    /// iterations; B2 and D2 converge with it dropped in 20–33 iterations at a fifth of the
+    /// cost per iteration.
+    Auto,
+    /// Exact second derivatives (hyper-dual passes through the multibody model).
+    Exact,
+    /// Dropped (Gauss–Newton-type Hessian).
+    Dropped,
+}
+
+impl ResidualCurvature {
+    pub fn parse(s: &str) -> Result<ResidualCurvature, GaitError> {
+        match s.trim().to_ascii_lowercase().replace(['_', ' '], "-").as_str() {
+            "auto" => Ok(ResidualCurvature::Auto),
+            "exact" => Ok(ResidualCurvature::Exact),
+            "dropped" | "gauss-newton" | "gn" => Ok(ResidualCurvature::Dropped),
+            _ => Err(GaitError::Input(format!(
+                "residual curvature '{s}': auto, exact or dropped"
+            ))),
+        }
+    }
+    /// Whether the curvature is exact for formulation `f`.
+    pub fn exact_for(&self, f: Formulation) -> bool {
+        match self {
+            ResidualCurvature::Auto => !(f.case == ImplicitCase::JerkControls && f.tracked == Tracked::Coordinates),
+            ResidualCurvature::Exact => true,
+            ResidualCurvature::Dropped => false,
+        }
+    }
+}
+
+/// Collocation scheme by name: `trapezoidal` or `hermite-simpson` (separated form, midpoint
+/// controls free).
+pub fn parse_transcription(s: &str) -> Result<Transcription, GaitError> {
+    match s.trim().to_ascii_lowercase().replace(['_', ' '], "-").as_str() {
+        "trapezoidal" | "trapezoid" => Ok(Transcription::Trapezoidal),
+        "hermite-simpson" | "hs" => Ok(Transcription::HermiteSimpson {
+            interpolate_controls: false,
+        }),
+        _ => Err(GaitError::Input(format!(
+            "transcription '{s}': trapezoidal or hermite-simpson"
+        ))),
+    }
+}
+
 /// Solver configuration. Tracking terms are divided by `sigma²` (so an error of one sigma costs
 /// 1 per variable and second); regularisation likewise.
 #[derive(Debug, Clone)]
@@ -158,12 +208,21 @@ pub struct TrackConfig {
     pub endpoint_length_m: f64,
     /// Ground-reaction control bounds: experimental range ± (this fraction of the range + 50 N / 20 N·m).
     pub grf_bound_fraction: f64,
-    /// Exact (finite differences of dual Jacobians) second derivatives of the residual
-    /// constraint; `false` drops its curvature from the Hessian of the Lagrangian.
-    pub residual_hessian: bool,
-    /// Exact second derivatives of the marker-tracking goal (hyper-dual through the bridge);
-    /// `false` (default): Gauss–Newton `2w JᵀJ` from the analytic marker Jacobian.
+    /// Second derivatives of the residual constraint in the Hessian of the Lagrangian.
+    pub residual_curvature: ResidualCurvature,
+    /// Exact second derivatives of the marker-tracking goal (default; hyper-dual passes of the
+    /// forward kinematics). `false`: Gauss–Newton `2w JᵀJ` from the analytic marker Jacobian,
+    /// cheaper per iteration but wrong where the markers do not fit (real data): on subject01's
+    /// whole cycle A1 then cycles with period 60 iterations and never converges, while the
+    /// exact Hessian converges in 25 iterations.
     pub marker_hessian_exact: bool,
+    /// Replace the model's cubic splines (e.g. knee translations) by their C³ smoothing
+    /// ([`gaitlab_body::SimmSpline::smoothed`]; same values, slopes and curvatures at the knots,
+    /// microns between them) for the solve and its outputs. Default `true`: with cubic splines
+    /// the residual's gradient jumps at the knots; on subject01's whole cycle at 50 intervals
+    /// D1 then parks knee_angle_r of one node on a knot with a dual infeasibility of 0.18
+    /// that no step removes (not converged after 999 iterations).
+    pub smooth_splines: bool,
     /// Initial guess from a previous solution on the same model and window (e.g. D2's for A/C,
     /// METHODS §4.13 continuation): its q, q̇, q̈ and ground reactions, linearly resampled;
     /// jerk from the reference. `None` (default): the experimental data.
@@ -197,8 +256,9 @@ impl Default for TrackConfig {
             endpoint_angle_rad: 2f64.to_radians(),
             endpoint_length_m: 0.01,
             grf_bound_fraction: 0.25,
-            residual_hessian: false,
-            marker_hessian_exact: false,
+            residual_curvature: ResidualCurvature::Auto,
+            marker_hessian_exact: true,
+            smooth_splines: true,
             warm_start: None,
             threads: 1,
         }
@@ -512,6 +572,13 @@ fn markers_at(model: &Model, ws: &mut Workspace<f64>, q: &[f64]) -> Vec<f64> {
 /// `reference.time`, fixed initial and final times).
 pub fn track(model: &Model, reference: &TrackingReference, cfg: &TrackConfig) -> Result<TrackResult, GaitError> {
     let wall = Instant::now();
+    let smoothed;
+    let model = if cfg.smooth_splines {
+        smoothed = model.with_smooth_splines().map_err(|e| GaitError::Body(e.to_string()))?;
+        &smoothed
+    } else {
+        model
+    };
     let f = cfg.formulation;
     if cfg.intervals < 2 {
         return Err(GaitError::Input("need at least 2 mesh intervals".into()));
@@ -640,12 +707,14 @@ pub fn track(model: &Model, reference: &TrackingReference, cfg: &TrackConfig) ->
             ))?;
         }
         Tracked::Markers => {
-            let (mnames, mdata) = marker_reference(&p, reference)?;
+            let (mnames, mdata, mw) = marker_reference(&p, reference)?;
+            let mean = mw.iter().sum::<f64>() / mw.len() as f64;
             let md = MarkerData {
                 markers: mnames,
                 time: p.tg.clone(),
                 data: mdata,
                 weight: cfg.sigma_marker_m.powi(-2),
+                sqrt_w: mw.iter().map(|w| (w / mean).sqrt()).collect(),
             };
             let mg = MarkerGoal::new(md, qvars.clone(), p.model.clone(), cfg.marker_hessian_exact);
             ph.add_goal(Goal::integral("track_markers", mg))?;
@@ -697,7 +766,7 @@ pub fn track(model: &Model, reference: &TrackingReference, cfg: &TrackConfig) ->
     let tolv: Vec<f64> = rms_before.iter().map(|r| (frac * r).max(1e-6)).collect();
     let scales: Vec<f64> = rms_before.iter().map(|r| r.max(1e-3)).collect();
     let mut rb = Bridged::new(rf, p.model.clone());
-    rb.second_order = cfg.residual_hessian;
+    rb.second_order = cfg.residual_curvature.exact_for(f);
     ph.add_path_constraint(
         PathConstraint::symmetric("pelvis_residual", Gathered { b: rb, vars: rvars }, tolv)
             .with_scales(scales)
@@ -757,7 +826,8 @@ pub fn track(model: &Model, reference: &TrackingReference, cfg: &TrackConfig) ->
         max_wall_time_s: cfg.max_wall_time_s,
         threads: cfg.threads,
     };
-    let sol = ocp.solve(&RipoptSolver::default(), &opts);
+    let solver = RipoptSolver::default();
+    let sol = ocp.solve(&solver, &opts);
 
     // Post-processing at the nodes.
     let nodes: Vec<usize> = (0..sol.time.len()).filter(|&k| sol.is_node[k]).collect();
@@ -834,7 +904,7 @@ pub fn track(model: &Model, reference: &TrackingReference, cfg: &TrackConfig) ->
     let rmse_deg_mean = mean((0..nq).filter(|&i| p.rot[i]).map(|i| rmse_dof[i]).collect());
     let rmse_cm_mean = mean((0..nq).filter(|&i| !p.rot[i]).map(|i| rmse_dof[i]).collect());
     // Markers.
-    let (mk_idx, mk_data) = marker_reference(&p, reference)?;
+    let (mk_idx, mk_data, _) = marker_reference(&p, reference)?;
     let mut mk_err = vec![0.0; mk_idx.len()];
     for n in 0..nn {
         let qn: Vec<f64> = (0..nq).map(|i| q[i][n]).collect();
@@ -899,16 +969,26 @@ pub fn track(model: &Model, reference: &TrackingReference, cfg: &TrackConfig) ->
 
 /// Marker reference on the fine grid: experimental markers if given (matched by name), else
 /// the model's markers at the experimental coordinates.
-fn marker_reference(p: &Prepared, r: &TrackingReference) -> Result<(Vec<usize>, Vec<[Vec<f64>; 3]>), GaitError> {
+#[allow(clippy::type_complexity)]
+fn marker_reference(
+    p: &Prepared,
+    r: &TrackingReference,
+) -> Result<(Vec<usize>, Vec<[Vec<f64>; 3]>, Vec<f64>), GaitError> {
     let model = &p.model;
     let mut ws = Workspace::<f64>::new(model);
     match &r.markers {
         Some(mr) => {
             let mut idx = vec![];
             let mut data = vec![];
+            let mut w = vec![];
             for (j, n) in mr.names.iter().enumerate() {
+                let wj = mr.weights.get(j).copied().unwrap_or(1.0);
+                if !(wj > 0.0) {
+                    continue;
+                }
                 if let Some(mi) = model.marker_index(n) {
                     idx.push(mi);
+                    w.push(wj);
                     let mut d: [Vec<f64>; 3] = Default::default();
                     for a in 0..3 {
                         let col: Vec<f64> = mr.rows.iter().map(|row| row[3 * j + a]).collect();
@@ -920,7 +1000,7 @@ fn marker_reference(p: &Prepared, r: &TrackingReference) -> Result<(Vec<usize>, 
             if idx.is_empty() {
                 return Err(GaitError::Input("no reference marker matches a model marker".into()));
             }
-            Ok((idx, data))
+            Ok((idx, data, w))
         }
         None => {
             let nm = model.n_markers();
@@ -934,7 +1014,7 @@ fn marker_reference(p: &Prepared, r: &TrackingReference) -> Result<(Vec<usize>, 
                     }
                 }
             }
-            Ok(((0..nm).collect(), data))
+            Ok(((0..nm).collect(), data, vec![1.0; nm]))
         }
     }
 }
