@@ -160,3 +160,16 @@ pub fn plate_events_vs_truth(ev: &serde_json::Value, truth: &serde_json::Value) 
         })
         .collect()
 }
+
+/// Copy a folder tree (a pipeline folder of `../shared`, so that tools may write beside it).
+pub fn copy_dir(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for e in std::fs::read_dir(from).unwrap().flatten() {
+        let p = e.path();
+        if p.is_dir() {
+            copy_dir(&p, &to.join(e.file_name()));
+        } else {
+            std::fs::copy(&p, to.join(e.file_name())).unwrap();
+        }
+    }
+}

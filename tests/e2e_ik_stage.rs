@@ -214,19 +214,21 @@ fn id_stage_matches_opensim_on_subject01() {
 
 /// `track` on subject01 through the pipeline: gaitlab's own IK of the whole walk and OpenSim's
 /// ExternalLoads; the cycle is heel strike to heel strike of one foot from the GRF file. D2
-/// converges at full residual reduction within the RMSE bounds (≤ 2°, ≤ 1 cm mean).
+/// converges at full residual reduction within the RMSE bounds (≤ 2°, ≤ 1 cm mean),
+/// and the formulation study (`[track] study = "all"`) converges in all eight formulations
+/// A1–D2 at full reduction (residual RMS reduced ≥ 95 % on average).
 #[test]
 fn track_stage_on_a_whole_subject01_cycle() {
     let Some(data) = shared_data() else { return };
     let (_dir, s) = subject01_session(&data);
     let text = std::fs::read_to_string(&s).unwrap();
-    std::fs::write(&s, format!("{text}\n[track]\nenabled = true\n")).unwrap();
+    std::fs::write(&s, format!("{text}\n[track]\nenabled = true\nstudy = \"all\"\n")).unwrap();
     let sp = s.to_str().unwrap();
     let o = run_ok(&["run", sp, "--only", "track"]);
     assert!(ran_nodes(&o).contains(&"track/walk1".to_string()), "{}", stderr(&o));
     let sum = read_json(&show(&s, "track/walk1", "summary.json"));
     eprintln!("{sum}");
-    // measured: 20 iterations, 8.4 s, 95.05 %, 0.30 deg, 0.12 cm
+    // measured: 20 iterations, 2.0 s, 95.05 %, 0.30 deg, 0.12 cm
     assert_eq!(sum["status"], "converged");
     // right heel strike 0.6183 s -> 1.8533 s in subject01_walk1_grf.mot (> 20 N)
     let (t0, t1) = (sum["t0"].as_f64().unwrap(), sum["tf"].as_f64().unwrap());
@@ -238,4 +240,19 @@ fn track_stage_on_a_whole_subject01_cycle() {
     assert!(sum["residual_reduction_percent_mean"].as_f64().unwrap() >= 95.0);
     assert!(sum["rmse_deg_mean"].as_f64().unwrap() <= 2.0);
     assert!(sum["rmse_cm_mean"].as_f64().unwrap() <= 1.0);
+    let study = read_json(&show(&s, "track/walk1", "formulation_study.json"));
+    let md = std::fs::read_to_string(show(&s, "track/walk1", "formulation_study.md")).unwrap();
+    eprintln!("{md}");
+    let rows = study["rows"].as_array().expect("study rows");
+    let names: Vec<&str> = rows.iter().map(|r| r["formulation"].as_str().unwrap()).collect();
+    assert_eq!(names, ["A1", "A2", "B1", "B2", "C1", "C2", "D1", "D2"]);
+    for r in rows {
+        assert_eq!(r["status"], "converged", "{}: {}", r["formulation"], r["status"]);
+        assert!(
+            r["residual_reduction_percent_mean"].as_f64().unwrap() >= 95.0,
+            "{}: {}",
+            r["formulation"],
+            r["residual_reduction_percent_mean"]
+        );
+    }
 }

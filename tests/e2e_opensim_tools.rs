@@ -7,18 +7,6 @@ use common::*;
 
 use gaitlab_mocap::opensim_io::read_storage;
 
-fn copy_dir(from: &std::path::Path, to: &std::path::Path) {
-    std::fs::create_dir_all(to).unwrap();
-    for e in std::fs::read_dir(from).unwrap().flatten() {
-        let p = e.path();
-        if p.is_dir() {
-            copy_dir(&p, &to.join(e.file_name()));
-        } else {
-            std::fs::copy(&p, to.join(e.file_name())).unwrap();
-        }
-    }
-}
-
 #[test]
 fn scale_ik_id_chain_matches_opensim() {
     let Some(data) = shared_data() else { return };

@@ -1,6 +1,7 @@
 //! End-to-end: `gaitlab track` on OpenSim's subject01 (Gait2354, OpenSim 4.6's IK on its own
 //! scaled model) writes the solution and a summary with the documented keys, and reports a
-//! converged, dynamically consistent result.
+//! converged, dynamically consistent result; and the Rajagopal walk through gaitlab's own
+//! scale, IK and tracking.
 
 mod common;
 use common::*;
@@ -72,4 +73,69 @@ fn track_command_writes_solution_and_summary() {
     assert!(s["rmse_cm_mean"].as_f64().unwrap() < 1.0);
     let sol = gaitlab_mocap::opensim_io::read_storage(out.path().join("solution.sto")).unwrap();
     assert_eq!(sol.table.n_rows(), 21);
+}
+
+/// Rajagopal walk (`opensim-models/Pipelines/Rajagopal`), every step with gaitlab's own tools
+/// on the shipped setup files: `scale` (scale-only setup on the generic Rajagopal2016 model,
+/// then the marker-placement setup), `ik`, and `track` D2 over one whole right stride, heel
+/// strike to heel strike, read here from the GRF file (right vertical force > 20 N). The
+/// issue's bounds: converged at full residual reduction, mean angular RMSE ≤ 2°, linear ≤ 1 cm,
+/// mean residual RMS reduced ≥ 95 %.
+#[test]
+fn track_command_on_a_whole_rajagopal_stride() {
+    let Some(data) = shared_data() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    copy_dir(&data.join("opensim-models/Pipelines/Rajagopal"), d);
+    std::fs::copy(
+        data.join("opensim-models/Models/Rajagopal/Rajagopal2016.osim"),
+        d.join("generic_unscaled.osim"),
+    )
+    .unwrap();
+    for setup in [
+        ["scale", "Scale/scale_setup_walk_scaleOnly.xml"],
+        ["scale", "Scale/scale_setup_walk.xml"],
+        ["ik", "IK/ik_setup_walk.xml"],
+    ] {
+        let o = gaitlab().current_dir(d).args([setup[0], "--setup", setup[1]]).output().unwrap();
+        assert!(o.status.success(), "gaitlab {} --setup {}: {}", setup[0], setup[1], stderr(&o));
+    }
+    let grf = gaitlab_mocap::opensim_io::read_storage(d.join("ExpData/grf_walk.mot")).unwrap();
+    let t = grf.table.get("time_s").unwrap();
+    let fy = grf.table.get("ground_force_r_vy").unwrap();
+    let strikes: Vec<f64> = (1..t.len()).filter(|&k| fy[k] > 20.0 && fy[k - 1] <= 20.0).map(|k| t[k]).collect();
+    assert!(strikes.len() >= 2, "right strikes {strikes:?}");
+    let (t0, t1) = (strikes[0], strikes[1]);
+    let out = d.join("track");
+    let o = gaitlab()
+        .current_dir(d)
+        .args([
+            "track",
+            "--model",
+            "Scale/subject_scaled_walk.osim",
+            "--coordinates",
+            "IK/results_walk/ik_output_walk.mot",
+            "--loads",
+            "ID/grf_walk.xml",
+            "--start",
+            &t0.to_string(),
+            "--end",
+            &t1.to_string(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    let s = read_json(&out.join("summary.json"));
+    // measured: 23 iterations, 95.07 %, 0.25 deg, 0.61 cm (cycle 0.268-1.412 s)
+    eprintln!(
+        "Rajagopal D2 {t0}-{t1} s: {} iterations, {:.1} s, {:.2} %, {:.3} deg, {:.3} cm",
+        s["iterations"], s["solve_s"], s["residual_reduction_percent_mean"], s["rmse_deg_mean"], s["rmse_cm_mean"]
+    );
+    assert_eq!(s["status"], "converged");
+    assert!(t1 - t0 > 1.0, "a whole stride: {t0}-{t1}");
+    assert!(s["residual_reduction_percent_mean"].as_f64().unwrap() >= 95.0);
+    assert!(s["rmse_deg_mean"].as_f64().unwrap() <= 2.0);
+    assert!(s["rmse_cm_mean"].as_f64().unwrap() <= 1.0);
 }
