@@ -77,12 +77,13 @@ fn track_command_writes_solution_and_summary() {
 
 /// Rajagopal walk (`opensim-models/Pipelines/Rajagopal`), every step with gaitlab's own tools
 /// on the shipped setup files: `scale` (scale-only setup on the generic Rajagopal2016 model,
-/// then the marker-placement setup), `ik`, and `track` D2 over one whole right stride, heel
-/// strike to heel strike, read here from the GRF file (right vertical force > 20 N). The
-/// issue's bounds: converged at full residual reduction, mean angular RMSE ≤ 2°, linear ≤ 1 cm,
-/// mean residual RMS reduced ≥ 95 %.
+/// then the marker-placement setup), `ik`, and `study` (all eight formulations A1–D2) over one
+/// whole right stride, heel strike to heel strike, read here from the GRF file (right vertical
+/// force > 20 N). The bounds: every formulation converges at full residual reduction
+/// (mean residual RMS reduced ≥ 95 %); D2's mean angular RMSE ≤ 2°, linear ≤ 1 cm. (From
+/// OpenSim files, A/C track the model's markers at the IK coordinates.)
 #[test]
-fn track_command_on_a_whole_rajagopal_stride() {
+fn study_command_on_a_whole_rajagopal_stride() {
     let Some(data) = shared_data() else { return };
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
@@ -106,11 +107,11 @@ fn track_command_on_a_whole_rajagopal_stride() {
     let strikes: Vec<f64> = (1..t.len()).filter(|&k| fy[k] > 20.0 && fy[k - 1] <= 20.0).map(|k| t[k]).collect();
     assert!(strikes.len() >= 2, "right strikes {strikes:?}");
     let (t0, t1) = (strikes[0], strikes[1]);
-    let out = d.join("track");
+    let out = d.join("study");
     let o = gaitlab()
         .current_dir(d)
         .args([
-            "track",
+            "study",
             "--model",
             "Scale/subject_scaled_walk.osim",
             "--coordinates",
@@ -121,21 +122,29 @@ fn track_command_on_a_whole_rajagopal_stride() {
             &t0.to_string(),
             "--end",
             &t1.to_string(),
+            "--formulations",
+            "all",
+            "--max-wall-s",
+            "600",
             "--out",
             out.to_str().unwrap(),
         ])
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", stderr(&o));
-    let s = read_json(&out.join("summary.json"));
-    // measured: 23 iterations, 95.07 %, 0.25 deg, 0.61 cm (cycle 0.268-1.412 s)
-    eprintln!(
-        "Rajagopal D2 {t0}-{t1} s: {} iterations, {:.1} s, {:.2} %, {:.3} deg, {:.3} cm",
-        s["iterations"], s["solve_s"], s["residual_reduction_percent_mean"], s["rmse_deg_mean"], s["rmse_cm_mean"]
-    );
-    assert_eq!(s["status"], "converged");
+    eprintln!("{}", std::fs::read_to_string(out.join("formulation_study.md")).unwrap());
     assert!(t1 - t0 > 1.0, "a whole stride: {t0}-{t1}");
-    assert!(s["residual_reduction_percent_mean"].as_f64().unwrap() >= 95.0);
-    assert!(s["rmse_deg_mean"].as_f64().unwrap() <= 2.0);
-    assert!(s["rmse_cm_mean"].as_f64().unwrap() <= 1.0);
+    let study = read_json(&out.join("formulation_study.json"));
+    let rows = study["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), 8);
+    // measured (cycle 0.268-1.412 s): all converge in 16-27 iterations, 95.00-95.07 %;
+    // D2 23 iterations, 0.25 deg, 0.61 cm
+    for r in rows {
+        assert_eq!(r["status"], "converged", "{}: {}", r["formulation"], r["status"]);
+        assert!(r["residual_reduction_percent_mean"].as_f64().unwrap() >= 95.0, "{}", r["formulation"]);
+    }
+    let d2 = rows.iter().find(|r| r["formulation"] == "D2").unwrap();
+    assert!(d2["rmse_deg_mean"].as_f64().unwrap() <= 2.0);
+    assert!(d2["rmse_cm_mean"].as_f64().unwrap() <= 1.0);
+    assert!(out.join("D2/solution.sto").is_file());
 }
