@@ -33,10 +33,13 @@ struct Row {
     osim: Option<(f64, f64)>,
 }
 
-fn bench_model(tag: &str, m: &Model, osim: Option<(f64, f64)>) -> Row {
+/// A reproducible state inside the coordinate ranges, two foot loads, and the generator
+/// (xorshift, uniform in [-0.5, 0.5)) for further draws.
+#[allow(clippy::type_complexity)]
+fn bench_state(m: &Model, seed: u64) -> (Vec<f64>, Vec<f64>, Vec<f64>, Vec<ExternalLoad<f64>>, impl FnMut() -> f64) {
     let n = m.ndof();
-    let mut s = 12345u64;
-    let mut rnd = || {
+    let mut s = seed;
+    let mut rnd = move || {
         s ^= s << 13;
         s ^= s >> 7;
         s ^= s << 17;
@@ -59,6 +62,12 @@ fn bench_model(tag: &str, m: &Model, osim: Option<(f64, f64)>) -> Row {
             torque: Vector3::new(0., 2., 0.),
         })
         .collect();
+    (q, qd, qdd, loads, rnd)
+}
+
+fn bench_model(tag: &str, m: &Model, osim: Option<(f64, f64)>) -> Row {
+    let n = m.ndof();
+    let (q, qd, qdd, loads, _) = bench_state(m, 12345);
     let mut ws = Workspace::<f64>::new(m);
     let mut tau = vec![0.0; n];
     let id = time_us(
@@ -140,30 +149,7 @@ fn time_id<T: Scalar>(m: &Model, q: &[T], qd: &[T], qdd: &[T], loads: &[External
 /// The cost of `FDual` / `FHyperDual` does not depend on the seeding.
 fn scalar_rows(tag: &str, m: &Model) {
     let n = m.ndof();
-    let mut s = 999u64;
-    let mut rnd = || {
-        s ^= s << 13;
-        s ^= s >> 7;
-        s ^= s << 17;
-        (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-    };
-    let q: Vec<f64> = m
-        .dof_ranges()
-        .iter()
-        .map(|r| (r[0].max(-1.0) + r[1].min(1.0)) * 0.5 + 0.2 * rnd())
-        .collect();
-    let qd: Vec<f64> = (0..n).map(|_| 2.0 * rnd()).collect();
-    let qdd: Vec<f64> = (0..n).map(|_| 10.0 * rnd()).collect();
-    let loads: Vec<ExternalLoad<f64>> = ["calcn_r", "calcn_l"]
-        .iter()
-        .filter_map(|b| m.body_index(b))
-        .map(|b| ExternalLoad {
-            body: b,
-            force: Vector3::new(50., 700., 10.),
-            point: Vector3::new(0.1, 0.0, 0.1),
-            torque: Vector3::new(0., 2., 0.),
-        })
-        .collect();
+    let (q, qd, qdd, loads, mut rnd) = bench_state(m, 999);
     fn lift<T: Scalar>(l: &[ExternalLoad<f64>]) -> Vec<ExternalLoad<T>> {
         l.iter().map(ExternalLoad::lift).collect()
     }

@@ -67,8 +67,8 @@ impl<const N: usize> Scalar for DualSVec64<N> {
     }
 }
 
-/// Second-order forward mode (`M × N` blocks of second derivatives per pass): exact Hessians
-/// of kinematics and dynamics (the optimal-control layer's `HessDual`).
+/// num-dual's second-order forward mode (`M × N` blocks of second derivatives per pass); the
+/// reference the faster [`crate::FHyperDual`] is tested against.
 impl<const M: usize, const N: usize> Scalar for num_dual::HyperDualSVec64<M, N> {
     #[inline(always)]
     fn cst(x: f64) -> Self {

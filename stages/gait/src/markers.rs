@@ -1,14 +1,15 @@
-//! Marker-tracking integrand `w Σ_j ‖m_j(q) − m_j,exp(t)‖²` with analytic derivatives.
+//! Marker-tracking integrand `w Σ_j w_j ‖m_j(q) − m_j,exp(t)‖²` (`w_j`: relative marker
+//! weights, e.g. IK's) with analytic derivatives.
 //!
 //! All three of ocp's scalar types are answered from one `f64` forward-kinematics pass plus the
 //! analytic marker Jacobian `J = ∂m/∂q` (`gaitlab_body::marker_jacobian`):
 //! * value `w Σ r²`;
 //! * gradient `2 w rᵀ J` (exact), pushed through the inputs' dual parts;
-//! * second order (`HessDual`): **Gauss–Newton** `2 w (J D₁)ᵀ (J D₂)` (the marker curvature
-//!   `Σ r ∂²m/∂q²` is dropped; it is small near the optimum, where `r` is at the marker-noise
-//!   level). With `exact = true` the second-order part is instead the exact Hessian through
-//!   [`crate::bridge::Bridged`] (hyper-dual via central differences of dual directional
-//!   derivatives, ~10 FK passes per 4×4 block instead of one).
+//! * second order (`HessDual`), with `exact = true` (the tracking default): the exact Hessian
+//!   through [`crate::bridge::Bridged`] (one hyper-dual FK pass per 4×4 block). With
+//!   `exact = false`: Gauss–Newton `2 w (J D₁)ᵀ (J D₂)` (the marker curvature `Σ r ∂²m/∂q²`
+//!   dropped), cheaper, but on real markers that the model cannot fit (residuals of cm) the
+//!   interior-point iteration cycles with it.
 
 use std::any::TypeId;
 
