@@ -212,23 +212,44 @@ fn id_stage_matches_opensim_on_subject01() {
     );
 }
 
-/// `track` on subject01 through the pipeline: gaitlab's own IK of the whole walk and OpenSim's
-/// ExternalLoads; the cycle is heel strike to heel strike of one foot from the GRF file. D2
-/// converges at full residual reduction within the RMSE bounds (≤ 2°, ≤ 1 cm mean),
-/// and the formulation study (`[track] study = "all"`) converges in all eight formulations
-/// A1–D2 at full reduction (residual RMS reduced ≥ 95 % on average).
+/// `track` on subject01 through the pipeline, every step gaitlab's own: the generic gait2354
+/// model scaled by the `scale` stage with the lab's `subject01_Setup_Scale.xml`, IK of the whole
+/// walk, and OpenSim's ExternalLoads; the cycle is heel strike to heel strike of one foot from
+/// the GRF file. D2 converges at full residual reduction within the RMSE bounds (≤ 2°,
+/// ≤ 1 cm mean), and the formulation study (`[track] study = "all"`) converges in all eight
+/// formulations A1–D2 at full reduction (residual RMS reduced ≥ 95 % on average).
 #[test]
 fn track_stage_on_a_whole_subject01_cycle() {
     let Some(data) = shared_data() else { return };
     let (_dir, s) = subject01_session(&data);
-    let text = std::fs::read_to_string(&s).unwrap();
-    std::fs::write(&s, format!("{text}\n[track]\nenabled = true\nstudy = \"all\"\n")).unwrap();
+    let pipe = data.join("opensim-models/Pipelines/Gait2354_Simbody");
+    let text = std::fs::read_to_string(&s).unwrap().replace(
+        &pipe.join("OutputReference/subject01_simbody.osim").display().to_string(),
+        &data
+            .join("opensim-models/Models/Gait2354_Simbody/gait2354_simbody.osim")
+            .display()
+            .to_string(),
+    );
+    std::fs::write(
+        &s,
+        format!(
+            "{text}\n[[trial]]\nname = \"static\"\nkind = \"static\"\nfiles = [\"{}\"]\n\n[scale]\nenabled = true\nsetup = \"{}\"\nopensim_compatible = true\n\n[track]\nenabled = true\nstudy = \"all\"\n",
+            pipe.join("subject01_static.trc").display(),
+            pipe.join("subject01_Setup_Scale.xml").display()
+        ),
+    )
+    .unwrap();
     let sp = s.to_str().unwrap();
-    let o = run_ok(&["run", sp, "--only", "track"]);
+    let mut args = vec!["run", sp];
+    for st in ["ingest", "sync", "events", "scale", "ik", "id", "track"] {
+        args.extend(["--only", st]);
+    }
+    let o = run_ok(&args);
+    assert!(ran_nodes(&o).contains(&"scale/session".to_string()), "{}", stderr(&o));
     assert!(ran_nodes(&o).contains(&"track/walk1".to_string()), "{}", stderr(&o));
     let sum = read_json(&show(&s, "track/walk1", "summary.json"));
     eprintln!("{sum}");
-    // measured: 20 iterations, 2.0 s, 95.05 %, 0.30 deg, 0.12 cm
+    // measured: 20 iterations, 4.8 s, 95.03 %, 0.30 deg, 0.12 cm (gaitlab-scaled model)
     assert_eq!(sum["status"], "converged");
     // right heel strike 0.6183 s -> 1.8533 s in subject01_walk1_grf.mot (> 20 N)
     let (t0, t1) = (sum["t0"].as_f64().unwrap(), sum["tf"].as_f64().unwrap());

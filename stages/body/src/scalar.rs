@@ -37,49 +37,32 @@ impl Scalar for f64 {
     }
 }
 
-impl Scalar for Dual64 {
-    #[inline(always)]
-    fn cst(x: f64) -> Self {
-        Dual64::from_re(x)
-    }
-    #[inline(always)]
-    fn re(&self) -> f64 {
-        self.re
-    }
-    #[inline(always)]
-    fn mul_cst(self, c: f64) -> Self {
-        self * c
-    }
+/// num-dual's types: constants by `from_re`, products with constants by num-dual's own
+/// scalar product.
+macro_rules! num_dual_scalar {
+    ($(#[$doc:meta])* [$($g:tt)*] $t:ty) => {
+        $(#[$doc])*
+        impl<$($g)*> Scalar for $t {
+            #[inline(always)]
+            fn cst(x: f64) -> Self {
+                <$t>::from_re(x)
+            }
+            #[inline(always)]
+            fn re(&self) -> f64 {
+                self.re
+            }
+            #[inline(always)]
+            fn mul_cst(self, c: f64) -> Self {
+                self * c
+            }
+        }
+    };
 }
 
-impl<const N: usize> Scalar for DualSVec64<N> {
-    #[inline(always)]
-    fn cst(x: f64) -> Self {
-        DualSVec64::<N>::from_re(x)
-    }
-    #[inline(always)]
-    fn re(&self) -> f64 {
-        self.re
-    }
-    #[inline(always)]
-    fn mul_cst(self, c: f64) -> Self {
-        self * c
-    }
-}
-
-/// num-dual's second-order forward mode (`M × N` blocks of second derivatives per pass); the
-/// reference the faster [`crate::FHyperDual`] is tested against.
-impl<const M: usize, const N: usize> Scalar for num_dual::HyperDualSVec64<M, N> {
-    #[inline(always)]
-    fn cst(x: f64) -> Self {
-        num_dual::HyperDualSVec64::<M, N>::from_re(x)
-    }
-    #[inline(always)]
-    fn re(&self) -> f64 {
-        self.re
-    }
-    #[inline(always)]
-    fn mul_cst(self, c: f64) -> Self {
-        self * c
-    }
-}
+num_dual_scalar!([] Dual64);
+num_dual_scalar!([const N: usize] DualSVec64<N>);
+num_dual_scalar!(
+    /// num-dual's second-order forward mode (`M × N` blocks of second derivatives per pass);
+    /// the reference the faster [`crate::FHyperDual`] is tested against.
+    [const M: usize, const N: usize] num_dual::HyperDualSVec64<M, N>
+);
