@@ -408,8 +408,18 @@ impl StageDef<Session> for Track {
                 tc.intervals,
                 cfg.residual_reduction
             );
-            let st = gait::formulation_study(&model, &reference, &tc, &study, &case, |_| {})
+            // the configured formulation was solved above with the same settings: reuse it
+            let others: Vec<gait::Formulation> = study.iter().copied().filter(|f| *f != formulation).collect();
+            let solved = gait::formulation_study(&model, &reference, &tc, &others, &case, |_| {})
                 .map_err(|e| StageError::input(format!("trial {}: study: {e}", trial.name)))?;
+            let mut rest = solved.results.into_iter();
+            let st = gait::FormulationStudy {
+                case,
+                results: study
+                    .iter()
+                    .map(|f| if *f == formulation { r.clone() } else { rest.next().expect("one result per formulation") })
+                    .collect(),
+            };
             out.file("formulation_study.md", st.markdown().into_bytes());
             out.json("formulation_study", st.json());
         }

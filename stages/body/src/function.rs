@@ -141,31 +141,34 @@ impl SimmSpline {
         self.septic.is_some()
     }
 
-    /// Knot interval containing `ax` (the first/last one outside the knots).
-    fn segment(&self, ax: f64) -> usize {
+    /// Knot interval `k` with `x[k] <= ax <= x[k + 1]`, for `x[0] <= ax < x[n - 1]` and at
+    /// least 3 knots (the search of OpenSim's `SimmSpline::calcValue`).
+    fn interval(&self, ax: f64) -> usize {
         let x = &self.x;
-        let n = x.len();
-        if n < 3 || ax <= x[1] {
-            return 0;
-        }
-        if ax >= x[n - 2] {
-            return n - 2;
-        }
-        let (mut i, mut j) = (0usize, n - 1);
-        while j - i > 1 {
+        let (mut i, mut j) = (0usize, x.len());
+        loop {
             let k = (i + j) / 2;
             if ax < x[k] {
                 j = k;
-            } else {
+            } else if ax > x[k + 1] {
                 i = k;
+            } else {
+                break k;
             }
         }
-        i
     }
 
     #[inline]
     fn eval_septic<T: Scalar>(&self, a: &[[f64; 8]], xv: T) -> (T, T, T) {
-        let k = self.segment(xv.re());
+        // outside the knots: the end segments' polynomials continue
+        let (n, ax) = (self.x.len(), xv.re());
+        let k = if n < 3 {
+            0
+        } else if ax >= self.x[n - 2] {
+            n - 2
+        } else {
+            self.interval(ax.max(self.x[0]))
+        };
         let h = (self.x[k + 1] - self.x[k]).max(TINY_NUMBER);
         let sv = (xv - T::cst(self.x[k])).mul_cst(1.0 / h);
         let c = &a[k];
@@ -205,17 +208,7 @@ impl SimmSpline {
         } else if (ax - x[n - 1]).abs() <= 2e-13 {
             n - 1
         } else {
-            let (mut i, mut j) = (0usize, n);
-            loop {
-                let k = (i + j) / 2;
-                if ax < x[k] {
-                    j = k;
-                } else if ax > x[k + 1] {
-                    i = k;
-                } else {
-                    break k;
-                }
-            }
+            self.interval(ax)
         };
         let dx = xv - T::cst(x[k]);
         // products with the (constant) coefficients are scalings

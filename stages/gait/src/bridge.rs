@@ -95,26 +95,18 @@ impl<F: BodyEval> Bridged<F> {
     pub fn call<D: OcpScalar>(&self, pt: &PointInfo, z: &[D], out: &mut [D]) {
         let id = TypeId::of::<D>();
         if id == TypeId::of::<f64>() {
-            self.ws_f.with(
-                || Workspace::new(&self.model),
-                |ws| {
-                    self.f
-                        .eval(&self.model, ws, pt, cast::<D, f64>(z), cast_mut::<D, f64>(out))
-                },
-            );
+            self.eval_in(&self.ws_f, pt, cast::<D, f64>(z), cast_mut::<D, f64>(out));
         } else if id == TypeId::of::<JacDual>() {
             let zf: Vec<FJ> = cast::<D, JacDual>(z).iter().map(FJ::from_num_dual).collect();
             let mut of = vec![FJ::from_re(0.0); out.len()];
-            self.ws_j
-                .with(|| Workspace::new(&self.model), |ws| self.f.eval(&self.model, ws, pt, &zf, &mut of));
+            self.eval_in(&self.ws_j, pt, &zf, &mut of);
             for (o, v) in cast_mut::<D, JacDual>(out).iter_mut().zip(&of) {
                 *o = v.to_num_dual();
             }
         } else if id == TypeId::of::<HessDual>() {
             let zf: Vec<FH> = cast::<D, HessDual>(z).iter().map(FH::from_num_dual).collect();
             let mut of = vec![FH::from_re(0.0); out.len()];
-            self.ws_h
-                .with(|| Workspace::new(&self.model), |ws| self.f.eval(&self.model, ws, pt, &zf, &mut of));
+            self.eval_in(&self.ws_h, pt, &zf, &mut of);
             for (o, v) in cast_mut::<D, HessDual>(out).iter_mut().zip(&mut of) {
                 if !self.second_order {
                     v.eps1eps2 = [[0.0; HESS_CHUNK]; HESS_CHUNK];
@@ -127,6 +119,11 @@ impl<F: BodyEval> Bridged<F> {
                 std::any::type_name::<D>()
             );
         }
+    }
+
+    /// The body function with a workspace from `pool`.
+    fn eval_in<T: BodyScalar>(&self, pool: &Pool<Workspace<T>>, pt: &PointInfo, z: &[T], out: &mut [T]) {
+        pool.with(|| Workspace::new(&self.model), |ws| self.f.eval(&self.model, ws, pt, z, out));
     }
 
     /// Evaluate with f64 (convenience).

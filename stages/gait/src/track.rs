@@ -826,8 +826,7 @@ pub fn track(model: &Model, reference: &TrackingReference, cfg: &TrackConfig) ->
         max_wall_time_s: cfg.max_wall_time_s,
         threads: cfg.threads,
     };
-    let solver = RipoptSolver::default();
-    let sol = ocp.solve(&solver, &opts);
+    let sol = ocp.solve(&RipoptSolver::default(), &opts);
 
     // Post-processing at the nodes.
     let nodes: Vec<usize> = (0..sol.time.len()).filter(|&k| sol.is_node[k]).collect();
