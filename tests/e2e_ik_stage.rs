@@ -224,7 +224,10 @@ fn track_stage_on_a_whole_subject01_cycle() {
     let (_dir, s) = subject01_session(&data);
     let pipe = data.join("opensim-models/Pipelines/Gait2354_Simbody");
     let text = std::fs::read_to_string(&s).unwrap().replace(
-        &pipe.join("OutputReference/subject01_simbody.osim").display().to_string(),
+        &pipe
+            .join("OutputReference/subject01_simbody.osim")
+            .display()
+            .to_string(),
         &data
             .join("opensim-models/Models/Gait2354_Simbody/gait2354_simbody.osim")
             .display()

@@ -98,13 +98,26 @@ fn study_command_on_a_whole_rajagopal_stride() {
         ["scale", "Scale/scale_setup_walk.xml"],
         ["ik", "IK/ik_setup_walk.xml"],
     ] {
-        let o = gaitlab().current_dir(d).args([setup[0], "--setup", setup[1]]).output().unwrap();
-        assert!(o.status.success(), "gaitlab {} --setup {}: {}", setup[0], setup[1], stderr(&o));
+        let o = gaitlab()
+            .current_dir(d)
+            .args([setup[0], "--setup", setup[1]])
+            .output()
+            .unwrap();
+        assert!(
+            o.status.success(),
+            "gaitlab {} --setup {}: {}",
+            setup[0],
+            setup[1],
+            stderr(&o)
+        );
     }
     let grf = gaitlab_mocap::opensim_io::read_storage(d.join("ExpData/grf_walk.mot")).unwrap();
     let t = grf.table.get("time_s").unwrap();
     let fy = grf.table.get("ground_force_r_vy").unwrap();
-    let strikes: Vec<f64> = (1..t.len()).filter(|&k| fy[k] > 20.0 && fy[k - 1] <= 20.0).map(|k| t[k]).collect();
+    let strikes: Vec<f64> = (1..t.len())
+        .filter(|&k| fy[k] > 20.0 && fy[k - 1] <= 20.0)
+        .map(|k| t[k])
+        .collect();
     assert!(strikes.len() >= 2, "right strikes {strikes:?}");
     let (t0, t1) = (strikes[0], strikes[1]);
     let out = d.join("study");
@@ -141,7 +154,11 @@ fn study_command_on_a_whole_rajagopal_stride() {
     // D2 23 iterations, 0.25 deg, 0.61 cm
     for r in rows {
         assert_eq!(r["status"], "converged", "{}: {}", r["formulation"], r["status"]);
-        assert!(r["residual_reduction_percent_mean"].as_f64().unwrap() >= 95.0, "{}", r["formulation"]);
+        assert!(
+            r["residual_reduction_percent_mean"].as_f64().unwrap() >= 95.0,
+            "{}",
+            r["formulation"]
+        );
     }
     let d2 = rows.iter().find(|r| r["formulation"] == "D2").unwrap();
     assert!(d2["rmse_deg_mean"].as_f64().unwrap() <= 2.0);

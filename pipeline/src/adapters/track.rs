@@ -97,7 +97,9 @@ fn marker_reference(s: &Session, md: &MarkerData, model: &gaitlab_body::Model, g
     let mut tracks: Vec<Vec<[f64; 3]>> = vec![];
     for name in model.marker_names() {
         let Some(m) = md.index_of(name) else { continue };
-        let Some(w) = super::ik::marker_weight(s, name).filter(|w| *w > 0.0) else { continue };
+        let Some(w) = super::ik::marker_weight(s, name).filter(|w| *w > 0.0) else {
+            continue;
+        };
         let at = |t: f64| -> Option<[f64; 3]> {
             let j = times.partition_point(|&x| x <= t).clamp(1, times.len() - 1);
             let w = ((t - times[j - 1]) / (times[j] - times[j - 1])).clamp(0.0, 1.0);
@@ -220,7 +222,8 @@ impl StageDef<Session> for Track {
         gait::Reduction::parse(&cfg.residual_reduction).map_err(|e| format!("[track] residual_reduction: {e}"))?;
         gait::parse_transcription(&cfg.transcription).map_err(|e| format!("[track] transcription: {e}"))?;
         gait::parse_formulations(&cfg.study).map_err(|e| format!("[track] study: {e}"))?;
-        gait::ResidualCurvature::parse(&cfg.residual_curvature).map_err(|e| format!("[track] residual_curvature: {e}"))?;
+        gait::ResidualCurvature::parse(&cfg.residual_curvature)
+            .map_err(|e| format!("[track] residual_curvature: {e}"))?;
         if !["any", "left", "right"].contains(&cfg.side.to_lowercase().as_str()) {
             return Err(format!("[track] side: '{}' is not left, right or any", cfg.side));
         }
@@ -354,7 +357,10 @@ impl StageDef<Session> for Track {
             .map_err(|e| StageError::input(format!("trial {}: {e}", trial.name)))?;
         let formulation = gait::Formulation::parse(&cfg.formulation).map_err(StageError::input)?;
         let study = gait::parse_formulations(&cfg.study).map_err(StageError::input)?;
-        let markers = if std::iter::once(&formulation).chain(&study).any(|f| f.tracked == gait::Tracked::Markers) {
+        let markers = if std::iter::once(&formulation)
+            .chain(&study)
+            .any(|f| f.tracked == gait::Tracked::Markers)
+        {
             let md = MarkerData::from_table(&inp.table(&node("sync", inp.unit()), "markers")?)
                 .map_err(|e| internal(e.to_string()))?;
             Some(marker_reference(s, &md, &model, &grid))
@@ -417,7 +423,13 @@ impl StageDef<Session> for Track {
                 case,
                 results: study
                     .iter()
-                    .map(|f| if *f == formulation { r.clone() } else { rest.next().expect("one result per formulation") })
+                    .map(|f| {
+                        if *f == formulation {
+                            r.clone()
+                        } else {
+                            rest.next().expect("one result per formulation")
+                        }
+                    })
                     .collect(),
             };
             out.file("formulation_study.md", st.markdown().into_bytes());

@@ -36,7 +36,16 @@ struct Row {
 /// A reproducible state inside the coordinate ranges, two foot loads, and the generator
 /// (xorshift, uniform in [-0.5, 0.5)) for further draws.
 #[allow(clippy::type_complexity)]
-fn bench_state(m: &Model, seed: u64) -> (Vec<f64>, Vec<f64>, Vec<f64>, Vec<ExternalLoad<f64>>, impl FnMut() -> f64) {
+fn bench_state(
+    m: &Model,
+    seed: u64,
+) -> (
+    Vec<f64>,
+    Vec<f64>,
+    Vec<f64>,
+    Vec<ExternalLoad<f64>>,
+    impl FnMut() -> f64,
+) {
     let n = m.ndof();
     let mut s = seed;
     let mut rnd = move || {
@@ -155,7 +164,9 @@ fn scalar_rows(tag: &str, m: &Model) {
     }
     // dense seeds (reproducible pseudo-random directions)
     let mut dense_d = |x: &[f64]| -> Vec<FDual<8>> {
-        x.iter().map(|&v| FDual::new(v, std::array::from_fn(|_| rnd()))).collect()
+        x.iter()
+            .map(|&v| FDual::new(v, std::array::from_fn(|_| rnd())))
+            .collect()
     };
     let (dq, dqd, dqdd) = (dense_d(&q), dense_d(&qd), dense_d(&qdd));
     let mut s2 = 4242u64;
@@ -167,7 +178,14 @@ fn scalar_rows(tag: &str, m: &Model) {
     };
     let mut dense_h = |x: &[f64]| -> Vec<FHyperDual<4, 4>> {
         x.iter()
-            .map(|&v| FHyperDual::new(v, std::array::from_fn(|_| rnd2()), std::array::from_fn(|_| rnd2()), [[0.0; 4]; 4]))
+            .map(|&v| {
+                FHyperDual::new(
+                    v,
+                    std::array::from_fn(|_| rnd2()),
+                    std::array::from_fn(|_| rnd2()),
+                    [[0.0; 4]; 4],
+                )
+            })
             .collect()
     };
     let (hq, hqd, hqdd) = (dense_h(&q), dense_h(&qd), dense_h(&qdd));
@@ -179,10 +197,23 @@ fn scalar_rows(tag: &str, m: &Model) {
     let nhcst = |x: &[f64]| -> Vec<HyperDualSVec64<4, 4>> { x.iter().map(|&v| HyperDualSVec64::from_re(v)).collect() };
     // sparse seeds
     let sq_nd: Vec<DualSVec64<8>> = (0..n)
-        .map(|i| if i < 8 { DualSVec64::from_re(q[i]).derivative(i) } else { DualSVec64::from_re(q[i]) })
+        .map(|i| {
+            if i < 8 {
+                DualSVec64::from_re(q[i]).derivative(i)
+            } else {
+                DualSVec64::from_re(q[i])
+            }
+        })
         .collect();
-    let sq_f: Vec<FDual<8>> =
-        (0..n).map(|i| if i < 8 { FDual::variable(q[i], i) } else { FDual::from_re(q[i]) }).collect();
+    let sq_f: Vec<FDual<8>> = (0..n)
+        .map(|i| {
+            if i < 8 {
+                FDual::variable(q[i], i)
+            } else {
+                FDual::from_re(q[i])
+            }
+        })
+        .collect();
     let seed_h = |i: usize| -> (Option<usize>, Option<usize>) {
         match i {
             0..=3 => (Some(i), None),
@@ -234,7 +265,11 @@ fn scalar_rows(tag: &str, m: &Model) {
             Some((bs, bd)) => format!("{:.1}× / {:.1}×", bs / s, bd / d),
             None => "–".into(),
         };
-        println!("| {name} | {s:.1} ({:.0}×) | {d:.1} ({:.0}×) | {sp} |", s / t_f64, d / t_f64);
+        println!(
+            "| {name} | {s:.1} ({:.0}×) | {d:.1} ({:.0}×) | {sp} |",
+            s / t_f64,
+            d / t_f64
+        );
     };
     row("num-dual `DualSVec64<8>`", t_nd_s, t_nd_d, None);
     row("`FDual<8>`", t_fd_s, t_fd_d, Some((t_nd_s, t_nd_d)));

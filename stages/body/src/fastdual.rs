@@ -62,9 +62,7 @@ use num_dual::{Derivative, DualSVec64, HyperDualSVec64};
 use num_traits::{FromPrimitive, Inv, Num, One, Signed, Zero};
 use std::fmt;
 use std::iter::{Product, Sum};
-use std::ops::{
-    Add, AddAssign, Div, DivAssign, Mul, MulAssign, Neg, Rem, RemAssign, Sub, SubAssign,
-};
+use std::ops::{Add, AddAssign, Div, DivAssign, Mul, MulAssign, Neg, Rem, RemAssign, Sub, SubAssign};
 
 /// First-order forward-mode dual number with `N` derivative directions, stored inline.
 ///
@@ -158,7 +156,10 @@ impl<const N: usize> FDual<N> {
         for k in 0..N {
             eps[k] += o.eps[k];
         }
-        FDual { re: self.re + o.re, eps }
+        FDual {
+            re: self.re + o.re,
+            eps,
+        }
     }
 
     #[inline(always)]
@@ -167,7 +168,10 @@ impl<const N: usize> FDual<N> {
         for k in 0..N {
             eps[k] -= o.eps[k];
         }
-        FDual { re: self.re - o.re, eps }
+        FDual {
+            re: self.re - o.re,
+            eps,
+        }
     }
 
     #[inline(always)]
@@ -185,7 +189,10 @@ impl<const N: usize> FDual<N> {
         for k in 0..N {
             eps[k] = self.re * o.eps[k] + o.re * self.eps[k];
         }
-        FDual { re: self.re * o.re, eps }
+        FDual {
+            re: self.re * o.re,
+            eps,
+        }
     }
 
     #[inline(always)]
@@ -277,13 +284,23 @@ impl<const M: usize, const N: usize> FHyperDual<M, N> {
     /// Constant (all derivative parts zero).
     #[inline(always)]
     pub const fn from_re(re: f64) -> Self {
-        FHyperDual { re, eps1: [0.0; M], eps2: [0.0; N], eps1eps2: [[0.0; N]; M] }
+        FHyperDual {
+            re,
+            eps1: [0.0; M],
+            eps2: [0.0; N],
+            eps1eps2: [[0.0; N]; M],
+        }
     }
 
     /// From all parts.
     #[inline(always)]
     pub const fn new(re: f64, eps1: [f64; M], eps2: [f64; N], eps1eps2: [[f64; N]; M]) -> Self {
-        FHyperDual { re, eps1, eps2, eps1eps2 }
+        FHyperDual {
+            re,
+            eps1,
+            eps2,
+            eps1eps2,
+        }
     }
 
     /// Set `eps1` to the unit vector `e_a` (like num-dual's `derivative1(a)`).
@@ -348,10 +365,7 @@ impl<const M: usize, const N: usize> FHyperDual<M, N> {
             let sx = fxx * x.eps1[a] + fxy * y.eps1[a];
             let sy = fxy * x.eps1[a] + fyy * y.eps1[a];
             for b in 0..N {
-                r.eps1eps2[a][b] = fx * x.eps1eps2[a][b]
-                    + fy * y.eps1eps2[a][b]
-                    + sx * x.eps2[b]
-                    + sy * y.eps2[b];
+                r.eps1eps2[a][b] = fx * x.eps1eps2[a][b] + fy * y.eps1eps2[a][b] + sx * x.eps2[b] + sy * y.eps2[b];
             }
         }
         r
@@ -423,10 +437,8 @@ impl<const M: usize, const N: usize> FHyperDual<M, N> {
         }
         for a in 0..M {
             for b in 0..N {
-                r.eps1eps2[a][b] = x.re * y.eps1eps2[a][b]
-                    + y.re * x.eps1eps2[a][b]
-                    + x.eps1[a] * y.eps2[b]
-                    + y.eps1[a] * x.eps2[b];
+                r.eps1eps2[a][b] =
+                    x.re * y.eps1eps2[a][b] + y.re * x.eps1eps2[a][b] + x.eps1[a] * y.eps2[b] + y.eps1[a] * x.eps2[b];
             }
         }
         r
@@ -448,11 +460,8 @@ impl<const M: usize, const N: usize> FHyperDual<M, N> {
         }
         for a in 0..M {
             for b in 0..N {
-                r.eps1eps2[a][b] = (x.eps1eps2[a][b]
-                    - q * y.eps1eps2[a][b]
-                    - r.eps1[a] * y.eps2[b]
-                    - y.eps1[a] * r.eps2[b])
-                    * inv;
+                r.eps1eps2[a][b] =
+                    (x.eps1eps2[a][b] - q * y.eps1eps2[a][b] - r.eps1[a] * y.eps2[b] - y.eps1[a] * r.eps2[b]) * inv;
             }
         }
         r

@@ -420,7 +420,10 @@ mod tests {
         }
         for (i, &v) in x.iter().enumerate() {
             let (a, b) = (cubic.eval(v), smooth.eval(v));
-            assert!((a.0 - b.0).abs() < 1e-15 && (a.1 - b.1).abs() < 1e-12 && (a.2 - b.2).abs() < 1e-10, "knot {i}: {a:?} vs {b:?}");
+            assert!(
+                (a.0 - b.0).abs() < 1e-15 && (a.1 - b.1).abs() < 1e-12 && (a.2 - b.2).abs() < 1e-10,
+                "knot {i}: {a:?} vs {b:?}"
+            );
             if i > 0 && i + 1 < x.len() {
                 // across the knot (±10 µrad): the cubic's third derivative jumps, the smoothed
                 // one changes by its (bounded) fourth derivative times the distance only
@@ -438,7 +441,10 @@ mod tests {
             let (_, d1, d2) = smooth.eval(v);
             let fd1 = (smooth.value(v + h) - smooth.value(v - h)) / (2.0 * h);
             let fd2 = (smooth.eval(v + h).1 - smooth.eval(v - h).1) / (2.0 * h);
-            assert!((fd1 - d1).abs() < 1e-8 && (fd2 - d2).abs() < 1e-6, "x={v}: {d1} {fd1} {d2} {fd2}");
+            assert!(
+                (fd1 - d1).abs() < 1e-8 && (fd2 - d2).abs() < 1e-6,
+                "x={v}: {d1} {fd1} {d2} {fd2}"
+            );
         }
         // the knee translation of gait2354 spans ~9 mm; the smoothing moves it by microns
         assert!(max_dev < 2e-5, "deviation from the cubic {max_dev}");

@@ -128,7 +128,17 @@ fn cases() -> Vec<(&'static str, &'static [(f64, f64)])> {
         ("asin", UNIT),
         ("acos", UNIT),
         ("atan", GENERAL),
-        ("atan2", &[(0.7, 1.2), (0.7, -1.2), (-0.7, -1.2), (-0.7, 1.2), (2.0, 0.3), (0.1, -3.0)]),
+        (
+            "atan2",
+            &[
+                (0.7, 1.2),
+                (0.7, -1.2),
+                (-0.7, -1.2),
+                (-0.7, 1.2),
+                (2.0, 0.3),
+                (0.1, -3.0),
+            ],
+        ),
         ("sinh", GENERAL),
         ("cosh", GENERAL),
         ("tanh", GENERAL),
@@ -288,14 +298,21 @@ fn second_derivatives_of_elementary_functions_match_finite_differences() {
                 for b in 0..2 {
                     let fd = (gp[b] - gm[b]) / (2.0 * h);
                     let e = (fd - hd.eps1eps2[a][b]).abs() / hd.eps1eps2[a][b].abs().max(1.0);
-                    assert!(e < 1e-6, "{name}({x0}, {y0}) H[{a}][{b}]: {} vs FD {fd}", hd.eps1eps2[a][b]);
+                    assert!(
+                        e < 1e-6,
+                        "{name}({x0}, {y0}) H[{a}][{b}]: {} vs FD {fd}",
+                        hd.eps1eps2[a][b]
+                    );
                     worst = worst.max(e);
                 }
                 assert_eq!(hd.eps1[a], hd.eps2[a], "{name}: eps1 and eps2 seeded alike");
             }
             // mixed partials are symmetric
             let s = (hd.eps1eps2[0][1] - hd.eps1eps2[1][0]).abs();
-            assert!(s <= 1e-14 * hd.eps1eps2[0][1].abs().max(1.0), "{name}: asymmetric Hessian");
+            assert!(
+                s <= 1e-14 * hd.eps1eps2[0][1].abs().max(1.0),
+                "{name}: asymmetric Hessian"
+            );
         }
     }
     println!("elementary second derivatives vs central FD: worst {worst:.2e}");
@@ -385,7 +402,11 @@ fn random_state(m: &Model, rng: &mut Rng) -> State {
         .filter_map(|b| m.body_index(b))
         .map(|b| ExternalLoad {
             body: b,
-            force: Vector3::new(rng.uniform(-200., 200.), rng.uniform(100., 900.), rng.uniform(-100., 100.)),
+            force: Vector3::new(
+                rng.uniform(-200., 200.),
+                rng.uniform(100., 900.),
+                rng.uniform(-100., 100.),
+            ),
             point: ws.body_position(b) + Vector3::new(rng.uniform(-0.1, 0.1), 0.0, rng.uniform(-0.1, 0.1)),
             torque: Vector3::new(rng.uniform(-10., 10.), rng.uniform(-10., 10.), rng.uniform(-10., 10.)),
         })
@@ -408,7 +429,12 @@ impl<T: Scalar> Inputs<T> {
         let loads = s
             .loads
             .iter()
-            .map(|l| ExternalLoad { body: l.body, force: v3(&l.force), point: v3(&l.point), torque: v3(&l.torque) })
+            .map(|l| ExternalLoad {
+                body: l.body,
+                force: v3(&l.force),
+                point: v3(&l.point),
+                torque: v3(&l.torque),
+            })
             .collect();
         let q = s.q.iter().map(|&x| f(x)).collect();
         let qd = s.qd.iter().map(|&x| f(x)).collect();
@@ -425,7 +451,12 @@ impl<T: Scalar> Inputs<T> {
             loads: self
                 .loads
                 .iter()
-                .map(|l| ExternalLoad { body: l.body, force: v3(&l.force), point: v3(&l.point), torque: v3(&l.torque) })
+                .map(|l| ExternalLoad {
+                    body: l.body,
+                    force: v3(&l.force),
+                    point: v3(&l.point),
+                    torque: v3(&l.torque),
+                })
                 .collect(),
         }
     }
@@ -459,12 +490,14 @@ fn parts_of<P: Parts>(v: &[P]) -> Vec<Vec<f64>> {
     v.iter().map(|x| x.parts()).collect()
 }
 
-fn check_algorithms_vs_num_dual(what: &str, run_f: fn(&Model, &Inputs<FDual<8>>) -> Vec<FDual<8>>,
+fn check_algorithms_vs_num_dual(
+    what: &str,
+    run_f: fn(&Model, &Inputs<FDual<8>>) -> Vec<FDual<8>>,
     run_nd: fn(&Model, &Inputs<DualSVec64<8>>) -> Vec<DualSVec64<8>>,
     run_fh: fn(&Model, &Inputs<FHyperDual<4, 4>>) -> Vec<FHyperDual<4, 4>>,
     run_nh: fn(&Model, &Inputs<HyperDualSVec64<4, 4>>) -> Vec<HyperDualSVec64<4, 4>>,
-    run_f64: fn(&Model, &Inputs<f64>) -> Vec<f64>)
-{
+    run_f64: fn(&Model, &Inputs<f64>) -> Vec<f64>,
+) {
     for (tag, m) in test_models() {
         let mut rng = Rng(2024);
         for trial in 0..3 {
@@ -476,14 +509,22 @@ fn check_algorithms_vs_num_dual(what: &str, run_f: fn(&Model, &Inputs<FDual<8>>)
             let got = run_f(&m, &xf);
             let want = run_nd(&m, &xf.map(|d| d.to_num_dual()));
             let e1 = max_rel_err(&parts_of(&got), &parts_of(&want));
-            let ev1 = got.iter().zip(&plain).map(|(a, b)| (a.re - b).abs() / b.abs().max(1.0)).fold(0.0, f64::max);
+            let ev1 = got
+                .iter()
+                .zip(&plain)
+                .map(|(a, b)| (a.re - b).abs() / b.abs().max(1.0))
+                .fold(0.0, f64::max);
 
             // second order
             let xh: Inputs<FHyperDual<4, 4>> = Inputs::seed(&s, |x| rand_fhyper(&mut rng, x));
             let got = run_fh(&m, &xh);
             let want = run_nh(&m, &xh.map(|d| d.to_num_dual()));
             let e2 = max_rel_err(&parts_of(&got), &parts_of(&want));
-            let ev2 = got.iter().zip(&plain).map(|(a, b)| (a.re - b).abs() / b.abs().max(1.0)).fold(0.0, f64::max);
+            let ev2 = got
+                .iter()
+                .zip(&plain)
+                .map(|(a, b)| (a.re - b).abs() / b.abs().max(1.0))
+                .fold(0.0, f64::max);
 
             println!(
                 "{what} {tag} #{trial}: {} outputs; FDual<8> vs DualSVec64<8> {e1:.2e}, \
@@ -524,8 +565,9 @@ fn id_second_derivatives_match_finite_differences() {
         let loads_h: Vec<ExternalLoad<FHyperDual<4, 4>>> = s.loads.iter().map(ExternalLoad::lift).collect();
         let loads_d: Vec<ExternalLoad<FDual<4>>> = s.loads.iter().map(ExternalLoad::lift).collect();
 
-        let zh: Vec<FHyperDual<4, 4>> =
-            (0..3 * n).map(|i| FHyperDual::new(z0[i], d1[i], d2[i], [[0.0; 4]; 4])).collect();
+        let zh: Vec<FHyperDual<4, 4>> = (0..3 * n)
+            .map(|i| FHyperDual::new(z0[i], d1[i], d2[i], [[0.0; 4]; 4]))
+            .collect();
         let (q, qd, qdd) = split(zh, n);
         let mut ws = Workspace::new(&m);
         let mut tau_h = vec![FHyperDual::<4, 4>::from_re(0.0); n];
@@ -534,13 +576,18 @@ fn id_second_derivatives_match_finite_differences() {
         let h = 1e-5;
         let mut wsd = Workspace::<FDual<4>>::new(&m);
         let mut g = |sgn: f64, a: usize| -> Vec<FDual<4>> {
-            let z: Vec<FDual<4>> = (0..3 * n).map(|i| FDual::new(z0[i] + sgn * h * d1[i][a], d2[i])).collect();
+            let z: Vec<FDual<4>> = (0..3 * n)
+                .map(|i| FDual::new(z0[i] + sgn * h * d1[i][a], d2[i]))
+                .collect();
             let (q, qd, qdd) = split(z, n);
             let mut tau = vec![FDual::<4>::from_re(0.0); n];
             inverse_dynamics(&m, &mut wsd, &q, &qd, &qdd, &loads_d, &mut tau);
             tau
         };
-        let scale = tau_h.iter().flat_map(|t| t.eps1eps2.iter().flatten()).fold(0.0f64, |a, v| a.max(v.abs()));
+        let scale = tau_h
+            .iter()
+            .flat_map(|t| t.eps1eps2.iter().flatten())
+            .fold(0.0f64, |a, v| a.max(v.abs()));
         let mut worst = 0.0f64;
         for a in 0..4 {
             let (gp, gm) = (g(1.0, a), g(-1.0, a));

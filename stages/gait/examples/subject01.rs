@@ -24,7 +24,10 @@ fn main() {
         threads: std::env::var("THREADS").ok().and_then(|v| v.parse().ok()).unwrap_or(1),
         out: PathBuf::from(a.get(6).cloned().unwrap_or("/tmp/gait_track".into())),
     };
-    if ["GN", "PRINT", "WARM", "HS", "SIGACC", "LBFGS", "CURVATURE"].iter().any(|v| std::env::var(v).is_ok()) {
+    if ["GN", "PRINT", "WARM", "HS", "SIGACC", "LBFGS", "CURVATURE"]
+        .iter()
+        .any(|v| std::env::var(v).is_ok())
+    {
         // Variant: residual curvature dropped from the Hessian.
         let (model, _) = gaitlab_body::load_model(&args.model).unwrap();
         let r = load_opensim_reference(
@@ -45,8 +48,16 @@ fn main() {
             print_level: std::env::var("PRINT").ok().and_then(|v| v.parse().ok()).unwrap_or(0),
             max_wall_time_s: std::env::var("WALL").ok().and_then(|v| v.parse().ok()).unwrap_or(0.0),
             marker_hessian_exact: std::env::var("GN_MARKERS").is_err(),
-            transcription: parse_transcription(if std::env::var("HS").is_ok() { "hs" } else { "trapezoidal" }).unwrap(),
-            sigma_acc: std::env::var("SIGACC").ok().and_then(|v| v.parse().ok()).unwrap_or(100.0),
+            transcription: parse_transcription(if std::env::var("HS").is_ok() {
+                "hs"
+            } else {
+                "trapezoidal"
+            })
+            .unwrap(),
+            sigma_acc: std::env::var("SIGACC")
+                .ok()
+                .and_then(|v| v.parse().ok())
+                .unwrap_or(100.0),
             hessian: if std::env::var("LBFGS").is_ok() {
                 gaitlab_ocp::HessianMode::LimitedMemory
             } else {

@@ -123,7 +123,10 @@ impl<F: BodyEval> Bridged<F> {
 
     /// The body function with a workspace from `pool`.
     fn eval_in<T: BodyScalar>(&self, pool: &Pool<Workspace<T>>, pt: &PointInfo, z: &[T], out: &mut [T]) {
-        pool.with(|| Workspace::new(&self.model), |ws| self.f.eval(&self.model, ws, pt, z, out));
+        pool.with(
+            || Workspace::new(&self.model),
+            |ws| self.f.eval(&self.model, ws, pt, z, out),
+        );
     }
 
     /// Evaluate with f64 (convenience).

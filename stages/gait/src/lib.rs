@@ -22,8 +22,12 @@ pub use reference::{
     coordinates_on_grid, external_loads_grf, load_opensim_reference, stance_cycle, FootGrf, LoadOptions,
     MarkerReference, Spline, TrackingReference,
 };
-pub use study::{formulation_study, parse_formulations, run_formulation_study_command, FormulationStudy, ALL_FORMULATIONS};
-pub use track::{parse_transcription, track, ResidualCurvature, Formulation, Reduction, TrackConfig, TrackResult, Tracked};
+pub use study::{
+    formulation_study, parse_formulations, run_formulation_study_command, FormulationStudy, ALL_FORMULATIONS,
+};
+pub use track::{
+    parse_transcription, track, Formulation, Reduction, ResidualCurvature, TrackConfig, TrackResult, Tracked,
+};
 
 /// Errors of this crate.
 #[derive(Debug)]

@@ -160,7 +160,11 @@ pub fn run_formulation_study_command(args: &TrackArgs, max_wall_time_s: f64) -> 
         args.end,
         &LoadOptions::default(),
     )?;
-    let list = if args.formulation.trim().is_empty() { "all" } else { &args.formulation };
+    let list = if args.formulation.trim().is_empty() {
+        "all"
+    } else {
+        &args.formulation
+    };
     let forms = parse_formulations(list)?;
     let mut base = TrackConfig {
         reduction: Reduction::parse(&args.residual_reduction)?,

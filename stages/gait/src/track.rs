@@ -574,7 +574,9 @@ pub fn track(model: &Model, reference: &TrackingReference, cfg: &TrackConfig) ->
     let wall = Instant::now();
     let smoothed;
     let model = if cfg.smooth_splines {
-        smoothed = model.with_smooth_splines().map_err(|e| GaitError::Body(e.to_string()))?;
+        smoothed = model
+            .with_smooth_splines()
+            .map_err(|e| GaitError::Body(e.to_string()))?;
         &smoothed
     } else {
         model
