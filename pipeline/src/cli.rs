@@ -52,6 +52,14 @@ enum Cmd {
         #[arg(long, short = 'j', default_value_t = 0)]
         jobs: usize,
     },
+    /// Remove cached objects that no node of the session's current plan references (old
+    /// settings, old code, dropped trials).
+    Gc {
+        session: PathBuf,
+        /// List what would be removed, remove nothing.
+        #[arg(long)]
+        dry_run: bool,
+    },
     /// List the stages in dependency order.
     Stages,
     /// C3D utilities.
@@ -256,6 +264,20 @@ fn dispatch(cmd: Cmd) -> Result<i32, String> {
                 eprintln!("error: {n}: {e}");
             }
             Ok(if sum.failed.is_empty() { 0 } else { 1 })
+        }
+        Cmd::Gc { session, dry_run } => {
+            let (s, store) = load(&session)?;
+            let (removed, bytes) = registry::engine().gc(&s, &store, &s.dir, dry_run)?;
+            for d in &removed {
+                println!("{}", d.display());
+            }
+            eprintln!(
+                "{} {} object(s), {:.1} MB",
+                if dry_run { "would remove" } else { "removed" },
+                removed.len(),
+                bytes as f64 / 1e6
+            );
+            Ok(0)
         }
         Cmd::Status { session } => {
             let (s, store) = load(&session)?;

@@ -4,5 +4,6 @@
 pub mod adapters;
 pub mod cli;
 pub mod engine;
+pub mod fingerprint;
 pub mod registry;
 pub mod session;

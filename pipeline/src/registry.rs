@@ -20,5 +20,11 @@ pub fn engine() -> Engine<Session> {
     e.register(Box::new(adapters::track::Track));
     e.register(Box::new(adapters::parameters::Parameters));
     e.register(Box::new(adapters::report::Report));
+    // `GAITLAB_CODE_OVERRIDE=stage=tag[,stage=tag]`: as if that stage's code had changed
+    if let Ok(v) = std::env::var("GAITLAB_CODE_OVERRIDE") {
+        for (stage, tag) in v.split(',').filter_map(|kv| kv.split_once('=')) {
+            e.override_code(stage.trim(), tag.trim());
+        }
+    }
     e
 }

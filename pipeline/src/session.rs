@@ -264,7 +264,7 @@ pub struct EventsConfig {
     pub plate_threshold_n: f64,
     /// Lab vertical axis of the marker data: `x`, `y` or `z`.
     #[serde(default = "vertical")]
-    pub vertical_axis: String,
+    pub vertical_axis: Axis,
     #[serde(default = "lhee")]
     pub left_heel: String,
     #[serde(default = "ltoe")]
@@ -291,8 +291,28 @@ pub struct EventsConfig {
 fn plate_threshold() -> f64 {
     20.0
 }
-fn vertical() -> String {
-    "z".into()
+fn vertical() -> Axis {
+    Axis::Z
+}
+
+/// A lab axis: `x`, `y` or `z`.
+#[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub enum Axis {
+    X,
+    Y,
+    Z,
+}
+
+impl Axis {
+    /// 0, 1, 2 for x, y, z.
+    pub fn index(self) -> usize {
+        match self {
+            Axis::X => 0,
+            Axis::Y => 1,
+            Axis::Z => 2,
+        }
+    }
 }
 fn lhee() -> String {
     "LHEE".into()
@@ -899,12 +919,6 @@ impl Session {
             }
         }
         let ev = &f.events;
-        if !["x", "y", "z"].contains(&ev.vertical_axis.as_str()) {
-            return Err(self.err(
-                "events.vertical_axis",
-                format!("'{}' is not x, y or z", ev.vertical_axis),
-            ));
-        }
         if !(ev.plate_threshold_n > 0.0) {
             return Err(self.err("events.plate_threshold_n", "must be > 0"));
         }
@@ -944,6 +958,6 @@ mod tests {
         );
         assert_eq!(s.gap_max_frames, 10);
         let e = EventsConfig::default();
-        assert_eq!((e.vertical_axis.as_str(), e.plate_threshold_n), ("z", 20.0));
+        assert_eq!((e.vertical_axis, e.plate_threshold_n), (Axis::Z, 20.0));
     }
 }

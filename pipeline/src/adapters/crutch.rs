@@ -6,9 +6,27 @@
 use gaitlab_crutch as crutch;
 use gaitlab_mocap::{MarkerData, PlateData};
 
+use serde::{Deserialize, Serialize};
+
 use super::{node, section};
 use crate::engine::{Inputs, NodePlan, Outputs, StageDef, StageError};
 use crate::session::{Session, TrialKind};
+
+/// What `crutch_calibration` reads: the crutches, the calibration settings and the
+/// calibration trials with their known logger clock offsets.
+#[derive(Serialize, Deserialize)]
+struct CalibrationStage {
+    crutch: Vec<crutch::CrutchDef>,
+    calibration: Option<crutch::CalibrationConfig>,
+    trials: Vec<(String, Option<f64>)>,
+}
+
+/// What `crutch_forces` reads: the crutches and the force settings.
+#[derive(Serialize, Deserialize)]
+struct ForcesStage {
+    crutch: Vec<crutch::CrutchDef>,
+    forces: Option<crutch::ForcesConfig>,
+}
 
 pub struct CrutchCalibration;
 pub struct CrutchForces;
@@ -37,6 +55,9 @@ impl StageDef<Session> for CrutchCalibration {
     fn about(&self) -> &'static str {
         "fit each crutch's load-cell transform (clock offset, 3x3 + offset) against the plates"
     }
+    fn code(&self) -> std::collections::BTreeMap<String, String> {
+        super::code!()
+    }
     fn plan(&self, s: &Session) -> Result<Vec<NodePlan>, String> {
         if !has_calibration(s) {
             return Ok(vec![]);
@@ -50,13 +71,21 @@ impl StageDef<Session> for CrutchCalibration {
             unit: UNIT.into(),
             files: vec![],
             deps,
-            config: section(&s.file.crutches),
+            config: section(&CalibrationStage {
+                crutch: s.file.crutches.crutch.clone(),
+                calibration: s.file.crutches.calibration.clone(),
+                trials: trials
+                    .iter()
+                    .map(|t| (t.name.clone(), t.loadcell.as_ref().and_then(|l| l.clock_offset_s)))
+                    .collect(),
+            }),
         }])
     }
-    fn run(&self, s: &Session, inp: &Inputs) -> Result<Outputs, StageError> {
+    fn run(&self, inp: &Inputs) -> Result<Outputs, StageError> {
+        let c: CalibrationStage = inp.config_as()?;
         let mut data = Vec::new();
-        for t in cal_trials(s) {
-            let (ing, syn) = (node("ingest", &t.name), node("sync", &t.name));
+        for (t, _) in &c.trials {
+            let (ing, syn) = (node("ingest", t), node("sync", t));
             let markers = MarkerData::from_table(&inp.table(&syn, "markers")?).map_err(internal)?;
             let plates = PlateData::from_table(&inp.table(&syn, "forceplates")?).map_err(internal)?;
             let geometry = super::ingest::plates_from_json(&inp.json(&ing, "plates")?).map_err(StageError::Internal)?;
@@ -64,7 +93,7 @@ impl StageDef<Session> for CrutchCalibration {
             data.push((markers, plates, geometry, loadcell));
         }
         let mut trials = Vec::new();
-        for def in &s.file.crutches.crutch {
+        for def in &c.crutch {
             for (m, p, g, l) in &data {
                 trials.push(crutch::CalibrationTrial {
                     crutch: def.clone(),
@@ -75,13 +104,10 @@ impl StageDef<Session> for CrutchCalibration {
                 });
             }
         }
-        let mut cfg = s.file.crutches.calibration.clone().unwrap_or_default();
+        let mut cfg = c.calibration.clone().unwrap_or_default();
         // a known logger clock offset (one calibration trial) is used as given
-        let offsets: Vec<f64> = cal_trials(s)
-            .iter()
-            .filter_map(|t| t.loadcell.as_ref().and_then(|l| l.clock_offset_s))
-            .collect();
-        if cfg.clock_offset_s.is_none() && offsets.len() == 1 && cal_trials(s).len() == 1 {
+        let offsets: Vec<f64> = c.trials.iter().filter_map(|(_, o)| *o).collect();
+        if cfg.clock_offset_s.is_none() && offsets.len() == 1 && c.trials.len() == 1 {
             cfg.clock_offset_s = Some(offsets[0]);
         }
         let cal = crutch::calibrate(&crutch::CalibrationInput { trials }, &cfg).map_err(StageError::input)?;
@@ -112,6 +138,9 @@ impl StageDef<Session> for CrutchForces {
     fn about(&self) -> &'static str {
         "crutch tip forces in the lab frame, crutch events, plates with crutch loads removed"
     }
+    fn code(&self) -> std::collections::BTreeMap<String, String> {
+        super::code!()
+    }
     fn plan(&self, s: &Session) -> Result<Vec<NodePlan>, String> {
         if !has_calibration(s) {
             return Ok(vec![]);
@@ -128,14 +157,16 @@ impl StageDef<Session> for CrutchForces {
                     node("sync", &t.name),
                     node("crutch_calibration", UNIT),
                 ],
-                config: serde_json::json!({
-                    "crutches": section(&s.file.crutches),
+                config: section(&ForcesStage {
+                    crutch: s.file.crutches.crutch.clone(),
+                    forces: s.file.crutches.forces.clone(),
                 }),
             })
             .collect())
     }
-    fn run(&self, s: &Session, inp: &Inputs) -> Result<Outputs, StageError> {
-        let trial = super::trial_of(s, inp.unit())?;
+    fn run(&self, inp: &Inputs) -> Result<Outputs, StageError> {
+        let c: ForcesStage = inp.config_as()?;
+        let trial = inp.unit();
         let (ing, syn) = (node("ingest", inp.unit()), node("sync", inp.unit()));
         let markers = MarkerData::from_table(&inp.table(&syn, "markers")?).map_err(internal)?;
         let plates = PlateData::from_table(&inp.table(&syn, "forceplates")?).map_err(internal)?;
@@ -146,9 +177,7 @@ impl StageDef<Session> for CrutchForces {
         let loadcell = inp.table(&syn, "loadcell")?;
         let cal: crutch::CrutchCalibration =
             serde_json::from_value(inp.json(&node("crutch_calibration", UNIT), "calibration")?).map_err(internal)?;
-        let streams = s
-            .file
-            .crutches
+        let streams = c
             .crutch
             .iter()
             .map(|c| crutch::CrutchStream {
@@ -163,9 +192,9 @@ impl StageDef<Session> for CrutchForces {
             plates: &geometry,
             plate_data: (!plates.plates.is_empty()).then_some(&plates),
         };
-        let cfg = s.file.crutches.forces.clone().unwrap_or_default();
-        let f = crutch::crutch_forces(&input, &cal, &cfg)
-            .map_err(|e| StageError::input(format!("trial {}: {e}", trial.name)))?;
+        let cfg = c.forces.clone().unwrap_or_default();
+        let f =
+            crutch::crutch_forces(&input, &cal, &cfg).map_err(|e| StageError::input(format!("trial {trial}: {e}")))?;
         let mut out = Outputs::new();
         out.table("crutch_forces", f.to_table());
         if let Some(fp) = &f.foot_plates {
@@ -180,7 +209,7 @@ impl StageDef<Session> for CrutchForces {
         if !f.flags.is_empty() {
             out.note(format!(
                 "trial {}: {} frame(s) where foot and crutch share a plate but cannot be separated",
-                trial.name,
+                trial,
                 f.flags.len()
             ));
         }

@@ -6,7 +6,7 @@ use gaitlab_mocap::{Event, MarkerData, PlateData};
 
 use super::{node, section};
 use crate::engine::{Inputs, NodePlan, Outputs, StageDef, StageError};
-use crate::session::Session;
+use crate::session::{EventsConfig, Session};
 
 pub struct Events;
 
@@ -23,6 +23,9 @@ impl StageDef<Session> for Events {
     }
     fn about(&self) -> &'static str {
         "gait events from plates, marker kinematics or the C3D file"
+    }
+    fn code(&self) -> std::collections::BTreeMap<String, String> {
+        super::code!()
     }
     fn plan(&self, s: &Session) -> Result<Vec<NodePlan>, String> {
         Ok(s.file
@@ -43,8 +46,8 @@ impl StageDef<Session> for Events {
             .collect())
     }
 
-    fn run(&self, s: &Session, inp: &Inputs) -> Result<Outputs, StageError> {
-        let cfg = &s.file.events;
+    fn run(&self, inp: &Inputs) -> Result<Outputs, StageError> {
+        let cfg: EventsConfig = inp.config_as()?;
         let ing = node("ingest", inp.unit());
         let syn = node("sync", inp.unit());
         let c3d_events: Vec<Event> =
@@ -70,11 +73,7 @@ impl StageDef<Session> for Events {
         }
         let opts = EventOptions {
             plate_threshold_n: cfg.plate_threshold_n,
-            vertical_axis: match cfg.vertical_axis.as_str() {
-                "x" => 0,
-                "y" => 1,
-                _ => 2,
-            },
+            vertical_axis: cfg.vertical_axis.index(),
             left_heel: cfg.left_heel.clone(),
             left_toe: cfg.left_toe.clone(),
             right_heel: cfg.right_heel.clone(),

@@ -8,12 +8,42 @@
 use gaitlab_fit as fit;
 use gaitlab_mocap::{Event, PlateData};
 
-use super::ik::{lab_to_model, load_model, model_files};
-use super::{node, section, trial_of};
+use std::path::PathBuf;
+
+use serde::{Deserialize, Serialize};
+
+use super::spec::{lab_to_model, ModelSpec};
+use super::{node, section};
 use crate::engine::{Inputs, NodePlan, Outputs, StageDef, StageError};
-use crate::session::{Session, TrialKind, WrenchPoint};
+use crate::session::{Axis, IdConfig, Session, TrialKind, WrenchPoint};
 
 pub struct Id;
+
+/// What an `id` node reads: the `[id]` settings, its model, the trial's ExternalLoads file
+/// (if any) and its marker file's name (for messages).
+#[derive(Serialize, Deserialize)]
+struct Config {
+    id: IdConfig,
+    model: ModelSpec,
+    external_loads: Option<PathBuf>,
+    marker_file: PathBuf,
+}
+
+/// The bodies the left and right foot's plate wrenches are applied to (`[id]`).
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct FootBodies {
+    pub left: String,
+    pub right: String,
+}
+
+impl FootBodies {
+    pub fn of(id: &IdConfig) -> Self {
+        FootBodies {
+            left: id.left_foot.clone(),
+            right: id.right_foot.clone(),
+        }
+    }
+}
 
 /// Plate wrenches as an OpenSim-style load series (model frame) with one ExternalForce per
 /// plate, applied to the foot body of the side whose plate events cover it; zero outside the
@@ -26,13 +56,13 @@ pub(crate) struct Hindfoot {
 }
 
 impl Hindfoot {
-    fn new(s: &Session, model: &gaitlab_body::Model, coords: &fit::filter::Series) -> Result<Self, StageError> {
+    fn new(feet: &FootBodies, model: &gaitlab_body::Model, coords: &fit::filter::Series) -> Result<Self, StageError> {
         let body_of = |name: &str| {
             model
                 .body_index(name)
                 .ok_or_else(|| StageError::input(format!("id: foot body '{name}' is not in the model")))
         };
-        let (bl, br) = (body_of(&s.file.id.left_foot)?, body_of(&s.file.id.right_foot)?);
+        let (bl, br) = (body_of(&feet.left)?, body_of(&feet.right)?);
         let mut ws = gaitlab_body::Workspace::<f64>::new(model);
         let n = coords.time.len();
         let idx: Vec<Option<usize>> = (0..model.ndof())
@@ -80,7 +110,8 @@ impl Hindfoot {
 }
 
 pub(crate) fn plate_loads(
-    s: &Session,
+    vertical: Axis,
+    feet: &FootBodies,
     plates: &PlateData,
     events: &[Event],
     hindfoot: Option<&Hindfoot>,
@@ -93,11 +124,7 @@ pub(crate) fn plate_loads(
     let mut names = Vec::new();
     let mut cols = Vec::new();
     let mut notes = Vec::new();
-    let vertical = match s.file.events.vertical_axis.as_str() {
-        "x" => 0,
-        "y" => 1,
-        _ => 2,
-    };
+    let lab_to_model = |p: [f64; 3]| lab_to_model(vertical, p);
     for (pi, p) in plates.plates.iter().enumerate() {
         let src = format!("plate{}", pi + 1);
         let mine: Vec<&Event> = events.iter().filter(|e| e.source == src).collect();
@@ -122,9 +149,9 @@ pub(crate) fn plate_loads(
             intervals.push((t0, f64::INFINITY));
         }
         let body = if side == "Left" {
-            s.file.id.left_foot.clone()
+            feet.left.clone()
         } else {
-            s.file.id.right_foot.clone()
+            feet.right.clone()
         };
         let prefix = format!("fp{}_", pi + 1);
         let mut fc = vec![vec![0.0; n]; 9];
@@ -134,11 +161,11 @@ pub(crate) fn plate_loads(
             if !on || cop.iter().any(|v| !v.is_finite()) {
                 continue;
             }
-            let f = lab_to_model(s, p.force_n[i]);
-            let c = lab_to_model(s, cop);
+            let f = lab_to_model(p.force_n[i]);
+            let c = lab_to_model(cop);
             let mut up = [0.0; 3];
-            up[vertical] = p.tz_nm[i];
-            let tq = lab_to_model(s, up);
+            up[vertical.index()] = p.tz_nm[i];
+            let tq = lab_to_model(up);
             let tq: [f64; 3] = std::array::from_fn(|k| if tq[k].is_finite() { tq[k] } else { 0.0 });
             let (point, torque) = match hindfoot {
                 None => ([c.x, c.y, c.z], tq),
@@ -189,6 +216,9 @@ impl StageDef<Session> for Id {
     fn about(&self) -> &'static str {
         "inverse dynamics (RNEA) with plate or ExternalLoads wrenches; pelvis residuals first"
     }
+    fn code(&self) -> std::collections::BTreeMap<String, String> {
+        super::code!()
+    }
     fn plan(&self, s: &Session) -> Result<Vec<NodePlan>, String> {
         if !(s.file.ik.enabled && s.file.id.enabled) {
             return Ok(vec![]);
@@ -198,7 +228,8 @@ impl StageDef<Session> for Id {
             .iter()
             .filter(|t| t.kind == TrialKind::Walk)
             .map(|t| {
-                let mut files = model_files(s);
+                let model = ModelSpec::of(s, Some(t));
+                let mut files = model.files(s);
                 if let Some(x) = &t.external_loads {
                     files.push(s.resolve(x));
                 }
@@ -209,22 +240,22 @@ impl StageDef<Session> for Id {
                 NodePlan {
                     unit: t.name.clone(),
                     files,
-                    deps: [deps, super::ik::model_deps(s)].concat(),
-                    config: serde_json::json!({
-                        "id": section(&s.file.id),
-                        "model": section(&s.file.model),
-                        "model_variant": super::ik::model_variant(s, Some(t)),
-                        "vertical_axis": s.file.events.vertical_axis,
-                        "external_loads": t.external_loads,
+                    deps: [deps, model.deps()].concat(),
+                    config: section(&Config {
+                        id: s.file.id.clone(),
+                        model,
+                        external_loads: t.external_loads.clone(),
+                        marker_file: t.files[0].clone(),
                     }),
                 }
             })
             .collect())
     }
 
-    fn run(&self, s: &Session, inp: &Inputs) -> Result<Outputs, StageError> {
-        let trial = trial_of(s, inp.unit())?;
-        let model = load_model(s, inp)?;
+    fn run(&self, inp: &Inputs) -> Result<Outputs, StageError> {
+        let c: Config = inp.config_as()?;
+        let trial = inp.unit();
+        let model = c.model.load(inp)?;
         let q = inp.table(&node("ik", inp.unit()), "q")?;
         let names: Vec<String> = q.names()[1..].to_vec();
         let coords = fit::filter::Series {
@@ -236,8 +267,8 @@ impl StageDef<Session> for Id {
             names,
         };
         let mut out = Outputs::new();
-        let loads = match &trial.external_loads {
-            Some(x) => fit::setup::read_external_loads(&s.resolve(x)).map_err(|e| StageError::input(e.to_string()))?,
+        let loads = match &c.external_loads {
+            Some(x) => fit::setup::read_external_loads(&inp.file(x)?).map_err(|e| StageError::input(e.to_string()))?,
             None => {
                 // crutch walks: the feet get the plates with the crutch loads removed (the body
                 // model has no crutches to apply the tip loads to: the pelvis residuals then
@@ -246,7 +277,7 @@ impl StageDef<Session> for Id {
                 let table = if inp.has(&cf, "foot_plates.parquet") {
                     out.note(format!(
                         "trial {}: feet loaded with the plates minus the crutch tip loads; the tip loads themselves are not applied (no crutch bodies in the model), so the pelvis residuals include them",
-                        trial.name
+                        trial
                     ));
                     inp.table(&cf, "foot_plates")?
                 } else {
@@ -256,11 +287,12 @@ impl StageDef<Session> for Id {
                 let ev = inp.json(&node("events", inp.unit()), "events")?;
                 let events: Vec<Event> =
                     serde_json::from_value(ev["events"].clone()).map_err(|e| StageError::Internal(e.to_string()))?;
-                let hind = match s.file.id.wrench_point {
+                let feet = FootBodies::of(&c.id);
+                let hind = match c.id.wrench_point {
                     WrenchPoint::Cop => None,
-                    WrenchPoint::Hindfoot => Some(Hindfoot::new(s, &model, &coords)?),
+                    WrenchPoint::Hindfoot => Some(Hindfoot::new(&feet, &model, &coords)?),
                 };
-                let (defs, series, notes) = plate_loads(s, &plates, &events, hind.as_ref());
+                let (defs, series, notes) = plate_loads(c.model.vertical_axis, &feet, &plates, &events, hind.as_ref());
                 let mut fw = gaitlab_table::Table::new();
                 fw.push("time_s", series.time.clone()).expect("fresh");
                 for (n, c) in series.names.iter().zip(&series.cols) {
@@ -268,20 +300,20 @@ impl StageDef<Session> for Id {
                 }
                 out.table("foot_wrenches", fw);
                 for n in notes {
-                    out.note(format!("trial {}: {n}", trial.name));
+                    out.note(format!("trial {trial}: {n}"));
                 }
-                fit::ExternalLoadsData::new(defs, &series, &trial.files[0])
+                fit::ExternalLoadsData::new(defs, &series, &c.marker_file)
                     .map_err(|e| StageError::input(e.to_string()))?
             }
         };
-        let cfg = &s.file.id;
+        let cfg = &c.id;
         let opts = fit::IdOptions {
             lowpass_hz: cfg.lowpass_hz.unwrap_or(-1.0),
             time_range: [f64::NEG_INFINITY, f64::INFINITY],
             simbody_hdot: cfg.opensim_compatible,
         };
         let r = fit::inverse_dynamics_trial(&model, &coords, false, Some(&loads), &opts)
-            .map_err(|e| StageError::input(format!("trial {}: {e}", trial.name)))?;
+            .map_err(|e| StageError::input(format!("trial {trial}: {e}")))?;
         let tau = super::ik::coordinates_table(&r.times, &r.labels, &r.forces);
         out.table("tau", tau);
         let res: serde_json::Map<String, serde_json::Value> = r

@@ -2,16 +2,32 @@
 //! units and the lab frame. Outputs `markers`, `analog`, `forceplates` (Parquet), `plates`
 //! (geometry), `events` (C3D events) and `info` (JSON), and `loadcell` when the trial has one.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use gaitlab_mocap as mocap;
 use gaitlab_mocap::{Capture, ForcePlate};
+use serde::{Deserialize, Serialize};
 
-use super::{section, trial_of};
-use crate::engine::{NodePlan, Outputs, StageDef, StageError};
-use crate::session::Session;
+use crate::engine::{Inputs, NodePlan, Outputs, StageDef, StageError};
+use crate::session::{IngestConfig, Session};
 
 pub struct Ingest;
+
+/// What `ingest` reads: its settings, the trial's capture files and its load-cell file.
+#[derive(Serialize, Deserialize)]
+struct Config {
+    ingest: IngestConfig,
+    /// Capture files as the session names them (relative to the session folder).
+    files: Vec<PathBuf>,
+    loadcell: Option<LoadCell>,
+}
+
+#[derive(Serialize, Deserialize)]
+struct LoadCell {
+    file: PathBuf,
+    scale: f64,
+    rate_hz: Option<f64>,
+}
 
 pub fn plates_json(plates: &[ForcePlate]) -> serde_json::Value {
     serde_json::Value::Array(
@@ -80,34 +96,46 @@ impl StageDef<Session> for Ingest {
     fn about(&self) -> &'static str {
         "read C3D/TRC/MOT and crutch load-cell files into SI tables (lab frame)"
     }
+    fn code(&self) -> std::collections::BTreeMap<String, String> {
+        super::code!()
+    }
     fn plan(&self, s: &Session) -> Result<Vec<NodePlan>, String> {
         Ok(s.file
             .trials
             .iter()
             .map(|t| {
                 let mut files: Vec<_> = t.files.iter().map(|f| s.resolve(f)).collect();
-                let mut lc = serde_json::Value::Null;
                 if let Some(l) = &t.loadcell {
                     files.push(s.resolve(&l.file));
-                    lc = serde_json::json!({ "scale": l.scale, "rate_hz": l.rate_hz });
                 }
+                let config = Config {
+                    ingest: s.file.ingest.clone(),
+                    files: t.files.clone(),
+                    loadcell: t.loadcell.as_ref().map(|l| LoadCell {
+                        file: l.file.clone(),
+                        scale: l.scale,
+                        rate_hz: l.rate_hz,
+                    }),
+                };
                 NodePlan {
                     unit: t.name.clone(),
                     files,
                     deps: vec![],
-                    config: serde_json::json!({ "ingest": section(&s.file.ingest), "loadcell": lc }),
+                    config: super::section(&config),
                 }
             })
             .collect())
     }
 
-    fn run(&self, s: &Session, inp: &crate::engine::Inputs) -> Result<Outputs, StageError> {
-        let trial = trial_of(s, inp.unit())?;
+    fn run(&self, inp: &Inputs) -> Result<Outputs, StageError> {
+        let cfg: Config = inp.config_as()?;
+        let trial = inp.unit();
         let mut out = Outputs::new();
         let mut capture: Option<Capture> = None;
         let mut mot: Option<mocap::opensim_io::Storage> = None;
-        for f in &trial.files {
-            let p = s.resolve(f);
+        let mut marker_file = None;
+        for f in &cfg.files {
+            let p = inp.file(f)?;
             let ext = p
                 .extension()
                 .and_then(|e| e.to_str())
@@ -116,27 +144,19 @@ impl StageDef<Session> for Ingest {
             if ext == "mot" {
                 mot = Some(mocap::opensim_io::read_storage(&p).map_err(StageError::input)?);
             } else if capture.is_some() {
-                return Err(StageError::input(format!(
-                    "trial {}: more than one marker file",
-                    trial.name
-                )));
+                return Err(StageError::input(format!("trial {trial}: more than one marker file")));
             } else {
                 capture = Some(read_capture(&p)?);
+                marker_file = Some(p);
             }
         }
-        let mut cap =
-            capture.ok_or_else(|| StageError::input(format!("trial {}: no .c3d or .trc file", trial.name)))?;
-        let marker_file = trial
-            .files
-            .iter()
-            .map(|f| s.resolve(f))
-            .find(|p| !p.extension().is_some_and(|e| e.eq_ignore_ascii_case("mot")));
+        let mut cap = capture.ok_or_else(|| StageError::input(format!("trial {trial}: no .c3d or .trc file")))?;
         let shown = marker_file
             .as_ref()
             .map(|p| p.display().to_string())
             .unwrap_or_default();
         for w in &cap.warnings {
-            if w.starts_with("file truncated") && !s.file.ingest.allow_truncated {
+            if w.starts_with("file truncated") && !cfg.ingest.allow_truncated {
                 return Err(StageError::input(format!(
                     "{shown}: {w} (set ingest.allow_truncated = true to accept it)"
                 )));
@@ -144,7 +164,7 @@ impl StageDef<Session> for Ingest {
             out.note(format!("{shown}: {w}"));
         }
         if !cap.plate_data.plates.is_empty() {
-            mocap::forceplate::mask_cop_with(&mut cap.plate_data, &cap.plates, s.file.ingest.cop_threshold_n);
+            mocap::forceplate::mask_cop_with(&mut cap.plate_data, &cap.plates, cfg.ingest.cop_threshold_n);
         }
         out.table("markers", cap.markers.to_table());
         out.table("analog", cap.analogs.to_table());
@@ -154,8 +174,8 @@ impl StageDef<Session> for Ingest {
         if let Some(m) = mot {
             out.table("grf_mot", m.table.clone());
         }
-        if let Some(l) = &trial.loadcell {
-            let p = s.resolve(&l.file);
+        if let Some(l) = &cfg.loadcell {
+            let p = inp.file(&l.file)?;
             let opts = mocap::loadcell::LoadCellOptions {
                 scale: l.scale,
                 rate_hz: l.rate_hz,

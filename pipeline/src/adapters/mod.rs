@@ -13,22 +13,26 @@ pub mod opensim_cmd;
 pub mod parameters;
 pub mod report;
 pub mod scale;
+pub mod spec;
 pub mod sync;
 pub mod track;
 pub mod weld;
 
-use crate::engine::{NodeId, StageError};
-use crate::session::{Session, Trial};
+use crate::engine::NodeId;
 
 /// Config section of the session as JSON (for hashing and for the stage to read back).
 pub fn section<T: serde::Serialize>(v: &T) -> serde_json::Value {
     serde_json::to_value(v).expect("config serialises")
 }
 
-pub fn trial_of<'a>(s: &'a Session, unit: &str) -> Result<&'a Trial, StageError> {
-    s.trial(unit)
-        .ok_or_else(|| StageError::Internal(format!("no trial {unit}")))
+/// The code fingerprint of the stage defined in the calling adapter module (its module, the
+/// adapter modules it uses, the crates they call): see `crate::fingerprint`.
+macro_rules! code {
+    () => {
+        crate::fingerprint::of(module_path!())
+    };
 }
+pub(crate) use code;
 
 pub fn node(stage: &str, unit: &str) -> NodeId {
     NodeId::new(stage, unit)

@@ -4,11 +4,22 @@
 use gaitlab_mocap::{Event, MarkerData, PlateData};
 use gaitlab_report as report;
 
-use super::{node, section, trial_of};
+use serde::{Deserialize, Serialize};
+
+use super::{node, section};
 use crate::engine::{Inputs, NodePlan, Outputs, StageDef, StageError};
-use crate::session::{Device, Session, TrialKind};
+use crate::session::{Device, OneOrMany, Session, TrialKind};
 
 pub struct Parameters;
+
+#[derive(Serialize, Deserialize)]
+struct Config {
+    parameters: report::ParamConfig,
+    mass_kg: f64,
+    height_m: f64,
+    condition: String,
+    device: OneOrMany<Device>,
+}
 
 pub fn motion_type(devices: &[Device]) -> report::MotionType {
     let crutches = devices.contains(&Device::Crutches);
@@ -24,11 +35,7 @@ pub fn motion_type(devices: &[Device]) -> report::MotionType {
 /// set in one place.
 pub fn param_config(s: &Session) -> report::ParamConfig {
     let mut cfg = s.file.parameters.clone();
-    cfg.vertical_axis = match s.file.events.vertical_axis.as_str() {
-        "x" => 0,
-        "y" => 1,
-        _ => 2,
-    };
+    cfg.vertical_axis = s.file.events.vertical_axis.index();
     cfg
 }
 
@@ -41,6 +48,9 @@ impl StageDef<Session> for Parameters {
     }
     fn about(&self) -> &'static str {
         "spatiotemporal, kinematic and kinetic parameters per cycle and trial"
+    }
+    fn code(&self) -> std::collections::BTreeMap<String, String> {
+        super::code!()
     }
     fn plan(&self, s: &Session) -> Result<Vec<NodePlan>, String> {
         Ok(s.file
@@ -61,19 +71,20 @@ impl StageDef<Session> for Parameters {
                     }
                     d
                 },
-                config: serde_json::json!({
-                    "parameters": section(&param_config(s)),
-                    "mass_kg": s.file.subject.mass_kg,
-                    "height_m": s.file.subject.height_m,
-                    "condition": t.condition,
-                    "device": section(&t.device),
+                config: section(&Config {
+                    parameters: param_config(s),
+                    mass_kg: s.file.subject.mass_kg,
+                    height_m: s.file.subject.height_m,
+                    condition: t.condition.clone(),
+                    device: t.device.clone(),
                 }),
             })
             .collect())
     }
 
-    fn run(&self, s: &Session, inp: &Inputs) -> Result<Outputs, StageError> {
-        let trial = trial_of(s, inp.unit())?;
+    fn run(&self, inp: &Inputs) -> Result<Outputs, StageError> {
+        let c: Config = inp.config_as()?;
+        let devices: Vec<Device> = c.device.to_vec().into_iter().filter(|d| *d != Device::None).collect();
         let internal = |e: gaitlab_table::TableError| StageError::Internal(e.to_string());
         let syn = node("sync", inp.unit());
         let ing = node("ingest", inp.unit());
@@ -92,12 +103,12 @@ impl StageDef<Session> for Parameters {
             None => None,
         };
         let data = report::TrialData {
-            name: trial.name.clone(),
-            condition: trial.condition.clone(),
-            motion: motion_type(&trial.devices()),
+            name: inp.unit().to_string(),
+            condition: c.condition.clone(),
+            motion: motion_type(&devices),
             source: "experiment".into(),
-            mass_kg: s.file.subject.mass_kg,
-            height_m: s.file.subject.height_m,
+            mass_kg: c.mass_kg,
+            height_m: c.height_m,
             markers,
             events,
             plates: (!plates.plates.is_empty()).then_some(plates),
@@ -106,8 +117,8 @@ impl StageDef<Session> for Parameters {
             joint_torques,
             ..Default::default()
         };
-        let p = report::parameters(&data, &param_config(s))
-            .map_err(|e| StageError::input(format!("trial {}: {e}", trial.name)))?;
+        let p = report::parameters(&data, &c.parameters)
+            .map_err(|e| StageError::input(format!("trial {}: {e}", inp.unit())))?;
         let mut out = Outputs::new();
         out.table("parameters", report::parameters_table(&p));
         out.table("curves", report::curves_table(&p));

@@ -3,11 +3,27 @@
 
 use gaitlab_report as report;
 
+use serde::{Deserialize, Serialize};
+
 use super::{node, section};
 use crate::engine::{Inputs, NodePlan, Outputs, StageDef, StageError};
-use crate::session::{Session, TrialKind};
+use crate::session::{FilterConfig, Session, Subject, TrialKind};
 
 pub struct Report;
+
+/// What the report reads and prints: its settings, the subject, the session's name and file
+/// name, and the processing settings it states (force filter, event thresholds).
+#[derive(Serialize, Deserialize)]
+struct Config {
+    report: report::ReportConfig,
+    subject: Subject,
+    session: String,
+    /// The session file's name (not its folder: moving a session does not change its report).
+    session_file: String,
+    force_filter: Option<FilterConfig>,
+    plate_threshold_n: f64,
+    marker_rise_m: f64,
+}
 
 pub const UNIT: &str = "session";
 
@@ -20,6 +36,9 @@ impl StageDef<Session> for Report {
     }
     fn about(&self) -> &'static str {
         "clinical HTML report (SVG plots, print stylesheet) and CSV for the session"
+    }
+    fn code(&self) -> std::collections::BTreeMap<String, String> {
+        super::code!()
     }
     fn plan(&self, s: &Session) -> Result<Vec<NodePlan>, String> {
         let deps: Vec<_> = s
@@ -36,15 +55,24 @@ impl StageDef<Session> for Report {
             unit: UNIT.into(),
             files: vec![],
             deps,
-            config: serde_json::json!({
-                "report": section(&s.file.report),
-                "subject": section(&s.file.subject),
-                "session": s.file.session.name,
+            config: section(&Config {
+                report: s.file.report.clone(),
+                subject: s.file.subject.clone(),
+                session: s.file.session.name.clone(),
+                session_file: s
+                    .path
+                    .file_name()
+                    .map(|f| f.to_string_lossy().to_string())
+                    .unwrap_or_default(),
+                force_filter: s.file.sync.force_filter,
+                plate_threshold_n: s.file.events.plate_threshold_n,
+                marker_rise_m: s.file.events.marker_rise_m,
             }),
         }])
     }
 
-    fn run(&self, s: &Session, inp: &Inputs) -> Result<Outputs, StageError> {
+    fn run(&self, inp: &Inputs) -> Result<Outputs, StageError> {
+        let c: Config = inp.config_as()?;
         let mut params = Vec::new();
         for d in &inp.plan.deps {
             let v = inp.json(d, "parameters")?;
@@ -52,16 +80,16 @@ impl StageDef<Session> for Report {
                 serde_json::from_value(v).map_err(|e| StageError::Internal(format!("{d}: {e}")))?;
             params.push(p);
         }
-        let sub = &s.file.subject;
+        let sub = &c.subject;
         let meta = report::ReportMeta {
             subject_id: sub.id.clone(),
-            session: s.file.session.name.clone(),
+            session: c.session.clone(),
             date: String::new(),
             mass_kg: sub.mass_kg,
             height_m: sub.height_m,
             notes: vec![
-                format!("Session file: {}", s.path.display()),
-                match &s.file.sync.force_filter {
+                format!("Session file: {}", c.session_file),
+                match &c.force_filter {
                     Some(f) => format!(
                         "Forces: zero-phase Butterworth low-pass, order {}, {} Hz",
                         f.order, f.cutoff_hz
@@ -70,12 +98,12 @@ impl StageDef<Session> for Report {
                 },
                 format!(
                     "Events: [events] plate threshold {} N, marker rise {} m",
-                    s.file.events.plate_threshold_n, s.file.events.marker_rise_m
+                    c.plate_threshold_n, c.marker_rise_m
                 ),
             ],
         };
-        let html = report::render_html(&meta, &params, &s.file.report);
-        let changes = report::changes(&params, &s.file.report.reference_condition);
+        let html = report::render_html(&meta, &params, &c.report);
+        let changes = report::changes(&params, &c.report.reference_condition);
         let mut out = Outputs::new();
         out.file("report.html", html.into_bytes());
         out.file("parameters.csv", report::parameters_csv(&params).into_bytes());

@@ -10,11 +10,28 @@ use gaitlab_mocap::MarkerData;
 use gaitlab_table::Table;
 use std::path::PathBuf;
 
+use serde::{Deserialize, Serialize};
+
+use super::spec::ModelSpec;
 use super::{node, section};
 use crate::engine::{Inputs, NodePlan, Outputs, StageDef, StageError};
-use crate::session::Session;
+use crate::session::{Axis, ScaleConfig, Session};
 
 pub struct Scale;
+
+/// What `scale` reads: the `[scale]` settings, the generic model, the subject's mass, the lab's
+/// vertical axis and the static trial.
+#[derive(Serialize, Deserialize)]
+struct Config {
+    scale: ScaleConfig,
+    model: String,
+    mass_kg: f64,
+    vertical_axis: Axis,
+    static_trial: String,
+    static_file: PathBuf,
+    /// The effective measurement set (listed so that status can say what changed).
+    measurements: serde_json::Value,
+}
 
 pub const UNIT: &str = "session";
 
@@ -28,7 +45,7 @@ fn input(e: impl std::fmt::Display) -> StageError {
 /// Files the stage reads besides its upstream artifacts: the generic model, the setup and
 /// the files the setup names with `file="..."` (task and measurement sets).
 fn files(s: &Session) -> Vec<PathBuf> {
-    let mut v = super::ik::model_files(s);
+    let mut v = ModelSpec::of(s, None).files(s);
     if let Some(p) = &s.file.scale.setup {
         let p = s.resolve(p);
         if let Ok(txt) = std::fs::read_to_string(&p) {
@@ -59,17 +76,9 @@ fn between<'a>(s: &'a str, a: &str, b: &str) -> Option<&'a str> {
     Some(&s[i..j])
 }
 
-/// The generic model of the session (no variant).
-fn generic_model(s: &Session) -> Result<body::Model, StageError> {
-    body::load_model(&super::ik::source_spec(s))
-        .map(|(m, _)| m)
-        .map_err(|e| input(format!("model {}: {e}", s.file.model.source)))
-}
-
 /// Measurements of the `[scale]` table (or the built-in model's default set).
-fn inline_measurements(s: &Session) -> Vec<fit::scale::Measurement> {
-    let c = &s.file.scale;
-    if c.measurement.is_empty() && s.file.model.source == "builtin:fullbody" {
+fn inline_measurements(c: &ScaleConfig, model_source: &str) -> Vec<fit::scale::Measurement> {
+    if c.measurement.is_empty() && model_source == "builtin:fullbody" {
         return body::builtin::measurement_set()
             .into_iter()
             .map(|m| fit::scale::Measurement {
@@ -108,6 +117,9 @@ impl StageDef<Session> for Scale {
     fn about(&self) -> &'static str {
         "scale the model from the static trial (measurement sets, mass) and place its markers"
     }
+    fn code(&self) -> std::collections::BTreeMap<String, String> {
+        super::code!()
+    }
     fn plan(&self, s: &Session) -> Result<Vec<NodePlan>, String> {
         if !s.file.scale.enabled {
             return Ok(vec![]);
@@ -117,36 +129,54 @@ impl StageDef<Session> for Scale {
             unit: UNIT.into(),
             files: files(s),
             deps: vec![node("sync", &st.name)],
-            config: serde_json::json!({
-                "scale": section(&s.file.scale),
-                "model": s.file.model.source,
-                "mass_kg": s.file.subject.mass_kg,
-                "vertical_axis": s.file.events.vertical_axis,
-                // the effective measurement set (the built-in default is code, not config)
-                "measurements": inline_measurements(s).iter().map(|m| serde_json::json!({
-                    "name": m.name, "pairs": m.marker_pairs, "bodies": m.bodies,
-                })).collect::<Vec<_>>(),
+            config: section(&Config {
+                scale: s.file.scale.clone(),
+                model: s.file.model.source.clone(),
+                mass_kg: s.file.subject.mass_kg,
+                vertical_axis: s.file.events.vertical_axis,
+                static_trial: st.name.clone(),
+                static_file: st.files[0].clone(),
+                measurements: inline_measurements(&s.file.scale, &s.file.model.source)
+                    .iter()
+                    .map(|m| {
+                        serde_json::json!({
+                            "name": m.name, "pairs": m.marker_pairs, "bodies": m.bodies,
+                        })
+                    })
+                    .collect(),
             }),
         }])
     }
 
-    fn run(&self, s: &Session, inp: &Inputs) -> Result<Outputs, StageError> {
-        let c = &s.file.scale;
-        let st = s.static_trial().map_err(input)?;
-        let generic = generic_model(s)?;
+    fn run(&self, inp: &Inputs) -> Result<Outputs, StageError> {
+        let cfg: Config = inp.config_as()?;
+        let c = &cfg.scale;
+        let st_name = &cfg.static_trial;
+        let source = ModelSpec {
+            source: cfg.model.clone(),
+            variant: String::new(),
+            scaled: false,
+            vertical_axis: cfg.vertical_axis,
+        };
+        let model_src = PathBuf::from(source.source_spec(inp)?);
+        let generic = source.load(inp)?;
         let mut def = generic.def().clone();
-        let md = MarkerData::from_table(&inp.table(&node("sync", &st.name), "markers")?)
+        // name the source as the session does, not by its absolute path (the artifact must not
+        // depend on where the session folder is)
+        for n in def.notes.iter_mut().filter(|n| n.starts_with("source: ")) {
+            *n = format!("source: {}", cfg.model);
+        }
+        let md = MarkerData::from_table(&inp.table(&node("sync", st_name), "markers")?)
             .map_err(|e| StageError::Internal(e.to_string()))?;
         if md.n_frames == 0 {
-            return Err(input(format!("static trial {}: no marker frames", st.name)));
+            return Err(input(format!("static trial {st_name}: no marker frames")));
         }
-        let data = super::ik::marker_frames(s, &md, &st.files[0]);
+        let data = super::ik::marker_frames(cfg.vertical_axis, &md, &cfg.static_file);
         let whole = [data.times[0], *data.times.last().unwrap()];
-        let model_src = PathBuf::from(super::ik::source_spec(s));
         // what to do: from the OpenSim setup, or from the [scale] table
         let (mut settings, placer) = match &c.setup {
             Some(p) => {
-                let p = s.resolve(p);
+                let p = inp.file(p)?;
                 let parts = fit::setup::read_scale_setup_parts(&p).map_err(input)?;
                 if let Some(ms) = &parts.marker_set_file {
                     let markers = fit::setup::read_marker_set(ms).map_err(input)?;
@@ -169,7 +199,7 @@ impl StageDef<Session> for Scale {
                         fit::scale::ScalingStep::Measurements,
                         fit::scale::ScalingStep::ManualScale,
                     ],
-                    measurements: inline_measurements(s),
+                    measurements: inline_measurements(c, &cfg.model),
                     manual: c
                         .manual
                         .iter()
@@ -190,7 +220,7 @@ impl StageDef<Session> for Scale {
         if let Some(r) = c.time_range_s {
             settings.time_range = r;
         }
-        settings.subject_mass = s.file.subject.mass_kg;
+        settings.subject_mass = cfg.mass_kg;
         settings.symmetric = c.symmetric;
         data.frame_range(settings.time_range).map_err(input)?;
         let generic =
@@ -214,7 +244,7 @@ impl StageDef<Session> for Scale {
         if let Some(r) = reports.iter().find(|r| !r.factor.is_finite()) {
             return Err(input(format!(
                 "static trial {}: measurement '{}' has no valid marker distance (a marker is missing in every frame of the window)",
-                st.name, r.name
+                st_name, r.name
             )));
         }
         let scaled = fit::scale::scale_model_def(
@@ -268,14 +298,14 @@ impl StageDef<Session> for Scale {
                 if data.index_of(&m.name).is_none() {
                     return Err(input(format!(
                         "static trial {}: marker '{}' of the placement task set is not in the capture",
-                        st.name, m.name
+                        st_name, m.name
                     )));
                 }
             }
             if markers.len() < 4 {
                 return Err(input(format!(
                     "static trial {}: only {} model markers to place the model with (need at least 4)",
-                    st.name,
+                    st_name,
                     markers.len()
                 )));
             }
@@ -309,7 +339,7 @@ impl StageDef<Session> for Scale {
         let segs: Vec<String> = def.bodies.iter().map(|b| b.name.clone()).collect();
         out.file("scale_set.xml", fit::scale::scale_set_xml(&segs, &factors).into_bytes());
         let mut js = serde_json::json!({
-            "static_trial": st.name,
+            "static_trial": st_name,
             "time_range_s": settings.time_range,
             "symmetric": settings.symmetric,
             "factors": factors,
@@ -351,7 +381,7 @@ impl StageDef<Session> for Scale {
             if p.max > 0.03 {
                 out.note(format!(
                     "static trial {}: largest marker error of the static pose {:.1} mm ({})",
-                    st.name,
+                    st_name,
                     p.max * 1000.0,
                     worst[0].0
                 ));

@@ -3,11 +3,20 @@
 use gaitlab_mocap::sync::{synchronise, Lowpass, SyncInput, SyncOptions};
 use gaitlab_mocap::{MarkerData, PlateData};
 
-use super::{node, section, trial_of};
+use serde::{Deserialize, Serialize};
+
+use super::{node, section};
 use crate::engine::{Inputs, NodePlan, Outputs, StageDef, StageError};
-use crate::session::{FilterConfig, Session};
+use crate::session::{FilterConfig, Session, SyncConfig};
 
 pub struct Sync;
+
+#[derive(Serialize, Deserialize)]
+struct Config {
+    sync: SyncConfig,
+    /// The trial's known load-cell clock offset (s); none: 0.
+    loadcell_clock_offset_s: Option<f64>,
+}
 
 fn lp(f: &Option<FilterConfig>) -> Option<Lowpass> {
     f.map(|f| Lowpass {
@@ -26,6 +35,9 @@ impl StageDef<Session> for Sync {
     fn about(&self) -> &'static str {
         "one time base, zero-phase Butterworth filtering, marker gap filling, crutch clock offset"
     }
+    fn code(&self) -> std::collections::BTreeMap<String, String> {
+        super::code!()
+    }
     fn plan(&self, s: &Session) -> Result<Vec<NodePlan>, String> {
         Ok(s.file
             .trials
@@ -34,16 +46,16 @@ impl StageDef<Session> for Sync {
                 unit: t.name.clone(),
                 files: vec![],
                 deps: vec![node("ingest", &t.name)],
-                config: serde_json::json!({
-                    "sync": section(&s.file.sync),
-                    "loadcell_clock_offset_s": t.loadcell.as_ref().and_then(|l| l.clock_offset_s),
+                config: section(&Config {
+                    sync: s.file.sync.clone(),
+                    loadcell_clock_offset_s: t.loadcell.as_ref().and_then(|l| l.clock_offset_s),
                 }),
             })
             .collect())
     }
 
-    fn run(&self, s: &Session, inp: &Inputs) -> Result<Outputs, StageError> {
-        let trial = trial_of(s, inp.unit())?;
+    fn run(&self, inp: &Inputs) -> Result<Outputs, StageError> {
+        let c: Config = inp.config_as()?;
         let up = node("ingest", inp.unit());
         let markers =
             MarkerData::from_table(&inp.table(&up, "markers")?).map_err(|e| StageError::Internal(e.to_string()))?;
@@ -55,7 +67,7 @@ impl StageDef<Session> for Sync {
         } else {
             None
         };
-        let cfg = &s.file.sync;
+        let cfg = &c.sync;
         let opts = SyncOptions {
             rate_hz: cfg.rate_hz,
             force_filter: lp(&cfg.force_filter),
@@ -63,7 +75,7 @@ impl StageDef<Session> for Sync {
             loadcell_filter: lp(&cfg.loadcell_filter),
             gap_max_frames: cfg.gap_max_frames,
             cop_threshold_n: cfg.cop_threshold_n,
-            loadcell_clock_offset_s: trial.loadcell.as_ref().and_then(|l| l.clock_offset_s).unwrap_or(0.0),
+            loadcell_clock_offset_s: c.loadcell_clock_offset_s.unwrap_or(0.0),
         };
         let input = SyncInput {
             markers: &markers,
@@ -71,7 +83,7 @@ impl StageDef<Session> for Sync {
             geometry: &geometry,
             loadcell: loadcell.as_ref(),
         };
-        let r = synchronise(&input, &opts).map_err(|e| StageError::input(format!("trial {}: {e}", trial.name)))?;
+        let r = synchronise(&input, &opts).map_err(|e| StageError::input(format!("trial {}: {e}", inp.unit())))?;
         let mut out = Outputs::new();
         out.table("markers", r.markers.to_table());
         out.table("forceplates", r.plates.to_table());

@@ -16,12 +16,33 @@
 use gaitlab_gait as gait;
 use gaitlab_mocap::{Event, MarkerData, PlateData};
 
-use super::ik::{lab_to_model, load_model, model_files};
-use super::{node, section, trial_of};
+use std::path::PathBuf;
+
+use serde::{Deserialize, Serialize};
+
+use super::id::FootBodies;
+use super::spec::ModelSpec;
+use super::{node, section};
 use crate::engine::{Inputs, NodePlan, Outputs, StageDef, StageError};
-use crate::session::{Session, TrialKind};
+use crate::session::{IkConfig, Session, TrackStageConfig, TrialKind};
 
 pub struct Track;
+
+/// What a `track` node reads.
+#[derive(Serialize, Deserialize)]
+struct Config {
+    track: TrackStageConfig,
+    /// The bodies `id` applies the feet's plate wrenches to (`[id]`).
+    feet: FootBodies,
+    /// The session model of the trial (a crutch walk is tracked on `crutch_weld`'s model; the
+    /// lab's vertical axis applies either way).
+    model: ModelSpec,
+    /// Crutch walks: the crutches whose measured tip loads are applied.
+    crutches: Option<Vec<String>>,
+    external_loads: Option<PathBuf>,
+    /// The `[ik]` marker weights, when a tracked formulation tracks markers.
+    ik: Option<IkConfig>,
+}
 
 /// Plate wrenches (model frame, force at `point` plus `torque`) summed per applied body into one
 /// [`gait::FootGrf`] per body: force Σ F, applied at the ground origin with torque
@@ -90,14 +111,20 @@ fn foot_grfs(
 /// frames; only markers of the model with no gap in the window and a positive `[ik]` weight,
 /// weighted as IK weights them (markers IK does not fit, e.g. excluded or weight 0, are not
 /// tracked either).
-fn marker_reference(s: &Session, md: &MarkerData, model: &gaitlab_body::Model, grid: &[f64]) -> gait::MarkerReference {
+fn marker_reference(
+    ik: &IkConfig,
+    spec: &ModelSpec,
+    md: &MarkerData,
+    model: &gaitlab_body::Model,
+    grid: &[f64],
+) -> gait::MarkerReference {
     let times = md.times_s();
     let mut names = vec![];
     let mut weights = vec![];
     let mut tracks: Vec<Vec<[f64; 3]>> = vec![];
     for name in model.marker_names() {
         let Some(m) = md.index_of(name) else { continue };
-        let Some(w) = super::ik::marker_weight(s, name).filter(|w| *w > 0.0) else {
+        let Some(w) = super::ik::marker_weight(ik, name).filter(|w| *w > 0.0) else {
             continue;
         };
         let at = |t: f64| -> Option<[f64; 3]> {
@@ -106,7 +133,7 @@ fn marker_reference(s: &Session, md: &MarkerData, model: &gaitlab_body::Model, g
             let (a, b) = (md.get(j - 1, m), md.get(j, m));
             let v: [f64; 3] = std::array::from_fn(|k| a[k] * (1.0 - w) + b[k] * w);
             v.iter().all(|x| x.is_finite()).then(|| {
-                let p = lab_to_model(s, v);
+                let p = spec.lab_to_model(v);
                 [p.x, p.y, p.z]
             })
         };
@@ -130,7 +157,7 @@ fn with_crutches(s: &Session, t: &crate::session::Trial) -> bool {
 
 fn tracked_trials<'a>(s: &'a Session) -> Result<Vec<&'a crate::session::Trial>, String> {
     let cfg = &s.file.track;
-    let welds = !super::weld::CrutchWeld.plan(s)?.is_empty();
+    let welds = super::weld::welds(s);
     let mut out = vec![];
     for t in s.file.trials.iter().filter(|t| t.kind == TrialKind::Walk) {
         let listed = cfg.trials.is_empty() || cfg.trials.iter().any(|n| n == &t.name);
@@ -153,17 +180,23 @@ fn tracked_trials<'a>(s: &'a Session) -> Result<Vec<&'a crate::session::Trial>, 
 
 /// Measured crutch tip forces (ground on crutch, model frame) applied at the tip, one
 /// [`gait::FootGrf`] per crutch body; stance = the crutch_forces contact flag.
-fn crutch_grfs(s: &Session, cf: &gaitlab_table::Table, t0: f64, t1: f64) -> Result<Vec<gait::FootGrf>, StageError> {
+fn crutch_grfs(
+    crutches: &[String],
+    spec: &ModelSpec,
+    cf: &gaitlab_table::Table,
+    t0: f64,
+    t1: f64,
+) -> Result<Vec<gait::FootGrf>, StageError> {
     let time = cf.require("time_s").map_err(|e| StageError::Internal(e.to_string()))?;
     let margin = 0.05;
     let keep: Vec<usize> = (0..time.len())
         .filter(|&k| time[k] >= t0 - margin && time[k] <= t1 + margin)
         .collect();
     let mut out = vec![];
-    for c in &s.file.crutches.crutch {
+    for name in crutches {
         let col = |k: &str| {
-            cf.get(&format!("{}.{k}", c.name))
-                .ok_or_else(|| StageError::Internal(format!("crutch_forces has no {}.{k}", c.name)))
+            cf.get(&format!("{name}.{k}"))
+                .ok_or_else(|| StageError::Internal(format!("crutch_forces has no {name}.{k}")))
         };
         let (f, p, on) = (
             [col("fx")?, col("fy")?, col("fz")?],
@@ -171,7 +204,7 @@ fn crutch_grfs(s: &Session, cf: &gaitlab_table::Table, t0: f64, t1: f64) -> Resu
             col("contact")?,
         );
         let mut g = gait::FootGrf {
-            body: format!("{}_body", c.name),
+            body: format!("{name}_body"),
             time: keep.iter().map(|&k| time[k]).collect(),
             force: vec![],
             point: vec![],
@@ -181,8 +214,8 @@ fn crutch_grfs(s: &Session, cf: &gaitlab_table::Table, t0: f64, t1: f64) -> Resu
         for &k in &keep {
             let fin = |v: f64| if v.is_finite() { v } else { 0.0 };
             let contact = on[k] > 0.5;
-            let fm = lab_to_model(s, [fin(f[0][k]), fin(f[1][k]), fin(f[2][k])]);
-            let pm = lab_to_model(s, [p[0][k], p[1][k], p[2][k]]);
+            let fm = spec.lab_to_model([fin(f[0][k]), fin(f[1][k]), fin(f[2][k])]);
+            let pm = spec.lab_to_model([p[0][k], p[1][k], p[2][k]]);
             g.force.push(if contact { [fm.x, fm.y, fm.z] } else { [0.0; 3] });
             g.point.push(if pm.iter().all(|v| v.is_finite()) {
                 [pm.x, pm.y, pm.z]
@@ -207,6 +240,9 @@ impl StageDef<Session> for Track {
     fn about(&self) -> &'static str {
         "dynamically consistent tracking of one measured gait cycle (direct collocation, D2 default)"
     }
+    fn code(&self) -> std::collections::BTreeMap<String, String> {
+        super::code!()
+    }
     fn plan(&self, s: &Session) -> Result<Vec<NodePlan>, String> {
         let cfg = &s.file.track;
         if !(cfg.enabled && s.file.ik.enabled && s.file.id.enabled) {
@@ -224,6 +260,9 @@ impl StageDef<Session> for Track {
         gait::parse_formulations(&cfg.study).map_err(|e| format!("[track] study: {e}"))?;
         gait::ResidualCurvature::parse(&cfg.residual_curvature)
             .map_err(|e| format!("[track] residual_curvature: {e}"))?;
+        let tracks_markers = std::iter::once(gait::Formulation::parse(&cfg.formulation).map_err(|e| e.to_string())?)
+            .chain(gait::parse_formulations(&cfg.study).map_err(|e| e.to_string())?)
+            .any(|f| f.tracked == gait::Tracked::Markers);
         if !["any", "left", "right"].contains(&cfg.side.to_lowercase().as_str()) {
             return Err(format!("[track] side: '{}' is not left, right or any", cfg.side));
         }
@@ -242,11 +281,12 @@ impl StageDef<Session> for Track {
                 } else {
                     [
                         vec![node("ik", &t.name), node("sync", &t.name), node("events", &t.name)],
-                        super::ik::model_deps(s),
+                        ModelSpec::of(s, Some(t)).deps(),
                     ]
                     .concat()
                 };
-                let mut files = model_files(s);
+                let model = ModelSpec::of(s, Some(t));
+                let mut files = if crutch { vec![] } else { model.files(s) };
                 if let Some(x) = &t.external_loads {
                     let xml = s.resolve(x);
                     if let Ok((_, Some(d))) = gait::reference::read_external_loads(&xml) {
@@ -258,23 +298,24 @@ impl StageDef<Session> for Track {
                     unit: t.name.clone(),
                     files,
                     deps,
-                    config: serde_json::json!({
-                        "track": section(&s.file.track),
-                        "id": section(&s.file.id),
-                        "model": section(&s.file.model),
-                        "model_variant": super::ik::model_variant(s, Some(t)),
-                        "vertical_axis": s.file.events.vertical_axis,
-                        "crutches": crutch,
+                    config: section(&Config {
+                        track: s.file.track.clone(),
+                        feet: FootBodies::of(&s.file.id),
+                        model,
+                        crutches: crutch.then(|| s.file.crutches.crutch.iter().map(|c| c.name.clone()).collect()),
+                        external_loads: t.external_loads.clone(),
+                        ik: tracks_markers.then(|| s.file.ik.clone()),
                     }),
                 }
             })
             .collect())
     }
 
-    fn run(&self, s: &Session, inp: &Inputs) -> Result<Outputs, StageError> {
-        let trial = trial_of(s, inp.unit())?;
-        let cfg = &s.file.track;
-        let crutch = with_crutches(s, trial);
+    fn run(&self, inp: &Inputs) -> Result<Outputs, StageError> {
+        let c: Config = inp.config_as()?;
+        let trial = inp.unit();
+        let cfg = &c.track;
+        let crutch = c.crutches.is_some();
         let internal = |e: String| StageError::Internal(e);
         let model = if crutch {
             let path = inp.path(&node("crutch_weld", super::weld::UNIT), super::weld::WELDED_MODEL_FILE)?;
@@ -282,7 +323,7 @@ impl StageDef<Session> for Track {
                 .map_err(|e| internal(format!("{}: {e}", path.display())))?
                 .0
         } else {
-            load_model(s, inp)?
+            c.model.load(inp)?
         };
         let q = inp.table(&node(if crutch { "ik_crutch" } else { "ik" }, inp.unit()), "q")?;
         let time = q.require("time_s").map_err(|e| internal(e.to_string()))?.to_vec();
@@ -290,16 +331,16 @@ impl StageDef<Session> for Track {
             .dof_names()
             .iter()
             .map(|d| {
-                q.get(d).map(|c| c.to_vec()).ok_or_else(|| {
-                    StageError::input(format!("trial {}: ik has no coordinate '{d}' of the model", trial.name))
-                })
+                q.get(d)
+                    .map(|c| c.to_vec())
+                    .ok_or_else(|| StageError::input(format!("trial {trial}: ik has no coordinate '{d}' of the model")))
             })
             .collect::<Result<_, _>>()?;
         let (tmin, tmax) = (time[0], time[time.len() - 1]);
-        let (cycle, grf) = match &trial.external_loads {
+        let (cycle, grf) = match &c.external_loads {
             // an OpenSim ExternalLoads file covers every contact: the cycle from its stances
             Some(x) => {
-                let xml = s.resolve(x);
+                let xml = inp.file(x)?;
                 let all = gait::external_loads_grf(
                     &model,
                     &xml,
@@ -308,11 +349,11 @@ impl StageDef<Session> for Track {
                     f64::INFINITY,
                     &gait::LoadOptions::default(),
                 )
-                .map_err(|e| StageError::input(format!("trial {} ({}): {e}", trial.name, xml.display())))?;
+                .map_err(|e| StageError::input(format!("trial {trial} ({}): {e}", xml.display())))?;
                 let (body, a, b) = gait::stance_cycle(&all, tmin, tmax).ok_or_else(|| {
                     StageError::input(format!(
                         "trial {}: no two stance onsets of one foot in {} within the coordinates' {tmin:.3}-{tmax:.3} s",
-                        trial.name,
+                        trial,
                         xml.display()
                     ))
                 })?;
@@ -330,7 +371,7 @@ impl StageDef<Session> for Track {
                 let cycle = gaitlab_mocap::events::measured_cycle(&events, &cfg.side, tmin, tmax).ok_or_else(|| {
                     StageError::input(format!(
                         "trial {}: no gait cycle (consecutive {} foot strikes in {tmin:.3}-{tmax:.3} s) with every foot contact on a force plate; {} events",
-                        trial.name,
+                        trial,
                         if cfg.side.eq_ignore_ascii_case("any") { "same-side".to_string() } else { cfg.side.clone() },
                         events.len()
                     ))
@@ -344,17 +385,17 @@ impl StageDef<Session> for Track {
                     inp.table(&node("sync", inp.unit()), "forceplates")?
                 };
                 let plates = PlateData::from_table(&plates).map_err(|e| internal(e.to_string()))?;
-                let (defs, series, _) = super::id::plate_loads(s, &plates, &events, None);
+                let (defs, series, _) = super::id::plate_loads(c.model.vertical_axis, &c.feet, &plates, &events, None);
                 let mut grf = foot_grfs(&defs, &series, t0, t1, gait::LoadOptions::default().stance_threshold_n);
-                if crutch {
-                    grf.extend(crutch_grfs(s, &inp.table(&cf, "crutch_forces")?, t0, t1)?);
+                if let Some(names) = &c.crutches {
+                    grf.extend(crutch_grfs(names, &c.model, &inp.table(&cf, "crutch_forces")?, t0, t1)?);
                 }
                 (cycle, grf)
             }
         };
         let (t0, t1) = (cycle.start_s, cycle.end_s);
         let (grid, dof_names, qg) = gait::coordinates_on_grid(&model, &time, &cols, t0, t1, cfg.lowpass_hz)
-            .map_err(|e| StageError::input(format!("trial {}: {e}", trial.name)))?;
+            .map_err(|e| StageError::input(format!("trial {trial}: {e}")))?;
         let formulation = gait::Formulation::parse(&cfg.formulation).map_err(StageError::input)?;
         let study = gait::parse_formulations(&cfg.study).map_err(StageError::input)?;
         let markers = if std::iter::once(&formulation)
@@ -363,7 +404,10 @@ impl StageDef<Session> for Track {
         {
             let md = MarkerData::from_table(&inp.table(&node("sync", inp.unit()), "markers")?)
                 .map_err(|e| internal(e.to_string()))?;
-            Some(marker_reference(s, &md, &model, &grid))
+            let ik =
+                c.ik.as_ref()
+                    .ok_or_else(|| internal("markers tracked without [ik] weights".into()))?;
+            Some(marker_reference(ik, &c.model, &md, &model, &grid))
         } else {
             None
         };
@@ -386,12 +430,11 @@ impl StageDef<Session> for Track {
             residual_curvature: gait::ResidualCurvature::parse(&cfg.residual_curvature).map_err(StageError::input)?,
             ..gait::TrackConfig::default()
         };
-        let r = gait::track(&model, &reference, &tc)
-            .map_err(|e| StageError::input(format!("trial {}: {e}", trial.name)))?;
+        let r = gait::track(&model, &reference, &tc).map_err(|e| StageError::input(format!("trial {trial}: {e}")))?;
         if !r.converged {
             return Err(StageError::Failed(format!(
                 "trial {}: {} tracking of {t0:.3}-{t1:.3} s: {} after {} iterations ({:.1} s); nothing cached",
-                trial.name, r.formulation, r.status, r.iterations, r.solve_s
+                trial, r.formulation, r.status, r.iterations, r.solve_s
             )));
         }
         let mut out = Outputs::new();
@@ -408,7 +451,7 @@ impl StageDef<Session> for Track {
         if !study.is_empty() {
             let case = format!(
                 "trial {}, {} {t0:.4}–{t1:.4} s, {} DOF, {} intervals, {} reduction",
-                trial.name,
+                trial,
                 cycle.side,
                 model.ndof(),
                 tc.intervals,
@@ -417,7 +460,7 @@ impl StageDef<Session> for Track {
             // the configured formulation was solved above with the same settings: reuse it
             let others: Vec<gait::Formulation> = study.iter().copied().filter(|f| *f != formulation).collect();
             let solved = gait::formulation_study(&model, &reference, &tc, &others, &case, |_| {})
-                .map_err(|e| StageError::input(format!("trial {}: study: {e}", trial.name)))?;
+                .map_err(|e| StageError::input(format!("trial {trial}: study: {e}")))?;
             let mut rest = solved.results.into_iter();
             let st = gait::FormulationStudy {
                 case,
@@ -437,7 +480,7 @@ impl StageDef<Session> for Track {
         }
         out.note(format!(
             "trial {}: {} {}-{:.3}-{:.3} s converged in {} iterations, {:.1} s; residual RMS reduced {:.1} %",
-            trial.name,
+            trial,
             r.formulation,
             cycle.side,
             t0,

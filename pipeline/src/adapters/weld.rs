@@ -20,12 +20,23 @@ use gaitlab_crutch as crutch;
 use gaitlab_mocap::MarkerData;
 use nalgebra::{Matrix3, Vector3};
 
-use super::ik::{lab_to_model, model_deps, model_files};
+use serde::{Deserialize, Serialize};
+
+use super::spec::ModelSpec;
 use super::{node, section};
 use crate::engine::{Inputs, NodePlan, Outputs, StageDef, StageError};
-use crate::session::{Session, TrialKind};
+use crate::session::{Axis, IkConfig, Session, TrialKind, WeldConfig};
 
 pub struct CrutchWeld;
+
+/// What `crutch_weld` reads: where to weld, the crutches, the group's model and its trials.
+#[derive(Serialize, Deserialize)]
+struct Config {
+    weld: WeldConfig,
+    crutches: Vec<crutch::CrutchDef>,
+    model: ModelSpec,
+    trials: Vec<String>,
+}
 
 pub const UNIT: &str = "session";
 /// The session model with the crutches welded on (OpenSim format; crutch frame markers and tip).
@@ -48,7 +59,13 @@ pub(crate) fn group(s: &Session) -> Vec<&crate::session::Trial> {
         .collect()
 }
 
-fn parent_body(cfg: &crate::session::WeldConfig, side: &str) -> Result<String, String> {
+/// Whether the session has a `crutch_weld` node: IK on, a crutch calibration (the crutch
+/// frames are its marker templates) and a group of crutch walks.
+pub(crate) fn welds(s: &Session) -> bool {
+    s.file.ik.enabled && super::crutch::has_calibration(s) && !group(s).is_empty()
+}
+
+fn parent_body(cfg: &WeldConfig, side: &str) -> Result<String, String> {
     let s = if side.to_ascii_lowercase().starts_with('l') {
         "l"
     } else {
@@ -85,10 +102,12 @@ impl StageDef<Session> for CrutchWeld {
     fn about(&self) -> &'static str {
         "mean crutch pose in the hand (or forearm) over the walking trials, for a weld"
     }
+    fn code(&self) -> std::collections::BTreeMap<String, String> {
+        super::code!()
+    }
     fn plan(&self, s: &Session) -> Result<Vec<NodePlan>, String> {
         let trials = group(s);
-        // the crutch frames come from crutch_calibration's marker templates
-        if !s.file.ik.enabled || !super::crutch::has_calibration(s) || trials.is_empty() {
+        if !welds(s) {
             return Ok(vec![]);
         }
         for t in &s.file.crutches.weld.trials {
@@ -104,7 +123,7 @@ impl StageDef<Session> for CrutchWeld {
             parent_body(&s.file.crutches.weld, &c.side)?;
         }
         // one model for the group (its IK and the welded model): the trials' variants agree
-        let variants: Vec<String> = trials.iter().map(|t| super::ik::model_variant(s, Some(t))).collect();
+        let variants: Vec<String> = trials.iter().map(|t| super::spec::model_variant(s, Some(t))).collect();
         if let Some(i) = variants.iter().position(|v| *v != variants[0]) {
             return Err(format!(
                 "crutches.weld: the group's trials need different models ({} '{}', {} '{}': their devices differ); list trials of one kind in [crutches.weld] trials",
@@ -116,23 +135,23 @@ impl StageDef<Session> for CrutchWeld {
             deps.push(node("sync", &t.name));
             deps.push(node("ik", &t.name));
         }
-        deps.extend(model_deps(s));
+        let model = ModelSpec::of(s, trials.first().copied());
+        deps.extend(model.deps());
         Ok(vec![NodePlan {
             unit: UNIT.into(),
-            files: model_files(s),
+            files: model.files(s),
             deps,
-            config: serde_json::json!({
-                "weld": section(&s.file.crutches.weld),
-                "crutches": section(&s.file.crutches.crutch),
-                "model": section(&s.file.model),
-                "model_variant": variants[0],
-                "vertical_axis": s.file.events.vertical_axis,
+            config: section(&Config {
+                weld: s.file.crutches.weld.clone(),
+                crutches: s.file.crutches.crutch.clone(),
+                model,
+                trials: trials.iter().map(|t| t.name.clone()).collect(),
             }),
         }])
     }
-    fn run(&self, s: &Session, inp: &Inputs) -> Result<Outputs, StageError> {
-        let group_trials = group(s);
-        let model = super::ik::load_model_for(s, inp, group_trials.first().copied())?;
+    fn run(&self, inp: &Inputs) -> Result<Outputs, StageError> {
+        let c: Config = inp.config_as()?;
+        let model = c.model.load(inp)?;
         let cal: crutch::CrutchCalibration =
             serde_json::from_value(inp.json(&node("crutch_calibration", super::crutch::UNIT), "calibration")?)
                 .map_err(|e| StageError::Internal(e.to_string()))?;
@@ -141,20 +160,20 @@ impl StageDef<Session> for CrutchWeld {
         for k in 0..3 {
             let mut e = [0.0; 3];
             e[k] = 1.0;
-            r_ml.set_column(k, &lab_to_model(s, e));
+            r_ml.set_column(k, &c.model.lab_to_model(e));
         }
-        let trials = group(s);
+        let trials = &c.trials;
         let mut ws = Workspace::<f64>::new(&model);
         let mut crutches = vec![];
         // the session model with the crutches welded at the mean poses
         let mut welded = model.def().clone();
-        for def in &s.file.crutches.crutch {
+        for def in &c.crutches {
             let cc = cal
                 .crutches
                 .iter()
                 .find(|c| c.crutch.name == def.name)
                 .ok_or_else(|| StageError::Internal(format!("no calibration of crutch {}", def.name)))?;
-            let parent = parent_body(&s.file.crutches.weld, &def.side).map_err(StageError::input)?;
+            let parent = parent_body(&c.weld, &def.side).map_err(StageError::input)?;
             let b = model.body_index(&parent).ok_or_else(|| {
                 StageError::input(format!(
                     "crutch {}: the model has no body '{parent}' to weld it to (crutches.weld.parent)",
@@ -163,17 +182,17 @@ impl StageDef<Session> for CrutchWeld {
             })?;
             let (mut parents, mut crutch_t) = (vec![], vec![]);
             let mut per_trial = vec![];
-            for t in &trials {
-                let md = MarkerData::from_table(&inp.table(&node("sync", &t.name), "markers")?)
+            for t in trials {
+                let md = MarkerData::from_table(&inp.table(&node("sync", t), "markers")?)
                     .map_err(|e| StageError::Internal(e.to_string()))?;
-                let q = inp.table(&node("ik", &t.name), "q")?;
+                let q = inp.table(&node("ik", t), "q")?;
                 let cols: Vec<Option<&[f64]>> = model.dof_names().iter().map(|n| q.get(n)).collect();
-                let lab = crutch::crutch_transforms(&md, cc)
-                    .map_err(|e| StageError::input(format!("trial {}: {e}", t.name)))?;
+                let lab =
+                    crutch::crutch_transforms(&md, cc).map_err(|e| StageError::input(format!("trial {t}: {e}")))?;
                 if q.n_rows() != md.n_frames {
                     return Err(StageError::Internal(format!(
                         "trial {}: {} IK frames for {} marker frames",
-                        t.name,
+                        t,
                         q.n_rows(),
                         md.n_frames
                     )));
@@ -198,7 +217,7 @@ impl StageDef<Session> for CrutchWeld {
                 }
                 if let Ok(w) = crutch::mean_weld_pose(&tp, &tc) {
                     per_trial.push(serde_json::json!({
-                        "trial": t.name,
+                        "trial": t,
                         "n_frames": w.n_frames,
                         "translation_m": w.translation_m,
                         "orientation_xyz_rad": w.orientation_xyz_rad,
@@ -207,13 +226,8 @@ impl StageDef<Session> for CrutchWeld {
                 parents.extend(tp);
                 crutch_t.extend(tc);
             }
-            let w = crutch::mean_weld_pose(&parents, &crutch_t).map_err(|e| {
-                StageError::input(format!(
-                    "crutch {}: {e} (trials {})",
-                    def.name,
-                    trials.iter().map(|t| t.name.as_str()).collect::<Vec<_>>().join(", ")
-                ))
-            })?;
+            let w = crutch::mean_weld_pose(&parents, &crutch_t)
+                .map_err(|e| StageError::input(format!("crutch {}: {e} (trials {})", def.name, trials.join(", "))))?;
             // the tip in the parent frame (where the crutch touches the floor)
             let rm = Matrix3::from_fn(|i, j| w.rotation[i][j]);
             let tip = rm * Vector3::from(cc.tip_local_m) + Vector3::from(w.translation_m);
@@ -271,9 +285,13 @@ impl StageDef<Session> for CrutchWeld {
                 "per_trial": per_trial,
             }));
         }
+        // the reader notes the file it read, here a cache path (it depends on the cache's
+        // location and the upstream key): an artifact must not, or identical models would
+        // differ byte-wise and defeat the early cut-off of what they feed
+        welded.notes.retain(|n| !n.starts_with("source: "));
         welded.notes.push(format!(
             "crutch_weld: crutches welded at their mean poses over {}",
-            trials.iter().map(|t| t.name.as_str()).collect::<Vec<_>>().join(", ")
+            trials.join(", ")
         ));
         let welded = gaitlab_body::Model::new(welded)
             .map_err(|e| StageError::Internal(format!("the crutch-welded model: {e}")))?;
@@ -286,7 +304,7 @@ impl StageDef<Session> for CrutchWeld {
             "weld",
             serde_json::json!({
                 "frames": "crutch frame: the crutch_calibration marker template (origin markers[0], z towards markers[1], x towards markers[2]); parent: the model body's frame; x_parent = rotation · x_crutch + translation_m (model axes, metres)",
-                "trials": trials.iter().map(|t| t.name.clone()).collect::<Vec<_>>(),
+                "trials": trials,
                 "crutches": crutches,
             }),
         );
@@ -299,6 +317,13 @@ impl StageDef<Session> for CrutchWeld {
 /// two wrist markers alone leave loose (forearm rotation).
 pub struct IkCrutch;
 
+#[derive(Serialize, Deserialize)]
+struct IkCrutchConfig {
+    ik: IkConfig,
+    vertical_axis: Axis,
+    marker_file: std::path::PathBuf,
+}
+
 impl StageDef<Session> for IkCrutch {
     fn name(&self) -> &'static str {
         "ik_crutch"
@@ -309,9 +334,11 @@ impl StageDef<Session> for IkCrutch {
     fn about(&self) -> &'static str {
         "inverse kinematics of the crutch walks on the model with the crutches welded on"
     }
+    fn code(&self) -> std::collections::BTreeMap<String, String> {
+        super::code!()
+    }
     fn plan(&self, s: &Session) -> Result<Vec<NodePlan>, String> {
-        let welds = CrutchWeld.plan(s)?;
-        if welds.is_empty() {
+        if !welds(s) {
             return Ok(vec![]);
         }
         Ok(group(s)
@@ -320,17 +347,24 @@ impl StageDef<Session> for IkCrutch {
                 unit: t.name.clone(),
                 files: vec![],
                 deps: vec![node("sync", &t.name), node("crutch_weld", UNIT)],
-                config: serde_json::json!({
-                    "ik": section(&s.file.ik),
-                    "vertical_axis": s.file.events.vertical_axis,
+                config: section(&IkCrutchConfig {
+                    ik: s.file.ik.clone(),
+                    vertical_axis: s.file.events.vertical_axis,
+                    marker_file: t.files[0].clone(),
                 }),
             })
             .collect())
     }
-    fn run(&self, s: &Session, inp: &Inputs) -> Result<Outputs, StageError> {
+    fn run(&self, inp: &Inputs) -> Result<Outputs, StageError> {
+        let c: IkCrutchConfig = inp.config_as()?;
         let path = inp.path(&node("crutch_weld", UNIT), WELDED_MODEL_FILE)?;
         let (model, _) = gaitlab_body::load_model(&path.display().to_string())
             .map_err(|e| StageError::Internal(format!("{}: {e}", path.display())))?;
-        super::ik::fit_trial(s, inp, &model)
+        let fit = super::ik::Fit {
+            ik: &c.ik,
+            vertical_axis: c.vertical_axis,
+            marker_file: &c.marker_file,
+        };
+        super::ik::fit_trial(&fit, inp, &model)
     }
 }

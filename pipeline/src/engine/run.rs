@@ -15,6 +15,8 @@ use super::store::{DepInput, FileInput, KeyParts, Manifest, Store};
 
 pub struct Engine<C> {
     stages: Vec<Box<dyn StageDef<C>>>,
+    /// Extra code-fingerprint components per stage (see [`Engine::override_code`]).
+    code_overrides: BTreeMap<String, String>,
 }
 
 #[derive(Clone, Debug, Default)]
@@ -88,7 +90,16 @@ impl FileHashes {
 
 impl<C: Sync> Engine<C> {
     pub fn new() -> Self {
-        Engine { stages: Vec::new() }
+        Engine {
+            stages: Vec::new(),
+            code_overrides: BTreeMap::new(),
+        }
+    }
+
+    /// Add `tag` to stage `stage`'s code fingerprint, as a build with changed code for that
+    /// stage would (tests; `GAITLAB_CODE_OVERRIDE` on the CLI).
+    pub fn override_code(&mut self, stage: &str, tag: &str) {
+        self.code_overrides.insert(stage.to_string(), tag.to_string());
     }
 
     /// Register a stage. Stages must be registered after the stages they read from.
@@ -120,6 +131,11 @@ impl<C: Sync> Engine<C> {
         Ok(out)
     }
 
+    /// Every planned node with its plan, in dependency order (for inspection and tests).
+    pub fn plans(&self, ctx: &C) -> Result<Vec<(NodeId, NodePlan)>, String> {
+        Ok(self.plan_all(ctx)?.into_iter().map(|p| (p.node, p.plan)).collect())
+    }
+
     fn key_parts(
         &self,
         p: &Planned,
@@ -143,10 +159,15 @@ impl<C: Sync> Engine<C> {
                 None => return Ok(Err(format!("upstream {d} is not up to date"))),
             }
         }
+        let mut code = self.stages[p.stage].code();
+        if let Some(tag) = self.code_overrides.get(&p.node.stage) {
+            code.insert("override".into(), tag.clone());
+        }
         Ok(Ok(KeyParts {
             stage: p.node.stage.clone(),
             unit: p.node.unit.clone(),
             stage_version: self.stages[p.stage].version(),
+            code,
             config_hash: hash::json(&p.plan.config),
             config: p.plan.config.clone(),
             files,
@@ -199,6 +220,24 @@ impl<C: Sync> Engine<C> {
             out.push(st);
         }
         Ok(out)
+    }
+
+    /// Remove the stored objects that no node of the current plan references (the fresh
+    /// nodes' objects are kept; a stale node's old objects are not referenced by the plan).
+    /// Returns the removed folders and bytes.
+    pub fn gc(&self, ctx: &C, store: &Store, base: &Path, dry_run: bool) -> Result<(Vec<PathBuf>, u64), String> {
+        let _lock = CacheLock::acquire(&store.root, || {
+            eprintln!("waiting for another gaitlab run on this session to finish ...")
+        })
+        .map_err(|e| format!("{}: cannot lock the cache: {e}", store.root.display()))?;
+        store.clean_temps();
+        let status = self.status(ctx, store, base)?;
+        let planned = status.iter().map(|n| n.node.clone()).collect();
+        let keep: BTreeMap<NodeId, String> = status
+            .into_iter()
+            .filter_map(|n| n.manifest.map(|m| (n.node, m.key)))
+            .collect();
+        store.gc(&keep, &planned, dry_run)
     }
 
     /// Run every stale node in dependency order; independent nodes in parallel.
@@ -271,7 +310,7 @@ impl<C: Sync> Engine<C> {
                     .par_iter()
                     .map(|(p, parts)| {
                         progress.started(&p.node);
-                        let r = self.run_node(ctx, store, p, parts.clone(), &done);
+                        let r = self.run_node(base, store, p, parts.clone(), &done);
                         match &r {
                             Ok((_, _, wall)) => progress.finished(&p.node, *wall),
                             Err(e) => progress.failed(&p.node, e),
@@ -299,7 +338,7 @@ impl<C: Sync> Engine<C> {
 
     fn run_node(
         &self,
-        ctx: &C,
+        base: &Path,
         store: &Store,
         p: &Planned,
         parts: KeyParts,
@@ -314,11 +353,12 @@ impl<C: Sync> Engine<C> {
         let inputs = Inputs {
             node: &p.node,
             plan: &p.plan,
+            base: base.to_path_buf(),
             upstream,
         };
         let t0 = Instant::now();
         let stage = &self.stages[p.stage];
-        let out = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| stage.run(ctx, &inputs)))
+        let out = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| stage.run(&inputs)))
             .unwrap_or_else(|e| {
                 let msg = e
                     .downcast_ref::<String>()
@@ -346,14 +386,12 @@ mod tests {
     use super::*;
     use crate::engine::stage::Outputs;
     use gaitlab_table::Table;
-    use std::sync::atomic::{AtomicUsize, Ordering};
 
     /// A toy context: a value per unit, and a switch that makes stage `b` fail or panic.
     struct Ctx {
         units: Vec<&'static str>,
         value: f64,
         b_mode: &'static str,
-        runs: AtomicUsize,
     }
 
     struct A;
@@ -377,10 +415,10 @@ mod tests {
                 })
                 .collect())
         }
-        fn run(&self, c: &Ctx, _i: &Inputs) -> Result<Outputs, StageError> {
-            c.runs.fetch_add(1, Ordering::SeqCst);
+        fn run(&self, i: &Inputs) -> Result<Outputs, StageError> {
+            let v = i.config()["v"].as_f64().unwrap();
             let mut o = Outputs::new();
-            o.table("t", Table::new().with("x", vec![c.value.round(), 2.0]).unwrap());
+            o.table("t", Table::new().with("x", vec![v.round(), 2.0]).unwrap());
             Ok(o)
         }
     }
@@ -399,14 +437,13 @@ mod tests {
                     unit: u.to_string(),
                     files: vec![],
                     deps: vec![NodeId::new("a", *u)],
-                    config: serde_json::json!({}),
+                    config: serde_json::json!({ "mode": c.b_mode }),
                 })
                 .collect())
         }
-        fn run(&self, c: &Ctx, i: &Inputs) -> Result<Outputs, StageError> {
-            c.runs.fetch_add(1, Ordering::SeqCst);
+        fn run(&self, i: &Inputs) -> Result<Outputs, StageError> {
             let t = i.table(&NodeId::new("a", i.unit()), "t")?;
-            match c.b_mode {
+            match i.config()["mode"].as_str().unwrap() {
                 "fail" => return Err(StageError::Failed("solver did not converge".into())),
                 "panic" => panic!("boom"),
                 _ => {}
@@ -429,7 +466,6 @@ mod tests {
             units: vec!["u1", "u2"],
             value,
             b_mode,
-            runs: AtomicUsize::new(0),
         }
     }
 

@@ -121,10 +121,14 @@ impl StageError {
     }
 }
 
-/// Read access to a node's declared inputs while it runs.
+/// Read access to a node's declared inputs while it runs: its typed configuration (the very
+/// JSON its key hashes), its declared files and its declared upstream artifacts. A stage's
+/// `run` sees nothing else, so it cannot read a setting its key does not cover.
 pub struct Inputs<'a> {
     pub node: &'a NodeId,
     pub plan: &'a NodePlan,
+    /// Folder that relative file names in the configuration are resolved against.
+    pub(crate) base: PathBuf,
     pub(crate) upstream: BTreeMap<NodeId, PathBuf>,
 }
 
@@ -137,6 +141,32 @@ impl<'a> Inputs<'a> {
     }
     pub fn files(&self) -> &[PathBuf] {
         &self.plan.files
+    }
+
+    /// The node's configuration as the stage's own type (deserialised from the hashed JSON).
+    pub fn config_as<T: serde::de::DeserializeOwned>(&self) -> Result<T, StageError> {
+        serde_json::from_value(self.plan.config.clone())
+            .map_err(|e| StageError::Internal(format!("{}: configuration: {e}", self.node)))
+    }
+
+    /// A declared input file by the name the configuration gives it (relative to the session
+    /// folder, or absolute). A file the plan did not declare (and so the key does not hash) is
+    /// refused.
+    pub fn file(&self, name: &Path) -> Result<PathBuf, StageError> {
+        let p = if name.is_absolute() {
+            name.to_path_buf()
+        } else {
+            self.base.join(name)
+        };
+        if self.plan.files.iter().any(|f| *f == p) {
+            Ok(p)
+        } else {
+            Err(StageError::Internal(format!(
+                "{} read {}, which it did not declare",
+                self.node,
+                name.display()
+            )))
+        }
     }
 
     fn dir(&self, dep: &NodeId) -> Result<&Path, StageError> {
@@ -173,18 +203,28 @@ impl<'a> Inputs<'a> {
     }
 }
 
-/// A stage as the engine sees it. `C` is the session context the stage reads its plan from.
+/// A stage as the engine sees it. `C` is the session context the stage *plans* from; `run`
+/// never sees it: everything it reads is in its plan (configuration, files, upstream nodes),
+/// so its key covers exactly what it reads.
 pub trait StageDef<C>: Send + Sync {
     /// Short snake_case name used on the CLI (`ingest`, `sync`, ...).
     fn name(&self) -> &'static str;
-    /// Bump when the stage's code changes its results: every cached artifact becomes stale.
-    fn version(&self) -> u32;
+    /// A manual epoch (the code fingerprint already reruns a stage whose code changed).
+    fn version(&self) -> u32 {
+        1
+    }
+    /// Fingerprint of the code that computes the stage's results: component (crate or
+    /// module) -> content hash. Part of every key, so a rebuilt gaitlab reruns what its
+    /// changes affect.
+    fn code(&self) -> BTreeMap<String, String> {
+        BTreeMap::new()
+    }
     /// One-line description for `gaitlab stages`.
     fn about(&self) -> &'static str {
         ""
     }
     /// The nodes of this stage for a session (one per applicable trial, or one `session` node).
     fn plan(&self, ctx: &C) -> Result<Vec<NodePlan>, String>;
-    /// Compute the outputs. Must be a pure function of the declared inputs.
-    fn run(&self, ctx: &C, inputs: &Inputs) -> Result<Outputs, StageError>;
+    /// Compute the outputs from the declared inputs alone.
+    fn run(&self, inputs: &Inputs) -> Result<Outputs, StageError>;
 }

@@ -41,6 +41,9 @@ pub struct KeyParts {
     pub stage: String,
     pub unit: String,
     pub stage_version: u32,
+    /// The stage's code fingerprint: component -> hash.
+    #[serde(default)]
+    pub code: std::collections::BTreeMap<String, String>,
     pub config_hash: String,
     pub config: serde_json::Value,
     pub files: Vec<FileInput>,
@@ -56,11 +59,13 @@ impl KeyParts {
             .map(|d| format!("{}={}", d.node, d.output_hash))
             .collect();
         let v = self.stage_version.to_string();
-        let (f, d) = (files.join("\n"), deps.join("\n"));
+        let code: Vec<String> = self.code.iter().map(|(k, h)| format!("{k}={h}")).collect();
+        let (f, d, c) = (files.join("\n"), deps.join("\n"), code.join("\n"));
         hash::parts([
             ("stage", self.stage.as_str()),
             ("unit", self.unit.as_str()),
             ("version", v.as_str()),
+            ("code", c.as_str()),
             ("config", self.config_hash.as_str()),
             ("files", f.as_str()),
             ("deps", d.as_str()),
@@ -72,6 +77,21 @@ impl KeyParts {
         let mut why = Vec::new();
         if self.stage_version != old.stage_version {
             why.push(format!("stage version {} -> {}", old.stage_version, self.stage_version));
+        }
+        if self.code != old.code {
+            let mut changed: Vec<&str> = self
+                .code
+                .iter()
+                .filter(|(k, h)| old.code.get(*k) != Some(*h))
+                .map(|(k, _)| k.as_str())
+                .collect();
+            changed.extend(
+                old.code
+                    .keys()
+                    .filter(|k| !self.code.contains_key(*k))
+                    .map(|k| k.as_str()),
+            );
+            why.push(format!("code changed: {}", changed.join(", ")));
         }
         if self.config_hash != old.config_hash {
             let mut keys = Vec::new();
@@ -181,6 +201,19 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), String> {
     f.sync_all().map_err(|e| io_err(&tmp, e))?;
     drop(f);
     std::fs::rename(&tmp, path).map_err(|e| io_err(path, e))
+}
+
+fn dir_size(p: &Path) -> u64 {
+    std::fs::read_dir(p)
+        .into_iter()
+        .flatten()
+        .flatten()
+        .map(|e| match e.metadata() {
+            Ok(m) if m.is_dir() => dir_size(&e.path()),
+            Ok(m) => m.len(),
+            Err(_) => 0,
+        })
+        .sum()
 }
 
 fn unique() -> u64 {
@@ -303,6 +336,62 @@ impl Store {
         f.write_all(&b).map_err(|e| io_err(&p, e))?;
         f.sync_all().map_err(|e| io_err(&p, e))?;
         Ok(manifest)
+    }
+
+    /// Every complete object folder in the store: (node, key, folder).
+    pub fn objects(&self) -> Vec<(NodeId, String, PathBuf)> {
+        let mut out = vec![];
+        let Ok(stages) = std::fs::read_dir(self.root.join("objects")) else {
+            return out;
+        };
+        for s in stages.flatten() {
+            let stage = s.file_name().to_string_lossy().to_string();
+            for u in std::fs::read_dir(s.path()).into_iter().flatten().flatten() {
+                let unit = u.file_name().to_string_lossy().to_string();
+                for k in std::fs::read_dir(u.path()).into_iter().flatten().flatten() {
+                    let key = k.file_name().to_string_lossy().to_string();
+                    if !key.starts_with('.') {
+                        out.push((NodeId::new(stage.clone(), unit.clone()), key, k.path()));
+                    }
+                }
+            }
+        }
+        out.sort();
+        out
+    }
+
+    /// Remove every object folder not in `keep` (node -> key), and the `last` records of nodes
+    /// not `planned`. Returns the removed folders and their size in bytes. Call under the lock.
+    pub fn gc(
+        &self,
+        keep: &std::collections::BTreeMap<NodeId, String>,
+        planned: &std::collections::BTreeSet<NodeId>,
+        dry_run: bool,
+    ) -> Result<(Vec<PathBuf>, u64), String> {
+        let mut removed = vec![];
+        let mut bytes = 0;
+        for (node, key, dir) in self.objects() {
+            if keep.get(&node) == Some(&key) {
+                continue;
+            }
+            bytes += dir_size(&dir);
+            if !dry_run {
+                std::fs::remove_dir_all(&dir).map_err(|e| io_err(&dir, e))?;
+                // empty unit / stage folders go too
+                for up in [dir.parent(), dir.parent().and_then(|p| p.parent())]
+                    .into_iter()
+                    .flatten()
+                {
+                    let _ = std::fs::remove_dir(up);
+                }
+                let last = self.last_path(&node);
+                if !planned.contains(&node) && last.exists() {
+                    std::fs::remove_file(&last).map_err(|e| io_err(&last, e))?;
+                }
+            }
+            removed.push(dir);
+        }
+        Ok((removed, bytes))
     }
 
     /// Remove temp folders left by interrupted runs (call under the lock).
