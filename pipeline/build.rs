@@ -100,12 +100,25 @@ fn main() {
     let pipeline = PathBuf::from(std::env::var("CARGO_MANIFEST_DIR").unwrap());
     let root = pipeline.parent().unwrap().to_path_buf();
     let ws: toml::Table = toml::from_str(&read(&root.join("Cargo.toml"))).unwrap();
-    let members: Vec<String> = ws["workspace"]["members"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|m| m.as_str().unwrap().to_string())
-        .collect();
+    // members, with `dir/*` globs expanded to the folders under dir that hold a crate
+    let mut members: Vec<String> = vec![];
+    for m in ws["workspace"]["members"].as_array().unwrap() {
+        let m = m.as_str().unwrap();
+        match m.strip_suffix("/*") {
+            Some(dir) => {
+                println!("cargo:rerun-if-changed={}", root.join(dir).display());
+                let mut found: Vec<String> = std::fs::read_dir(root.join(dir))
+                    .unwrap()
+                    .flatten()
+                    .filter(|e| e.path().join("Cargo.toml").is_file())
+                    .map(|e| format!("{dir}/{}", e.file_name().to_string_lossy()))
+                    .collect();
+                found.sort();
+                members.extend(found);
+            }
+            None => members.push(m.to_string()),
+        }
+    }
     // workspace crates: package name -> source hash
     let mut local: BTreeMap<String, String> = BTreeMap::new();
     for m in &members {

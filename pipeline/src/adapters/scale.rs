@@ -107,6 +107,78 @@ fn inline_measurements(c: &ScaleConfig, model_source: &str) -> Vec<fit::scale::M
         .collect()
 }
 
+/// The marker placement's tasks and method: the setup's placer (its task set and coordinate
+/// tasks) or the `[scale]` weights, on the scaled model `smodel`.
+fn placement_settings(
+    c: &ScaleConfig,
+    placer: Option<&(fit::setup::PlacerParts, PathBuf)>,
+    smodel: &body::Model,
+    data: &fit::MarkerFrames,
+    range: [f64; 2],
+    st_name: &str,
+) -> Result<fit::scale::PlacementSettings, StageError> {
+    let (markers, coordinates, move_markers) = match placer {
+        Some((pl, setup)) => {
+            let t0 = range[0].max(data.times[0]);
+            let coords = fit::setup::coordinate_tasks(
+                smodel,
+                &pl.tasks.coordinates,
+                pl.coordinate_file.as_deref(),
+                &[t0],
+                setup,
+            )
+            .map_err(input)?;
+            (pl.tasks.markers.clone(), coords, pl.move_markers)
+        }
+        None => (
+            smodel
+                .marker_names()
+                .iter()
+                .filter(|n| data.index_of(n).is_some())
+                .map(|n| fit::MarkerTask {
+                    name: n.to_string(),
+                    weight: c.weights.get(*n).copied().unwrap_or(c.default_weight),
+                })
+                .collect(),
+            c.coordinate_weights
+                .iter()
+                .map(|(n, w)| fit::CoordinateTask {
+                    name: n.clone(),
+                    weight: *w,
+                    target: fit::CoordinateTarget::Default,
+                })
+                .collect(),
+            true,
+        ),
+    };
+    for m in &markers {
+        if data.index_of(&m.name).is_none() {
+            return Err(input(format!(
+                "static trial {}: marker '{}' of the placement task set is not in the capture",
+                st_name, m.name
+            )));
+        }
+    }
+    if markers.len() < 4 {
+        return Err(input(format!(
+            "static trial {}: only {} model markers to place the model with (need at least 4)",
+            st_name,
+            markers.len()
+        )));
+    }
+    Ok(fit::scale::PlacementSettings {
+        time_range: range,
+        markers,
+        coordinates,
+        move_markers,
+        method: if c.opensim_compatible {
+            fit::IkMethod::OpensimAssembler { accuracy: 1e-4 }
+        } else {
+            fit::IkMethod::LevenbergMarquardt
+        },
+    })
+}
+
 impl StageDef<Session> for Scale {
     fn name(&self) -> &'static str {
         "scale"
@@ -260,66 +332,7 @@ impl StageDef<Session> for Scale {
                 Some((pl, _)) => pl.time_range,
                 None => settings.time_range,
             });
-            let (markers, coordinates, move_markers) = match &placer {
-                Some((pl, setup)) => {
-                    let t0 = range[0].max(data.times[0]);
-                    let coords = fit::setup::coordinate_tasks(
-                        &smodel,
-                        &pl.tasks.coordinates,
-                        pl.coordinate_file.as_deref(),
-                        &[t0],
-                        setup,
-                    )
-                    .map_err(input)?;
-                    (pl.tasks.markers.clone(), coords, pl.move_markers)
-                }
-                None => (
-                    smodel
-                        .marker_names()
-                        .iter()
-                        .filter(|n| data.index_of(n).is_some())
-                        .map(|n| fit::MarkerTask {
-                            name: n.to_string(),
-                            weight: c.weights.get(*n).copied().unwrap_or(c.default_weight),
-                        })
-                        .collect(),
-                    c.coordinate_weights
-                        .iter()
-                        .map(|(n, w)| fit::CoordinateTask {
-                            name: n.clone(),
-                            weight: *w,
-                            target: fit::CoordinateTarget::Default,
-                        })
-                        .collect(),
-                    true,
-                ),
-            };
-            for m in &markers {
-                if data.index_of(&m.name).is_none() {
-                    return Err(input(format!(
-                        "static trial {}: marker '{}' of the placement task set is not in the capture",
-                        st_name, m.name
-                    )));
-                }
-            }
-            if markers.len() < 4 {
-                return Err(input(format!(
-                    "static trial {}: only {} model markers to place the model with (need at least 4)",
-                    st_name,
-                    markers.len()
-                )));
-            }
-            let ps = fit::scale::PlacementSettings {
-                time_range: range,
-                markers,
-                coordinates,
-                move_markers,
-                method: if c.opensim_compatible {
-                    fit::IkMethod::OpensimAssembler { accuracy: 1e-4 }
-                } else {
-                    fit::IkMethod::LevenbergMarquardt
-                },
-            };
+            let ps = placement_settings(c, placer.as_ref(), &smodel, &data, range, st_name)?;
             Some(fit::scale::place_markers(&scaled, &data, &ps).map_err(input)?)
         } else {
             None

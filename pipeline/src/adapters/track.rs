@@ -290,7 +290,7 @@ impl StageDef<Session> for Track {
                 if let Some(x) = &t.external_loads {
                     let xml = s.resolve(x);
                     if let Ok((_, Some(d))) = gait::reference::read_external_loads(&xml) {
-                        files.push(xml.parent().unwrap_or(std::path::Path::new(".")).join(d));
+                        files.push(d);
                     }
                     files.push(xml);
                 }

@@ -401,8 +401,8 @@ mod tests {
         fn name(&self) -> &'static str {
             "a"
         }
-        fn version(&self) -> u32 {
-            1
+        fn code(&self) -> BTreeMap<String, String> {
+            BTreeMap::new()
         }
         fn plan(&self, c: &Ctx) -> Result<Vec<NodePlan>, String> {
             Ok(c.units
@@ -427,8 +427,8 @@ mod tests {
         fn name(&self) -> &'static str {
             "b"
         }
-        fn version(&self) -> u32 {
-            1
+        fn code(&self) -> BTreeMap<String, String> {
+            BTreeMap::new()
         }
         fn plan(&self, c: &Ctx) -> Result<Vec<NodePlan>, String> {
             Ok(c.units
@@ -549,6 +549,32 @@ mod tests {
         assert!(s.ran.is_empty());
         assert_eq!(s.skipped.len(), 4, "{:?}", s.skipped);
         assert!(s.skipped[0].1.contains("--only"));
+    }
+
+    #[test]
+    fn gc_removes_exactly_the_objects_the_current_plan_does_not_reference() {
+        let dir = tempfile::tempdir().unwrap();
+        let store = Store::new(dir.path().join("cache"));
+        let e = engine();
+        e.run(&ctx(1.0, "ok"), &store, dir.path(), &opts()).unwrap();
+        // a second setting: a's objects for v = 2 and b's for its new input; the v = 1 ones are
+        // garbage now
+        let c2 = ctx(2.0, "ok");
+        e.run(&c2, &store, dir.path(), &opts()).unwrap();
+        assert_eq!(store.objects().len(), 8);
+        let (listed, _) = e.gc(&c2, &store, dir.path(), true).unwrap();
+        assert_eq!(listed.len(), 4);
+        assert_eq!(store.objects().len(), 8, "a dry run removes nothing");
+        let (removed, bytes) = e.gc(&c2, &store, dir.path(), false).unwrap();
+        assert_eq!(removed, listed);
+        assert!(bytes > 0);
+        assert_eq!(store.objects().len(), 4);
+        // the current plan is intact: nothing reruns
+        let s = e.run(&c2, &store, dir.path(), &opts()).unwrap();
+        assert!(s.ran.is_empty() && s.fresh.len() == 4, "{:?}", s.ran);
+        // and the old setting must recompute
+        let s = e.run(&ctx(1.0, "ok"), &store, dir.path(), &opts()).unwrap();
+        assert_eq!(s.ran.len(), 4);
     }
 
     #[test]

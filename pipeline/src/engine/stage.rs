@@ -215,10 +215,8 @@ pub trait StageDef<C>: Send + Sync {
     }
     /// Fingerprint of the code that computes the stage's results: component (crate or
     /// module) -> content hash. Part of every key, so a rebuilt gaitlab reruns what its
-    /// changes affect.
-    fn code(&self) -> BTreeMap<String, String> {
-        BTreeMap::new()
-    }
+    /// changes affect (adapters: `super::code!()`).
+    fn code(&self) -> BTreeMap<String, String>;
     /// One-line description for `gaitlab stages`.
     fn about(&self) -> &'static str {
         ""

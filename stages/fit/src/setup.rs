@@ -281,8 +281,10 @@ pub fn run_ik_setup(setup: &Path) -> Result<IkSummary> {
     })
 }
 
-/// Read an OpenSim `ExternalLoads` XML file and its data file (relative to the loads file).
-pub fn read_external_loads(path: &Path) -> Result<ExternalLoadsData> {
+/// The one ExternalLoads parser: the enabled `ExternalForce` definitions of an OpenSim
+/// `ExternalLoads` XML and its data file (`<datafile>`, resolved against the XML's folder;
+/// `None` when missing or empty). [`read_external_loads`] also reads the data.
+pub fn parse_external_loads(path: &Path) -> Result<(Vec<ExternalForceDef>, Option<PathBuf>)> {
     let txt = xml::read_text(path)?;
     let doc = xml::parse(path, &txt)?;
     let el = xml::top(&doc);
@@ -319,8 +321,14 @@ pub fn read_external_loads(path: &Path) -> Result<ExternalLoadsData> {
             torque_identifier: g("torque_identifier", ""),
         });
     }
-    let data_file = text(el, "datafile").ok_or_else(|| FitError::setup(path, "datafile", "missing or empty"))?;
-    let dp = resolve(path, data_file);
+    let data_file = text(el, "datafile").map(|d| resolve(path, d));
+    Ok((forces, data_file))
+}
+
+/// Read an OpenSim `ExternalLoads` XML and its data file (`<datafile>`, relative to the XML).
+pub fn read_external_loads(path: &Path) -> Result<ExternalLoadsData> {
+    let (forces, data_file) = parse_external_loads(path)?;
+    let dp = data_file.ok_or_else(|| FitError::setup(path, "datafile", "missing or empty"))?;
     if !dp.exists() {
         return Err(FitError::setup(
             path,

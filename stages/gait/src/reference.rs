@@ -1,6 +1,6 @@
 //! Tracking references (experimental data) and the OpenSim loader.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use gaitlab_body::{Model, MotionType};
 use gaitlab_mocap::opensim_io::read_storage;
@@ -178,29 +178,19 @@ impl TrackingReference {
     }
 }
 
-/// Parsed `ExternalLoads` XML: `(body, force id, point id, torque id)` per force, and datafile.
-pub fn read_external_loads(path: &Path) -> Result<(Vec<(String, String, String, String)>, Option<String>), GaitError> {
-    let text = std::fs::read_to_string(path).map_err(|e| GaitError::Input(format!("{}: {e}", path.display())))?;
-    let doc = roxmltree::Document::parse(&text).map_err(|e| GaitError::Input(format!("{}: {e}", path.display())))?;
-    let get = |n: roxmltree::Node, tag: &str| -> String {
-        n.children()
-            .find(|c| c.has_tag_name(tag))
-            .and_then(|c| c.text())
-            .unwrap_or("")
-            .trim()
-            .to_string()
-    };
+/// The enabled forces of an `ExternalLoads` XML (parsed by `gaitlab_fit::setup`'s ExternalLoads
+/// parser, the project's one): `(body, force id, point id, torque id)` per force, and the data
+/// file (resolved against the XML's folder). Tracking takes forces and points in ground only.
+pub fn read_external_loads(path: &Path) -> Result<(Vec<(String, String, String, String)>, Option<PathBuf>), GaitError> {
+    let (defs, datafile) =
+        gaitlab_fit::setup::parse_external_loads(path).map_err(|e| GaitError::Input(e.to_string()))?;
     let mut out = vec![];
-    for n in doc.descendants().filter(|n| n.has_tag_name("ExternalForce")) {
-        if get(n, "isDisabled").eq_ignore_ascii_case("true") {
-            continue;
-        }
-        for (tag, want) in [
-            ("force_expressed_in_body", "ground"),
-            ("point_expressed_in_body", "ground"),
+    for d in defs {
+        for (tag, v) in [
+            ("force_expressed_in_body", &d.force_expressed_in_body),
+            ("point_expressed_in_body", &d.point_expressed_in_body),
         ] {
-            let v = get(n, tag);
-            if !v.is_empty() && v != want {
+            if v != "ground" {
                 return Err(GaitError::Input(format!(
                     "{}: {tag} = '{v}' not supported (only ground)",
                     path.display()
@@ -208,10 +198,10 @@ pub fn read_external_loads(path: &Path) -> Result<(Vec<(String, String, String, 
             }
         }
         out.push((
-            get(n, "applied_to_body"),
-            get(n, "force_identifier"),
-            get(n, "point_identifier"),
-            get(n, "torque_identifier"),
+            d.applied_to_body,
+            d.force_identifier,
+            d.point_identifier,
+            d.torque_identifier,
         ));
     }
     if out.is_empty() {
@@ -220,12 +210,7 @@ pub fn read_external_loads(path: &Path) -> Result<(Vec<(String, String, String, 
             path.display()
         )));
     }
-    let datafile = doc
-        .descendants()
-        .find(|n| n.has_tag_name("datafile"))
-        .and_then(|n| n.text())
-        .map(|s| s.trim().to_string());
-    Ok((out, datafile.filter(|s| !s.is_empty())))
+    Ok((out, datafile))
 }
 
 /// Options of [`load_opensim_reference`].
@@ -306,7 +291,7 @@ pub fn external_loads_grf(
     let (forces, datafile) = read_external_loads(xml)?;
     let grf_path = match (grf, datafile) {
         (Some(p), _) => p.to_path_buf(),
-        (None, Some(d)) => xml.parent().unwrap_or(Path::new(".")).join(d),
+        (None, Some(d)) => d,
         (None, None) => return Err(GaitError::Input("no GRF data file (give one or set <datafile>)".into())),
     };
     let gs = read_storage(&grf_path).map_err(|e| GaitError::Input(e.to_string()))?;
