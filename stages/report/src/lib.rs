@@ -15,6 +15,7 @@ mod nanser;
 pub mod output;
 pub mod params;
 pub mod plots;
+mod pool;
 pub mod si;
 
 pub use config::*;
