@@ -415,178 +415,16 @@ impl Ctx<'_> {
 pub fn parameters(trial: &TrialData, cfg: &ParamConfig) -> Result<TrialParameters, ReportError> {
     cfg.validate()?;
     let m = &trial.markers;
-    let va = cfg.vertical_axis;
     let mut notes = Vec::new();
     let si = match &cfg.si_formula {
         Some(f) => Formula::parse(f)?,
         None => Formula::default_si(),
     };
-
-    // ---- events: given, plus crutch events from tip markers where none are given
-    let mut evs: Vec<Event> = trial.events.iter().filter(|e| e.time_s.is_finite()).cloned().collect();
-    let has_crutch_events = evs
-        .iter()
-        .any(|e| e.label == crate::config::CRUTCH_STRIKE || e.label == crate::config::CRUTCH_OFF);
-    if trial.motion.uses_crutches() && !has_crutch_events {
-        let det = events::crutch_events_from_markers(m, &cfg.markers, va, cfg.crutch_rise_m);
-        if det.is_empty() {
-            notes.push(format!(
-                "no crutch events and no crutch-tip markers ({}, {}): crutch parameters left out",
-                cfg.markers.left_crutch_tip, cfg.markers.right_crutch_tip
-            ));
-        } else {
-            notes.push(format!(
-                "crutch events detected from tip-marker heights (rise {} m above the standing level)",
-                cfg.crutch_rise_m
-            ));
-            evs.extend(det);
-        }
-    }
-    evs.sort_by(|a, b| a.time_s.partial_cmp(&b.time_s).unwrap());
-
-    let mut contacts = BTreeMap::new();
-    for (_, e, s) in events::ELEMENTS {
-        if let Some(iv) = contact_intervals(&evs, e, s) {
-            contacts.insert(key(e, s), iv);
-        }
-    }
-    if !contacts.contains_key(&key(Element::Foot, Side::Left))
-        || !contacts.contains_key(&key(Element::Foot, Side::Right))
-    {
-        return Err(ReportError::Data(format!(
-            "trial '{}': foot events of both sides are needed",
-            trial.name
-        )));
-    }
-
-    // ---- cycles
-    let mut start = EventKind::parse(cfg.start_events.for_motion(trial.motion))?;
-    if times(&evs, start.label(), start.side).len() < 2 {
-        let fallback = EventKind {
-            side: start.side,
-            element: Element::Foot,
-            strike: true,
-        };
-        notes.push(format!(
-            "fewer than two {} events: cycles run from {} instead",
-            start.abbreviation(),
-            fallback.abbreviation()
-        ));
-        start = fallback;
-    }
-    let start_times = times(&evs, start.label(), start.side);
-    let cycles = cycles_of(&start_times, &start.abbreviation());
-    if cycles.is_empty() {
-        return Err(ReportError::Data(format!(
-            "trial '{}': fewer than two {} events, no complete gait cycle",
-            trial.name,
-            start.abbreviation()
-        )));
-    }
-    let side_cycles = [Side::Left, Side::Right].map(|s| {
-        cycles_of(
-            &times(&evs, FOOT_STRIKE, s),
-            &EventKind {
-                side: s,
-                element: Element::Foot,
-                strike: true,
-            }
-            .abbreviation(),
-        )
-    });
-
-    // ---- walking frame
-    let pelvis = present(m, &cfg.markers.pelvis);
-    let pv = geom::mean_velocity(m, &pelvis, va);
-    let pelvis_speed = pv.map_or(nan(), |(v, _)| geom::norm(v));
-    let origin = pv
-        .map(|(_, o)| o)
-        .or_else(|| {
-            m.index_of(cfg.markers.heel(Side::Left))
-                .and_then(|i| (0..m.n_frames).map(|f| m.get(f, i)).find(|p| finite(*p)))
-        })
-        .unwrap_or([0.0; 3]);
-    let treadmill = cfg.treadmill.unwrap_or(!(pelvis_speed >= cfg.treadmill_speed_m_s));
-    let frame = if cfg.progression != "auto" {
-        let (k, sign) = geom::parse_axis(&cfg.progression)?;
-        let mut f = [0.0; 3];
-        f[k] = sign;
-        Frame::from_forward(
-            f,
-            va,
-            origin,
-            format!("configured axis {}", cfg.progression),
-            pelvis_speed,
-        )?
-    } else if !treadmill {
-        Frame::from_forward(
-            pv.expect("speed finite").0,
-            va,
-            origin,
-            "pelvis-centroid mean horizontal velocity".into(),
-            pelvis_speed,
-        )?
-    } else {
-        // stance heels move with the belt: forward is opposite to their mean velocity
-        let mut v = [0.0; 3];
-        let mut k = 0.0;
-        for s in [Side::Left, Side::Right] {
-            let Some(hi) = m.index_of(cfg.markers.heel(s)) else {
-                continue;
-            };
-            let iv = &contacts[&key(Element::Foot, s)];
-            for f in 1..m.n_frames {
-                let (t0, t1) = (m.time_s(f - 1), m.time_s(f));
-                if events::in_contact(iv, t0) && events::in_contact(iv, t1) {
-                    let (a, b) = (m.get(f - 1, hi), m.get(f, hi));
-                    if finite(a) && finite(b) {
-                        for q in 0..3 {
-                            v[q] += (b[q] - a[q]) * m.rate_hz;
-                        }
-                        k += 1.0;
-                    }
-                }
-            }
-        }
-        if k == 0.0 {
-            return Err(ReportError::Data(format!(
-                "trial '{}': the pelvis does not travel ({:.2} m/s) and no stance heel velocity is available to find the walking direction; set progression",
-                trial.name, pelvis_speed
-            )));
-        }
-        Frame::from_forward(
-            [-v[0] / k, -v[1] / k, -v[2] / k],
-            va,
-            origin,
-            "opposite of the stance heels' mean velocity (treadmill)".into(),
-            pelvis_speed,
-        )?
-    };
-    if treadmill {
-        notes.push(format!(
-            "pelvis mean horizontal speed {:.3} m/s: treadmill walking; stride length = sum of the two step lengths, speed = stride length / stride time",
-            pelvis_speed
-        ));
-    }
-
-    let forces = match (&trial.forces, &trial.plates) {
-        (Some(f), _) => Some(f.clone()),
-        (None, Some(p)) => {
-            notes.push(
-                "contact forces from force plates, each contact attributed to the nearest heel or crutch-tip marker"
-                    .into(),
-            );
-            Some(events::forces_from_plates(
-                m,
-                p,
-                &trial.plate_geometry,
-                &cfg.markers,
-                va,
-                cfg.contact_threshold_n,
-            ))
-        }
-        _ => None,
-    };
+    let evs = trial_events(trial, cfg, &mut notes);
+    let contacts = contacts_of(trial, &evs)?;
+    let (cycles, side_cycles) = gait_cycles(trial, cfg, &evs, &mut notes)?;
+    let (frame, treadmill) = walking_frame(trial, cfg, &contacts, &mut notes)?;
+    let forces = contact_forces(trial, cfg, &mut notes);
 
     let per_side = cfg.per_side(trial.motion);
     let mut cx = Ctx {
@@ -652,6 +490,222 @@ pub fn parameters(trial: &TrialData, cfg: &ParamConfig) -> Result<TrialParameter
         gps,
         notes: cx.notes,
     })
+}
+
+/// The trial's events with a finite time, plus crutch events detected from the tip markers
+/// when a crutch gait has none; sorted by time.
+fn trial_events(trial: &TrialData, cfg: &ParamConfig, notes: &mut Vec<String>) -> Vec<Event> {
+    let mut evs: Vec<Event> = trial.events.iter().filter(|e| e.time_s.is_finite()).cloned().collect();
+    let has_crutch_events = evs
+        .iter()
+        .any(|e| e.label == crate::config::CRUTCH_STRIKE || e.label == crate::config::CRUTCH_OFF);
+    if trial.motion.uses_crutches() && !has_crutch_events {
+        let det =
+            events::crutch_events_from_markers(&trial.markers, &cfg.markers, cfg.vertical_axis, cfg.crutch_rise_m);
+        if det.is_empty() {
+            notes.push(format!(
+                "no crutch events and no crutch-tip markers ({}, {}): crutch parameters left out",
+                cfg.markers.left_crutch_tip, cfg.markers.right_crutch_tip
+            ));
+        } else {
+            notes.push(format!(
+                "crutch events detected from tip-marker heights (rise {} m above the standing level)",
+                cfg.crutch_rise_m
+            ));
+            evs.extend(det);
+        }
+    }
+    evs.sort_by(|a, b| a.time_s.partial_cmp(&b.time_s).unwrap());
+    evs
+}
+
+/// Contact intervals per (element, side) from the events; both feet must have some.
+fn contacts_of(trial: &TrialData, evs: &[Event]) -> Result<BTreeMap<(u8, u8), Vec<(f64, f64)>>, ReportError> {
+    let mut contacts = BTreeMap::new();
+    for (_, e, s) in events::ELEMENTS {
+        if let Some(iv) = contact_intervals(evs, e, s) {
+            contacts.insert(key(e, s), iv);
+        }
+    }
+    if !contacts.contains_key(&key(Element::Foot, Side::Left))
+        || !contacts.contains_key(&key(Element::Foot, Side::Right))
+    {
+        return Err(ReportError::Data(format!(
+            "trial '{}': foot events of both sides are needed",
+            trial.name
+        )));
+    }
+    Ok(contacts)
+}
+
+/// The gait cycles between successive start events of the motion (the start side's foot
+/// strikes when there are fewer than two of those), and each side's foot-strike cycles.
+fn gait_cycles(
+    trial: &TrialData,
+    cfg: &ParamConfig,
+    evs: &[Event],
+    notes: &mut Vec<String>,
+) -> Result<(Vec<Cycle>, [Vec<Cycle>; 2]), ReportError> {
+    let mut start = EventKind::parse(cfg.start_events.for_motion(trial.motion))?;
+    if times(evs, start.label(), start.side).len() < 2 {
+        let fallback = EventKind {
+            side: start.side,
+            element: Element::Foot,
+            strike: true,
+        };
+        notes.push(format!(
+            "fewer than two {} events: cycles run from {} instead",
+            start.abbreviation(),
+            fallback.abbreviation()
+        ));
+        start = fallback;
+    }
+    let start_times = times(evs, start.label(), start.side);
+    let cycles = cycles_of(&start_times, &start.abbreviation());
+    if cycles.is_empty() {
+        return Err(ReportError::Data(format!(
+            "trial '{}': fewer than two {} events, no complete gait cycle",
+            trial.name,
+            start.abbreviation()
+        )));
+    }
+    let side_cycles = [Side::Left, Side::Right].map(|s| {
+        cycles_of(
+            &times(evs, FOOT_STRIKE, s),
+            &EventKind {
+                side: s,
+                element: Element::Foot,
+                strike: true,
+            }
+            .abbreviation(),
+        )
+    });
+    Ok((cycles, side_cycles))
+}
+
+/// The walking frame and whether the trial is treadmill walking. Forward is the configured
+/// axis, else the pelvis centroid's mean horizontal velocity, or on a treadmill the opposite of
+/// the stance heels' mean velocity. The origin is the pelvis centroid's first position, else the
+/// left heel's first finite position, else the lab origin.
+fn walking_frame(
+    trial: &TrialData,
+    cfg: &ParamConfig,
+    contacts: &BTreeMap<(u8, u8), Vec<(f64, f64)>>,
+    notes: &mut Vec<String>,
+) -> Result<(Frame, bool), ReportError> {
+    let m = &trial.markers;
+    let va = cfg.vertical_axis;
+    let pelvis = present(m, &cfg.markers.pelvis);
+    let pv = geom::mean_velocity(m, &pelvis, va);
+    let pelvis_speed = pv.map_or(nan(), |(v, _)| geom::norm(v));
+    let origin = pv
+        .map(|(_, o)| o)
+        .or_else(|| {
+            m.index_of(cfg.markers.heel(Side::Left))
+                .and_then(|i| (0..m.n_frames).map(|f| m.get(f, i)).find(|p| finite(*p)))
+        })
+        .unwrap_or([0.0; 3]);
+    let treadmill = cfg.treadmill.unwrap_or(!(pelvis_speed >= cfg.treadmill_speed_m_s));
+    let frame = if cfg.progression != "auto" {
+        let (k, sign) = geom::parse_axis(&cfg.progression)?;
+        let mut f = [0.0; 3];
+        f[k] = sign;
+        Frame::from_forward(
+            f,
+            va,
+            origin,
+            format!("configured axis {}", cfg.progression),
+            pelvis_speed,
+        )?
+    } else if !treadmill {
+        Frame::from_forward(
+            pv.expect("speed finite").0,
+            va,
+            origin,
+            "pelvis-centroid mean horizontal velocity".into(),
+            pelvis_speed,
+        )?
+    } else {
+        let Some(v) = stance_heel_velocity(trial, cfg, contacts) else {
+            return Err(ReportError::Data(format!(
+                "trial '{}': the pelvis does not travel ({:.2} m/s) and no stance heel velocity is available to find the walking direction; set progression",
+                trial.name, pelvis_speed
+            )));
+        };
+        // stance heels move with the belt: forward is opposite to their mean velocity
+        Frame::from_forward(
+            [-v[0], -v[1], -v[2]],
+            va,
+            origin,
+            "opposite of the stance heels' mean velocity (treadmill)".into(),
+            pelvis_speed,
+        )?
+    };
+    if treadmill {
+        notes.push(format!(
+            "pelvis mean horizontal speed {:.3} m/s: treadmill walking; stride length = sum of the two step lengths, speed = stride length / stride time",
+            pelvis_speed
+        ));
+    }
+    Ok((frame, treadmill))
+}
+
+/// Mean velocity of both heels over the frame pairs in which their foot is in contact; `None`
+/// without such a pair.
+fn stance_heel_velocity(
+    trial: &TrialData,
+    cfg: &ParamConfig,
+    contacts: &BTreeMap<(u8, u8), Vec<(f64, f64)>>,
+) -> Option<V3> {
+    let m = &trial.markers;
+    let mut v = [0.0; 3];
+    let mut k = 0.0;
+    for s in [Side::Left, Side::Right] {
+        let Some(hi) = m.index_of(cfg.markers.heel(s)) else {
+            continue;
+        };
+        let iv = &contacts[&key(Element::Foot, s)];
+        for f in 1..m.n_frames {
+            let (t0, t1) = (m.time_s(f - 1), m.time_s(f));
+            if events::in_contact(iv, t0) && events::in_contact(iv, t1) {
+                let (a, b) = (m.get(f - 1, hi), m.get(f, hi));
+                if finite(a) && finite(b) {
+                    for q in 0..3 {
+                        v[q] += (b[q] - a[q]) * m.rate_hz;
+                    }
+                    k += 1.0;
+                }
+            }
+        }
+    }
+    if k == 0.0 {
+        None
+    } else {
+        Some([v[0] / k, v[1] / k, v[2] / k])
+    }
+}
+
+/// The contact forces: the trial's, else from its force plates (each contact attributed to
+/// the nearest heel or crutch tip), else none.
+fn contact_forces(trial: &TrialData, cfg: &ParamConfig, notes: &mut Vec<String>) -> Option<Table> {
+    match (&trial.forces, &trial.plates) {
+        (Some(f), _) => Some(f.clone()),
+        (None, Some(p)) => {
+            notes.push(
+                "contact forces from force plates, each contact attributed to the nearest heel or crutch-tip marker"
+                    .into(),
+            );
+            Some(events::forces_from_plates(
+                &trial.markers,
+                p,
+                &trial.plate_geometry,
+                &cfg.markers,
+                cfg.vertical_axis,
+                cfg.contact_threshold_n,
+            ))
+        }
+        _ => None,
+    }
 }
 
 struct ParamList {
