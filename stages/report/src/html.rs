@@ -14,8 +14,8 @@ use std::fmt::Write;
 
 use serde::{Deserialize, Serialize};
 
+use crate::comparison::{changes, ParamChange};
 use crate::config::ReportConfig;
-use crate::output::{changes, ParamChange};
 use crate::params::{Curve, Parameter, TrialParameters};
 use crate::plots::Rgb;
 use crate::pool;

@@ -7,6 +7,7 @@
 //! no pipeline. Entry points: [`parameters`] per trial, [`changes`] across trials,
 //! [`render_html`], [`parameters_csv`], [`parameters_table`], [`curves_table`].
 
+mod comparison;
 pub mod config;
 pub mod events;
 pub mod geom;

@@ -2,7 +2,7 @@
 //! symmetry indices and mean curves that the report shows. Computation only; the HTML report
 //! ([`crate::html`]) reads these and renders them.
 
-use crate::output::conditions;
+use crate::comparison::conditions;
 use crate::params::{curve_from_cycles, Curve, Parameter, Stat, TrialParameters};
 use crate::si::{Formula, DEFAULT_SI};
 

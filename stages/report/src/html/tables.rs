@@ -6,8 +6,8 @@ use std::fmt::Write;
 use super::format::{decimals, esc, fmt, fmt_sd, hex, signed};
 use super::layout::motion_label;
 use super::{open_section, Group, Report};
+use crate::comparison::ParamChange;
 use crate::config::Side;
-use crate::output::ParamChange;
 use crate::params::Parameter;
 
 /// The subject and session facts, the conditions and the trial and cycle counts.
