@@ -6,6 +6,10 @@
 //! Pure functions on plain data (`gaitlab_mocap` types and `gaitlab_table::Table`); no caching,
 //! no pipeline. Entry points: [`parameters`] per trial, [`changes`] across trials,
 //! [`render_html`], [`parameters_csv`], [`parameters_table`], [`curves_table`].
+//!
+//! Computation ([`params`], [`events`], [`geom`], [`si`], the changes and the per-condition
+//! pooling) does not depend on the output side: [`output`] (CSV, tables), [`html`] (the report;
+//! its static text in the repository's `reports/` folder, compiled in) and [`plots`] (SVG).
 
 mod comparison;
 pub mod config;
