@@ -280,6 +280,9 @@ fn cycles_of(ts: &[f64], event: &str) -> Vec<Cycle> {
         .collect()
 }
 
+/// Contact intervals (start, end in s) per (element, side) as [`key`].
+type Contacts = BTreeMap<(u8, u8), Vec<(f64, f64)>>;
+
 struct Ctx<'a> {
     trial: &'a TrialData,
     cfg: &'a ParamConfig,
@@ -290,7 +293,7 @@ struct Ctx<'a> {
     cycles: Vec<Cycle>,
     side_cycles: [Vec<Cycle>; 2],
     /// contact intervals per (element, side)
-    contacts: BTreeMap<(u8, u8), Vec<(f64, f64)>>,
+    contacts: Contacts,
     forces: Option<Table>,
     notes: Vec<String>,
 }
@@ -520,7 +523,7 @@ fn trial_events(trial: &TrialData, cfg: &ParamConfig, notes: &mut Vec<String>) -
 }
 
 /// Contact intervals per (element, side) from the events; both feet must have some.
-fn contacts_of(trial: &TrialData, evs: &[Event]) -> Result<BTreeMap<(u8, u8), Vec<(f64, f64)>>, ReportError> {
+fn contacts_of(trial: &TrialData, evs: &[Event]) -> Result<Contacts, ReportError> {
     let mut contacts = BTreeMap::new();
     for (_, e, s) in events::ELEMENTS {
         if let Some(iv) = contact_intervals(evs, e, s) {
@@ -590,7 +593,7 @@ fn gait_cycles(
 fn walking_frame(
     trial: &TrialData,
     cfg: &ParamConfig,
-    contacts: &BTreeMap<(u8, u8), Vec<(f64, f64)>>,
+    contacts: &Contacts,
     notes: &mut Vec<String>,
 ) -> Result<(Frame, bool), ReportError> {
     let m = &trial.markers;
@@ -652,11 +655,7 @@ fn walking_frame(
 
 /// Mean velocity of both heels over the frame pairs in which their foot is in contact; `None`
 /// without such a pair.
-fn stance_heel_velocity(
-    trial: &TrialData,
-    cfg: &ParamConfig,
-    contacts: &BTreeMap<(u8, u8), Vec<(f64, f64)>>,
-) -> Option<V3> {
+fn stance_heel_velocity(trial: &TrialData, cfg: &ParamConfig, contacts: &Contacts) -> Option<V3> {
     let m = &trial.markers;
     let mut v = [0.0; 3];
     let mut k = 0.0;
