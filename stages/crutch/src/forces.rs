@@ -154,52 +154,17 @@ impl CrutchForces {
     }
 }
 
-/// Hysteresis threshold + debouncing (drop short contacts, close short gaps).
+/// Hysteresis threshold + debouncing of a tip force magnitude (the one contact detector,
+/// [`gaitlab_mocap::events::contact_flags`], with the `[crutches.forces]` thresholds).
 pub fn detect_contact(mag: &[f64], rate_hz: f64, cfg: &ForcesConfig) -> Vec<bool> {
-    let mut on = false;
-    let mut c: Vec<bool> = mag
-        .iter()
-        .map(|&m| {
-            if on {
-                if !(m >= cfg.contact_off_n) {
-                    on = false;
-                }
-            } else if m > cfg.contact_on_n {
-                on = true;
-            }
-            on
-        })
-        .collect();
-    let min_gap = (cfg.min_gap_s * rate_hz).round() as usize;
-    let min_con = (cfg.min_contact_s * rate_hz).round() as usize;
-    // close short gaps (interior only)
-    let runs = |c: &[bool], val: bool| -> Vec<(usize, usize)> {
-        let mut r = Vec::new();
-        let mut i = 0;
-        while i < c.len() {
-            if c[i] == val {
-                let s = i;
-                while i < c.len() && c[i] == val {
-                    i += 1;
-                }
-                r.push((s, i));
-            } else {
-                i += 1;
-            }
-        }
-        r
-    };
-    for (s, e) in runs(&c, false) {
-        if s > 0 && e < c.len() && e - s < min_gap {
-            c[s..e].iter_mut().for_each(|x| *x = true);
-        }
-    }
-    for (s, e) in runs(&c, true) {
-        if e - s < min_con {
-            c[s..e].iter_mut().for_each(|x| *x = false);
-        }
-    }
-    c
+    gaitlab_mocap::events::contact_flags(
+        mag,
+        rate_hz,
+        cfg.contact_on_n,
+        cfg.contact_off_n,
+        cfg.min_contact_s,
+        cfg.min_gap_s,
+    )
 }
 
 fn track(
@@ -257,17 +222,8 @@ fn track(
     }
     let mag: Vec<f64> = force.iter().map(|x| v(*x).norm()).collect();
     let contact = detect_contact(&mag, md.rate_hz, cfg);
-    let mut events = Vec::new();
-    for f in 1..contact.len() {
-        if contact[f] != contact[f - 1] {
-            events.push(Event {
-                label: if contact[f] { "Crutch Strike" } else { "Crutch Off" }.into(),
-                context: cal.crutch.side.clone(),
-                time_s: t[f],
-                source: "crutch".into(),
-            });
-        }
-    }
+    use gaitlab_mocap::events::{flag_events, CRUTCH_OFF, CRUTCH_STRIKE};
+    let events = flag_events(&t, &contact, CRUTCH_STRIKE, CRUTCH_OFF, &cal.crutch.side, "crutch");
     let plate = (0..md.n_frames)
         .map(|f| {
             if !finite3(force[f]) {

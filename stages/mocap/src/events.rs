@@ -24,6 +24,11 @@
 //! not a foot off. Finally strikes and offs must alternate per side (duplicates: the plate
 //! event wins, else the earlier). A marker
 //! rule event closer than 0.15 s to a plate event of the same kind and side is replaced by it.
+//!
+//! This module is the project's one event detector: the crutch events from tip markers
+//! ([`tip_events`]), strike/off from any force series ([`force_events`]) and the
+//! hysteresis/debounce contact flags of the instrumented crutches ([`contact_flags`],
+//! [`flag_events`]) live here too; the report and crutch crates call them.
 
 use crate::types::{Event, ForcePlate, MarkerData, PlateData};
 
@@ -47,6 +52,138 @@ pub struct EventOptions {
 
 pub const FOOT_STRIKE: &str = "Foot Strike";
 pub const FOOT_OFF: &str = "Foot Off";
+pub const CRUTCH_STRIKE: &str = "Crutch Strike";
+pub const CRUTCH_OFF: &str = "Crutch Off";
+
+fn by_time(mut ev: Vec<Event>) -> Vec<Event> {
+    ev.sort_by(|a, b| a.time_s.partial_cmp(&b.time_s).unwrap());
+    ev
+}
+
+/// Crutch strike / off from tip marker heights (`tips`: context and marker label per crutch):
+/// the standing level is the 5th percentile of the tip height; strike when the tip descends
+/// through level + `rise_m`, off when it climbs through it (the foot marker rule, applied to the
+/// tips). Source `kinematic`; sorted by time.
+pub fn tip_events(markers: &MarkerData, tips: &[(&str, &str)], vertical_axis: usize, rise_m: f64) -> Vec<Event> {
+    let t = markers.times_s();
+    let mut out = Vec::new();
+    for (context, name) in tips {
+        let Some(idx) = markers.index_of(name) else {
+            continue;
+        };
+        let h = markers.trajectory(idx)[vertical_axis].clone();
+        let Some(level) = percentile(&h, 0.05) else { continue };
+        for (label, rising) in [(CRUTCH_STRIKE, false), (CRUTCH_OFF, true)] {
+            for time_s in crossings(&t, &h, level + rise_m, rising) {
+                out.push(Event {
+                    label: label.into(),
+                    context: context.to_string(),
+                    time_s,
+                    source: "kinematic".into(),
+                });
+            }
+        }
+    }
+    by_time(out)
+}
+
+/// One contact element's vertical force for [`force_events`]: its strike and off labels, its
+/// context (side) and the force samples.
+pub struct ForceSeries<'a> {
+    pub strike: &'a str,
+    pub off: &'a str,
+    pub context: &'a str,
+    pub force_n: &'a [f64],
+}
+
+/// Strike / off of every element where its vertical force crosses `threshold_n` upwards
+/// (strike) and downwards (off), linearly interpolated. Source `force`; sorted by time.
+pub fn force_events(time_s: &[f64], series: &[ForceSeries], threshold_n: f64) -> Vec<Event> {
+    let mut out = Vec::new();
+    for s in series {
+        for (label, rising) in [(s.strike, true), (s.off, false)] {
+            for time_s in crossings(time_s, s.force_n, threshold_n, rising) {
+                out.push(Event {
+                    label: label.into(),
+                    context: s.context.into(),
+                    time_s,
+                    source: "force".into(),
+                });
+            }
+        }
+    }
+    by_time(out)
+}
+
+/// Hysteresis and debouncing of a contact force magnitude: contact starts above `on_n` and
+/// ends below `off_n`; gaps shorter than `min_gap_s` inside the record are closed, then
+/// contacts shorter than `min_contact_s` dropped. NaN counts as no force.
+pub fn contact_flags(
+    mag: &[f64],
+    rate_hz: f64,
+    on_n: f64,
+    off_n: f64,
+    min_contact_s: f64,
+    min_gap_s: f64,
+) -> Vec<bool> {
+    let mut on = false;
+    let mut c: Vec<bool> = mag
+        .iter()
+        .map(|&m| {
+            if on {
+                if !(m >= off_n) {
+                    on = false;
+                }
+            } else if m > on_n {
+                on = true;
+            }
+            on
+        })
+        .collect();
+    let min_gap = (min_gap_s * rate_hz).round() as usize;
+    let min_con = (min_contact_s * rate_hz).round() as usize;
+    let runs = |c: &[bool], val: bool| -> Vec<(usize, usize)> {
+        let mut r = Vec::new();
+        let mut i = 0;
+        while i < c.len() {
+            if c[i] == val {
+                let s = i;
+                while i < c.len() && c[i] == val {
+                    i += 1;
+                }
+                r.push((s, i));
+            } else {
+                i += 1;
+            }
+        }
+        r
+    };
+    for (s, e) in runs(&c, false) {
+        if s > 0 && e < c.len() && e - s < min_gap {
+            c[s..e].iter_mut().for_each(|x| *x = true);
+        }
+    }
+    for (s, e) in runs(&c, true) {
+        if e - s < min_con {
+            c[s..e].iter_mut().for_each(|x| *x = false);
+        }
+    }
+    c
+}
+
+/// Events at the frames where contact flags change: `strike` where contact begins, `off` where
+/// it ends (at that frame's time).
+pub fn flag_events(time_s: &[f64], flags: &[bool], strike: &str, off: &str, context: &str, source: &str) -> Vec<Event> {
+    (1..flags.len())
+        .filter(|&f| flags[f] != flags[f - 1])
+        .map(|f| Event {
+            label: if flags[f] { strike } else { off }.into(),
+            context: context.into(),
+            time_s: time_s[f],
+            source: source.into(),
+        })
+        .collect()
+}
 
 fn crossing_time(t0: f64, t1: f64, y0: f64, y1: f64, level: f64) -> f64 {
     if y1 == y0 {

@@ -99,10 +99,7 @@ pub struct EventKind {
     pub strike: bool,
 }
 
-pub const FOOT_STRIKE: &str = "Foot Strike";
-pub const FOOT_OFF: &str = "Foot Off";
-pub const CRUTCH_STRIKE: &str = "Crutch Strike";
-pub const CRUTCH_OFF: &str = "Crutch Off";
+pub use gaitlab_mocap::events::{CRUTCH_OFF, CRUTCH_STRIKE, FOOT_OFF, FOOT_STRIKE};
 
 impl EventKind {
     pub fn parse(s: &str) -> Result<Self, ReportError> {

@@ -98,64 +98,43 @@ pub fn in_contact(iv: &[(f64, f64)], t: f64) -> bool {
 
 pub use gaitlab_mocap::events::{crossings, percentile};
 
-/// Crutch strike / off from tip marker heights: the standing level is the 5th percentile of
-/// the tip height; strike when the tip descends through level + `rise_m`, off when it climbs
-/// through it (the foot rule of `gaitlab_mocap::events`, applied to the tips).
+/// Crutch strike / off from the tip markers' heights
+/// ([`gaitlab_mocap::events::tip_events`], the one event detector).
 pub fn crutch_events_from_markers(
     m: &MarkerData,
     names: &MarkerNames,
     vertical_axis: usize,
     rise_m: f64,
 ) -> Vec<Event> {
-    let t = m.times_s();
-    let mut out = Vec::new();
-    for side in [Side::Left, Side::Right] {
-        let Some(idx) = m.index_of(names.crutch_tip(side)) else {
-            continue;
-        };
-        let h = m.trajectory(idx)[vertical_axis].clone();
-        let Some(level) = percentile(&h, 0.05) else { continue };
-        for (label, rising) in [(CRUTCH_STRIKE, false), (CRUTCH_OFF, true)] {
-            for time_s in crossings(&t, &h, level + rise_m, rising) {
-                out.push(Event {
-                    label: label.into(),
-                    context: side.context().into(),
-                    time_s,
-                    source: "kinematic".into(),
-                });
-            }
-        }
-    }
-    out.sort_by(|a, b| a.time_s.partial_cmp(&b.time_s).unwrap());
-    out
+    let tips: Vec<(&str, &str)> = [Side::Left, Side::Right]
+        .into_iter()
+        .map(|side| (side.context(), names.crutch_tip(side)))
+        .collect();
+    gaitlab_mocap::events::tip_events(m, &tips, vertical_axis, rise_m)
 }
 
 /// Strike / off events of every element in a forces table: where its vertical force crosses
-/// `threshold_n` upwards (strike) and downwards (off).
+/// `threshold_n` upwards (strike) and downwards (off) ([`gaitlab_mocap::events::force_events`]).
 pub fn events_from_forces(forces: &Table, threshold_n: f64, vertical_axis: usize) -> Result<Vec<Event>, ReportError> {
     let t = forces
         .require("time_s")
         .map_err(|e| ReportError::Data(format!("forces: {e}")))?;
     let axis = ["fx", "fy", "fz"][vertical_axis];
-    let mut out = Vec::new();
-    for (name, el, side) in ELEMENTS {
-        let Some(f) = forces.get(&format!("{name}.{axis}")) else {
-            continue;
-        };
-        let (ls, lo) = labels(el);
-        for (label, rising) in [(ls, true), (lo, false)] {
-            for time_s in crossings(t, f, threshold_n, rising) {
-                out.push(Event {
-                    label: label.into(),
-                    context: side.context().into(),
-                    time_s,
-                    source: "force".into(),
-                });
-            }
-        }
-    }
-    out.sort_by(|a, b| a.time_s.partial_cmp(&b.time_s).unwrap());
-    Ok(out)
+    let series: Vec<gaitlab_mocap::events::ForceSeries> = ELEMENTS
+        .iter()
+        .filter_map(|(name, el, side)| {
+            let (strike, off) = labels(*el);
+            forces
+                .get(&format!("{name}.{axis}"))
+                .map(|f| gaitlab_mocap::events::ForceSeries {
+                    strike,
+                    off,
+                    context: side.context(),
+                    force_n: f,
+                })
+        })
+        .collect();
+    Ok(gaitlab_mocap::events::force_events(t, &series, threshold_n))
 }
 
 /// A forces table from named columns of another table (e.g. an OpenSim GRF storage):
