@@ -414,6 +414,14 @@ fn every_setting_changes_exactly_the_plans_of_the_stages_that_read_it() {
     eprintln!("{checked} settings checked");
 }
 
+fn quiet_run() -> RunOptions {
+    RunOptions {
+        jobs: 2,
+        quiet: true,
+        ..Default::default()
+    }
+}
+
 /// Output hash of every node that is fresh.
 fn outputs(s: &Session, store: &Store) -> BTreeMap<NodeId, String> {
     registry::engine()
@@ -429,11 +437,7 @@ fn changed_settings_rerun_exactly_their_readers_and_what_their_outputs_feed() {
     let dir = tempfile::tempdir().unwrap();
     let s = write_demo(dir.path(), false);
     let store = Store::new(s.cache_dir());
-    let opts = RunOptions {
-        jobs: 2,
-        quiet: true,
-        ..Default::default()
-    };
+    let opts = quiet_run();
     let engine = registry::engine();
     let first = engine.run(&s, &store, &s.dir, &opts).unwrap();
     assert!(first.ok(), "{:?}", first.failed);
@@ -515,11 +519,7 @@ fn the_report_states_the_new_threshold_when_events_come_from_the_c3d() {
     let path = dir.path().join("session.toml");
     let s = Session::load(&path).unwrap();
     let store = Store::new(s.cache_dir());
-    let opts = RunOptions {
-        jobs: 2,
-        quiet: true,
-        ..Default::default()
-    };
+    let opts = quiet_run();
     let engine = registry::engine();
     assert!(engine.run(&s, &store, &s.dir, &opts).unwrap().ok());
     // the lab's C3D files carry the gait events (as a lab's would after event labelling)
@@ -586,11 +586,7 @@ fn a_changed_code_fingerprint_reruns_that_stage_and_nothing_it_does_not_feed() {
     demo::write(dir.path(), 3, demo::Generator::Kinematic).unwrap();
     let s = Session::load(&dir.path().join("session.toml")).unwrap();
     let store = Store::new(s.cache_dir());
-    let opts = RunOptions {
-        jobs: 2,
-        quiet: true,
-        ..Default::default()
-    };
+    let opts = quiet_run();
     let first = registry::engine().run(&s, &store, &s.dir, &opts).unwrap();
     assert!(first.ok() && !first.ran.is_empty(), "{:?}", first.failed);
     // an unchanged build reruns nothing
