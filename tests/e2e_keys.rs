@@ -640,3 +640,23 @@ fn a_changed_code_fingerprint_reruns_that_stage_and_nothing_it_does_not_feed() {
         gaitlab_pipeline::fingerprint::of("x::adapters::events")
     );
 }
+
+/// The `[track]` choices are typed when the session is read: a bad one names file, line and key.
+#[test]
+fn a_bad_track_choice_is_refused_when_the_session_is_read() {
+    let dir = tempfile::tempdir().unwrap();
+    demo::write(dir.path(), 3, demo::Generator::Kinematic).unwrap();
+    let path = dir.path().join("session.toml");
+    let text = std::fs::read_to_string(&path).unwrap();
+    for (key, bad) in [
+        ("formulation", "\"E7\""),
+        ("transcription", "\"radau\""),
+        ("study", "\"B2,X1\""),
+    ] {
+        let e = Session::parse(&path, &format!("{text}\n[track]\n{key} = {bad}\n")).unwrap_err();
+        assert!(
+            e.contains(&format!("track.{key}")) && e.contains("session.toml:"),
+            "{e}"
+        );
+    }
+}

@@ -254,14 +254,8 @@ impl StageDef<Session> for Track {
                 _ => return Err(format!("[track] trials: '{n}' is not a walking trial of the session")),
             }
         }
-        gait::Formulation::parse(&cfg.formulation).map_err(|e| format!("[track] formulation: {e}"))?;
-        gait::Reduction::parse(&cfg.residual_reduction).map_err(|e| format!("[track] residual_reduction: {e}"))?;
-        gait::parse_transcription(&cfg.transcription).map_err(|e| format!("[track] transcription: {e}"))?;
-        gait::parse_formulations(&cfg.study).map_err(|e| format!("[track] study: {e}"))?;
-        gait::ResidualCurvature::parse(&cfg.residual_curvature)
-            .map_err(|e| format!("[track] residual_curvature: {e}"))?;
-        let tracks_markers = std::iter::once(gait::Formulation::parse(&cfg.formulation).map_err(|e| e.to_string())?)
-            .chain(gait::parse_formulations(&cfg.study).map_err(|e| e.to_string())?)
+        let tracks_markers = std::iter::once(cfg.formulation.get())
+            .chain(cfg.study.get())
             .any(|f| f.tracked == gait::Tracked::Markers);
         if !["any", "left", "right"].contains(&cfg.side.to_lowercase().as_str()) {
             return Err(format!("[track] side: '{}' is not left, right or any", cfg.side));
@@ -396,8 +390,8 @@ impl StageDef<Session> for Track {
         let (t0, t1) = (cycle.start_s, cycle.end_s);
         let (grid, dof_names, qg) = gait::coordinates_on_grid(&model, &time, &cols, t0, t1, cfg.lowpass_hz)
             .map_err(|e| StageError::input(format!("trial {trial}: {e}")))?;
-        let formulation = gait::Formulation::parse(&cfg.formulation).map_err(StageError::input)?;
-        let study = gait::parse_formulations(&cfg.study).map_err(StageError::input)?;
+        let formulation = cfg.formulation.get();
+        let study = cfg.study.get();
         let markers = if std::iter::once(&formulation)
             .chain(&study)
             .any(|f| f.tracked == gait::Tracked::Markers)
@@ -420,14 +414,14 @@ impl StageDef<Session> for Track {
         };
         let tc = gait::TrackConfig {
             formulation,
-            reduction: gait::Reduction::parse(&cfg.residual_reduction).map_err(StageError::input)?,
+            reduction: cfg.residual_reduction.get(),
             intervals: cfg.intervals,
             max_iter: cfg.max_iterations,
             max_wall_time_s: cfg.max_wall_time_s,
             threads: cfg.threads.max(1),
-            transcription: gait::parse_transcription(&cfg.transcription).map_err(StageError::input)?,
+            transcription: cfg.transcription.get(),
             print_level: cfg.solver_print_level,
-            residual_curvature: gait::ResidualCurvature::parse(&cfg.residual_curvature).map_err(StageError::input)?,
+            residual_curvature: cfg.residual_curvature.get(),
             ..gait::TrackConfig::default()
         };
         let r = gait::track(&model, &reference, &tc).map_err(|e| StageError::input(format!("trial {trial}: {e}")))?;
@@ -455,7 +449,7 @@ impl StageDef<Session> for Track {
                 cycle.side,
                 model.ndof(),
                 tc.intervals,
-                cfg.residual_reduction
+                cfg.residual_reduction.as_str()
             );
             // the configured formulation was solved above with the same settings: reuse it
             let others: Vec<gait::Formulation> = study.iter().copied().filter(|f| *f != formulation).collect();

@@ -29,6 +29,9 @@ pub use track::{
     parse_transcription, track, Formulation, Reduction, ResidualCurvature, TrackConfig, TrackResult, Tracked,
 };
 
+/// The collocation scheme a [`TrackConfig`] names (see [`parse_transcription`]).
+pub use gaitlab_ocp::Transcription;
+
 /// Errors of this crate.
 #[derive(Debug)]
 pub enum GaitError {
