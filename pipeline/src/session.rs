@@ -1,10 +1,25 @@
-//! The session configuration (TOML): subject, model, trials and one table per stage.
-//! See `configs/example_session.toml` for a commented example. Every struct rejects unknown
+//! The session configuration (TOML): subject, model, trials and one table per stage. The
+//! session composes the stages' settings: each stage's table type lives with its adapter
+//! (`adapters/<stage>.rs`) and is re-exported here. See `configs/example_session.toml` for a
+//! commented example. Every struct rejects unknown
 //! keys; values are checked after parsing, and every error names the file, the key and why.
 
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
+
+// Each stage's settings live with its adapter; the session composes them.
+pub use crate::adapters::crutch::CrutchesConfig;
+pub use crate::adapters::events::EventsConfig;
+pub use crate::adapters::id::{IdConfig, WrenchPoint};
+pub use crate::adapters::ik::IkConfig;
+pub use crate::adapters::ingest::IngestConfig;
+pub use crate::adapters::scale::{ManualScaleConfig, MeasurementConfig, ScaleConfig};
+pub use crate::adapters::sync::{FilterConfig, SyncConfig};
+pub use crate::adapters::track::{
+    CurvatureName, FormulationName, ReductionName, StudyList, TrackStageConfig, TranscriptionName,
+};
+pub use crate::adapters::weld::WeldConfig;
 
 #[derive(Clone, Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
@@ -181,118 +196,12 @@ pub struct LoadCellInput {
     pub rate_hz: Option<f64>,
 }
 
-fn one() -> f64 {
+pub(crate) fn one() -> f64 {
     1.0
 }
 
-#[derive(Clone, Debug, Deserialize, Serialize)]
-#[serde(deny_unknown_fields)]
-pub struct IngestConfig {
-    /// Vertical-force threshold (N) below which centre of pressure and free moment are NaN.
-    #[serde(default = "cop_threshold")]
-    pub cop_threshold_n: f64,
-    /// Accept a C3D whose data section ends early (read up to its last complete frame).
-    #[serde(default)]
-    pub allow_truncated: bool,
-}
-
-fn cop_threshold() -> f64 {
+pub(crate) fn cop_threshold() -> f64 {
     20.0
-}
-
-impl Default for IngestConfig {
-    fn default() -> Self {
-        toml::from_str("").expect("defaults")
-    }
-}
-
-#[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq)]
-#[serde(deny_unknown_fields)]
-pub struct FilterConfig {
-    #[serde(default = "three")]
-    pub order: u32,
-    pub cutoff_hz: f64,
-}
-
-fn three() -> u32 {
-    3
-}
-
-#[derive(Clone, Debug, Deserialize, Serialize)]
-#[serde(deny_unknown_fields)]
-pub struct SyncConfig {
-    /// Common rate (Hz); default: the markers' rate.
-    pub rate_hz: Option<f64>,
-    /// Zero-phase low-pass of plate forces/moments (thesis: 3rd order, 6 Hz).
-    #[serde(default = "force_filter")]
-    pub force_filter: Option<FilterConfig>,
-    /// Optional low-pass of marker trajectories.
-    #[serde(default)]
-    pub marker_filter: Option<FilterConfig>,
-    /// Low-pass of crutch load-cell channels (default: the force filter).
-    #[serde(default)]
-    pub loadcell_filter: Option<FilterConfig>,
-    /// Marker gaps up to this many frames are filled by cubic interpolation.
-    #[serde(default = "gap_max")]
-    pub gap_max_frames: usize,
-    /// Vertical-force threshold (N) below which the resampled CoP is NaN.
-    #[serde(default = "cop_threshold")]
-    pub cop_threshold_n: f64,
-}
-
-fn force_filter() -> Option<FilterConfig> {
-    Some(FilterConfig {
-        order: 3,
-        cutoff_hz: 6.0,
-    })
-}
-fn gap_max() -> usize {
-    10
-}
-
-impl Default for SyncConfig {
-    fn default() -> Self {
-        toml::from_str("").expect("defaults")
-    }
-}
-
-#[derive(Clone, Debug, Deserialize, Serialize)]
-#[serde(deny_unknown_fields)]
-pub struct EventsConfig {
-    /// Vertical plate force (N) above which a foot is in contact.
-    #[serde(default = "plate_threshold")]
-    pub plate_threshold_n: f64,
-    /// Lab vertical axis of the marker data: `x`, `y` or `z`.
-    #[serde(default = "vertical")]
-    pub vertical_axis: Axis,
-    #[serde(default = "lhee")]
-    pub left_heel: String,
-    #[serde(default = "ltoe")]
-    pub left_toe: String,
-    #[serde(default = "rhee")]
-    pub right_heel: String,
-    #[serde(default = "rtoe")]
-    pub right_toe: String,
-    /// Height above its standing level (m) that a heel/toe marker must exceed to be in swing.
-    #[serde(default = "rise")]
-    pub marker_rise_m: f64,
-    /// Plate contacts shorter than this (s) are noise, not steps.
-    #[serde(default = "min_contact")]
-    pub plate_min_contact_s: f64,
-    /// Heel strike confirmed when the heel's horizontal speed is below this fraction of its
-    /// mean (walking) speed.
-    #[serde(default = "strike_speed")]
-    pub strike_speed_fraction: f64,
-    /// Use EVENT-group events from the C3D when present.
-    #[serde(default = "yes")]
-    pub use_c3d_events: bool,
-}
-
-fn plate_threshold() -> f64 {
-    20.0
-}
-fn vertical() -> Axis {
-    Axis::Z
 }
 
 /// A lab axis: `x`, `y` or `z`.
@@ -314,126 +223,8 @@ impl Axis {
         }
     }
 }
-fn lhee() -> String {
-    "LHEE".into()
-}
-fn ltoe() -> String {
-    "LTOE".into()
-}
-fn rhee() -> String {
-    "RHEE".into()
-}
-fn rtoe() -> String {
-    "RTOE".into()
-}
-fn strike_speed() -> f64 {
-    0.3
-}
-fn min_contact() -> f64 {
-    0.1
-}
-fn rise() -> f64 {
-    0.02
-}
-fn yes() -> bool {
+pub(crate) fn yes() -> bool {
     true
-}
-
-impl Default for EventsConfig {
-    fn default() -> Self {
-        toml::from_str("").expect("defaults")
-    }
-}
-
-#[derive(Clone, Debug, Deserialize, Serialize)]
-#[serde(deny_unknown_fields)]
-pub struct IkConfig {
-    /// Run inverse kinematics on the session model (needs the model's markers in the captures).
-    #[serde(default)]
-    pub enabled: bool,
-    /// Weight of every model marker present in the capture, unless listed in `weights`.
-    #[serde(default = "one")]
-    pub default_weight: f64,
-    #[serde(default)]
-    pub weights: std::collections::BTreeMap<String, f64>,
-    /// Model markers left out of the fit.
-    #[serde(default)]
-    pub exclude: Vec<String>,
-    /// Coordinate tasks: weight of keeping a coordinate at its model default value (as
-    /// OpenSim's `IKCoordinateTask` with `default_value`), e.g. `subtalar_angle_r = 1000`.
-    #[serde(default)]
-    pub coordinate_weights: std::collections::BTreeMap<String, f64>,
-}
-
-/// Model scaling from the static trial (OpenSim Scale Tool semantics) and marker placement.
-/// When enabled, `ik` and `id` use the scaled model (the `[model]` variant is applied on top).
-#[derive(Clone, Debug, Default, Deserialize, Serialize)]
-#[serde(deny_unknown_fields)]
-pub struct ScaleConfig {
-    #[serde(default)]
-    pub enabled: bool,
-    /// Static trial (default: the session's only `kind = "static"` trial).
-    pub static_trial: Option<String>,
-    /// OpenSim `Setup_Scale.xml` (relative to the session file): its measurement set, manual
-    /// scales, scaling order, time ranges, `preserve_mass_distribution` and marker-placer task
-    /// set are used; its model and marker files are not (the session's `[model]` and static
-    /// trial are), and the subject mass is `[subject] mass_kg`. Without a setup, the
-    /// measurements below are used (none given + `builtin:fullbody`: its default set).
-    pub setup: Option<PathBuf>,
-    /// Window of the static trial (s) for the measurements and the placement (default: all).
-    pub time_range_s: Option<[f64; 2]>,
-    /// Average `_r`/`_l` factors (thesis §2.4); OpenSim does not (default false).
-    #[serde(default)]
-    pub symmetric: bool,
-    /// Keep the generic model's mass distribution (default true; ignored with a setup,
-    /// which says it itself).
-    #[serde(default = "yes")]
-    pub preserve_mass_distribution: bool,
-    /// Move the non-fixed model markers onto the static pose (default true).
-    #[serde(default = "yes")]
-    pub place_markers: bool,
-    /// Solve the static pose as OpenSim's MarkerPlacer does (Simbody's L-BFGS(-B) and its
-    /// early stop, accuracy 1e-4) to reproduce OpenSim's placed markers; false (default):
-    /// to the optimum (a lower marker error).
-    #[serde(default)]
-    pub opensim_compatible: bool,
-    #[serde(default)]
-    pub measurement: Vec<MeasurementConfig>,
-    /// Manual scale factors per body, applied after the measurements.
-    #[serde(default)]
-    pub manual: Vec<ManualScaleConfig>,
-    /// Marker-placement weights (as `[ik]`).
-    #[serde(default = "one")]
-    pub default_weight: f64,
-    #[serde(default)]
-    pub weights: std::collections::BTreeMap<String, f64>,
-    /// Coordinate tasks of the placement: weight of keeping a coordinate at its default.
-    #[serde(default)]
-    pub coordinate_weights: std::collections::BTreeMap<String, f64>,
-}
-
-/// One measurement: the mean of experimental / model distance over the marker pairs scales
-/// `axes` of `bodies`.
-#[derive(Clone, Debug, Deserialize, Serialize)]
-#[serde(deny_unknown_fields)]
-pub struct MeasurementConfig {
-    pub name: String,
-    pub pairs: Vec<[String; 2]>,
-    pub bodies: Vec<String>,
-    /// Any of `x`, `y`, `z` (default `xyz`).
-    #[serde(default = "xyz")]
-    pub axes: String,
-}
-
-fn xyz() -> String {
-    "xyz".into()
-}
-
-#[derive(Clone, Debug, Deserialize, Serialize)]
-#[serde(deny_unknown_fields)]
-pub struct ManualScaleConfig {
-    pub body: String,
-    pub factors: [f64; 3],
 }
 
 impl Session {
@@ -461,270 +252,6 @@ impl Session {
                 }
             }
         }
-    }
-}
-
-/// Instrumented crutches: one entry per crutch (markers defining its frame, tip, load-cell
-/// channels), and optional calibration / force settings (defaults of `gaitlab-crutch`).
-#[derive(Clone, Debug, Default, Deserialize, Serialize)]
-#[serde(deny_unknown_fields)]
-pub struct CrutchesConfig {
-    #[serde(default)]
-    pub crutch: Vec<gaitlab_crutch::CrutchDef>,
-    pub calibration: Option<gaitlab_crutch::CalibrationConfig>,
-    pub forces: Option<gaitlab_crutch::ForcesConfig>,
-    /// The `crutch_weld` stage (crutch pose in the hand or forearm, METHODS §2.6).
-    #[serde(default)]
-    pub weld: WeldConfig,
-}
-
-/// `[crutches.weld]`: where the crutches are attached and which trials give the mean pose.
-#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
-#[serde(deny_unknown_fields)]
-pub struct WeldConfig {
-    /// Body the crutch is welded to: "hand" (`hand_r`/`hand_l`) or "forearm" (`ulna_r`/`ulna_l`).
-    #[serde(default = "hand")]
-    pub parent: String,
-    /// Walking trials whose frames are pooled (the capture group); empty: every walking trial
-    /// with load cells (crutch markers).
-    #[serde(default)]
-    pub trials: Vec<String>,
-}
-
-impl Default for WeldConfig {
-    fn default() -> Self {
-        WeldConfig {
-            parent: hand(),
-            trials: vec![],
-        }
-    }
-}
-
-fn hand() -> String {
-    "hand".into()
-}
-
-#[derive(Clone, Debug, Deserialize, Serialize)]
-#[serde(deny_unknown_fields)]
-pub struct IdConfig {
-    /// Run inverse dynamics on walking trials (needs `[ik] enabled`).
-    #[serde(default)]
-    pub enabled: bool,
-    /// Low-pass cut-off (Hz) of the coordinates before differentiation (OpenSim's ID tool
-    /// option; none = unfiltered). Thesis: 6 Hz.
-    #[serde(default = "six")]
-    pub lowpass_hz: Option<f64>,
-    /// Model bodies that receive the left / right foot's plate wrench.
-    #[serde(default = "calcn_l")]
-    pub left_foot: String,
-    #[serde(default = "calcn_r")]
-    pub right_foot: String,
-    /// Reproduce OpenSim's numbers exactly (Simbody's velocity term for function-based joints);
-    /// false = exact physics (they differ only for joints whose coordinate drives several axes).
-    #[serde(default)]
-    pub opensim_compatible: bool,
-    /// Where each plate's foot wrench is applied (METHODS §1.8): `cop` (the centre of
-    /// pressure with the free moment) or `hindfoot` (the foot body's origin from the IK pose,
-    /// moment M = T_free + (CoP − r_hind) × F, lab axes). The same wrench, so the same
-    /// torques; `hindfoot` is what the thesis' tracking compares against. The applied wrenches
-    /// are written as the `foot_wrenches` artifact either way.
-    #[serde(default = "cop")]
-    pub wrench_point: WrenchPoint,
-}
-
-/// Dynamically consistent tracking (METHODS P4.1) of one gait cycle per walking trial: the
-/// `ik` coordinates and the plate wrenches `id` applies, on the session model.
-#[derive(Clone, Debug, Deserialize, Serialize)]
-#[serde(deny_unknown_fields)]
-pub struct TrackStageConfig {
-    /// Run the `track` stage (needs `[ik]` and `[id]` enabled).
-    #[serde(default)]
-    pub enabled: bool,
-    /// `A1` … `D2` (METHODS P4.1); D2 (coordinates + ground reactions, jerk controls) default.
-    #[serde(default = "d2")]
-    pub formulation: FormulationName,
-    /// Residual tolerance: `full` (±5 % of the experimental residual RMS) or `half` (±50 %).
-    #[serde(default = "full")]
-    pub residual_reduction: ReductionName,
-    /// Mesh intervals over the cycle (nodes = intervals + 1).
-    #[serde(default = "fifty")]
-    pub intervals: usize,
-    /// Low-pass cut-off (Hz) of the IK coordinates before tracking (0 = none).
-    #[serde(default = "six_hz")]
-    pub lowpass_hz: f64,
-    /// Side whose consecutive foot strikes bound the cycle: `right`, `left` or `any` (the
-    /// earliest cycle whose every foot contact is on a plate).
-    #[serde(default = "any_side")]
-    pub side: String,
-    /// Walking trials to track (empty: every walking trial without crutches).
-    #[serde(default)]
-    pub trials: Vec<String>,
-    /// Interior-point iteration limit and wall-time limit (s, 0 = none).
-    #[serde(default = "thousand")]
-    pub max_iterations: usize,
-    #[serde(default)]
-    pub max_wall_time_s: f64,
-    /// Threads evaluating the collocation blocks of one solve (results are bit-identical for
-    /// any count; trials already run in parallel, so 1 unless few trials are tracked).
-    #[serde(default = "one_thread")]
-    pub threads: usize,
-    /// Collocation scheme: `trapezoidal` (default) or `hermite-simpson` (separated form,
-    /// midpoint controls free).
-    #[serde(default = "trapezoidal")]
-    pub transcription: TranscriptionName,
-    /// Curvature of the residual constraint in the solver's Hessian: `auto` (dropped for B2
-    /// and D2, exact for the other formulations), `exact` or `dropped`.
-    #[serde(default = "auto")]
-    pub residual_curvature: CurvatureName,
-    /// Formulation study (METHODS P4.1) on the same cycle after the main solve: `all` or a
-    /// comma-separated list (`B2,D2`); empty = none. Writes `formulation_study.md|json` (the
-    /// thesis' Tables 4.2–4.5 layout); a formulation that fails is reported, not fatal.
-    #[serde(default)]
-    pub study: StudyList,
-    /// Print the interior-point solver's iteration log to stderr (0 = quiet, 5 = per iteration).
-    #[serde(default)]
-    pub solver_print_level: u8,
-}
-
-/// A `[track]` choice: kept as the user wrote it (so keys and messages show that), checked when
-/// the session is read (a bad value is an error naming the file, line and key) and handed to
-/// the stage as the science crate's type by `get`.
-macro_rules! checked_name {
-    ($(#[$doc:meta])* $name:ident, $ty:ty, $parse:path) => {
-        $(#[$doc])*
-        #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-        #[serde(try_from = "String", into = "String")]
-        pub struct $name(String);
-
-        impl TryFrom<String> for $name {
-            type Error = String;
-            fn try_from(s: String) -> Result<Self, String> {
-                $parse(&s).map(|_| $name(s)).map_err(|e| e.to_string())
-            }
-        }
-
-        impl From<$name> for String {
-            fn from(v: $name) -> String {
-                v.0
-            }
-        }
-
-        impl $name {
-            /// The parsed value (checked when the session was read).
-            pub fn get(&self) -> $ty {
-                $parse(&self.0).expect("checked when the session was read")
-            }
-            pub fn as_str(&self) -> &str {
-                &self.0
-            }
-        }
-    };
-}
-
-checked_name!(
-    /// `A1` … `D2`.
-    FormulationName,
-    gaitlab_gait::Formulation,
-    gaitlab_gait::Formulation::parse
-);
-checked_name!(
-    /// `full` or `half`.
-    ReductionName,
-    gaitlab_gait::Reduction,
-    gaitlab_gait::Reduction::parse
-);
-checked_name!(
-    /// `trapezoidal` or `hermite-simpson`.
-    TranscriptionName,
-    gaitlab_gait::Transcription,
-    gaitlab_gait::parse_transcription
-);
-checked_name!(
-    /// `auto`, `exact` or `dropped`.
-    CurvatureName,
-    gaitlab_gait::ResidualCurvature,
-    gaitlab_gait::ResidualCurvature::parse
-);
-checked_name!(
-    /// `all`, a comma-separated list of formulations, or empty.
-    StudyList,
-    Vec<gaitlab_gait::Formulation>,
-    gaitlab_gait::parse_formulations
-);
-
-impl Default for StudyList {
-    fn default() -> Self {
-        StudyList(String::new())
-    }
-}
-
-fn auto() -> CurvatureName {
-    CurvatureName("auto".into())
-}
-
-fn trapezoidal() -> TranscriptionName {
-    TranscriptionName("trapezoidal".into())
-}
-
-fn one_thread() -> usize {
-    1
-}
-
-fn d2() -> FormulationName {
-    FormulationName("D2".into())
-}
-fn full() -> ReductionName {
-    ReductionName("full".into())
-}
-fn fifty() -> usize {
-    50
-}
-fn six_hz() -> f64 {
-    6.0
-}
-fn any_side() -> String {
-    "any".into()
-}
-fn thousand() -> usize {
-    1000
-}
-
-impl Default for TrackStageConfig {
-    fn default() -> Self {
-        toml::from_str("").expect("defaults")
-    }
-}
-
-#[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq, Eq)]
-#[serde(rename_all = "snake_case")]
-pub enum WrenchPoint {
-    Cop,
-    Hindfoot,
-}
-
-fn cop() -> WrenchPoint {
-    WrenchPoint::Cop
-}
-
-fn six() -> Option<f64> {
-    Some(6.0)
-}
-fn calcn_l() -> String {
-    "calcn_l".into()
-}
-fn calcn_r() -> String {
-    "calcn_r".into()
-}
-
-impl Default for IdConfig {
-    fn default() -> Self {
-        toml::from_str("").expect("defaults")
-    }
-}
-
-impl Default for IkConfig {
-    fn default() -> Self {
-        toml::from_str("").expect("defaults")
     }
 }
 

@@ -10,7 +10,7 @@ use serde::{Deserialize, Serialize};
 
 use super::{node, section};
 use crate::engine::{Inputs, NodePlan, Outputs, StageDef, StageError};
-use crate::session::{Session, TrialKind};
+use crate::session::{Session, TrialKind, WeldConfig};
 
 /// What `crutch_calibration` reads: the crutches, the calibration settings and the
 /// calibration trials with their known logger clock offsets.
@@ -215,4 +215,20 @@ impl StageDef<Session> for CrutchForces {
         }
         Ok(out)
     }
+}
+
+// ---- the stage's settings (`[crutches]` of the session) ----
+
+/// Instrumented crutches: one entry per crutch (markers defining its frame, tip, load-cell
+/// channels), and optional calibration / force settings (defaults of `gaitlab-crutch`).
+#[derive(Clone, Debug, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct CrutchesConfig {
+    #[serde(default)]
+    pub crutch: Vec<gaitlab_crutch::CrutchDef>,
+    pub calibration: Option<gaitlab_crutch::CalibrationConfig>,
+    pub forces: Option<gaitlab_crutch::ForcesConfig>,
+    /// The `crutch_weld` stage (crutch pose in the hand or forearm, METHODS §2.6).
+    #[serde(default)]
+    pub weld: WeldConfig,
 }

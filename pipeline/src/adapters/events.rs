@@ -5,8 +5,10 @@ use gaitlab_mocap::events::{detect, marker_events, EventOptions};
 use gaitlab_mocap::{Event, MarkerData, PlateData};
 
 use super::{node, section};
+use serde::{Deserialize, Serialize};
+
 use crate::engine::{Inputs, NodePlan, Outputs, StageDef, StageError};
-use crate::session::{EventsConfig, Session};
+use crate::session::{Axis, Session};
 
 pub struct Events;
 
@@ -121,5 +123,81 @@ impl StageDef<Session> for Events {
             }),
         );
         Ok(out)
+    }
+}
+
+// ---- the stage's settings (`[events]` of the session) ----
+
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct EventsConfig {
+    /// Vertical plate force (N) above which a foot is in contact.
+    #[serde(default = "plate_threshold")]
+    pub plate_threshold_n: f64,
+    /// Lab vertical axis of the marker data: `x`, `y` or `z`.
+    #[serde(default = "vertical")]
+    pub vertical_axis: Axis,
+    #[serde(default = "lhee")]
+    pub left_heel: String,
+    #[serde(default = "ltoe")]
+    pub left_toe: String,
+    #[serde(default = "rhee")]
+    pub right_heel: String,
+    #[serde(default = "rtoe")]
+    pub right_toe: String,
+    /// Height above its standing level (m) that a heel/toe marker must exceed to be in swing.
+    #[serde(default = "rise")]
+    pub marker_rise_m: f64,
+    /// Plate contacts shorter than this (s) are noise, not steps.
+    #[serde(default = "min_contact")]
+    pub plate_min_contact_s: f64,
+    /// Heel strike confirmed when the heel's horizontal speed is below this fraction of its
+    /// mean (walking) speed.
+    #[serde(default = "strike_speed")]
+    pub strike_speed_fraction: f64,
+    /// Use EVENT-group events from the C3D when present.
+    #[serde(default = "crate::session::yes")]
+    pub use_c3d_events: bool,
+}
+
+fn plate_threshold() -> f64 {
+    20.0
+}
+
+fn vertical() -> Axis {
+    Axis::Z
+}
+
+fn lhee() -> String {
+    "LHEE".into()
+}
+
+fn ltoe() -> String {
+    "LTOE".into()
+}
+
+fn rhee() -> String {
+    "RHEE".into()
+}
+
+fn rtoe() -> String {
+    "RTOE".into()
+}
+
+fn strike_speed() -> f64 {
+    0.3
+}
+
+fn min_contact() -> f64 {
+    0.1
+}
+
+fn rise() -> f64 {
+    0.02
+}
+
+impl Default for EventsConfig {
+    fn default() -> Self {
+        toml::from_str("").expect("defaults")
     }
 }

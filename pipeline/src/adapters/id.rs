@@ -15,7 +15,7 @@ use serde::{Deserialize, Serialize};
 use super::spec::{lab_to_model, ModelSpec};
 use super::{node, section};
 use crate::engine::{Inputs, NodePlan, Outputs, StageDef, StageError};
-use crate::session::{Axis, IdConfig, Session, TrialKind, WrenchPoint};
+use crate::session::{Axis, Session, TrialKind};
 
 pub struct Id;
 
@@ -326,5 +326,64 @@ impl StageDef<Session> for Id {
             serde_json::json!({ "residual_rms": res, "frames": r.times.len(), "loads": loads.forces.len() }),
         );
         Ok(out)
+    }
+}
+
+// ---- the stage's settings (`[id]` of the session) ----
+
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct IdConfig {
+    /// Run inverse dynamics on walking trials (needs `[ik] enabled`).
+    #[serde(default)]
+    pub enabled: bool,
+    /// Low-pass cut-off (Hz) of the coordinates before differentiation (OpenSim's ID tool
+    /// option; none = unfiltered). Thesis: 6 Hz.
+    #[serde(default = "six")]
+    pub lowpass_hz: Option<f64>,
+    /// Model bodies that receive the left / right foot's plate wrench.
+    #[serde(default = "calcn_l")]
+    pub left_foot: String,
+    #[serde(default = "calcn_r")]
+    pub right_foot: String,
+    /// Reproduce OpenSim's numbers exactly (Simbody's velocity term for function-based joints);
+    /// false = exact physics (they differ only for joints whose coordinate drives several axes).
+    #[serde(default)]
+    pub opensim_compatible: bool,
+    /// Where each plate's foot wrench is applied (METHODS §1.8): `cop` (the centre of
+    /// pressure with the free moment) or `hindfoot` (the foot body's origin from the IK pose,
+    /// moment M = T_free + (CoP − r_hind) × F, lab axes). The same wrench, so the same
+    /// torques; `hindfoot` is what the thesis' tracking compares against. The applied wrenches
+    /// are written as the `foot_wrenches` artifact either way.
+    #[serde(default = "cop")]
+    pub wrench_point: WrenchPoint,
+}
+
+#[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum WrenchPoint {
+    Cop,
+    Hindfoot,
+}
+
+fn cop() -> WrenchPoint {
+    WrenchPoint::Cop
+}
+
+fn six() -> Option<f64> {
+    Some(6.0)
+}
+
+fn calcn_l() -> String {
+    "calcn_l".into()
+}
+
+fn calcn_r() -> String {
+    "calcn_r".into()
+}
+
+impl Default for IdConfig {
+    fn default() -> Self {
+        toml::from_str("").expect("defaults")
     }
 }

@@ -13,7 +13,7 @@ use serde::{Deserialize, Serialize};
 use super::spec::{lab_to_model, ModelSpec};
 use super::{node, section};
 use crate::engine::{Inputs, NodePlan, Outputs, StageDef, StageError};
-use crate::session::{Axis, IkConfig, Session};
+use crate::session::{Axis, Session};
 
 pub struct Ik;
 
@@ -210,4 +210,32 @@ pub fn fit_trial(fit: &Fit, inp: &Inputs, model: &body::Model) -> Result<Outputs
         out.note(format!("trial {}: largest marker error {:.1} mm", trial, mx * 1000.0));
     }
     Ok(out)
+}
+
+// ---- the stage's settings (`[ik]` of the session) ----
+
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct IkConfig {
+    /// Run inverse kinematics on the session model (needs the model's markers in the captures).
+    #[serde(default)]
+    pub enabled: bool,
+    /// Weight of every model marker present in the capture, unless listed in `weights`.
+    #[serde(default = "crate::session::one")]
+    pub default_weight: f64,
+    #[serde(default)]
+    pub weights: std::collections::BTreeMap<String, f64>,
+    /// Model markers left out of the fit.
+    #[serde(default)]
+    pub exclude: Vec<String>,
+    /// Coordinate tasks: weight of keeping a coordinate at its model default value (as
+    /// OpenSim's `IKCoordinateTask` with `default_value`), e.g. `subtalar_angle_r = 1000`.
+    #[serde(default)]
+    pub coordinate_weights: std::collections::BTreeMap<String, f64>,
+}
+
+impl Default for IkConfig {
+    fn default() -> Self {
+        toml::from_str("").expect("defaults")
+    }
 }

@@ -9,7 +9,7 @@ use gaitlab_mocap::{Capture, ForcePlate};
 use serde::{Deserialize, Serialize};
 
 use crate::engine::{Inputs, NodePlan, Outputs, StageDef, StageError};
-use crate::session::{IngestConfig, Session};
+use crate::session::Session;
 
 pub struct Ingest;
 
@@ -206,5 +206,24 @@ impl StageDef<Session> for Ingest {
             }),
         );
         Ok(out)
+    }
+}
+
+// ---- the stage's settings (`[ingest]` of the session) ----
+
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct IngestConfig {
+    /// Vertical-force threshold (N) below which centre of pressure and free moment are NaN.
+    #[serde(default = "crate::session::cop_threshold")]
+    pub cop_threshold_n: f64,
+    /// Accept a C3D whose data section ends early (read up to its last complete frame).
+    #[serde(default)]
+    pub allow_truncated: bool,
+}
+
+impl Default for IngestConfig {
+    fn default() -> Self {
+        toml::from_str("").expect("defaults")
     }
 }

@@ -15,7 +15,7 @@ use serde::{Deserialize, Serialize};
 use super::spec::ModelSpec;
 use super::{node, section};
 use crate::engine::{Inputs, NodePlan, Outputs, StageDef, StageError};
-use crate::session::{Axis, ScaleConfig, Session};
+use crate::session::{Axis, Session};
 
 pub struct Scale;
 
@@ -403,4 +403,77 @@ impl StageDef<Session> for Scale {
         out.json("summary", js);
         Ok(out)
     }
+}
+
+// ---- the stage's settings (`[scale]` of the session) ----
+
+/// Model scaling from the static trial (OpenSim Scale Tool semantics) and marker placement.
+/// When enabled, `ik` and `id` use the scaled model (the `[model]` variant is applied on top).
+#[derive(Clone, Debug, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScaleConfig {
+    #[serde(default)]
+    pub enabled: bool,
+    /// Static trial (default: the session's only `kind = "static"` trial).
+    pub static_trial: Option<String>,
+    /// OpenSim `Setup_Scale.xml` (relative to the session file): its measurement set, manual
+    /// scales, scaling order, time ranges, `preserve_mass_distribution` and marker-placer task
+    /// set are used; its model and marker files are not (the session's `[model]` and static
+    /// trial are), and the subject mass is `[subject] mass_kg`. Without a setup, the
+    /// measurements below are used (none given + `builtin:fullbody`: its default set).
+    pub setup: Option<PathBuf>,
+    /// Window of the static trial (s) for the measurements and the placement (default: all).
+    pub time_range_s: Option<[f64; 2]>,
+    /// Average `_r`/`_l` factors (thesis §2.4); OpenSim does not (default false).
+    #[serde(default)]
+    pub symmetric: bool,
+    /// Keep the generic model's mass distribution (default true; ignored with a setup,
+    /// which says it itself).
+    #[serde(default = "crate::session::yes")]
+    pub preserve_mass_distribution: bool,
+    /// Move the non-fixed model markers onto the static pose (default true).
+    #[serde(default = "crate::session::yes")]
+    pub place_markers: bool,
+    /// Solve the static pose as OpenSim's MarkerPlacer does (Simbody's L-BFGS(-B) and its
+    /// early stop, accuracy 1e-4) to reproduce OpenSim's placed markers; false (default):
+    /// to the optimum (a lower marker error).
+    #[serde(default)]
+    pub opensim_compatible: bool,
+    #[serde(default)]
+    pub measurement: Vec<MeasurementConfig>,
+    /// Manual scale factors per body, applied after the measurements.
+    #[serde(default)]
+    pub manual: Vec<ManualScaleConfig>,
+    /// Marker-placement weights (as `[ik]`).
+    #[serde(default = "crate::session::one")]
+    pub default_weight: f64,
+    #[serde(default)]
+    pub weights: std::collections::BTreeMap<String, f64>,
+    /// Coordinate tasks of the placement: weight of keeping a coordinate at its default.
+    #[serde(default)]
+    pub coordinate_weights: std::collections::BTreeMap<String, f64>,
+}
+
+/// One measurement: the mean of experimental / model distance over the marker pairs scales
+/// `axes` of `bodies`.
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct MeasurementConfig {
+    pub name: String,
+    pub pairs: Vec<[String; 2]>,
+    pub bodies: Vec<String>,
+    /// Any of `x`, `y`, `z` (default `xyz`).
+    #[serde(default = "xyz")]
+    pub axes: String,
+}
+
+fn xyz() -> String {
+    "xyz".into()
+}
+
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct ManualScaleConfig {
+    pub body: String,
+    pub factors: [f64; 3],
 }

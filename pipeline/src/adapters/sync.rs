@@ -7,7 +7,7 @@ use serde::{Deserialize, Serialize};
 
 use super::{node, section};
 use crate::engine::{Inputs, NodePlan, Outputs, StageDef, StageError};
-use crate::session::{FilterConfig, Session, SyncConfig};
+use crate::session::Session;
 
 pub struct Sync;
 
@@ -95,5 +95,58 @@ impl StageDef<Session> for Sync {
             out.note(w);
         }
         Ok(out)
+    }
+}
+
+// ---- the stage's settings (`[sync]` of the session) ----
+
+#[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct FilterConfig {
+    #[serde(default = "three")]
+    pub order: u32,
+    pub cutoff_hz: f64,
+}
+
+fn three() -> u32 {
+    3
+}
+
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct SyncConfig {
+    /// Common rate (Hz); default: the markers' rate.
+    pub rate_hz: Option<f64>,
+    /// Zero-phase low-pass of plate forces/moments (thesis: 3rd order, 6 Hz).
+    #[serde(default = "force_filter")]
+    pub force_filter: Option<FilterConfig>,
+    /// Optional low-pass of marker trajectories.
+    #[serde(default)]
+    pub marker_filter: Option<FilterConfig>,
+    /// Low-pass of crutch load-cell channels (default: the force filter).
+    #[serde(default)]
+    pub loadcell_filter: Option<FilterConfig>,
+    /// Marker gaps up to this many frames are filled by cubic interpolation.
+    #[serde(default = "gap_max")]
+    pub gap_max_frames: usize,
+    /// Vertical-force threshold (N) below which the resampled CoP is NaN.
+    #[serde(default = "crate::session::cop_threshold")]
+    pub cop_threshold_n: f64,
+}
+
+fn force_filter() -> Option<FilterConfig> {
+    Some(FilterConfig {
+        order: 3,
+        cutoff_hz: 6.0,
+    })
+}
+
+fn gap_max() -> usize {
+    10
+}
+
+impl Default for SyncConfig {
+    fn default() -> Self {
+        toml::from_str("").expect("defaults")
     }
 }

@@ -24,7 +24,7 @@ use super::id::FootBodies;
 use super::spec::ModelSpec;
 use super::{node, section};
 use crate::engine::{Inputs, NodePlan, Outputs, StageDef, StageError};
-use crate::session::{IkConfig, Session, TrackStageConfig, TrialKind};
+use crate::session::{IkConfig, Session, TrialKind};
 
 pub struct Track;
 
@@ -484,5 +484,175 @@ impl StageDef<Session> for Track {
             r.mean_reduction_percent()
         ));
         Ok(out)
+    }
+}
+
+// ---- the stage's settings (`[track]` of the session) ----
+
+/// Dynamically consistent tracking (METHODS P4.1) of one gait cycle per walking trial: the
+/// `ik` coordinates and the plate wrenches `id` applies, on the session model.
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrackStageConfig {
+    /// Run the `track` stage (needs `[ik]` and `[id]` enabled).
+    #[serde(default)]
+    pub enabled: bool,
+    /// `A1` … `D2` (METHODS P4.1); D2 (coordinates + ground reactions, jerk controls) default.
+    #[serde(default = "d2")]
+    pub formulation: FormulationName,
+    /// Residual tolerance: `full` (±5 % of the experimental residual RMS) or `half` (±50 %).
+    #[serde(default = "full")]
+    pub residual_reduction: ReductionName,
+    /// Mesh intervals over the cycle (nodes = intervals + 1).
+    #[serde(default = "fifty")]
+    pub intervals: usize,
+    /// Low-pass cut-off (Hz) of the IK coordinates before tracking (0 = none).
+    #[serde(default = "six_hz")]
+    pub lowpass_hz: f64,
+    /// Side whose consecutive foot strikes bound the cycle: `right`, `left` or `any` (the
+    /// earliest cycle whose every foot contact is on a plate).
+    #[serde(default = "any_side")]
+    pub side: String,
+    /// Walking trials to track (empty: every walking trial without crutches).
+    #[serde(default)]
+    pub trials: Vec<String>,
+    /// Interior-point iteration limit and wall-time limit (s, 0 = none).
+    #[serde(default = "thousand")]
+    pub max_iterations: usize,
+    #[serde(default)]
+    pub max_wall_time_s: f64,
+    /// Threads evaluating the collocation blocks of one solve (results are bit-identical for
+    /// any count; trials already run in parallel, so 1 unless few trials are tracked).
+    #[serde(default = "one_thread")]
+    pub threads: usize,
+    /// Collocation scheme: `trapezoidal` (default) or `hermite-simpson` (separated form,
+    /// midpoint controls free).
+    #[serde(default = "trapezoidal")]
+    pub transcription: TranscriptionName,
+    /// Curvature of the residual constraint in the solver's Hessian: `auto` (dropped for B2
+    /// and D2, exact for the other formulations), `exact` or `dropped`.
+    #[serde(default = "auto")]
+    pub residual_curvature: CurvatureName,
+    /// Formulation study (METHODS P4.1) on the same cycle after the main solve: `all` or a
+    /// comma-separated list (`B2,D2`); empty = none. Writes `formulation_study.md|json` (the
+    /// thesis' Tables 4.2–4.5 layout); a formulation that fails is reported, not fatal.
+    #[serde(default)]
+    pub study: StudyList,
+    /// Print the interior-point solver's iteration log to stderr (0 = quiet, 5 = per iteration).
+    #[serde(default)]
+    pub solver_print_level: u8,
+}
+
+fn auto() -> CurvatureName {
+    CurvatureName("auto".into())
+}
+
+fn trapezoidal() -> TranscriptionName {
+    TranscriptionName("trapezoidal".into())
+}
+
+fn one_thread() -> usize {
+    1
+}
+
+fn d2() -> FormulationName {
+    FormulationName("D2".into())
+}
+
+fn full() -> ReductionName {
+    ReductionName("full".into())
+}
+
+fn fifty() -> usize {
+    50
+}
+
+fn six_hz() -> f64 {
+    6.0
+}
+
+fn any_side() -> String {
+    "any".into()
+}
+
+fn thousand() -> usize {
+    1000
+}
+
+impl Default for TrackStageConfig {
+    fn default() -> Self {
+        toml::from_str("").expect("defaults")
+    }
+}
+
+/// A `[track]` choice: kept as the user wrote it (so keys and messages show that), checked when
+/// the session is read (a bad value is an error naming the file, line and key) and handed to
+/// the stage as the science crate's type by `get`.
+macro_rules! checked_name {
+    ($(#[$doc:meta])* $name:ident, $ty:ty, $parse:path) => {
+        $(#[$doc])*
+        #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+        #[serde(try_from = "String", into = "String")]
+        pub struct $name(String);
+
+        impl TryFrom<String> for $name {
+            type Error = String;
+            fn try_from(s: String) -> Result<Self, String> {
+                $parse(&s).map(|_| $name(s)).map_err(|e| e.to_string())
+            }
+        }
+
+        impl From<$name> for String {
+            fn from(v: $name) -> String {
+                v.0
+            }
+        }
+
+        impl $name {
+            /// The parsed value (checked when the session was read).
+            pub fn get(&self) -> $ty {
+                $parse(&self.0).expect("checked when the session was read")
+            }
+            pub fn as_str(&self) -> &str {
+                &self.0
+            }
+        }
+    };
+}
+
+checked_name!(
+    /// `A1` … `D2`.
+    FormulationName,
+    gaitlab_gait::Formulation,
+    gaitlab_gait::Formulation::parse
+);
+checked_name!(
+    /// `full` or `half`.
+    ReductionName,
+    gaitlab_gait::Reduction,
+    gaitlab_gait::Reduction::parse
+);
+checked_name!(
+    /// `trapezoidal` or `hermite-simpson`.
+    TranscriptionName,
+    gaitlab_gait::Transcription,
+    gaitlab_gait::parse_transcription
+);
+checked_name!(
+    /// `auto`, `exact` or `dropped`.
+    CurvatureName,
+    gaitlab_gait::ResidualCurvature,
+    gaitlab_gait::ResidualCurvature::parse
+);
+checked_name!(
+    /// `all`, a comma-separated list of formulations, or empty.
+    StudyList,
+    Vec<gaitlab_gait::Formulation>,
+    gaitlab_gait::parse_formulations
+);
+
+impl Default for StudyList {
+    fn default() -> Self {
+        StudyList(String::new())
     }
 }

@@ -25,7 +25,7 @@ use serde::{Deserialize, Serialize};
 use super::spec::ModelSpec;
 use super::{node, section};
 use crate::engine::{Inputs, NodePlan, Outputs, StageDef, StageError};
-use crate::session::{Axis, IkConfig, Session, TrialKind, WeldConfig};
+use crate::session::{Axis, IkConfig, Session, TrialKind};
 
 pub struct CrutchWeld;
 
@@ -367,4 +367,32 @@ impl StageDef<Session> for IkCrutch {
         };
         super::ik::fit_trial(&fit, inp, &model)
     }
+}
+
+// ---- the stage's settings (`[crutches.weld]` of the session) ----
+
+/// `[crutches.weld]`: where the crutches are attached and which trials give the mean pose.
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct WeldConfig {
+    /// Body the crutch is welded to: "hand" (`hand_r`/`hand_l`) or "forearm" (`ulna_r`/`ulna_l`).
+    #[serde(default = "hand")]
+    pub parent: String,
+    /// Walking trials whose frames are pooled (the capture group); empty: every walking trial
+    /// with load cells (crutch markers).
+    #[serde(default)]
+    pub trials: Vec<String>,
+}
+
+impl Default for WeldConfig {
+    fn default() -> Self {
+        WeldConfig {
+            parent: hand(),
+            trials: vec![],
+        }
+    }
+}
+
+fn hand() -> String {
+    "hand".into()
 }
