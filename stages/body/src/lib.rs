@@ -4,16 +4,16 @@
 //!   contact slots); [`Workspace`] — preallocated scratch (model/data split).
 //! * [`osim`] — OpenSim `.osim` import/export with OpenSim/Simbody joint semantics.
 //! * Algorithms generic over [`Scalar`] (`f64`, `Dual64`, `DualSVec64<N>`,
-//!   `HyperDualSVec64<M, N>`, and the fast branch-free [`FDual<N>`] / [`FHyperDual<M, N>`] of
-//!   [`fastdual`]): forward kinematics, marker Jacobians, inverse dynamics (RNEA), mass matrix,
-//!   momenta, energy.
+//!   `HyperDualSVec64<M, N>`, and the fast branch-free [`FDual<N>`] / [`FHyperDual<M, N>`]):
+//!   forward kinematics, marker Jacobians, inverse dynamics (RNEA), mass matrix, momenta,
+//!   energy. The trait and the dual types live in `gaitlab-dual` (shared with `gaitlab-ocp`)
+//!   and are re-exported here, also as the modules [`scalar`] and [`fastdual`].
 
 pub mod api;
 pub mod builtin;
 pub mod coords;
 pub mod derivatives;
 pub mod error;
-pub mod fastdual;
 pub mod function;
 pub mod jacobian;
 pub mod kinematics;
@@ -21,7 +21,6 @@ pub mod model;
 pub mod momentum;
 pub mod osim;
 pub mod rnea;
-pub mod scalar;
 pub mod spatial;
 pub mod variant;
 pub mod workspace;
@@ -29,7 +28,8 @@ pub mod workspace;
 pub use api::{load_model, model_markers_for_motion, MarkerRows};
 pub use derivatives::{IdJacobian, IdWrt};
 pub use error::{BodyError, Result};
-pub use fastdual::{FDual, FHyperDual};
+pub use gaitlab_dual::{fastdual, scalar};
+pub use gaitlab_dual::{FDual, FHyperDual};
 pub use function::{Function, SimmSpline};
 pub use jacobian::{marker_jacobian, point_jacobian};
 pub use kinematics::{forward_kinematics, forward_kinematics_acc, forward_kinematics_vel, marker_positions};

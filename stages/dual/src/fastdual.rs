@@ -2,8 +2,9 @@
 //! derivatives) and [`FHyperDual<M, N>`] (value, M + N first derivatives and the M × N block of
 //! second derivatives).
 //!
-//! They implement [`nalgebra::RealField`] (hence [`Scalar`]) so every kinematics / dynamics
-//! routine of this crate runs on them unchanged. Unlike `num_dual::DualSVec64` /
+//! They implement [`nalgebra::RealField`] and [`Scalar`], so every routine written over
+//! [`Scalar`] (gaitlab-body's kinematics and dynamics, gaitlab-ocp's problem functions) runs on
+//! them unchanged; gaitlab-ocp differentiates with them. Unlike `num_dual::DualSVec64` /
 //! `num_dual::HyperDualSVec64`, whose derivative parts are `Option<SMatrix>`, the derivative
 //! parts here are plain arrays that are always present: no branches, no temporaries, and loops
 //! of fixed length the compiler unrolls and vectorises. Semantics are those of num-dual:
@@ -33,20 +34,19 @@
 //! `powf` with a non-constant exponent differentiates the exponent only where `x > 0`.
 //!
 //! ```
-//! use gaitlab_body::{inverse_dynamics, load_model, FDual, FHyperDual, Workspace};
-//! let (m, _) = load_model("builtin:fullbody").unwrap();
-//! let n = m.ndof();
-//! // ∂tau/∂q_0..q_7 in one pass
-//! let q: Vec<FDual<8>> =
-//!     (0..n).map(|i| if i < 8 { FDual::variable(0.1, i) } else { FDual::from_re(0.1) }).collect();
-//! let z = vec![FDual::from_re(0.0); n];
-//! let mut ws = Workspace::new(&m);
-//! let mut tau = z.clone();
-//! inverse_dynamics(&m, &mut ws, &q, &z, &z, &[], &mut tau);
-//! let dtau0_dq3 = tau[0].eps[3];
+//! use gaitlab_dual::{FDual, FHyperDual, Scalar};
+//! // A function written once over `Scalar` ...
+//! fn f<T: Scalar>(x: &[T]) -> T {
+//!     x[0] * x[1].sin() + x[2] * 2.0
+//! }
+//! // ... its gradient along x_0, x_1, x_2 in one pass
+//! let x: Vec<FDual<3>> = [0.5, 0.3, 1.0].iter().enumerate().map(|(k, &v)| FDual::variable(v, k)).collect();
+//! let y = f(&x);
+//! assert_eq!(y.re, f(&[0.5, 0.3, 1.0]));
+//! assert!((y.eps[1] - 0.5 * 0.3f64.cos()).abs() < 1e-15);
 //! // num-dual interop
-//! let nd: num_dual::DualSVec64<8> = tau[0].into();
-//! assert_eq!(nd.eps.0.unwrap()[3], dtau0_dq3);
+//! let nd: num_dual::DualSVec64<3> = y.into();
+//! assert_eq!(nd.eps.0.unwrap()[2], 2.0);
 //! // second order: d²/dx² sin(x²) at x = 0.3 (eps1 = eps2 = 1)
 //! let x = FHyperDual::<1, 1>::from_re(0.3).derivative1(0).derivative2(0);
 //! let y = nalgebra::ComplexField::sin(x * x);
