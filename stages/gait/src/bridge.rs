@@ -1,32 +1,29 @@
-//! Bridge between `gaitlab-ocp`'s scalar types and `gaitlab-body`'s.
+//! Bridge between body functions and `gaitlab-ocp`'s point functions.
 //!
-//! `gaitlab-ocp` evaluates user functions with `f64`, `JacDual = DualSVec64<8>` and
-//! `HessDual = HyperDualSVec64<4, 4>` (num-dual). A body function is written once over
-//! `gaitlab_body::Scalar` and dispatched on the concrete ocp type (`TypeId`):
-//! * `f64` goes straight to the body function;
-//! * `JacDual` and `HessDual` are copied into body's branch-free fixed-size forward-mode types
-//!   ([`FDual<8>`], [`FHyperDual<4, 4>`]: the same derivatives, 2–6× faster than num-dual's
-//!   optional-part vectors), evaluated, and copied back. Second derivatives are exact (one
-//!   hyper-dual pass per Hessian block);
-//! * with `second_order = false` the second-order part is reported as zero, so the
-//!   transcription finds no Hessian entries for the function (a Gauss–Newton-type Hessian).
+//! `gaitlab-ocp` evaluates user functions with `f64`, `JacDual = FDual<8>` and
+//! `HessDual = FHyperDual<4, 4>`, and `gaitlab-body` is written over the same
+//! [`Scalar`] trait (both from `gaitlab-dual`). A body function ([`BodyEval`]) is therefore
+//! evaluated directly with whatever scalar ocp passes: no conversion and no copies. The bridge
+//! adds what the body function needs besides its inputs:
+//! * a preallocated [`Workspace`] per scalar type (pools for `f64`, `JacDual` and `HessDual`,
+//!   selected with `Any::downcast_ref`; any other scalar type gets a fresh workspace per call);
+//! * with `second_order = false` the second-order part of `HessDual` results is reported as
+//!   zero, so the transcription finds no Hessian entries for the function (a Gauss–Newton-type
+//!   Hessian). Second derivatives are otherwise exact (one hyper-dual pass per Hessian block).
 
-use std::any::TypeId;
+use std::any::Any;
 use std::sync::Mutex;
 
-use gaitlab_body::{FDual, FHyperDual, Model, Scalar as BodyScalar, Workspace};
-use gaitlab_ocp::scalar::{HessDual, JacDual, HESS_CHUNK, JAC_CHUNK};
-use gaitlab_ocp::{PointInfo, Scalar as OcpScalar};
+use gaitlab_body::{Model, Workspace};
+use gaitlab_ocp::scalar::{HessDual, JacDual, HESS_CHUNK};
+use gaitlab_ocp::{PointInfo, Scalar};
 
-type FJ = FDual<JAC_CHUNK>;
-type FH = FHyperDual<HESS_CHUNK, HESS_CHUNK>;
-
-/// A function of one collocation point written over body's scalar types.
+/// A function of one collocation point written over the shared scalar trait.
 pub trait BodyEval: Send + Sync + 'static {
     /// Number of outputs.
     fn n_out(&self) -> usize;
     /// Evaluate `out = f(z)` (`out` zero-initialised).
-    fn eval<T: BodyScalar>(&self, model: &Model, ws: &mut Workspace<T>, pt: &PointInfo, z: &[T], out: &mut [T]);
+    fn eval<T: Scalar>(&self, model: &Model, ws: &mut Workspace<T>, pt: &PointInfo, z: &[T], out: &mut [T]);
 }
 
 /// Scratch values shared by the threads evaluating one function: a caller takes one (or makes
@@ -50,30 +47,16 @@ impl<T> Pool<T> {
     }
 }
 
-/// A [`BodyEval`] with preallocated workspaces, callable with ocp's scalar types.
+/// A [`BodyEval`] with preallocated workspaces, callable with any scalar type.
 pub struct Bridged<F> {
     pub f: F,
     pub model: std::sync::Arc<Model>,
     ws_f: Pool<Workspace<f64>>,
-    ws_j: Pool<Workspace<FJ>>,
-    ws_h: Pool<Workspace<FH>>,
+    ws_j: Pool<Workspace<JacDual>>,
+    ws_h: Pool<Workspace<HessDual>>,
     /// `false`: report zero second derivatives (the transcription then finds no Hessian
     /// entries for this function: a Gauss–Newton-type Hessian that ignores its curvature).
     pub second_order: bool,
-}
-
-#[inline]
-pub(crate) fn cast<A: 'static, B: 'static>(s: &[A]) -> &[B] {
-    assert_eq!(TypeId::of::<A>(), TypeId::of::<B>());
-    // SAFETY: A and B are the same type (checked above).
-    unsafe { std::slice::from_raw_parts(s.as_ptr() as *const B, s.len()) }
-}
-
-#[inline]
-pub(crate) fn cast_mut<A: 'static, B: 'static>(s: &mut [A]) -> &mut [B] {
-    assert_eq!(TypeId::of::<A>(), TypeId::of::<B>());
-    // SAFETY: A and B are the same type (checked above).
-    unsafe { std::slice::from_raw_parts_mut(s.as_mut_ptr() as *mut B, s.len()) }
 }
 
 impl<F: BodyEval> Bridged<F> {
@@ -91,42 +74,28 @@ impl<F: BodyEval> Bridged<F> {
         }
     }
 
-    /// Evaluate with any scalar type `gaitlab-ocp` uses.
-    pub fn call<D: OcpScalar>(&self, pt: &PointInfo, z: &[D], out: &mut [D]) {
-        let id = TypeId::of::<D>();
-        if id == TypeId::of::<f64>() {
-            self.eval_in(&self.ws_f, pt, cast::<D, f64>(z), cast_mut::<D, f64>(out));
-        } else if id == TypeId::of::<JacDual>() {
-            let zf: Vec<FJ> = cast::<D, JacDual>(z).iter().map(FJ::from_num_dual).collect();
-            let mut of = vec![FJ::from_re(0.0); out.len()];
-            self.eval_in(&self.ws_j, pt, &zf, &mut of);
-            for (o, v) in cast_mut::<D, JacDual>(out).iter_mut().zip(&of) {
-                *o = v.to_num_dual();
-            }
-        } else if id == TypeId::of::<HessDual>() {
-            let zf: Vec<FH> = cast::<D, HessDual>(z).iter().map(FH::from_num_dual).collect();
-            let mut of = vec![FH::from_re(0.0); out.len()];
-            self.eval_in(&self.ws_h, pt, &zf, &mut of);
-            for (o, v) in cast_mut::<D, HessDual>(out).iter_mut().zip(&mut of) {
-                if !self.second_order {
-                    v.eps1eps2 = [[0.0; HESS_CHUNK]; HESS_CHUNK];
+    /// Evaluate `out = f(z)` with any scalar type (ocp's `f64`, `JacDual`, `HessDual`).
+    pub fn call<D: Scalar>(&self, pt: &PointInfo, z: &[D], out: &mut [D]) {
+        match self.pool::<D>() {
+            Some(pool) => pool.with(
+                || Workspace::new(&self.model),
+                |ws| self.f.eval(&self.model, ws, pt, z, out),
+            ),
+            None => self.f.eval(&self.model, &mut Workspace::new(&self.model), pt, z, out),
+        }
+        if !self.second_order {
+            for o in out.iter_mut() {
+                if let Some(h) = (o as &mut dyn Any).downcast_mut::<HessDual>() {
+                    h.eps1eps2 = [[0.0; HESS_CHUNK]; HESS_CHUNK];
                 }
-                *o = v.to_num_dual();
             }
-        } else {
-            panic!(
-                "gaitlab-gait bridge: unsupported scalar type {}",
-                std::any::type_name::<D>()
-            );
         }
     }
 
-    /// The body function with a workspace from `pool`.
-    fn eval_in<T: BodyScalar>(&self, pool: &Pool<Workspace<T>>, pt: &PointInfo, z: &[T], out: &mut [T]) {
-        pool.with(
-            || Workspace::new(&self.model),
-            |ws| self.f.eval(&self.model, ws, pt, z, out),
-        );
+    /// The workspace pool for scalar type `D`, if the bridge keeps one.
+    fn pool<D: Scalar>(&self) -> Option<&Pool<Workspace<D>>> {
+        let pools: [&dyn Any; 3] = [&self.ws_f, &self.ws_j, &self.ws_h];
+        pools.into_iter().find_map(|p| p.downcast_ref())
     }
 
     /// Evaluate with f64 (convenience).
@@ -140,23 +109,16 @@ impl<F: BodyEval> Bridged<F> {
 /// Hyper-dual inputs for a Hessian block test: `eps1` seeds inputs `a0..a0+4`, `eps2` seeds
 /// `b0..b0+4` (the blocks ocp evaluates).
 #[cfg(test)]
-pub(crate) fn seed_hess_block(v: &[f64], a0: usize, b0: usize) -> Vec<gaitlab_ocp::scalar::HessDual> {
-    use gaitlab_ocp::scalar::HessDual;
-    use nalgebra::{SMatrix, SVector};
-    use num_dual::Derivative;
+pub(crate) fn seed_hess_block(v: &[f64], a0: usize, b0: usize) -> Vec<HessDual> {
     v.iter()
         .enumerate()
         .map(|(i, &x)| {
             let mut h = HessDual::from_re(x);
             if i >= a0 && i < a0 + 4 {
-                let mut e = SVector::<f64, 4>::zeros();
-                e[i - a0] = 1.0;
-                h.eps1 = Derivative::some(e);
+                h = h.derivative1(i - a0);
             }
             if i >= b0 && i < b0 + 4 {
-                let mut e = SMatrix::<f64, 1, 4>::zeros();
-                e[i - b0] = 1.0;
-                h.eps2 = Derivative::some(e);
+                h = h.derivative2(i - b0);
             }
             h
         })

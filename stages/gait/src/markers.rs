@@ -11,15 +11,14 @@
 //!   dropped), cheaper, but on real markers that the model cannot fit (residuals of cm) the
 //!   interior-point iteration cycles with it.
 
-use std::any::TypeId;
+use std::any::{Any, TypeId};
 
-use gaitlab_body::{forward_kinematics, marker_jacobian, marker_positions, Model, Scalar as BodyScalar, Workspace};
+use gaitlab_body::{forward_kinematics, marker_jacobian, marker_positions, Model, Workspace};
 use gaitlab_ocp::scalar::{HessDual, JacDual, HESS_CHUNK, JAC_CHUNK};
 use gaitlab_ocp::{Dims, PointFunction, PointInfo, Scalar, Var};
-use nalgebra::{DMatrix, SMatrix, SVector, Vector3};
-use num_dual::Derivative;
+use nalgebra::{DMatrix, Vector3};
 
-use crate::bridge::{cast, cast_mut, BodyEval, Bridged, Pool};
+use crate::bridge::{BodyEval, Bridged, Pool};
 use crate::reference::interp;
 
 /// Marker reference on a fine grid and the weight.
@@ -47,7 +46,7 @@ impl BodyEval for MarkerData {
     fn n_out(&self) -> usize {
         1
     }
-    fn eval<T: BodyScalar>(&self, model: &Model, ws: &mut Workspace<T>, pt: &PointInfo, z: &[T], out: &mut [T]) {
+    fn eval<T: Scalar>(&self, model: &Model, ws: &mut Workspace<T>, pt: &PointInfo, z: &[T], out: &mut [T]) {
         forward_kinematics(model, ws, z);
         let mut mk = vec![Vector3::from_element(T::cst(0.0)); model.n_markers()];
         marker_positions(model, ws, &mut mk);
@@ -142,101 +141,105 @@ impl MarkerGoal {
     }
 }
 
+impl MarkerGoal {
+    /// `JacDual` result: value and gradient `g = 2 w Jᵀ r` pushed through the inputs' seeds.
+    fn first_order(&self, t: f64, zj: &[JacDual]) -> JacDual {
+        let (mut r, mut jr) = (vec![], vec![]);
+        let n = zj.len();
+        let w = self.md.weight;
+        let q: Vec<f64> = zj.iter().map(|v| v.re).collect();
+        let f = self.eval_f64(t, &q, true, &mut r, &mut jr);
+        let mut g = vec![0.0; n];
+        for (k, rk) in r.iter().enumerate() {
+            for c in 0..n {
+                g[c] += 2.0 * w * rk * jr[k * n + c];
+            }
+        }
+        let mut e = [0.0; JAC_CHUNK];
+        for c in (0..n).filter(|&c| !zj[c].is_constant()) {
+            for (ek, dk) in e.iter_mut().zip(&zj[c].eps) {
+                *ek += dk * g[c];
+            }
+        }
+        JacDual::new(f, e)
+    }
+
+    /// `HessDual` result without the marker curvature: value, gradient through both seed
+    /// sets, and the Gauss–Newton block `2 w (J D₁)ᵀ (J D₂)`.
+    fn gauss_newton(&self, t: f64, zh: &[HessDual]) -> HessDual {
+        const K: usize = HESS_CHUNK;
+        let (mut r, mut jr) = (vec![], vec![]);
+        let n = zh.len();
+        let w = self.md.weight;
+        let q: Vec<f64> = zh.iter().map(|v| v.re).collect();
+        let f = self.eval_f64(t, &q, true, &mut r, &mut jr);
+        let nr = r.len();
+        let seeded = |e: &[f64; K]| e.iter().any(|&v| v != 0.0);
+        // Directional Jacobians J D1 (nr × K) and J D2 (nr × K).
+        let mut jd1 = vec![[0.0; K]; nr];
+        let mut jd2 = vec![[0.0; K]; nr];
+        for c in 0..n {
+            let d1 = seeded(&zh[c].eps1).then_some(&zh[c].eps1);
+            let d2 = seeded(&zh[c].eps2).then_some(&zh[c].eps2);
+            if d1.is_none() && d2.is_none() {
+                continue;
+            }
+            for k in 0..nr {
+                let jv = jr[k * n + c];
+                if jv == 0.0 {
+                    continue;
+                }
+                if let Some(m) = d1 {
+                    for a in 0..K {
+                        jd1[k][a] += jv * m[a];
+                    }
+                }
+                if let Some(m) = d2 {
+                    for a in 0..K {
+                        jd2[k][a] += jv * m[a];
+                    }
+                }
+            }
+        }
+        let mut e1 = [0.0; K];
+        let mut e2 = [0.0; K];
+        let mut h = [[0.0; K]; K];
+        for k in 0..nr {
+            for a in 0..K {
+                e1[a] += 2.0 * w * r[k] * jd1[k][a];
+                e2[a] += 2.0 * w * r[k] * jd2[k][a];
+                for b in 0..K {
+                    h[a][b] += 2.0 * w * jd1[k][a] * jd2[k][b];
+                }
+            }
+        }
+        HessDual::new(f, e1, e2, h)
+    }
+}
+
 impl PointFunction for MarkerGoal {
     fn n_out(&self) -> usize {
         1
     }
+    /// `f64`, `JacDual` and (Gauss–Newton) `HessDual` from one `f64` pass and the analytic
+    /// marker Jacobian; exact `HessDual` and any other scalar type through the body function.
     fn eval<D: Scalar>(&self, pt: &PointInfo, x: &[D], u: &[D], p: &[D], out: &mut [D]) {
         let z: Vec<D> = self.vars.iter().map(|v| v.get(x, u, p)).collect();
-        let id = TypeId::of::<D>();
-        if let Some(b) = &self.exact {
-            if id == TypeId::of::<HessDual>() {
-                b.call(pt, &z, out);
-                return;
-            }
+        let hess = TypeId::of::<D>() == TypeId::of::<HessDual>();
+        if let (Some(b), true) = (&self.exact, hess) {
+            b.call(pt, &z, out);
+            return;
         }
-        let n = z.len();
-        let w = self.md.weight;
-        let (mut r, mut jr) = (vec![], vec![]);
-        if id == TypeId::of::<f64>() {
-            let zf = cast::<D, f64>(&z);
-            let f = self.eval_f64(pt.time, zf, false, &mut r, &mut jr);
-            cast_mut::<D, f64>(out)[0] = f;
-        } else if id == TypeId::of::<JacDual>() {
-            let zj = cast::<D, JacDual>(&z);
-            let q: Vec<f64> = zj.iter().map(|v| v.re).collect();
-            let f = self.eval_f64(pt.time, &q, true, &mut r, &mut jr);
-            // g = 2 w Jᵀ r, then push through the seeds.
-            let mut g = vec![0.0; n];
-            for (k, rk) in r.iter().enumerate() {
-                for c in 0..n {
-                    g[c] += 2.0 * w * rk * jr[k * n + c];
-                }
-            }
-            let mut e = SVector::<f64, JAC_CHUNK>::zeros();
-            let mut any = false;
-            for c in 0..n {
-                if let Some(m) = zj[c].eps.0.as_ref() {
-                    e += m * g[c];
-                    any = true;
-                }
-            }
-            cast_mut::<D, JacDual>(out)[0] = if any {
-                JacDual::new(f, Derivative::some(e))
-            } else {
-                JacDual::from_re(f)
-            };
-        } else if id == TypeId::of::<HessDual>() {
-            const K: usize = HESS_CHUNK;
-            let zh = cast::<D, HessDual>(&z);
-            let q: Vec<f64> = zh.iter().map(|v| v.re).collect();
-            let f = self.eval_f64(pt.time, &q, true, &mut r, &mut jr);
-            let nr = r.len();
-            // Directional Jacobians J D1 (nr × K) and J D2 (nr × K).
-            let mut jd1 = vec![[0.0; K]; nr];
-            let mut jd2 = vec![[0.0; K]; nr];
-            for c in 0..n {
-                let d1 = zh[c].eps1.0.as_ref();
-                let d2 = zh[c].eps2.0.as_ref();
-                if d1.is_none() && d2.is_none() {
-                    continue;
-                }
-                for k in 0..nr {
-                    let jv = jr[k * n + c];
-                    if jv == 0.0 {
-                        continue;
-                    }
-                    if let Some(m) = d1 {
-                        for a in 0..K {
-                            jd1[k][a] += jv * m[a];
-                        }
-                    }
-                    if let Some(m) = d2 {
-                        for a in 0..K {
-                            jd2[k][a] += jv * m[a];
-                        }
-                    }
-                }
-            }
-            let mut e1 = SVector::<f64, K>::zeros();
-            let mut e2 = SMatrix::<f64, 1, K>::zeros();
-            let mut h = SMatrix::<f64, K, K>::zeros();
-            for k in 0..nr {
-                for a in 0..K {
-                    e1[a] += 2.0 * w * r[k] * jd1[k][a];
-                    e2[a] += 2.0 * w * r[k] * jd2[k][a];
-                    for b in 0..K {
-                        h[(a, b)] += 2.0 * w * jd1[k][a] * jd2[k][b];
-                    }
-                }
-            }
-            cast_mut::<D, HessDual>(out)[0] =
-                HessDual::new(f, Derivative::some(e1), Derivative::some(e2), Derivative::some(h));
+        let (zs, o): (&dyn Any, &mut dyn Any) = (&z, &mut out[0]);
+        if let (Some(q), Some(o)) = (zs.downcast_ref::<Vec<f64>>(), o.downcast_mut::<f64>()) {
+            *o = self.eval_f64(pt.time, q, false, &mut vec![], &mut vec![]);
+        } else if let (Some(zj), Some(o)) = (zs.downcast_ref::<Vec<JacDual>>(), o.downcast_mut::<JacDual>()) {
+            *o = self.first_order(pt.time, zj);
+        } else if let (Some(zh), Some(o)) = (zs.downcast_ref::<Vec<HessDual>>(), o.downcast_mut::<HessDual>()) {
+            *o = self.gauss_newton(pt.time, zh);
         } else {
-            panic!(
-                "gaitlab-gait marker goal: unsupported scalar type {}",
-                std::any::type_name::<D>()
-            );
+            let mut ws = Workspace::new(&self.model);
+            BodyEval::eval(&self.md, &self.model, &mut ws, pt, &z, out);
         }
     }
     fn validate(&self, dims: &Dims) -> gaitlab_ocp::Result<()> {
@@ -310,7 +313,7 @@ mod tests {
                 .enumerate()
                 .map(|(i, &v)| {
                     if i == j {
-                        JacDual::from_re(v).derivative(0)
+                        JacDual::variable(v, 0)
                     } else {
                         JacDual::from_re(v)
                     }
@@ -322,10 +325,10 @@ mod tests {
             zp[j] += 1e-6;
             zm[j] -= 1e-6;
             let fd = (f(&zp) - f(&zm)) / 2e-6;
-            let ad = o[0].eps.0.as_ref().map_or(0.0, |m| m[0]);
+            let ad = o[0].eps[0];
             err = err.max((fd - ad).abs() / (1.0 + fd.abs()));
             let h = hess(&g, &q, j.min(n - 4), 0);
-            let a1 = h.eps1.0.as_ref().map_or(0.0, |m| m[j - j.min(n - 4)]);
+            let a1 = h.eps1[j - j.min(n - 4)];
             err = err.max((fd - a1).abs() / (1.0 + fd.abs()));
         }
         assert!(err < 1e-5, "gradient error {err}");
@@ -335,7 +338,8 @@ mod tests {
         let mut err: f64 = 0.0;
         for (a0, b0) in [(0, 0), (3, 8), (6, n - 4), (n - 4, n - 4)] {
             let (h1, h2) = (hess(&gn, &q, a0, b0), hess(&ex, &q, a0, b0));
-            let (m1, m2) = (h1.eps1eps2.0.unwrap(), h2.eps1eps2.0.unwrap());
+            let m = |h: HessDual| nalgebra::Matrix4::from_fn(|a, b| h.eps1eps2[a][b]);
+            let (m1, m2) = (m(h1), m(h2));
             err = err.max((m1 - m2).abs().max() / (1.0 + m2.abs().max()));
         }
         assert!(err < 1e-4, "GN vs exact at zero residual {err}");

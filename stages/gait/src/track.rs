@@ -4,8 +4,7 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use gaitlab_body::{
-    forward_kinematics, inverse_dynamics, marker_positions, ExternalLoad, Model, MotionType, Scalar as BodyScalar,
-    Workspace,
+    forward_kinematics, inverse_dynamics, marker_positions, ExternalLoad, Model, MotionType, Workspace,
 };
 use gaitlab_ocp::goals::{Effort, Tracking};
 use gaitlab_ocp::{
@@ -355,7 +354,7 @@ impl BodyEval for ResidualFn {
     fn n_out(&self) -> usize {
         6
     }
-    fn eval<T: BodyScalar>(&self, model: &Model, ws: &mut Workspace<T>, pt: &PointInfo, z: &[T], out: &mut [T]) {
+    fn eval<T: Scalar>(&self, model: &Model, ws: &mut Workspace<T>, pt: &PointInfo, z: &[T], out: &mut [T]) {
         let n = self.nq;
         let (q, qd, qdd) = (&z[..n], &z[n..2 * n], &z[2 * n..3 * n]);
         let loads: Vec<ExternalLoad<T>> = match &self.exp {
@@ -1064,7 +1063,7 @@ mod tests {
                 .enumerate()
                 .map(|(i, &v)| {
                     if i == j {
-                        JacDual::from_re(v).derivative(0)
+                        JacDual::variable(v, 0)
                     } else {
                         JacDual::from_re(v)
                     }
@@ -1079,7 +1078,7 @@ mod tests {
             let (fp, fm) = (f(&zp), f(&zm));
             for r in 0..6 {
                 let fd = (fp[r] - fm[r]) / (2.0 * h);
-                let ad = out[r].eps.0.as_ref().map_or(0.0, |m| m[0]);
+                let ad = out[r].eps[0];
                 max_err = max_err.max((fd - ad).abs() / (1.0 + fd.abs()));
             }
         }
@@ -1109,7 +1108,7 @@ mod tests {
                     let (pp, pm, mp, mm) = (ev(hi, hj), ev(hi, -hj), ev(-hi, hj), ev(-hi, -hj));
                     for r in 0..6 {
                         let fd = (pp[r] - pm[r] - mp[r] + mm[r]) / (4.0 * hi * hj);
-                        let ad = out[r].eps1eps2.0.as_ref().map_or(0.0, |m| m[(ia, ib)]);
+                        let ad = out[r].eps1eps2[ia][ib];
                         max_err = max_err.max((fd - ad).abs() / (1.0 + fd.abs()));
                     }
                 }

@@ -2,22 +2,18 @@
 //! differentiates them with.
 //!
 //! User functions (dynamics, integrands, path and endpoint functions) are written **once**,
-//! generically over `D: Scalar`, and are evaluated with
+//! generically over `D: Scalar` ([`gaitlab_dual::Scalar`], the trait `gaitlab-body`'s
+//! kinematics and dynamics are written over too), and are evaluated with
 //! * `f64` for values,
-//! * [`JacDual`] = `DualSVec64<JAC_CHUNK>` (forward mode, `JAC_CHUNK` directions at a time) for
+//! * [`JacDual`] = [`FDual<JAC_CHUNK>`] (forward mode, `JAC_CHUNK` directions at a time) for
 //!   exact Jacobians,
-//! * [`HessDual`] = `HyperDualSVec64<HESS_CHUNK, HESS_CHUNK>` (second-order forward mode, a
+//! * [`HessDual`] = [`FHyperDual<HESS_CHUNK, HESS_CHUNK>`] (second-order forward mode, a
 //!   `HESS_CHUNK × HESS_CHUNK` block of second derivatives at a time) for exact Hessians.
+//!
+//! Because the scalar trait and the dual types are shared, a user function may call a body
+//! routine directly with the scalar it is given.
 
-use num_dual::{DualNum, DualSVec64, HyperDualSVec64};
-
-/// Scalar type of user functions: `f64` or any `Copy` num-dual number over `f64`.
-///
-/// Constants are lifted with `D::from(c)`; arithmetic with `f64` on the right works
-/// (`x * 2.0`), elementary functions are methods (`x.sin()`, `x.powi(2)`), and the value part is
-/// `x.re()` (from [`num_dual::DualStruct`]) for branch decisions.
-pub trait Scalar: DualNum<Primitive = f64> + Copy + Send + Sync + 'static {}
-impl<T: DualNum<Primitive = f64> + Copy + Send + Sync + 'static> Scalar for T {}
+pub use gaitlab_dual::{FDual, FHyperDual, Scalar};
 
 /// Number of forward directions per Jacobian evaluation.
 pub const JAC_CHUNK: usize = 8;
@@ -25,6 +21,6 @@ pub const JAC_CHUNK: usize = 8;
 pub const HESS_CHUNK: usize = 4;
 
 /// Dual type used for Jacobians.
-pub type JacDual = DualSVec64<JAC_CHUNK>;
+pub type JacDual = FDual<JAC_CHUNK>;
 /// Hyper-dual type used for Hessians.
-pub type HessDual = HyperDualSVec64<HESS_CHUNK, HESS_CHUNK>;
+pub type HessDual = FHyperDual<HESS_CHUNK, HESS_CHUNK>;

@@ -19,9 +19,6 @@
 
 use std::collections::{BTreeSet, HashMap};
 
-use nalgebra::{Const, U1};
-use num_dual::Derivative;
-
 use crate::problem::functions::AdScalar;
 use crate::scalar::{HessDual, JacDual, HESS_CHUNK, JAC_CHUNK};
 
@@ -119,28 +116,17 @@ impl Rng {
 }
 
 fn seed_j(re: f64, d: usize) -> JacDual {
-    JacDual::new(re, Derivative::derivative_generic(Const::<JAC_CHUNK>, U1, d))
-}
-
-fn seed_h(re: f64, a: Option<usize>, b: Option<usize>) -> HessDual {
-    let mut h = HessDual::from_re(re);
-    if let Some(a) = a {
-        h.eps1 = Derivative::derivative_generic(Const::<HESS_CHUNK>, U1, a);
-    }
-    if let Some(b) = b {
-        h.eps2 = Derivative::derivative_generic(U1, Const::<HESS_CHUNK>, b);
-    }
-    h
+    JacDual::variable(re, d)
 }
 
 #[inline]
 fn jd(v: &JacDual, d: usize) -> f64 {
-    v.eps.0.as_ref().map(|m| m[d]).unwrap_or(0.0)
+    v.eps[d]
 }
 
 #[inline]
 fn hd(v: &HessDual, a: usize, b: usize) -> f64 {
-    v.eps1eps2.0.as_ref().map(|m| m[(a, b)]).unwrap_or(0.0)
+    v.eps1eps2[a][b]
 }
 
 fn nonzero(v: f64) -> bool {
@@ -200,12 +186,10 @@ fn detect(f: &dyn ErasedBlock, n_in: usize, z_guess: &[f64], rng: &mut Rng) -> L
             for cb in chunks.iter().skip(ci) {
                 let mut zl: Vec<HessDual> = z.iter().map(|&v| HessDual::from_re(v)).collect();
                 for (pa, &j) in ca.iter().enumerate() {
-                    zl[j] = seed_h(z[j], Some(pa), None);
+                    zl[j] = zl[j].derivative1(pa);
                 }
                 for (pb, &j) in cb.iter().enumerate() {
-                    let prev = zl[j].eps1.clone();
-                    zl[j] = seed_h(z[j], None, Some(pb));
-                    zl[j].eps1 = prev;
+                    zl[j] = zl[j].derivative2(pb);
                 }
                 let mut out = vec![HessDual::from_re(0.0); n_out];
                 f.ev_h(&zl, &mut out, true);
@@ -465,12 +449,10 @@ impl Engine {
         for grp in &b.hess {
             let mut zh: Vec<HessDual> = zl.iter().map(|&v| HessDual::from_re(v)).collect();
             for (pa, &j) in grp.a.iter().enumerate() {
-                zh[j] = seed_h(zl[j], Some(pa), None);
+                zh[j] = zh[j].derivative1(pa);
             }
             for (pb, &j) in grp.b.iter().enumerate() {
-                let prev = zh[j].eps1.clone();
-                zh[j] = seed_h(zl[j], None, Some(pb));
-                zh[j].eps1 = prev;
+                zh[j] = zh[j].derivative2(pb);
             }
             out.iter_mut().for_each(|o| *o = HessDual::from_re(0.0));
             b.f.ev_h(&zh, &mut out, false);
