@@ -1,5 +1,6 @@
-//! The block functions of the transcription: defects (trapezoidal, Hermite–Simpson), midpoint
-//! control interpolation, integral-goal quadrature terms, path constraints and endpoint terms.
+//! The scheme-independent block functions of the transcription: integral-goal quadrature
+//! terms, path constraints and endpoint terms, and the [`Ctx`] helpers all blocks (the
+//! schemes' defects included, see `trapezoidal` and `hermite_simpson`) use.
 //!
 //! Every block takes NLP-scaled local inputs `z`, laid out as `[x_1, u_1, …, x_k, u_k, p, (tf)]`
 //! for its `k` points, multiplies them by their scales to get physical values, calls the user
@@ -27,34 +28,34 @@ pub(crate) struct Ctx {
 
 impl Ctx {
     /// Physical local values of a block over `k` points.
-    fn unscale<S: AdScalar>(&self, z: &[S], scales: &[f64]) -> Vec<S> {
+    pub(crate) fn unscale<S: AdScalar>(&self, z: &[S], scales: &[f64]) -> Vec<S> {
         z.iter().zip(scales).map(|(v, s)| *v * *s).collect()
     }
-    fn x<'a, S>(&self, v: &'a [S], k: usize) -> &'a [S] {
+    pub(crate) fn x<'a, S>(&self, v: &'a [S], k: usize) -> &'a [S] {
         let b = k * (self.nx + self.nu);
         &v[b..b + self.nx]
     }
-    fn u<'a, S>(&self, v: &'a [S], k: usize) -> &'a [S] {
+    pub(crate) fn u<'a, S>(&self, v: &'a [S], k: usize) -> &'a [S] {
         let b = k * (self.nx + self.nu) + self.nx;
         &v[b..b + self.nu]
     }
-    fn p<'a, S>(&self, v: &'a [S], k: usize) -> &'a [S] {
+    pub(crate) fn p<'a, S>(&self, v: &'a [S], k: usize) -> &'a [S] {
         let b = k * (self.nx + self.nu);
         &v[b..b + self.np]
     }
-    fn tf<S: AdScalar>(&self, v: &[S]) -> S {
+    pub(crate) fn tf<S: AdScalar>(&self, v: &[S]) -> S {
         match self.duration {
             Some(d) => S::from(self.t0 + d),
             None => v[v.len() - 1],
         }
     }
-    fn duration<S: AdScalar>(&self, v: &[S]) -> S {
+    pub(crate) fn duration<S: AdScalar>(&self, v: &[S]) -> S {
         match self.duration {
             Some(d) => S::from(d),
             None => v[v.len() - 1] - self.t0,
         }
     }
-    fn point<S: AdScalar>(
+    pub(crate) fn point<S: AdScalar>(
         &self,
         f: &dyn ErasedPoint,
         pt: &PointInfo,
@@ -74,88 +75,6 @@ impl Ctx {
         }
         S::call_point(f, &pt, self.x(v, k), self.u(v, k), self.p(v, npts), &mut out);
         out
-    }
-}
-
-/// Trapezoidal defect over one interval: `(x_b − x_a − h/2 (f_a + f_b)) / s_x`.
-pub(crate) struct TrapDefect {
-    pub ctx: Ctx,
-    pub f: Arc<dyn ErasedPoint>,
-    pub pa: PointInfo,
-    pub pb: PointInfo,
-    pub dtau: f64,
-    pub scales: Vec<f64>,
-    pub xscale: Vec<f64>,
-}
-
-impl BlockFn for TrapDefect {
-    fn n_out(&self) -> usize {
-        self.ctx.nx
-    }
-    fn eval<S: AdScalar>(&self, z: &[S], out: &mut [S], probe: bool) {
-        let c = &self.ctx;
-        let v = c.unscale(z, &self.scales);
-        let h = c.duration(&v) * self.dtau;
-        let fa = c.point(self.f.as_ref(), &self.pa, probe, &v, 0, 2);
-        let fb = c.point(self.f.as_ref(), &self.pb, probe, &v, 1, 2);
-        let (xa, xb) = (c.x(&v, 0), c.x(&v, 1));
-        for i in 0..c.nx {
-            out[i] = (xb[i] - xa[i] - h * (fa[i] + fb[i]) * 0.5) * (1.0 / self.xscale[i]);
-        }
-    }
-}
-
-/// Hermite–Simpson (separated) defects over one interval with midpoint `m`:
-/// interpolation `x_m − (x_a + x_b)/2 − h/8 (f_a − f_b)` and Simpson
-/// `x_b − x_a − h/6 (f_a + 4 f_m + f_b)`, each divided by the state scale.
-pub(crate) struct HsDefect {
-    pub ctx: Ctx,
-    pub f: Arc<dyn ErasedPoint>,
-    pub pa: PointInfo,
-    pub pm: PointInfo,
-    pub pb: PointInfo,
-    pub dtau: f64,
-    pub scales: Vec<f64>,
-    pub xscale: Vec<f64>,
-}
-
-impl BlockFn for HsDefect {
-    fn n_out(&self) -> usize {
-        2 * self.ctx.nx
-    }
-    fn eval<S: AdScalar>(&self, z: &[S], out: &mut [S], probe: bool) {
-        let c = &self.ctx;
-        let v = c.unscale(z, &self.scales);
-        let h = c.duration(&v) * self.dtau;
-        let fa = c.point(self.f.as_ref(), &self.pa, probe, &v, 0, 3);
-        let fm = c.point(self.f.as_ref(), &self.pm, probe, &v, 1, 3);
-        let fb = c.point(self.f.as_ref(), &self.pb, probe, &v, 2, 3);
-        let (xa, xm, xb) = (c.x(&v, 0), c.x(&v, 1), c.x(&v, 2));
-        let nx = c.nx;
-        for i in 0..nx {
-            let inv = 1.0 / self.xscale[i];
-            out[i] = (xm[i] - (xa[i] + xb[i]) * 0.5 - h * (fa[i] - fb[i]) * 0.125) * inv;
-            out[nx + i] = (xb[i] - xa[i] - h * (fa[i] + fm[i] * 4.0 + fb[i]) * (1.0 / 6.0)) * inv;
-        }
-    }
-}
-
-/// Midpoint control interpolation `(u_m − (u_a + u_b)/2) / s_u` for a subset of the controls;
-/// local inputs `[u_a, u_m, u_b]` (each the subset, in order).
-pub(crate) struct MidControl {
-    pub n: usize,
-}
-
-impl BlockFn for MidControl {
-    fn n_out(&self) -> usize {
-        self.n
-    }
-    fn eval<S: AdScalar>(&self, z: &[S], out: &mut [S], _probe: bool) {
-        // All three share the control's scale, so the scaled row is the same in z.
-        let n = self.n;
-        for i in 0..n {
-            out[i] = z[n + i] - (z[i] + z[2 * n + i]) * 0.5;
-        }
     }
 }
 

@@ -9,30 +9,40 @@
 //!   optionally (default, as Moco) midpoint controls tied to the mean of their neighbours
 //!   (except controls marked with [`Phase::set_midpoint_free`]).
 //!
+//! Each scheme is a type implementing the internal `CollocationScheme` trait (`scheme.rs`:
+//! interior collocation points, quadrature weights, the defect block of an interval, extra
+//! constraint groups), in its own file (`trapezoidal.rs`, `hermite_simpson.rs`); everything
+//! else is shared (`assemble.rs`). A new scheme is one new file plus its [`Transcription`]
+//! variant.
+//!
 //! The final time is fixed or free (then `tf` is one more NLP variable; the mesh lives in
 //! normalised time, interval lengths are `h_k = (tf − t0) Δτ_k` and integrals carry the factor
 //! `tf − t0`). Path constraints are enforced at all collocation points or at mesh nodes only.
 //! Initial/final bounds are variable bounds of the first/last node; stance masks fix masked
 //! controls to 0 through their bounds.
 
+mod assemble;
 pub(crate) mod blocks;
 pub(crate) mod engine;
+mod hermite_simpson;
 pub mod mesh;
+mod scheme;
 pub mod solution;
+mod trapezoidal;
 
 pub use mesh::Mesh;
 pub use solution::OcpSolution;
 
 use std::ops::Range;
-use std::sync::Arc;
 
-use crate::constraints::ConstraintPoints;
 use crate::error::{OcpError, Result};
-use crate::goals::GoalKind;
 use crate::nlp::{Nlp, NlpOptions, NlpResult, NlpSolver};
-use crate::problem::{Bounds, Dims, FinalTimeSpec, Phase, PointInfo, ScalingMode, Var};
-use blocks::{Ctx, EndpointTerm, HsDefect, IntegralTerm, MidControl, PathTerm, TrapDefect};
-use engine::{BlockSpec, Engine};
+use crate::problem::{Dims, Phase, PointInfo};
+use assemble::{Grid, Layout, NlpBlocks, TimeSpan, Variables};
+use engine::Engine;
+use hermite_simpson::HermiteSimpson;
+use scheme::CollocationScheme;
+use trapezoidal::Trapezoidal;
 
 /// Collocation scheme.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -51,6 +61,14 @@ impl Transcription {
     pub fn hermite_simpson() -> Self {
         Transcription::HermiteSimpson {
             interpolate_controls: true,
+        }
+    }
+
+    /// The scheme implementing this transcription.
+    fn scheme(self) -> Box<dyn CollocationScheme> {
+        match self {
+            Transcription::Trapezoidal => Box::new(Trapezoidal),
+            Transcription::HermiteSimpson { interpolate_controls } => Box::new(HermiteSimpson { interpolate_controls }),
         }
     }
 }
@@ -73,371 +91,39 @@ pub struct TranscribedOcp {
     names: [Vec<String>; 3],
 }
 
-fn quadrature(method: Transcription, nodes: &[f64]) -> Vec<f64> {
-    let n = nodes.len() - 1;
-    match method {
-        Transcription::Trapezoidal => {
-            let mut w = vec![0.0; n + 1];
-            for k in 0..n {
-                let d = nodes[k + 1] - nodes[k];
-                w[k] += 0.5 * d;
-                w[k + 1] += 0.5 * d;
-            }
-            w
-        }
-        Transcription::HermiteSimpson { .. } => {
-            let mut w = vec![0.0; 2 * n + 1];
-            for k in 0..n {
-                let d = nodes[k + 1] - nodes[k];
-                w[2 * k] += d / 6.0;
-                w[2 * k + 1] += 4.0 * d / 6.0;
-                w[2 * k + 2] += d / 6.0;
-            }
-            w
-        }
-    }
-}
-
 /// Transcribe `phase` on `mesh` with `method`.
 pub fn transcribe(phase: &Phase, mesh: &Mesh, method: Transcription) -> Result<TranscribedOcp> {
+    transcribe_with(phase, mesh, method.scheme().as_ref())
+}
+
+/// Transcribe `phase` on `mesh` with a collocation scheme: grid, variables (bounds, guess,
+/// scales), then the blocks in a fixed order (defects, the scheme's own constraints, path
+/// constraints, endpoint constraints, goals) and the derivative engine over them.
+fn transcribe_with(phase: &Phase, mesh: &Mesh, scheme: &dyn CollocationScheme) -> Result<TranscribedOcp> {
     phase.validate()?;
     let dims = phase.dims();
-    let Dims { nx, nu, np } = dims;
-    let nodes = mesh.nodes();
-    let n_int = mesh.n_intervals();
-    let t0 = phase.t0;
-    let tf_nom = phase.nominal_final_time();
-    let (free_tf, tf_bounds) = match phase.tf {
-        FinalTimeSpec::Fixed(t) => (false, Bounds::fixed(t)),
-        FinalTimeSpec::Free { bounds, .. } => (true, bounds),
-    };
-    let tf_guess = tf_bounds.clamp(tf_nom);
-    let hs = matches!(method, Transcription::HermiteSimpson { .. });
-
-    // Collocation points.
-    let mut points = vec![];
-    let mut taus = vec![];
-    let mut node_of = vec![];
-    for k in 0..=n_int {
-        taus.push(nodes[k]);
-        node_of.push(Some(k));
-        if hs && k < n_int {
-            taus.push(0.5 * (nodes[k] + nodes[k + 1]));
-            node_of.push(None);
-        }
-    }
-    for (i, (&tau, &node)) in taus.iter().zip(&node_of).enumerate() {
-        points.push(PointInfo {
-            index: i,
-            node,
-            tau,
-            time: t0 + tau * (tf_guess - t0),
-            probe: false,
-        });
-    }
-    let npts = points.len();
-    let times: Vec<f64> = points.iter().map(|p| p.time).collect();
-    let stride = nx + nu;
-    let p_base = npts * stride;
-    let n = p_base + np + usize::from(free_tf);
-    let tf_idx = p_base + np;
-
-    // Physical bounds and guess of every NLP variable.
-    let mut lb = vec![f64::NEG_INFINITY; n];
-    let mut ub = vec![f64::INFINITY; n];
-    let mut guess = vec![0.0; n];
-    let stance: Vec<(usize, Vec<bool>)> = phase
-        .masks
-        .iter()
-        .map(|m| {
-            m.at_points(&node_of, &times, n_int + 1)
-                .map(|s| m.controls.iter().map(|&c| (c, s.clone())).collect::<Vec<_>>())
-        })
-        .collect::<Result<Vec<_>>>()?
-        .into_iter()
-        .flatten()
-        .collect();
-    for (k, pt) in points.iter().enumerate() {
-        for (j, info) in phase.states.iter().chain(&phase.controls).enumerate() {
-            let var = if j < nx { Var::State(j) } else { Var::Control(j - nx) };
-            let mut b = info.bounds;
-            if k == 0 {
-                b = b.intersect(&info.initial, &format!("initial bounds of '{}'", info.name))?;
-            }
-            if k == npts - 1 {
-                b = b.intersect(&info.final_, &format!("final bounds of '{}'", info.name))?;
-            }
-            if let Var::Control(c) = var {
-                for (mc, flags) in &stance {
-                    if *mc == c && !flags[k] {
-                        b = b.intersect(
-                            &Bounds::fixed(0.0),
-                            &format!("stance mask on control '{}' (0 outside bounds)", info.name),
-                        )?;
-                    }
-                }
-            }
-            let idx = k * stride + j;
-            lb[idx] = b.lower;
-            ub[idx] = b.upper;
-            guess[idx] = b.clamp(
-                phase
-                    .guess
-                    .value(var, pt.time)
-                    .unwrap_or_else(|| info.bounds.default_guess()),
-            );
-        }
-    }
-    for (i, info) in phase.params.iter().enumerate() {
-        lb[p_base + i] = info.bounds.lower;
-        ub[p_base + i] = info.bounds.upper;
-        guess[p_base + i] = info
-            .bounds
-            .clamp(phase.guess.value(Var::Param(i), 0.0).unwrap_or(info.guess));
-    }
-    if free_tf {
-        lb[tf_idx] = tf_bounds.lower;
-        ub[tf_idx] = tf_bounds.upper;
-        guess[tf_idx] = tf_guess;
-    }
-
-    // Scales.
-    let var_scale = |info: &crate::problem::VarInfo, cols: &mut dyn Iterator<Item = f64>| -> f64 {
-        if let Some(s) = info.scale {
-            return s;
-        }
-        match phase.scaling {
-            ScalingMode::None => 1.0,
-            ScalingMode::FromBounds => info.bounds.magnitude().unwrap_or(1.0),
-            ScalingMode::FromGuess => {
-                let m = cols.fold(0.0f64, |a, v| a.max(v.abs()));
-                if m > 0.0 {
-                    m
-                } else {
-                    info.bounds.magnitude().unwrap_or(1.0)
-                }
-            }
-        }
-    };
-    let mut scales = vec![1.0; n];
-    for (j, info) in phase.states.iter().chain(&phase.controls).enumerate() {
-        let s = var_scale(info, &mut (0..npts).map(|k| guess[k * stride + j]));
-        for k in 0..npts {
-            scales[k * stride + j] = s;
-        }
-    }
-    for (i, info) in phase.params.iter().enumerate() {
-        scales[p_base + i] = var_scale(info, &mut std::iter::once(guess[p_base + i]));
-    }
-    if free_tf && phase.scaling != ScalingMode::None {
-        scales[tf_idx] = (tf_guess - t0).abs().max(1e-12);
-    }
-    let xl: Vec<f64> = lb.iter().zip(&scales).map(|(v, s)| v / s).collect();
-    let xu: Vec<f64> = ub.iter().zip(&scales).map(|(v, s)| v / s).collect();
-    let z0: Vec<f64> = guess.iter().zip(&scales).map(|(v, s)| v / s).collect();
-
-    // Blocks.
-    let ctx = Ctx {
-        nx,
-        nu,
-        np,
-        t0,
-        duration: if free_tf { None } else { Some(tf_guess - t0) },
-    };
-    let gather = |pts: &[usize]| -> (Vec<usize>, Vec<f64>) {
-        let mut v = vec![];
-        for &k in pts {
-            v.extend(k * stride..(k + 1) * stride);
-        }
-        v.extend(p_base..p_base + np);
-        if free_tf {
-            v.push(tf_idx);
-        }
-        let s = v.iter().map(|&i| scales[i]).collect();
-        (v, s)
-    };
-    let xscale: Vec<f64> = (0..nx).map(|j| scales[j]).collect();
-    let dynf = phase
+    let time = TimeSpan::of(phase);
+    let grid = Grid::new(scheme, mesh, &time);
+    let layout = Layout::new(dims, grid.points.len(), time.free_tf);
+    let vars = Variables::new(phase, &grid, &layout, &time)?;
+    let scales = assemble::variable_scales(phase, &vars.guess, &layout, &time);
+    let scaled = |v: &[f64]| -> Vec<f64> { v.iter().zip(&scales).map(|(v, s)| v / s).collect() };
+    let (xl, xu, z0) = (scaled(&vars.lb), scaled(&vars.ub), scaled(&vars.guess));
+    let dynamics = phase
         .dynamics
         .clone()
         .ok_or_else(|| OcpError::Invalid("phase has no dynamics".into()))?;
-    let mut specs: Vec<BlockSpec> = vec![];
-    let mut gl = vec![];
-    let mut gu = vec![];
-    let mut rows: Vec<(String, Range<usize>)> = vec![];
-    let mut m = 0usize;
-    let push_rows = |gl: &mut Vec<f64>, gu: &mut Vec<f64>, lo: &[f64], hi: &[f64]| -> usize {
-        let r0 = gl.len();
-        gl.extend_from_slice(lo);
-        gu.extend_from_slice(hi);
-        r0
-    };
-    // defects
-    for k in 0..n_int {
-        let dtau = nodes[k + 1] - nodes[k];
-        match method {
-            Transcription::Trapezoidal => {
-                let (vars, sc) = gather(&[k, k + 1]);
-                let f = TrapDefect {
-                    ctx: ctx.clone(),
-                    f: dynf.clone(),
-                    pa: points[k],
-                    pb: points[k + 1],
-                    dtau,
-                    scales: sc,
-                    xscale: xscale.clone(),
-                };
-                let r0 = push_rows(&mut gl, &mut gu, &vec![0.0; nx], &vec![0.0; nx]);
-                specs.push(BlockSpec {
-                    f: Box::new(f),
-                    vars,
-                    row0: Some(r0),
-                    key: Some(1),
-                });
-            }
-            Transcription::HermiteSimpson { .. } => {
-                let (a, mid, b) = (2 * k, 2 * k + 1, 2 * k + 2);
-                let (vars, sc) = gather(&[a, mid, b]);
-                let f = HsDefect {
-                    ctx: ctx.clone(),
-                    f: dynf.clone(),
-                    pa: points[a],
-                    pm: points[mid],
-                    pb: points[b],
-                    dtau,
-                    scales: sc,
-                    xscale: xscale.clone(),
-                };
-                let r0 = push_rows(&mut gl, &mut gu, &vec![0.0; 2 * nx], &vec![0.0; 2 * nx]);
-                specs.push(BlockSpec {
-                    f: Box::new(f),
-                    vars,
-                    row0: Some(r0),
-                    key: Some(2),
-                });
-            }
-        }
-    }
-    rows.push(("defects".into(), 0..gl.len()));
-    if let Transcription::HermiteSimpson {
-        interpolate_controls: true,
-    } = method
-    {
-        let ctrl: Vec<usize> = (0..nu).filter(|&c| phase.controls[c].interpolate_midpoint).collect();
-        if !ctrl.is_empty() {
-            let start = gl.len();
-            let nc = ctrl.len();
-            for k in 0..n_int {
-                let mut vars = vec![];
-                for p in [2 * k, 2 * k + 1, 2 * k + 2] {
-                    vars.extend(ctrl.iter().map(|&c| p * stride + nx + c));
-                }
-                let r0 = push_rows(&mut gl, &mut gu, &vec![0.0; nc], &vec![0.0; nc]);
-                specs.push(BlockSpec {
-                    f: Box::new(MidControl { n: nc }),
-                    vars,
-                    row0: Some(r0),
-                    key: Some(3),
-                });
-            }
-            rows.push(("midpoint controls".into(), start..gl.len()));
-        }
-    }
-    // path constraints
-    for (ci, c) in phase.path.iter().enumerate() {
-        let start = gl.len();
-        let mult: Vec<f64> = c.scales.iter().map(|s| 1.0 / s).collect();
-        let lo: Vec<f64> = c.lower.iter().zip(&c.scales).map(|(v, s)| v / s).collect();
-        let hi: Vec<f64> = c.upper.iter().zip(&c.scales).map(|(v, s)| v / s).collect();
-        for (k, pt) in points.iter().enumerate() {
-            if c.at == ConstraintPoints::MeshNodes && pt.node.is_none() {
-                continue;
-            }
-            let (vars, sc) = gather(&[k]);
-            let f = PathTerm {
-                ctx: ctx.clone(),
-                f: c.f.clone(),
-                pt: *pt,
-                mult: mult.clone(),
-                scales: sc,
-            };
-            let r0 = push_rows(&mut gl, &mut gu, &lo, &hi);
-            specs.push(BlockSpec {
-                f: Box::new(f),
-                vars,
-                row0: Some(r0),
-                key: Some(100_000 + ci as u64),
-            });
-        }
-        rows.push((format!("path:{}", c.name), start..gl.len()));
-    }
-    // endpoint constraints
-    for c in &phase.endpoint {
-        let start = gl.len();
-        let mult: Vec<f64> = c.scales.iter().map(|s| 1.0 / s).collect();
-        let lo: Vec<f64> = c.lower.iter().zip(&c.scales).map(|(v, s)| v / s).collect();
-        let hi: Vec<f64> = c.upper.iter().zip(&c.scales).map(|(v, s)| v / s).collect();
-        let (vars, sc) = gather(&[0, npts - 1]);
-        let f = EndpointTerm {
-            ctx: ctx.clone(),
-            f: c.f.clone(),
-            mult,
-            scales: sc,
-        };
-        let r0 = push_rows(&mut gl, &mut gu, &lo, &hi);
-        specs.push(BlockSpec {
-            f: Box::new(f),
-            vars,
-            row0: Some(r0),
-            key: None,
-        });
-        rows.push((format!("endpoint:{}", c.name), start..gl.len()));
-    }
-    m += gl.len();
-    // goals
-    let qw = quadrature(method, nodes);
-    for (gi, g) in phase.goals.iter().enumerate() {
-        if g.weight == 0.0 {
-            continue;
-        }
-        let c = g.weight / g.scale;
-        match &g.kind {
-            GoalKind::Integral(f) => {
-                for (k, pt) in points.iter().enumerate() {
-                    let (vars, sc) = gather(&[k]);
-                    let t = IntegralTerm {
-                        ctx: ctx.clone(),
-                        f: Arc::clone(f),
-                        pt: *pt,
-                        coef: c * qw[k],
-                        scales: sc,
-                    };
-                    specs.push(BlockSpec {
-                        f: Box::new(t),
-                        vars,
-                        row0: None,
-                        key: Some(1000 + gi as u64),
-                    });
-                }
-            }
-            GoalKind::Endpoint(f) => {
-                let (vars, sc) = gather(&[0, npts - 1]);
-                let t = EndpointTerm {
-                    ctx: ctx.clone(),
-                    f: Arc::clone(f),
-                    mult: vec![c],
-                    scales: sc,
-                };
-                specs.push(BlockSpec {
-                    f: Box::new(t),
-                    vars,
-                    row0: None,
-                    key: None,
-                });
-            }
-        }
-    }
-    let engine = Engine::new(n, m, specs, &z0);
+    let ctx = time.ctx(dims);
+    let mut nlp = NlpBlocks::new(&scales);
+    assemble::add_defects(&mut nlp, scheme, &grid, &layout, &ctx, &dynamics);
+    scheme.add_constraints(phase, &grid.intervals, &layout, &mut nlp);
+    assemble::add_path_constraints(&mut nlp, phase, &grid, &layout, &ctx);
+    assemble::add_endpoint_constraints(&mut nlp, phase, &layout, &ctx);
+    assemble::add_goals(&mut nlp, phase, &grid.quadrature(scheme), &grid, &layout, &ctx);
+    let NlpBlocks {
+        specs, gl, gu, rows, ..
+    } = nlp;
+    let engine = Engine::new(layout.n, gl.len(), specs, &z0);
     let names = [
         phase.states.iter().map(|v| v.name.clone()).collect(),
         phase.controls.iter().map(|v| v.name.clone()).collect(),
@@ -446,10 +132,10 @@ pub fn transcribe(phase: &Phase, mesh: &Mesh, method: Transcription) -> Result<T
     Ok(TranscribedOcp {
         engine,
         dims,
-        points,
-        t0,
-        free_tf,
-        tf_fixed: tf_guess,
+        points: grid.points,
+        t0: time.t0,
+        free_tf: time.free_tf,
+        tf_fixed: time.tf_guess,
         scales,
         xl,
         xu,
