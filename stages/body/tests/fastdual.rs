@@ -1,6 +1,6 @@
-//! `FDual` / `FHyperDual` (src/fastdual.rs) against num-dual's `DualSVec64` /
-//! `HyperDualSVec64`: elementary functions, whole kinematics / inverse-dynamics passes, and a
-//! finite-difference check of second derivatives.
+//! `FDual` / `FHyperDual` (gaitlab-dual, `stages/dual/src/fastdual.rs`) against num-dual's
+//! `DualSVec64` / `HyperDualSVec64`: elementary functions, whole kinematics / inverse-dynamics
+//! passes, and a finite-difference check of second derivatives.
 
 mod common;
 use common::*;

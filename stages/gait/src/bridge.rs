@@ -124,3 +124,54 @@ pub(crate) fn seed_hess_block(v: &[f64], a0: usize, b0: usize) -> Vec<HessDual> 
         })
         .collect()
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use gaitlab_body::{forward_kinematics, FDual};
+    use std::sync::Arc;
+
+    /// World x of the last body after forward kinematics, times z_0².
+    struct Fk;
+    impl BodyEval for Fk {
+        fn n_out(&self) -> usize {
+            1
+        }
+        fn eval<T: Scalar>(&self, model: &Model, ws: &mut Workspace<T>, _: &PointInfo, z: &[T], out: &mut [T]) {
+            forward_kinematics(model, ws, z);
+            out[0] = ws.pos[model.n_bodies() - 1][0] * z[0] * z[0];
+        }
+    }
+
+    /// Pooled (`f64`, `JacDual`, `HessDual`) and unpooled (`FDual<2>`) scalars give the same
+    /// values; `second_order = false` zeroes only the second-order part.
+    #[test]
+    fn any_scalar_type_and_first_order_only() {
+        let (model, _) = gaitlab_body::load_model("builtin:fullbody").unwrap();
+        let n = model.ndof();
+        let z: Vec<f64> = (0..n).map(|i| 0.1 + 0.01 * i as f64).collect();
+        let mut b = Bridged::new(Fk, Arc::new(model));
+        let pt = PointInfo {
+            index: 0,
+            node: Some(0),
+            tau: 0.0,
+            time: 0.0,
+            probe: false,
+        };
+        let v = b.value(&pt, &z)[0];
+        let z2: Vec<FDual<2>> = z.iter().map(|&x| FDual::from_re(x)).collect();
+        let mut o2 = [FDual::from_re(0.0)];
+        b.call(&pt, &z2, &mut o2);
+        assert_eq!(o2[0].re, v);
+        let zh = seed_hess_block(&z, 0, 0);
+        let mut oh = [HessDual::from_re(0.0)];
+        b.call(&pt, &zh, &mut oh);
+        assert_eq!(oh[0].re, v);
+        assert!(oh[0].eps1eps2[0][0] != 0.0);
+        b.second_order = false;
+        let mut og = [HessDual::from_re(0.0)];
+        b.call(&pt, &zh, &mut og);
+        assert_eq!((og[0].re, og[0].eps1), (v, oh[0].eps1));
+        assert!(og[0].eps1eps2.iter().flatten().all(|&e| e == 0.0));
+    }
+}

@@ -5,10 +5,13 @@
 //!
 //! * [`problem`]: a [`Phase`] with states, controls, static parameters, bounds (path, initial,
 //!   final), dynamics, [`goals`], [`constraints`] (path and endpoint), stance masks, scaling and
-//!   initial guesses; user functions are written once generically over [`Scalar`].
+//!   initial guesses; user functions are written once generically over [`Scalar`]
+//!   (`gaitlab-dual`'s trait, the one `gaitlab-body` is written over too).
 //! * [`transcription`]: trapezoidal and Hermite–Simpson (separated) direct collocation on a
-//!   [`Mesh`] in normalised time, fixed or free final time, block-sparse exact derivatives from
-//!   forward duals (Jacobians) and hyper-duals (Hessians), sparsity detected once per block kind.
+//!   [`Mesh`] in normalised time (each scheme a type behind one internal trait), fixed or free
+//!   final time, block-sparse exact derivatives from `gaitlab-dual`'s forward duals
+//!   ([`scalar::JacDual`], Jacobians) and hyper-duals ([`scalar::HessDual`], Hessians), sparsity
+//!   detected once per block kind.
 //! * [`nlp`]: the [`Nlp`] and [`NlpSolver`] traits, the default [`RipoptSolver`], and a
 //!   finite-difference derivative checker.
 //!
