@@ -9,13 +9,52 @@
 //! * with [`HessDual`] (hyper-duals, one `HESS_CHUNK × HESS_CHUNK` block of second derivatives
 //!   per pass over the block's *nonlinear* inputs) for the exact Hessian of the Lagrangian.
 //!
-//! Sparsity (which outputs depend on which inputs, which input pairs have nonzero second
-//! derivatives) is detected once per block *kind* at five probing points (the initial guess, a
-//! perturbed guess and random points of three magnitudes; an entry is kept if it is nonzero or
-//! non-finite at any of them),
-//! with the points' `probe` flag set, and reused by all blocks of the same kind. Only detected
-//! entries are ever computed; blocks without second derivatives (linear defects, linear
-//! constraints) cost nothing in the Hessian.
+//! # Sparsity
+//!
+//! The pattern is detected once per block *kind* (blocks with equal keys) and reused by all
+//! blocks of that kind. Detection evaluates the first block of a kind at five points: the
+//! initial guess, a perturbed guess and random points of three magnitudes (scaled variables are
+//! O(1)), all with the points' `probe` flag set (`PointInfo::probe`: the function must behave
+//! as at a *generic* node, the pattern being the union over nodes; `tau`/`time` are those of a
+//! generic interior point).
+//!
+//! * **Jacobian / gradient: structural.** At each of the five points the block is evaluated
+//!   with [`JacDual`]s whose seed derivatives are NaN instead of 1 (values are those of the
+//!   point). IEEE NaN survives every arithmetic operation (`NaN · 0 = NaN`, `NaN + x = NaN`, a
+//!   chain-rule factor `g'(x) = 0` times NaN is NaN), and the dual types compute values from
+//!   values only, so a derivative part is NaN exactly when the output's computation touched
+//!   that input: a dependency tracer. Every non-finite derivative part (and every input of an
+//!   output whose value is non-finite) is in the pattern. The pattern therefore no longer
+//!   depends on sample values: a term `k · x` whose factor `k` is zero at every sample point
+//!   (or a derivative that vanishes there) is kept. Like any operator-overloading tracer it
+//!   follows branches (comparisons, `max`/`min`/`abs`, `if` on values) at the evaluated
+//!   point's values; evaluating at five points takes the union over the branches taken there.
+//!   Entries that are structurally present but zero for a given model (a product with a model
+//!   constant that is exactly 0) are kept as explicit zeros.
+//! * **Hessian: numeric, restricted to the structural Jacobian.** A NaN-seeded hyper-dual pass
+//!   cannot tell linear from nonlinear dependence: in the product rule
+//!   `(c·x)'' = c''x + c'_a x'_b + c'_b x'_a + c x''` the zero first derivatives of a constant
+//!   promoted to a dual (`S::from(d)`, model constants, the fixed duration) meet the NaN first
+//!   derivatives of a variable, so every product with a constant would mark all pairs of its
+//!   inputs; the Hessian would become dense per block. Second-order entries are therefore still
+//!   found numerically: a pair `(i, j)` is a candidate only if some output depends structurally
+//!   on both `i` and `j`, and it is kept if the random-weighted sum over the outputs of its
+//!   second derivative is nonzero or non-finite at one of the five probe points or at the
+//!   first block's own point with `probe` off (the point the guess is at; a real node's
+//!   structure is a subset of the union over nodes, so this only adds genuine entries). A
+//!   second derivative that vanishes at all six points is still dropped; the Jacobian (hence
+//!   the gradient of the Lagrangian and the constraint linearisation) stays exact.
+//!
+//! Only detected entries are ever computed; blocks without second derivatives (linear
+//! defects, linear constraints) cost nothing in the Hessian.
+//!
+//! # Evaluation buffers
+//!
+//! The per-call evaluations (values, gradient, Jacobian, Hessian) allocate nothing in the
+//! engine: each thread keeps its block inputs and dual work vectors in a thread-local
+//! [`Scratch`], and the per-block results go into one flat thread-local buffer at offsets fixed
+//! at assembly, combined afterwards in block order (so the floating-point operations, and the
+//! results, do not depend on the thread count).
 
 use std::collections::{BTreeSet, HashMap};
 
@@ -100,6 +139,8 @@ pub(crate) struct Engine {
     pub jac_cols: Vec<usize>,
     pub hess_rows: Vec<usize>,
     pub hess_cols: Vec<usize>,
+    /// Flat result buffer offsets per [`Kind`] (`blocks.len() + 1` each).
+    offsets: [Vec<usize>; 5],
 }
 
 /// Deterministic xorshift generator for the probing points.
@@ -133,12 +174,12 @@ fn nonzero(v: f64) -> bool {
     v != 0.0 || !v.is_finite()
 }
 
-/// Detect the local sparsity of a block at random points and at `z_guess`.
+/// Detect the local sparsity of a block at `z_guess` and random points (module docs).
 fn detect(f: &dyn ErasedBlock, n_in: usize, z_guess: &[f64], rng: &mut Rng) -> LocalPattern {
     let n_out = f.n_out();
     // Probing points (scaled variables are O(1)): the guess, a perturbed guess, small values of
-    // random sign, values in [0.5, 1.5] and in [-1.5, 1.5]. Several magnitudes guard against
-    // accidental zeros (saturating functions, products with a variable that is 0 at the guess).
+    // random sign, values in [0.5, 1.5] and in [-1.5, 1.5]. Several points take the union over
+    // the branches the function takes at different values.
     let mut pts: Vec<Vec<f64>> = vec![z_guess.to_vec()];
     pts.push(z_guess.iter().map(|&v| v + 0.2 * (rng.next() - 0.5)).collect());
     pts.push(
@@ -148,30 +189,36 @@ fn detect(f: &dyn ErasedBlock, n_in: usize, z_guess: &[f64], rng: &mut Rng) -> L
     );
     pts.push((0..n_in).map(|_| 0.5 + rng.next()).collect());
     pts.push((0..n_in).map(|_| 3.0 * rng.next() - 1.5).collect());
+    // Structural Jacobian: NaN-seeded forward passes (a dependency tracer).
     let mut jac = BTreeSet::new();
+    let mut zl = vec![JacDual::from_re(0.0); n_in];
+    let mut out = vec![JacDual::from_re(0.0); n_out];
     for z in &pts {
         for c0 in (0..n_in).step_by(JAC_CHUNK) {
             let c1 = (c0 + JAC_CHUNK).min(n_in);
-            let zl: Vec<JacDual> = (0..n_in)
-                .map(|j| {
-                    if j >= c0 && j < c1 {
-                        seed_j(z[j], j - c0)
-                    } else {
-                        JacDual::from_re(z[j])
-                    }
-                })
-                .collect();
-            let mut out = vec![JacDual::from_re(0.0); n_out];
+            for (j, v) in zl.iter_mut().enumerate() {
+                *v = JacDual::from_re(z[j]);
+                if j >= c0 && j < c1 {
+                    v.eps[j - c0] = f64::NAN;
+                }
+            }
+            out.iter_mut().for_each(|o| *o = JacDual::from_re(0.0));
             f.ev_j(&zl, &mut out, true);
             for (r, o) in out.iter().enumerate() {
                 for j in c0..c1 {
-                    if nonzero(jd(o, j - c0)) || !o.re.is_finite() {
+                    if !jd(o, j - c0).is_finite() || !o.re.is_finite() {
                         jac.insert((r, j));
                     }
                 }
             }
         }
     }
+    // Structural support of each output; Hessian candidates are the pairs within a support.
+    let mut support = vec![vec![false; n_in]; n_out];
+    for &(r, j) in &jac {
+        support[r][j] = true;
+    }
+    let shared = |i: usize, j: usize| support.iter().any(|s| s[i] && s[j]);
     let active: Vec<usize> = jac
         .iter()
         .map(|&(_, j)| j)
@@ -181,7 +228,10 @@ fn detect(f: &dyn ErasedBlock, n_in: usize, z_guess: &[f64], rng: &mut Rng) -> L
     let w: Vec<f64> = (0..n_out).map(|_| 0.5 + rng.next()).collect();
     let mut hess = BTreeSet::new();
     let chunks: Vec<&[usize]> = active.chunks(HESS_CHUNK).collect();
-    for z in &pts {
+    // Numeric second derivatives at the probe points and at the guess with `probe` off.
+    let evals = pts.iter().map(|z| (z, true)).chain(std::iter::once((&pts[0], false)));
+    let mut out = vec![HessDual::from_re(0.0); n_out];
+    for (z, probe) in evals {
         for (ci, ca) in chunks.iter().enumerate() {
             for cb in chunks.iter().skip(ci) {
                 let mut zl: Vec<HessDual> = z.iter().map(|&v| HessDual::from_re(v)).collect();
@@ -191,10 +241,13 @@ fn detect(f: &dyn ErasedBlock, n_in: usize, z_guess: &[f64], rng: &mut Rng) -> L
                 for (pb, &j) in cb.iter().enumerate() {
                     zl[j] = zl[j].derivative2(pb);
                 }
-                let mut out = vec![HessDual::from_re(0.0); n_out];
-                f.ev_h(&zl, &mut out, true);
+                out.iter_mut().for_each(|o| *o = HessDual::from_re(0.0));
+                f.ev_h(&zl, &mut out, probe);
                 for (pa, &ja) in ca.iter().enumerate() {
                     for (pb, &jb) in cb.iter().enumerate() {
+                        if !shared(ja, jb) {
+                            continue;
+                        }
                         let mut s = 0.0;
                         let mut bad = false;
                         for (r, o) in out.iter().enumerate() {
@@ -313,6 +366,22 @@ impl Engine {
                 hess,
             });
         }
+        let offsets = [Kind::Objective, Kind::Constraints, Kind::Gradient, Kind::Jacobian, Kind::Hessian].map(|kind| {
+            let mut off = Vec::with_capacity(blocks.len() + 1);
+            off.push(0);
+            for b in &blocks {
+                let n_jac: usize = b.jac.iter().map(|g| g.entries.len()).sum();
+                let len = match (kind, b.row0.is_some()) {
+                    (Kind::Objective, false) => 1,
+                    (Kind::Constraints, true) => b.n_out,
+                    (Kind::Gradient, false) | (Kind::Jacobian, true) => n_jac,
+                    (Kind::Hessian, _) => b.hess.iter().map(|g| g.entries.len()).sum(),
+                    _ => 0,
+                };
+                off.push(off[off.len() - 1] + len);
+            }
+            off
+        });
         Engine {
             n,
             m,
@@ -321,153 +390,266 @@ impl Engine {
             jac_cols,
             hess_rows,
             hess_cols,
+            offsets,
         }
     }
 
-    fn local(&self, b: &Entry, z: &[f64]) -> Vec<f64> {
-        b.vars.iter().map(|&g| z[g]).collect()
+    /// The flat result buffer offsets of `kind` (block `k` writes `off[k]..off[k + 1]`).
+    fn offsets(&self, kind: Kind) -> &[usize] {
+        &self.offsets[kind as usize]
     }
 
-    /// `f` over the blocks, in block order: on the current rayon pool when the solve runs
-    /// with several threads ([`parallel`]), else serially. Callers combine the per-block
-    /// results in block order, so the floating-point operations (and the result) do not
-    /// depend on the thread count.
-    fn map_blocks<T: Send>(&self, f: impl Fn(&Entry) -> T + Sync + Send) -> Vec<T> {
-        if parallel() {
-            use rayon::prelude::*;
-            self.blocks.par_iter().map(f).collect()
-        } else {
-            self.blocks.iter().map(f).collect()
-        }
+    /// Evaluate `eval(block, out)` for every block with a nonempty range in `kind`'s layout into
+    /// its range of a flat (thread-local, reused) buffer, on the current rayon pool when the
+    /// solve runs with several threads ([`parallel`]), else serially; then `consume(block, out)`
+    /// in block order. Combining in block order keeps the floating-point operations (and the
+    /// result) independent of the thread count.
+    fn run(
+        &self,
+        kind: Kind,
+        eval: impl Fn(&Entry, &mut [f64]) + Sync,
+        mut consume: impl FnMut(&Entry, &[f64]),
+    ) {
+        let off = self.offsets(kind);
+        let total = off[self.blocks.len()];
+        let mut go = |buf: &mut Vec<f64>| {
+            if buf.len() < total {
+                buf.resize(total, 0.0);
+            }
+            let buf = &mut buf[..total];
+            if parallel() {
+                eval_split(&self.blocks, off, buf, &eval);
+            } else {
+                for (k, b) in self.blocks.iter().enumerate() {
+                    if off[k + 1] > off[k] {
+                        eval(b, &mut buf[off[k]..off[k + 1]]);
+                    }
+                }
+            }
+            for (k, b) in self.blocks.iter().enumerate() {
+                if off[k + 1] > off[k] {
+                    consume(b, &buf[off[k]..off[k + 1]]);
+                }
+            }
+        };
+        RESULTS.with(|r| match r.try_borrow_mut() {
+            Ok(mut buf) => go(&mut buf),
+            Err(_) => go(&mut Vec::new()),
+        })
     }
 
     /// Objective value.
     pub fn objective(&self, z: &[f64]) -> f64 {
-        let parts = self.map_blocks(|b| {
-            let mut out = [0.0];
-            if b.row0.is_none() {
-                b.f.ev_f(&self.local(b, z), &mut out, false);
-            }
-            out[0]
-        });
         let mut acc = 0.0;
-        for (b, v) in self.blocks.iter().zip(parts) {
-            if b.row0.is_none() {
-                acc += v;
-            }
-        }
+        self.run(Kind::Objective, |b, out| Self::values(b, z, out), |_, v| acc += v[0]);
         acc
     }
 
     /// Constraint values.
     pub fn constraints(&self, z: &[f64], g: &mut [f64]) {
-        let parts = self.map_blocks(|b| {
-            let mut out = vec![0.0; if b.row0.is_some() { b.n_out } else { 0 }];
-            if b.row0.is_some() {
-                b.f.ev_f(&self.local(b, z), &mut out, false);
-            }
-            out
-        });
-        for (b, out) in self.blocks.iter().zip(parts) {
-            if let Some(r0) = b.row0 {
-                g[r0..r0 + b.n_out].copy_from_slice(&out);
-            }
-        }
+        self.run(
+            Kind::Constraints,
+            |b, out| Self::values(b, z, out),
+            |b, v| {
+                if let Some(r0) = b.row0 {
+                    g[r0..r0 + b.n_out].copy_from_slice(v);
+                }
+            },
+        );
     }
 
-    /// (slot, value) pairs of a block's Jacobian (or gradient) entries, in evaluation order.
-    fn jac_entries(b: &Entry, zl: &[f64]) -> Vec<(usize, f64)> {
-        let mut entries = vec![];
-        let mut out = vec![JacDual::from_re(0.0); b.n_out];
-        for grp in &b.jac {
-            let mut zd: Vec<JacDual> = zl.iter().map(|&v| JacDual::from_re(v)).collect();
-            for (d, &j) in grp.inputs.iter().enumerate() {
-                zd[j] = seed_j(zl[j], d);
-            }
-            out.iter_mut().for_each(|o| *o = JacDual::from_re(0.0));
-            b.f.ev_j(&zd, &mut out, false);
-            for &(r, d, slot) in &grp.entries {
-                entries.push((slot, jd(&out[r], d)));
-            }
-        }
-        entries
+    /// A block's values into `out` (`n_out` entries).
+    fn values(b: &Entry, z: &[f64], out: &mut [f64]) {
+        with_scratch(|s| {
+            s.local(b, z);
+            out.iter_mut().for_each(|o| *o = 0.0);
+            b.f.ev_f(&s.zl, out, false);
+        })
     }
 
-    /// First-derivative entries of the objective blocks (`objective`) or of the constraint
-    /// blocks, block by block in block order.
-    fn first_derivatives(&self, z: &[f64], objective: bool) -> impl Iterator<Item = (usize, f64)> {
-        self.map_blocks(|b| {
-            if b.row0.is_none() == objective {
-                Self::jac_entries(b, &self.local(b, z))
-            } else {
-                vec![]
+    /// A block's Jacobian (or gradient) entries into `vals`, in the order of its groups'
+    /// entries.
+    fn jac_entries(b: &Entry, z: &[f64], vals: &mut [f64]) {
+        with_scratch(|s| {
+            s.local(b, z);
+            let Scratch { zl, zj, oj, .. } = s;
+            oj.resize(b.n_out, JacDual::from_re(0.0));
+            let mut k = 0;
+            for grp in &b.jac {
+                zj.clear();
+                zj.extend(zl.iter().map(|&v| JacDual::from_re(v)));
+                for (d, &j) in grp.inputs.iter().enumerate() {
+                    zj[j] = seed_j(zl[j], d);
+                }
+                oj.iter_mut().for_each(|o| *o = JacDual::from_re(0.0));
+                b.f.ev_j(zj, oj, false);
+                for &(r, d, _) in &grp.entries {
+                    vals[k] = jd(&oj[r], d);
+                    k += 1;
+                }
             }
         })
-        .into_iter()
-        .flatten()
     }
 
     /// Objective gradient.
     pub fn gradient(&self, z: &[f64], grad: &mut [f64]) {
         grad.iter_mut().for_each(|v| *v = 0.0);
-        for (slot, v) in self.first_derivatives(z, true) {
-            grad[slot] += v;
-        }
+        self.run(
+            Kind::Gradient,
+            |b, out| Self::jac_entries(b, z, out),
+            |b, v| {
+                for (&slot, &v) in b.jac.iter().flat_map(|g| g.entries.iter().map(|e| &e.2)).zip(v) {
+                    grad[slot] += v;
+                }
+            },
+        );
     }
 
     /// Jacobian values in the order of `jac_rows/jac_cols`.
     pub fn jacobian(&self, z: &[f64], vals: &mut [f64]) {
         vals.iter_mut().for_each(|v| *v = 0.0);
-        for (slot, v) in self.first_derivatives(z, false) {
-            vals[slot] = v;
+        self.run(
+            Kind::Jacobian,
+            |b, out| Self::jac_entries(b, z, out),
+            |b, v| {
+                for (&slot, &v) in b.jac.iter().flat_map(|g| g.entries.iter().map(|e| &e.2)).zip(v) {
+                    vals[slot] = v;
+                }
+            },
+        );
+    }
+
+    /// The Lagrangian weights of a block's outputs: `lambda`'s rows, or `sigma` for an
+    /// objective term.
+    fn weights<'a>(b: &Entry, sigma: &'a [f64; 1], lambda: &'a [f64]) -> &'a [f64] {
+        match b.row0 {
+            Some(r0) => &lambda[r0..r0 + b.n_out],
+            None => sigma,
         }
     }
 
     /// Lower-triangle Hessian of `sigma f + lambdaᵀ g`.
     pub fn hessian(&self, z: &[f64], sigma: f64, lambda: &[f64], vals: &mut [f64]) {
         vals.iter_mut().for_each(|v| *v = 0.0);
-        let parts = self.map_blocks(|b| Self::hess_entries(b, &self.local(b, z), sigma, lambda));
-        for (slot, s) in parts.into_iter().flatten() {
-            vals[slot] += s;
-        }
-    }
-
-    /// (slot, value) contributions of one block to the Hessian of the Lagrangian, in order.
-    fn hess_entries(b: &Entry, zl: &[f64], sigma: f64, lambda: &[f64]) -> Vec<(usize, f64)> {
-        let mut acc = vec![];
-        if b.hess.is_empty() {
-            return acc;
-        }
-        let w: Vec<f64> = match b.row0 {
-            Some(r0) => lambda[r0..r0 + b.n_out].to_vec(),
-            None => vec![sigma],
-        };
-        if w.iter().all(|v| *v == 0.0) {
-            return acc;
-        }
-        let mut out = vec![HessDual::from_re(0.0); b.n_out];
-        for grp in &b.hess {
-            let mut zh: Vec<HessDual> = zl.iter().map(|&v| HessDual::from_re(v)).collect();
-            for (pa, &j) in grp.a.iter().enumerate() {
-                zh[j] = zh[j].derivative1(pa);
-            }
-            for (pb, &j) in grp.b.iter().enumerate() {
-                zh[j] = zh[j].derivative2(pb);
-            }
-            out.iter_mut().for_each(|o| *o = HessDual::from_re(0.0));
-            b.f.ev_h(&zh, &mut out, false);
-            for &(pa, pb, slot) in &grp.entries {
-                let mut s = 0.0;
-                for (r, o) in out.iter().enumerate() {
-                    if w[r] != 0.0 {
-                        s += w[r] * hd(o, pa, pb);
+        let sig = [sigma];
+        // Blocks whose weights are all zero contribute nothing (and are not evaluated).
+        let skip = |b: &Entry| Self::weights(b, &sig, lambda).iter().all(|v| *v == 0.0);
+        self.run(
+            Kind::Hessian,
+            |b, out| {
+                if !skip(b) {
+                    Self::hess_entries(b, z, Self::weights(b, &sig, lambda), out)
+                }
+            },
+            |b, v| {
+                if !skip(b) {
+                    for (&slot, &s) in b.hess.iter().flat_map(|g| g.entries.iter().map(|e| &e.2)).zip(v) {
+                        vals[slot] += s;
                     }
                 }
-                acc.push((slot, s));
+            },
+        );
+    }
+
+    /// One block's contributions to the Hessian of the Lagrangian (output weights `w`), into
+    /// `acc` in the order of its groups' entries.
+    fn hess_entries(b: &Entry, z: &[f64], w: &[f64], acc: &mut [f64]) {
+        with_scratch(|s| {
+            s.local(b, z);
+            let Scratch { zl, zh, oh, .. } = s;
+            oh.resize(b.n_out, HessDual::from_re(0.0));
+            let mut k = 0;
+            for grp in &b.hess {
+                zh.clear();
+                zh.extend(zl.iter().map(|&v| HessDual::from_re(v)));
+                for (pa, &j) in grp.a.iter().enumerate() {
+                    zh[j] = zh[j].derivative1(pa);
+                }
+                for (pb, &j) in grp.b.iter().enumerate() {
+                    zh[j] = zh[j].derivative2(pb);
+                }
+                oh.iter_mut().for_each(|o| *o = HessDual::from_re(0.0));
+                b.f.ev_h(zh, oh, false);
+                for &(pa, pb, _) in &grp.entries {
+                    let mut s = 0.0;
+                    for (r, o) in oh.iter().enumerate() {
+                        if w[r] != 0.0 {
+                            s += w[r] * hd(o, pa, pb);
+                        }
+                    }
+                    acc[k] = s;
+                    k += 1;
+                }
+            }
+        })
+    }
+}
+
+/// Which per-block results a flat buffer layout holds.
+#[derive(Clone, Copy)]
+enum Kind {
+    /// One value per objective block.
+    Objective = 0,
+    /// `n_out` values per constraint block.
+    Constraints = 1,
+    /// The gradient entries of the objective blocks.
+    Gradient = 2,
+    /// The Jacobian entries of the constraint blocks.
+    Jacobian = 3,
+    /// The Hessian entries of all blocks.
+    Hessian = 4,
+}
+
+/// `eval` over `blocks` into their ranges of `buf` (offsets `off`, relative to `off[0]`), split
+/// recursively over the current rayon pool.
+fn eval_split(blocks: &[Entry], off: &[usize], buf: &mut [f64], eval: &(impl Fn(&Entry, &mut [f64]) + Sync)) {
+    if blocks.len() <= 4 {
+        for (k, b) in blocks.iter().enumerate() {
+            if off[k + 1] > off[k] {
+                eval(b, &mut buf[off[k] - off[0]..off[k + 1] - off[0]]);
             }
         }
-        acc
+        return;
     }
+    let mid = blocks.len() / 2;
+    let (bl, br) = blocks.split_at(mid);
+    let (fl, fr) = buf.split_at_mut(off[mid] - off[0]);
+    rayon::join(
+        || eval_split(bl, &off[..=mid], fl, eval),
+        || eval_split(br, &off[mid..], fr, eval),
+    );
+}
+
+/// Per-thread work vectors of the block evaluations, reused across calls.
+#[derive(Default)]
+struct Scratch {
+    /// The block's local inputs.
+    zl: Vec<f64>,
+    zj: Vec<JacDual>,
+    oj: Vec<JacDual>,
+    zh: Vec<HessDual>,
+    oh: Vec<HessDual>,
+}
+
+impl Scratch {
+    /// Gather the block's local inputs from `z` into `zl`.
+    fn local(&mut self, b: &Entry, z: &[f64]) {
+        self.zl.clear();
+        self.zl.extend(b.vars.iter().map(|&g| z[g]));
+    }
+}
+
+thread_local! {
+    static SCRATCH: std::cell::RefCell<Scratch> = std::cell::RefCell::new(Scratch::default());
+    static RESULTS: std::cell::RefCell<Vec<f64>> = const { std::cell::RefCell::new(Vec::new()) };
+}
+
+/// Run `f` with this thread's scratch (a fresh one if it is in use, e.g. re-entered).
+fn with_scratch<R>(f: impl FnOnce(&mut Scratch) -> R) -> R {
+    SCRATCH.with(|s| match s.try_borrow_mut() {
+        Ok(mut s) => f(&mut s),
+        Err(_) => f(&mut Scratch::default()),
+    })
 }
 
 thread_local! {
