@@ -46,7 +46,13 @@
 //!   the gradient of the Lagrangian and the constraint linearisation) stays exact.
 //!
 //! Only detected entries are ever computed; blocks without second derivatives (linear
-//! defects, linear constraints) cost nothing in the Hessian.
+//! defects, linear constraints) cost nothing in the Hessian. The Jacobian passes seed one
+//! direction per class of *structurally orthogonal* inputs (greedy column colouring: no output
+//! depends on two inputs of a class), so a block with many outputs that each depend on few
+//! inputs (a defect) needs fewer passes; since the pattern is structural, an output's
+//! derivative part along a class's direction is exactly (bit for bit) its derivative with
+//! respect to the one input of the class it depends on. A single-output block (objective term)
+//! gets one direction per active input, as before.
 //!
 //! # Evaluation buffers
 //!
@@ -106,10 +112,43 @@ struct LocalPattern {
     jac: Vec<(usize, usize)>,
     /// (local i, local j), i >= j
     hess: Vec<(usize, usize)>,
+    /// The active inputs in classes of structurally orthogonal columns (no output depends on
+    /// two inputs of a class): one forward-mode direction per class.
+    colors: Vec<Vec<usize>>,
+}
+
+/// Greedy column colouring of a Jacobian pattern (`(output, input)`, sorted): each active input,
+/// in order, joins the first class none of whose inputs shares an output with it. With the
+/// structural pattern, an output's derivative part along a class's direction then holds exactly
+/// its derivative with respect to the one input of the class it depends on (no other seeded
+/// input reaches it), so the values are those of seeding each input alone.
+fn color_columns(jac: &[(usize, usize)], n_out: usize) -> Vec<Vec<usize>> {
+    let mut rows: std::collections::BTreeMap<usize, Vec<usize>> = Default::default();
+    for &(r, j) in jac {
+        rows.entry(j).or_default().push(r);
+    }
+    let mut colors: Vec<Vec<usize>> = vec![];
+    let mut used: Vec<Vec<bool>> = vec![];
+    for (j, rs) in rows {
+        match used.iter().position(|u| rs.iter().all(|&r| !u[r])) {
+            Some(c) => {
+                colors[c].push(j);
+                rs.iter().for_each(|&r| used[c][r] = true);
+            }
+            None => {
+                let mut u = vec![false; n_out];
+                rs.iter().for_each(|&r| u[r] = true);
+                used.push(u);
+                colors.push(vec![j]);
+            }
+        }
+    }
+    colors
 }
 
 struct JacGroup {
-    inputs: Vec<usize>,
+    /// (local input, direction): inputs sharing a direction have disjoint output supports.
+    inputs: Vec<(usize, usize)>,
     /// (output, direction, slot)
     entries: Vec<(usize, usize, usize)>,
 }
@@ -262,8 +301,10 @@ fn detect(f: &dyn ErasedBlock, n_in: usize, z_guess: &[f64], rng: &mut Rng) -> L
             }
         }
     }
+    let jac: Vec<(usize, usize)> = jac.into_iter().collect();
     LocalPattern {
-        jac: jac.into_iter().collect(),
+        colors: color_columns(&jac, n_out),
+        jac,
         hess: hess.into_iter().collect(),
     }
 }
@@ -289,19 +330,13 @@ impl Engine {
                     .clone(),
                 None => detect(spec.f.as_ref(), n_in, &zg, &mut rng),
             };
-            // Jacobian / gradient slots, grouped by chunks of active inputs.
-            let active: Vec<usize> = pat
-                .jac
-                .iter()
-                .map(|&(_, j)| j)
-                .collect::<BTreeSet<_>>()
-                .into_iter()
-                .collect();
+            // Jacobian / gradient slots, grouped by chunks of column classes (one direction per
+            // class; for a single output every active input is its own class).
             let mut jac_groups = vec![];
-            for chunk in active.chunks(JAC_CHUNK) {
+            for chunk in pat.colors.chunks(JAC_CHUNK) {
                 let mut entries = vec![];
                 for &(r, j) in &pat.jac {
-                    if let Some(d) = chunk.iter().position(|&c| c == j) {
+                    if let Some(d) = chunk.iter().position(|c| c.contains(&j)) {
                         let slot = match spec.row0 {
                             Some(r0) => {
                                 jac_rows.push(r0 + r);
@@ -314,7 +349,11 @@ impl Engine {
                     }
                 }
                 jac_groups.push(JacGroup {
-                    inputs: chunk.to_vec(),
+                    inputs: chunk
+                        .iter()
+                        .enumerate()
+                        .flat_map(|(d, c)| c.iter().map(move |&j| (j, d)))
+                        .collect(),
                     entries,
                 });
             }
@@ -366,7 +405,14 @@ impl Engine {
                 hess,
             });
         }
-        let offsets = [Kind::Objective, Kind::Constraints, Kind::Gradient, Kind::Jacobian, Kind::Hessian].map(|kind| {
+        let offsets = [
+            Kind::Objective,
+            Kind::Constraints,
+            Kind::Gradient,
+            Kind::Jacobian,
+            Kind::Hessian,
+        ]
+        .map(|kind| {
             let mut off = Vec::with_capacity(blocks.len() + 1);
             off.push(0);
             for b in &blocks {
@@ -404,12 +450,7 @@ impl Engine {
     /// solve runs with several threads ([`parallel`]), else serially; then `consume(block, out)`
     /// in block order. Combining in block order keeps the floating-point operations (and the
     /// result) independent of the thread count.
-    fn run(
-        &self,
-        kind: Kind,
-        eval: impl Fn(&Entry, &mut [f64]) + Sync,
-        mut consume: impl FnMut(&Entry, &[f64]),
-    ) {
+    fn run(&self, kind: Kind, eval: impl Fn(&Entry, &mut [f64]) + Sync, mut consume: impl FnMut(&Entry, &[f64])) {
         let off = self.offsets(kind);
         let total = off[self.blocks.len()];
         let mut go = |buf: &mut Vec<f64>| {
@@ -478,7 +519,7 @@ impl Engine {
             for grp in &b.jac {
                 zj.clear();
                 zj.extend(zl.iter().map(|&v| JacDual::from_re(v)));
-                for (d, &j) in grp.inputs.iter().enumerate() {
+                for &(j, d) in &grp.inputs {
                     zj[j] = seed_j(zl[j], d);
                 }
                 oj.iter_mut().for_each(|o| *o = JacDual::from_re(0.0));
