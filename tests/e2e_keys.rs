@@ -7,12 +7,13 @@
 //! key hashes the plan, so a stage reruns exactly when a setting it reads changes. A setting the
 //! table does not know fails the test: a new setting must say who reads it.
 //!
-//! Part B runs the pipeline on the changed sessions for one or more settings of every stage
-//! (track switched off: its solves take minutes; its keys are checked in part A and its reruns
-//! in `e2e_track_stage`) and checks that exactly the nodes whose plans changed, and those fed
-//! by changed artifacts, rerun; that every rerun node's artifacts changed or were identical
-//! with its dependents left fresh (early cut-off); and the report case of issue 14: the report
-//! states the event thresholds, so changing one reruns the report even when no event moves.
+//! Part B runs the whole pipeline (track included) on every one of those changed sessions and
+//! checks that exactly the nodes whose plans changed, and those fed by changed artifacts,
+//! rerun; that every rerun node's artifacts changed or were identical with its dependents left
+//! fresh (early cut-off); and that the base session then reruns nothing. A change may make a
+//! node fail (a 1 ms solver limit): it counts as rerun, and nothing of it is cached. Last, the
+//! report case of issue 14: the report states the event thresholds, so changing one reruns the
+//! report even when no event moves.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::Path;
@@ -89,8 +90,6 @@ const READS: &[(&str, &[&str])] = &[
     ("id.right_foot", &["id", "track"]),
     ("track.", &["track"]),
     ("parameters.", &["parameters"]),
-    // overridden by [events] vertical_axis (the lab frame is set in one place)
-    ("parameters.vertical_axis", &[]),
     ("report.", &["report"]),
     // a trial's own settings, by its kind: parameters are computed for walking trials only
     ("trial.walk.condition", &["parameters"]),
@@ -133,6 +132,10 @@ const NOT_CHANGED: &[(&str, &str)] = &[
     (
         "parameters.normative",
         "needs normative curves (stages/report tests cover them)",
+    ),
+    (
+        "parameters.vertical_axis",
+        "refused unless it agrees with [events] vertical_axis (bad_choices_are_refused_when_the_session_is_read)",
     ),
     (
         "trial.loadcell",
@@ -325,11 +328,18 @@ fn write_demo(dir: &Path, track: bool) -> Session {
     Session::load(&path).unwrap()
 }
 
-#[test]
-fn every_setting_changes_exactly_the_plans_of_the_stages_that_read_it() {
-    let dir = tempfile::tempdir().unwrap();
-    let s = write_demo(dir.path(), true);
-    let base_plans = plans(&s).unwrap();
+/// One changed setting: its key, the new value, the stages that read it (from `READS`) and the
+/// changed session.
+struct Change {
+    key: String,
+    value: Value,
+    readers: BTreeSet<&'static str>,
+    session: Session,
+}
+
+/// Every setting of `s` changed one at a time (`problems`: settings without a reader entry, a
+/// rule or a valid changed session), and the number of leaves.
+fn every_change(s: &Session) -> (Vec<Change>, Vec<String>, usize) {
     let base = serde_json::to_value(&s.file).unwrap();
     let static_trial = s
         .file
@@ -343,8 +353,8 @@ fn every_setting_changes_exactly_the_plans_of_the_stages_that_read_it() {
     for (k, v) in base.as_object().unwrap() {
         leaves(k, v, &mut all);
     }
-    let mut failures = vec![];
-    let mut checked = 0;
+    let mut problems = vec![];
+    let mut out = vec![];
     for (key, v) in &all {
         let bare = strip_index(key);
         if key.starts_with("trial[")
@@ -369,45 +379,59 @@ fn every_setting_changes_exactly_the_plans_of_the_stages_that_read_it() {
             }
             None => bare.clone(),
         };
-        let Some(want) = expected(&reads_key) else {
-            failures.push(format!("{key}: no entry in READS (which stages read it?)"));
+        let Some(readers) = expected(&reads_key) else {
+            problems.push(format!("{key}: no entry in READS (which stages read it?)"));
             continue;
         };
         let Some(x) = mutate(&bare, v, &static_trial) else {
-            failures.push(format!("{key} = {v}: no rule to change it"));
+            problems.push(format!("{key} = {v}: no rule to change it"));
             continue;
         };
-        let changed = match changed_session(&s.path, &base, key, x.clone()) {
-            Ok(c) => c,
-            Err(e) => {
-                failures.push(format!("{key} = {x}: {e}"));
-                continue;
-            }
-        };
-        let got: BTreeSet<String> = match plans(&changed) {
+        match changed_session(&s.path, &base, key, x.clone()) {
+            Ok(session) => out.push(Change {
+                key: key.clone(),
+                value: x,
+                readers,
+                session,
+            }),
+            Err(e) => problems.push(format!("{key} = {x}: {e}")),
+        }
+    }
+    (out, problems, all.len())
+}
+
+#[test]
+fn every_setting_changes_exactly_the_plans_of_the_stages_that_read_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let s = write_demo(dir.path(), true);
+    let base_plans = plans(&s).unwrap();
+    let (changes, mut failures, n_leaves) = every_change(&s);
+    // stages without nodes in this session cannot change
+    let present: BTreeSet<&str> = base_plans.keys().map(|n| n.stage.as_str()).collect();
+    let mut checked = 0;
+    for c in &changes {
+        let got: BTreeSet<String> = match plans(&c.session) {
             Ok(p) => changed_stages(&base_plans, &p),
             Err(e) => {
-                failures.push(format!("{key} = {x}: planning failed: {e}"));
+                failures.push(format!("{} = {}: planning failed: {e}", c.key, c.value));
                 continue;
             }
         };
-        // stages without nodes in this session cannot change
-        let present: BTreeSet<&str> = base_plans.keys().map(|n| n.stage.as_str()).collect();
-        let want: BTreeSet<String> = want
-            .into_iter()
-            .filter(|s| present.contains(s))
-            .map(String::from)
+        let want: BTreeSet<String> = c
+            .readers
+            .iter()
+            .filter(|s| present.contains(*s))
+            .map(|s| s.to_string())
             .collect();
         checked += 1;
         if got != want {
-            failures.push(format!("{key} = {x}: changed {got:?}, expected {want:?}"));
+            failures.push(format!("{} = {}: changed {got:?}, expected {want:?}", c.key, c.value));
         }
     }
     assert!(
         failures.is_empty(),
-        "{} of {} settings:\n{}",
+        "{} of {n_leaves} settings:\n{}",
         failures.len(),
-        all.len(),
         failures.join("\n")
     );
     assert!(checked > 100, "only {checked} settings checked");
@@ -433,9 +457,23 @@ fn outputs(s: &Session, store: &Store) -> BTreeMap<NodeId, String> {
 }
 
 #[test]
-fn changed_settings_rerun_exactly_their_readers_and_what_their_outputs_feed() {
+fn every_changed_setting_reruns_exactly_its_readers_and_what_their_outputs_feed() {
     let dir = tempfile::tempdir().unwrap();
-    let s = write_demo(dir.path(), false);
+    write_demo(dir.path(), true);
+    // a solve that a changed setting spoils (e.g. the lab's vertical axis) stops after 20 s
+    // instead of 1000 iterations; the demo's solves converge in 2-3 s
+    let path = dir.path().join("session.toml");
+    let text = std::fs::read_to_string(&path).unwrap();
+    std::fs::write(
+        &path,
+        text.replace(
+            "[track]\nenabled = true",
+            "[track]\nenabled = true\nmax_wall_time_s = 20.0",
+        ),
+    )
+    .unwrap();
+    let s = Session::load(&path).unwrap();
+    assert_eq!(s.file.track.max_wall_time_s, 20.0);
     let store = Store::new(s.cache_dir());
     let opts = quiet_run();
     let engine = registry::engine();
@@ -443,60 +481,65 @@ fn changed_settings_rerun_exactly_their_readers_and_what_their_outputs_feed() {
     assert!(first.ok(), "{:?}", first.failed);
     let before = outputs(&s, &store);
     let base_plans = plans(&s).unwrap();
-    let base = serde_json::to_value(&s.file).unwrap();
-    let cases: &[(&str, Value)] = &[
-        ("ingest.cop_threshold_n", json!(25.0)),
-        ("sync.gap_max_frames", json!(3)),
-        ("sync.force_filter", json!({"order": 3, "cutoff_hz": 8.0})),
-        ("events.plate_threshold_n", json!(20.5)),
-        ("events.strike_speed_fraction", json!(0.5)),
-        (
-            "crutches.forces",
-            serde_json::to_value(gaitlab_crutch::ForcesConfig::default()).unwrap(),
-        ),
-        ("scale.symmetric", json!(false)),
-        ("ik.default_weight", json!(2.0)),
-        ("id.lowpass_hz", json!(8.0)),
-        ("parameters.crutch_rise_m", json!(0.03)),
-        ("report.title", json!("Another title")),
-        ("subject.height_m", json!(1.8)),
-    ];
-    for (key, x) in cases {
-        let changed = changed_session(&s.path, &base, key, x.clone()).unwrap();
-        let new_plans = plans(&changed).unwrap();
-        let direct: BTreeSet<NodeId> = base_plans
+    let (changes, problems, _) = every_change(&s);
+    assert!(problems.is_empty(), "{problems:?}");
+    let (mut identical, mut failing) = (0, 0);
+    for c in &changes {
+        let key = &c.key;
+        let new_plans = plans(&c.session).unwrap();
+        // nodes whose own plan changed (a new or removed node counts)
+        let direct: BTreeSet<NodeId> = new_plans
             .iter()
-            .filter(|(n, p)| new_plans.get(*n).is_none_or(|q| q.config != p.config))
+            .filter(|(n, p)| {
+                base_plans
+                    .get(*n)
+                    .is_none_or(|q| q.config != p.config || q.files != p.files || q.deps != p.deps)
+            })
             .map(|(n, _)| n.clone())
             .collect();
-        assert!(!direct.is_empty(), "{key}: no node reads it");
-        let sum = engine.run(&changed, &store, &changed.dir, &opts).unwrap();
-        assert!(sum.ok(), "{key}: {:?}", sum.failed);
-        let after = outputs(&changed, &store);
+        let sum = engine.run(&c.session, &store, &c.session.dir, &opts).unwrap();
+        let after = outputs(&c.session, &store);
         let ran: BTreeSet<NodeId> = sum.ran.iter().map(|(n, _)| n.clone()).collect();
-        // every reader reran
+        // a node that failed (e.g. a solver stopped by a 1 ms wall-time limit) was rerun too
+        let attempted: BTreeSet<NodeId> = ran
+            .iter()
+            .cloned()
+            .chain(sum.failed.iter().map(|(n, _)| n.clone()))
+            .collect();
+        let skipped: BTreeSet<NodeId> = sum.skipped.iter().map(|(n, _)| n.clone()).collect();
+        if !sum.failed.is_empty() {
+            failing += 1;
+        }
+        // every reader reran (or waits on a failed upstream)
         for n in &direct {
-            assert!(ran.contains(n), "{key}: {n} reads it but did not rerun");
+            assert!(
+                attempted.contains(n) || skipped.contains(n),
+                "{key} = {}: {n} reads it but did not rerun",
+                c.value
+            );
         }
         // every other rerun node has an upstream whose artifacts changed
-        for n in ran.difference(&direct) {
+        for n in attempted.difference(&direct) {
             let p = &new_plans[n];
             assert!(
                 p.deps.iter().any(|d| ran.contains(d) && before.get(d) != after.get(d)),
-                "{key}: {n} reran with no changed input"
+                "{key} = {}: {n} reran with no changed input",
+                c.value
             );
         }
-        // a rerun node whose artifacts are identical fed nothing new: its dependents reran
-        // only for another changed input
+        // a rerun node whose artifacts are identical fed nothing new: its dependents reran only
+        // for another changed input
         for n in &ran {
             if before.get(n) == after.get(n) {
+                identical += 1;
                 for (m, p) in &new_plans {
-                    if p.deps.contains(n) && ran.contains(m) && !direct.contains(m) {
+                    if p.deps.contains(n) && attempted.contains(m) && !direct.contains(m) {
                         assert!(
                             p.deps
                                 .iter()
                                 .any(|d| d != n && ran.contains(d) && before.get(d) != after.get(d)),
-                            "{key}: {m} reran although {n}'s artifacts were identical"
+                            "{key} = {}: {m} reran although {n}'s artifacts were identical",
+                            c.value
                         );
                     }
                 }
@@ -504,9 +547,24 @@ fn changed_settings_rerun_exactly_their_readers_and_what_their_outputs_feed() {
         }
         // back to the base session: every artifact is still in the store, nothing reruns
         let back = engine.run(&s, &store, &s.dir, &opts).unwrap();
-        assert!(back.ran.is_empty(), "{key}: restoring reran {:?}", back.ran);
-        eprintln!("{key}: {} reran ({} direct)", ran.len(), direct.len());
+        assert!(
+            back.ran.is_empty() && back.ok(),
+            "{key}: restoring reran {:?}",
+            back.ran
+        );
+        eprintln!(
+            "{key} = {}: {} reran ({} read it), {} failed",
+            c.value,
+            ran.len(),
+            direct.len(),
+            sum.failed.len()
+        );
     }
+    assert!(changes.len() > 100, "only {} settings", changes.len());
+    eprintln!(
+        "{} settings rerun; {identical} reruns gave identical artifacts (cut off); {failing} changes made a node fail",
+        changes.len()
+    );
 }
 
 /// Issue 14's case: with the events taken from the C3D files' own EVENT entries, a changed
@@ -641,9 +699,10 @@ fn a_changed_code_fingerprint_reruns_that_stage_and_nothing_it_does_not_feed() {
     );
 }
 
-/// The `[track]` choices are typed when the session is read: a bad one names file, line and key.
+/// The `[track]` choices are typed when the session is read: a bad one names file, line and key;
+/// a `[parameters]` vertical axis that `[events]` would override is refused.
 #[test]
-fn a_bad_track_choice_is_refused_when_the_session_is_read() {
+fn bad_choices_are_refused_when_the_session_is_read() {
     let dir = tempfile::tempdir().unwrap();
     demo::write(dir.path(), 3, demo::Generator::Kinematic).unwrap();
     let path = dir.path().join("session.toml");

@@ -518,6 +518,17 @@ impl Session {
             }
         }
         let ev = &f.events;
+        // the lab frame is set in one place: [parameters] must not say otherwise
+        let pv = f.parameters.vertical_axis;
+        if pv != ev.vertical_axis.index() && pv != gaitlab_report::ParamConfig::default().vertical_axis {
+            return Err(self.err(
+                "parameters.vertical_axis",
+                format!(
+                    "{pv} would be ignored: the lab's vertical axis is [events] vertical_axis (\"{}\")",
+                    ["x", "y", "z"][ev.vertical_axis.index()]
+                ),
+            ));
+        }
         if !(ev.plate_threshold_n > 0.0) {
             return Err(self.err("events.plate_threshold_n", "must be > 0"));
         }
