@@ -297,21 +297,16 @@ fn plans(s: &Session) -> Result<Plans, String> {
     Ok(registry::engine().plans(s)?.into_iter().collect())
 }
 
+/// Whether a node's plan is new or its configuration, files or upstream differ from `old`.
+fn plan_differs(old: Option<&NodePlan>, new: &NodePlan) -> bool {
+    old.is_none_or(|o| o.config != new.config || o.files != new.files || o.deps != new.deps)
+}
+
 /// Stages with a node added, removed, or whose configuration, files or upstream changed.
 fn changed_stages(a: &Plans, b: &Plans) -> BTreeSet<String> {
-    let mut out = BTreeSet::new();
-    for (n, p) in a {
-        match b.get(n) {
-            Some(q) if q.config == p.config && q.files == p.files && q.deps == p.deps => {}
-            _ => {
-                out.insert(n.stage.clone());
-            }
-        }
-    }
-    for n in b.keys().filter(|n| !a.contains_key(n)) {
-        out.insert(n.stage.clone());
-    }
-    out
+    let changed = b.iter().filter(|(n, q)| plan_differs(a.get(*n), q)).map(|(n, _)| n);
+    let removed = a.keys().filter(|n| !b.contains_key(*n));
+    changed.chain(removed).map(|n| n.stage.clone()).collect()
 }
 
 fn write_demo(dir: &Path, track: bool) -> Session {
@@ -490,11 +485,7 @@ fn every_changed_setting_reruns_exactly_its_readers_and_what_their_outputs_feed(
         // nodes whose own plan changed (a new or removed node counts)
         let direct: BTreeSet<NodeId> = new_plans
             .iter()
-            .filter(|(n, p)| {
-                base_plans
-                    .get(*n)
-                    .is_none_or(|q| q.config != p.config || q.files != p.files || q.deps != p.deps)
-            })
+            .filter(|(n, p)| plan_differs(base_plans.get(*n), p))
             .map(|(n, _)| n.clone())
             .collect();
         let sum = engine.run(&c.session, &store, &c.session.dir, &opts).unwrap();

@@ -264,6 +264,7 @@ impl StageDef<Session> for Track {
             .into_iter()
             .map(|t| {
                 let crutch = with_crutches(s, t);
+                let model = ModelSpec::of(s, Some(t));
                 let deps = if crutch {
                     vec![
                         node("ik_crutch", &t.name),
@@ -275,11 +276,10 @@ impl StageDef<Session> for Track {
                 } else {
                     [
                         vec![node("ik", &t.name), node("sync", &t.name), node("events", &t.name)],
-                        ModelSpec::of(s, Some(t)).deps(),
+                        model.deps(),
                     ]
                     .concat()
                 };
-                let model = ModelSpec::of(s, Some(t));
                 let mut files = if crutch { vec![] } else { model.files(s) };
                 if let Some(x) = &t.external_loads {
                     let xml = s.resolve(x);

@@ -226,11 +226,7 @@ impl<C: Sync> Engine<C> {
     /// nodes' objects are kept; a stale node's old objects are not referenced by the plan).
     /// Returns the removed folders and bytes.
     pub fn gc(&self, ctx: &C, store: &Store, base: &Path, dry_run: bool) -> Result<(Vec<PathBuf>, u64), String> {
-        let _lock = CacheLock::acquire(&store.root, || {
-            eprintln!("waiting for another gaitlab run on this session to finish ...")
-        })
-        .map_err(|e| format!("{}: cannot lock the cache: {e}", store.root.display()))?;
-        store.clean_temps();
+        let _lock = lock(store)?;
         let status = self.status(ctx, store, base)?;
         let planned = status.iter().map(|n| n.node.clone()).collect();
         let keep: BTreeMap<NodeId, String> = status
@@ -248,11 +244,7 @@ impl<C: Sync> Engine<C> {
                 return Err(format!("unknown stage '{s}' (stages: {})", names.join(", ")));
             }
         }
-        let _lock = CacheLock::acquire(&store.root, || {
-            eprintln!("waiting for another gaitlab run on this session to finish ...")
-        })
-        .map_err(|e| format!("{}: cannot lock the cache: {e}", store.root.display()))?;
-        store.clean_temps();
+        let _lock = lock(store)?;
         let planned = self.plan_all(ctx)?;
         let hashes = FileHashes::default();
         let progress = Progress::new(planned.len(), opts.bars, opts.quiet);
@@ -373,6 +365,17 @@ impl<C: Sync> Engine<C> {
         let m = store.commit(&p.node, parts, &out, wall)?;
         Ok((m, store.node_dir(&p.node, &key), wall))
     }
+}
+
+/// Take the cache lock (waiting for another run of the session) and remove what interrupted
+/// writes left behind.
+fn lock(store: &Store) -> Result<CacheLock, String> {
+    let lock = CacheLock::acquire(&store.root, || {
+        eprintln!("waiting for another gaitlab run on this session to finish ...")
+    })
+    .map_err(|e| format!("{}: cannot lock the cache: {e}", store.root.display()))?;
+    store.clean_temps();
+    Ok(lock)
 }
 
 impl<C: Sync> Default for Engine<C> {

@@ -338,8 +338,9 @@ impl Store {
         Ok(manifest)
     }
 
-    /// Every complete object folder in the store: (node, key, folder).
-    pub fn objects(&self) -> Vec<(NodeId, String, PathBuf)> {
+    /// Every entry under `objects/<stage>/<unit>/`: (node, entry name, path), complete object
+    /// folders and the `.tmp-*` / `.old-*` folders of interrupted writes alike.
+    fn entries(&self) -> Vec<(NodeId, String, PathBuf)> {
         let mut out = vec![];
         let Ok(stages) = std::fs::read_dir(self.root.join("objects")) else {
             return out;
@@ -349,13 +350,21 @@ impl Store {
             for u in std::fs::read_dir(s.path()).into_iter().flatten().flatten() {
                 let unit = u.file_name().to_string_lossy().to_string();
                 for k in std::fs::read_dir(u.path()).into_iter().flatten().flatten() {
-                    let key = k.file_name().to_string_lossy().to_string();
-                    if !key.starts_with('.') {
-                        out.push((NodeId::new(stage.clone(), unit.clone()), key, k.path()));
-                    }
+                    let name = k.file_name().to_string_lossy().to_string();
+                    out.push((NodeId::new(stage.clone(), unit.clone()), name, k.path()));
                 }
             }
         }
+        out
+    }
+
+    /// Every complete object folder in the store: (node, key, folder).
+    pub fn objects(&self) -> Vec<(NodeId, String, PathBuf)> {
+        let mut out: Vec<_> = self
+            .entries()
+            .into_iter()
+            .filter(|(_, key, _)| !key.starts_with('.'))
+            .collect();
         out.sort();
         out
     }
@@ -396,24 +405,9 @@ impl Store {
 
     /// Remove temp folders left by interrupted runs (call under the lock).
     pub fn clean_temps(&self) {
-        let objects = self.root.join("objects");
-        let Ok(stages) = std::fs::read_dir(&objects) else {
-            return;
-        };
-        for s in stages.flatten() {
-            let Ok(units) = std::fs::read_dir(s.path()) else {
-                continue;
-            };
-            for u in units.flatten() {
-                let Ok(keys) = std::fs::read_dir(u.path()) else {
-                    continue;
-                };
-                for k in keys.flatten() {
-                    let name = k.file_name().to_string_lossy().to_string();
-                    if name.starts_with(".tmp-") || name.starts_with(".old-") {
-                        let _ = std::fs::remove_dir_all(k.path());
-                    }
-                }
+        for (_, name, path) in self.entries() {
+            if name.starts_with(".tmp-") || name.starts_with(".old-") {
+                let _ = std::fs::remove_dir_all(path);
             }
         }
     }
