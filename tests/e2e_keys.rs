@@ -143,14 +143,50 @@ const NOT_CHANGED: &[(&str, &str)] = &[
     ),
 ];
 
+/// What a stage added as a folder brings for this test (`pipeline/src/adapters/<name>/reads.toml`,
+/// written by hand like `READS`): `[reads]` rows (`"key" = ["stage", ...]`) and `[mutate]`
+/// values to change a setting to.
+#[derive(Default, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct FolderReads {
+    #[serde(default)]
+    reads: BTreeMap<String, Vec<String>>,
+    #[serde(default)]
+    mutate: BTreeMap<String, Value>,
+}
+
+fn folder_reads() -> &'static FolderReads {
+    static ALL: std::sync::OnceLock<FolderReads> = std::sync::OnceLock::new();
+    ALL.get_or_init(|| {
+        let mut all = FolderReads::default();
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("src/adapters");
+        for e in std::fs::read_dir(&dir).unwrap().flatten() {
+            let p = e.path().join("reads.toml");
+            if p.is_file() {
+                let f: FolderReads = toml::from_str(&std::fs::read_to_string(&p).unwrap())
+                    .unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+                all.reads.extend(f.reads);
+                all.mutate.extend(f.mutate);
+            }
+        }
+        all
+    })
+}
+
 fn expected(key: &str) -> Option<BTreeSet<&'static str>> {
+    let folder = folder_reads()
+        .reads
+        .iter()
+        .map(|(k, v)| (k.as_str(), v.iter().map(|s| s.as_str()).collect()));
     READS
         .iter()
+        .map(|(k, v)| (*k, v.to_vec()))
+        .chain(folder)
         .filter(|(k, _)| {
             key == *k || key.starts_with(k) && (k.ends_with('.') || key[k.len()..].starts_with(['.', '[']))
         })
         .max_by_key(|(k, _)| k.len())
-        .map(|(_, s)| s.iter().copied().collect())
+        .map(|(_, s)| s.into_iter().collect())
 }
 
 /// Leaves of a settings value: scalars, arrays of scalars, maps and `null`s, by dotted key.
@@ -212,6 +248,9 @@ fn mutate(key: &str, v: &Value, static_trial: &str) -> Option<Value> {
     ];
     let bare = strip_index(key);
     if let Some((_, x)) = named.iter().find(|(k, _)| *k == bare) {
+        return Some(x.clone());
+    }
+    if let Some(x) = folder_reads().mutate.get(&bare) {
         return Some(x.clone());
     }
     if bare.ends_with("weights") {

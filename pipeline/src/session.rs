@@ -21,8 +21,10 @@ pub use crate::adapters::track::{
 };
 pub use crate::adapters::weld::WeldConfig;
 
+/// The session file. Unknown keys are refused: the fixed tables below refuse theirs, and a
+/// top-level table that is neither one of them nor owned by a registered stage
+/// (`StageDef::settings`) is refused when the file is read (`Session::parse`).
 #[derive(Clone, Debug, Deserialize, Serialize)]
-#[serde(deny_unknown_fields)]
 pub struct SessionFile {
     #[serde(default)]
     pub session: SessionMeta,
@@ -53,6 +55,11 @@ pub struct SessionFile {
     pub parameters: gaitlab_report::ParamConfig,
     #[serde(default)]
     pub report: gaitlab_report::ReportConfig,
+    /// The tables of stages that own theirs (`StageDef::settings`), by table name, each
+    /// checked and completed with its defaults when the file is read. Read them with
+    /// `Session::table`.
+    #[serde(flatten)]
+    pub tables: std::collections::BTreeMap<String, serde_json::Value>,
 }
 
 #[derive(Clone, Debug, Default, Deserialize, Serialize)]
@@ -320,8 +327,67 @@ impl Session {
             dir,
             file,
         };
+        s.check_stage_tables(text)?;
         s.check()?;
         Ok(s)
+    }
+
+    /// Checks the tables the registered stages own (filling in their defaults) and refuses any
+    /// other unknown top-level key.
+    fn check_stage_tables(&mut self, text: &str) -> Result<(), String> {
+        let mut given = std::mem::take(&mut self.file.tables);
+        let owned: Vec<_> = crate::registry::engine()
+            .stages()
+            .filter_map(|s| s.settings())
+            .collect();
+        for st in &owned {
+            let v = given.remove(st.table);
+            let at = v.as_ref().map(|_| self.line_of(text, st.table)).unwrap_or_default();
+            let v = (st.check)(v).map_err(|e| format!("{}{at}: {}: {e}", self.path.display(), st.table))?;
+            self.file.tables.insert(st.table.to_string(), v);
+        }
+        if let Some(k) = given.keys().next() {
+            let mut known = vec!["session", "subject", "model", "trial", "ingest", "sync", "events"];
+            known.extend(["crutches", "scale", "ik", "id", "track", "parameters", "report"]);
+            known.extend(owned.iter().map(|s| s.table));
+            return Err(format!(
+                "{}{}: {k}: unknown table or key (known: {})",
+                self.path.display(),
+                self.line_of(text, k),
+                known.join(", ")
+            ));
+        }
+        Ok(())
+    }
+
+    /// `:line` of the first line that opens table `name` (`[name]`, `[name.x]`, `[[name]]`) or
+    /// sets top-level key `name` (before the first table header).
+    fn line_of(&self, text: &str, name: &str) -> String {
+        let mut in_root = true;
+        for (i, l) in text.lines().enumerate() {
+            let l = l.trim();
+            if l.starts_with('[') {
+                in_root = false;
+                let head = l.trim_start_matches('[').trim_start();
+                if head.starts_with(&format!("{name}]")) || head.starts_with(&format!("{name}.")) {
+                    return format!(":{}", i + 1);
+                }
+            } else if in_root && l.split(['=', '.']).next().map(str::trim) == Some(name) {
+                return format!(":{}", i + 1);
+            }
+        }
+        String::new()
+    }
+
+    /// The settings table a stage owns, as its type (checked when the file was read; an
+    /// absent table holds its defaults).
+    pub fn table<T: serde::de::DeserializeOwned>(&self, name: &str) -> Result<T, String> {
+        let v = self
+            .file
+            .tables
+            .get(name)
+            .ok_or_else(|| self.err(name, "no stage owns this table"))?;
+        serde_json::from_value(v.clone()).map_err(|e| self.err(name, e))
     }
 
     fn err(&self, key: &str, why: impl std::fmt::Display) -> String {
@@ -569,5 +635,21 @@ mod tests {
         assert_eq!(s.gap_max_frames, 10);
         let e = EventsConfig::default();
         assert_eq!((e.vertical_axis, e.plate_threshold_n), (Axis::Z, 20.0));
+    }
+
+    #[test]
+    fn a_table_no_stage_owns_is_refused_with_its_line() {
+        let text = "[subject]\nid = \"s\"\nmass_kg = 70.0\nheight_m = 1.7\n\n[evnets]\nplate_threshold_n = 30.0\n";
+        let e = Session::parse(Path::new("x/session.toml"), text).unwrap_err();
+        assert!(
+            e.starts_with("x/session.toml:6: evnets: unknown table or key (known: session,"),
+            "{e}"
+        );
+        let e = Session::parse(
+            Path::new("s.toml"),
+            "typo = 1\n[subject]\nid = \"s\"\nmass_kg = 70.0\nheight_m = 1.7\n",
+        )
+        .unwrap_err();
+        assert!(e.starts_with("s.toml:1: typo: unknown table or key"), "{e}");
     }
 }

@@ -37,3 +37,7 @@ pub(crate) use code;
 pub fn node(stage: &str, unit: &str) -> NodeId {
     NodeId::new(stage, unit)
 }
+
+// Stages added as folders (`adapters/<name>/mod.rs`) are declared here by build.rs, so adding
+// one touches its folder and its `register` line in `registry.rs`.
+include!(concat!(env!("OUT_DIR"), "/adapter_folders.rs"));

@@ -203,6 +203,43 @@ impl<'a> Inputs<'a> {
     }
 }
 
+/// A settings table a stage owns in the session file (`[table]`): its name and its check,
+/// which takes the table as written (absent: `None`) and returns it with every default filled
+/// in (the canonical form the stage plans from), or why it is wrong. The session refuses
+/// tables that no registered stage owns, so a new stage brings its table with it.
+#[derive(Clone, Copy)]
+pub struct Settings {
+    pub table: &'static str,
+    pub check: fn(Option<serde_json::Value>) -> Result<serde_json::Value, String>,
+}
+
+impl Settings {
+    /// The table of a settings type `T` (serde; unknown keys refused by `T`), checked by
+    /// `T`'s own `validate`.
+    pub fn of<T: Validate>(table: &'static str) -> Settings {
+        fn check<T: Validate>(v: Option<serde_json::Value>) -> Result<serde_json::Value, String> {
+            let t: T = match v {
+                Some(v) => serde_json::from_value(v).map_err(|e| e.to_string())?,
+                None => T::default(),
+            };
+            t.validate()?;
+            Ok(serde_json::to_value(&t).expect("settings serialise"))
+        }
+        Settings {
+            table,
+            check: check::<T>,
+        }
+    }
+}
+
+/// A stage's settings type: serde both ways, a default for an absent table, and a check of
+/// the values (the error names the key and why, e.g. `profile: no profile 'x'`).
+pub trait Validate: serde::Serialize + serde::de::DeserializeOwned + Default {
+    fn validate(&self) -> Result<(), String> {
+        Ok(())
+    }
+}
+
 /// A stage as the engine sees it. `C` is the session context the stage *plans* from; `run`
 /// never sees it: everything it reads is in its plan (configuration, files, upstream nodes),
 /// so its key covers exactly what it reads.
@@ -220,6 +257,10 @@ pub trait StageDef<C>: Send + Sync {
     /// One-line description for `gaitlab stages`.
     fn about(&self) -> &'static str {
         ""
+    }
+    /// The settings table this stage owns in the session file, if any (see [`Settings`]).
+    fn settings(&self) -> Option<Settings> {
+        None
     }
     /// The nodes of this stage for a session (one per applicable trial, or one `session` node).
     fn plan(&self, ctx: &C) -> Result<Vec<NodePlan>, String>;
