@@ -3,7 +3,8 @@
 //! For every adapter module `pipeline/src/adapters/<m>.rs`: the content hashes of the module,
 //! of the adapter modules it uses (`super::x`, transitively) and of `adapters/mod.rs`, of every
 //! workspace crate it reaches (the `gaitlab_*` crates it names, and their dependencies through
-//! `Cargo.lock`), of the artifact writer, and one hash of the versions of the external crates
+//! `Cargo.lock`; gaitlab-mocap with the marker-set profiles it compiles in,
+//! `data/markersets/`), of the artifact writer, and one hash of the versions of the external crates
 //! in that dependency closure. A stage's key includes its module's fingerprint, so a rebuilt
 //! gaitlab reruns a stage exactly when code that can change its results changed.
 
@@ -129,6 +130,12 @@ fn main() {
         let mut h = blake3::Hasher::new();
         h.update(read(&manifest).as_bytes());
         hash_tree(&dir.join("src"), &mut h);
+        // data a crate compiles in from outside its src/ (include_str!)
+        if name == "gaitlab-mocap" {
+            let data = root.join("data/markersets");
+            hash_tree(&data, &mut h);
+            println!("cargo:rerun-if-changed={}", data.display());
+        }
         local.insert(name, short(h));
         println!("cargo:rerun-if-changed={}", manifest.display());
         println!("cargo:rerun-if-changed={}", dir.join("src").display());
