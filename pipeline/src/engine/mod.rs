@@ -11,4 +11,4 @@ pub mod stage;
 pub mod store;
 
 pub use run::{Engine, NodeState, NodeStatus, RunOptions, RunSummary};
-pub use stage::{Artifact, Inputs, NodeId, NodePlan, Outputs, StageDef, StageError};
+pub use stage::{Artifact, Inputs, NodeId, NodePlan, Outputs, Settings, StageDef, StageError, Validate};
