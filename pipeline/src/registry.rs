@@ -8,6 +8,7 @@ pub fn engine() -> Engine<Session> {
     let mut e = Engine::new();
     e.register(Box::new(adapters::ingest::Ingest));
     e.register(Box::new(adapters::sync::Sync));
+    e.register(Box::new(adapters::markers::Markers));
     e.register(Box::new(adapters::crutch::CrutchCalibration));
     e.register(Box::new(adapters::crutch::CrutchForces));
     // events after crutch_forces: on plates a crutch tip stood on, contacts are the feet's
