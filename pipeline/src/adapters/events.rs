@@ -34,7 +34,7 @@ impl StageDef<Session> for Events {
             .trials
             .iter()
             .map(|t| {
-                let mut deps = vec![node("ingest", &t.name), node("sync", &t.name)];
+                let mut deps = vec![node("ingest", &t.name), node("sync", &t.name), node("markers", &t.name)];
                 if super::crutch::has_crutch_forces(s, t) {
                     deps.push(node("crutch_forces", &t.name));
                 }
@@ -73,6 +73,24 @@ impl StageDef<Session> for Events {
             plates = gaitlab_crutch::feet_only_plates(&plates, &with, &without, &geometry, cfg.plate_threshold_n)
                 .map_err(|e| internal(e.to_string()))?;
         }
+        // heel and toe markers: as [events] names them, else the trial's [markers] mapping
+        let lm = super::markers::landmarks(inp, inp.unit())?;
+        let pick = |given: &str, landmarks: &[&str], old_default: &str| -> String {
+            if !given.is_empty() {
+                return given.to_string();
+            }
+            landmarks
+                .iter()
+                .find_map(|l| lm.get(*l).cloned())
+                .unwrap_or_else(|| old_default.to_string())
+        };
+        let cfg = EventsConfig {
+            left_heel: pick(&cfg.left_heel, &["heel_l"], "LHEE"),
+            left_toe: pick(&cfg.left_toe, &["toe_l", "mt1_l", "mt5_l"], "LTOE"),
+            right_heel: pick(&cfg.right_heel, &["heel_r"], "RHEE"),
+            right_toe: pick(&cfg.right_toe, &["toe_r", "mt1_r", "mt5_r"], "RTOE"),
+            ..cfg
+        };
         let opts = EventOptions {
             plate_threshold_n: cfg.plate_threshold_n,
             vertical_axis: cfg.vertical_axis.index(),
@@ -137,13 +155,16 @@ pub struct EventsConfig {
     /// Lab vertical axis of the marker data: `x`, `y` or `z`.
     #[serde(default = "vertical")]
     pub vertical_axis: Axis,
-    #[serde(default = "lhee")]
+    /// Heel and toe markers for marker events: overrides of the trial's `[markers]` mapping
+    /// (`heel_l`, `toe_l` or else `mt1_l`/`mt5_l`, ...); empty (the default): the mapping's,
+    /// and `LHEE`/`LTOE`/`RHEE`/`RTOE` where it has none.
+    #[serde(default)]
     pub left_heel: String,
-    #[serde(default = "ltoe")]
+    #[serde(default)]
     pub left_toe: String,
-    #[serde(default = "rhee")]
+    #[serde(default)]
     pub right_heel: String,
-    #[serde(default = "rtoe")]
+    #[serde(default)]
     pub right_toe: String,
     /// Height above its standing level (m) that a heel/toe marker must exceed to be in swing.
     #[serde(default = "rise")]
@@ -166,22 +187,6 @@ fn plate_threshold() -> f64 {
 
 fn vertical() -> Axis {
     Axis::Z
-}
-
-fn lhee() -> String {
-    "LHEE".into()
-}
-
-fn ltoe() -> String {
-    "LTOE".into()
-}
-
-fn rhee() -> String {
-    "RHEE".into()
-}
-
-fn rtoe() -> String {
-    "RTOE".into()
 }
 
 fn strike_speed() -> f64 {

@@ -61,7 +61,12 @@ impl StageDef<Session> for Parameters {
                 unit: t.name.clone(),
                 files: vec![],
                 deps: {
-                    let mut d = vec![node("ingest", &t.name), node("sync", &t.name), node("events", &t.name)];
+                    let mut d = vec![
+                        node("ingest", &t.name),
+                        node("sync", &t.name),
+                        node("events", &t.name),
+                        node("markers", &t.name),
+                    ];
                     // joint angles and torques, when the session computes them
                     if s.file.ik.enabled {
                         d.push(node("ik", &t.name));
@@ -83,7 +88,12 @@ impl StageDef<Session> for Parameters {
     }
 
     fn run(&self, inp: &Inputs) -> Result<Outputs, StageError> {
-        let c: Config = inp.config_as()?;
+        let mut c: Config = inp.config_as()?;
+        // marker names [parameters.markers] leaves empty: the trial's landmark mapping
+        c.parameters.markers = c
+            .parameters
+            .markers
+            .resolved(&super::markers::landmarks(inp, inp.unit())?);
         let devices: Vec<Device> = c.device.to_vec().into_iter().filter(|d| *d != Device::None).collect();
         let internal = |e: gaitlab_table::TableError| StageError::Internal(e.to_string());
         let syn = node("sync", inp.unit());

@@ -179,9 +179,11 @@ impl StartEvents {
 }
 
 /// Marker names the parameters use. A marker that a trial lacks only removes the parameters
-/// that need it (listed in the trial's notes).
+/// that need it (listed in the trial's notes). As read from a file, an absent or empty name
+/// means "from the trial's landmark mapping" ([`MarkerNames::resolved`]); `Default` holds the
+/// Plug-in Gait names that stand in where there is none.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
+#[serde(default = "MarkerNames::unset", deny_unknown_fields)]
 pub struct MarkerNames {
     pub left_heel: String,
     pub right_heel: String,
@@ -230,6 +232,71 @@ impl Default for MarkerNames {
 }
 
 impl MarkerNames {
+    /// Every name empty: all from the landmark mapping (what a session file without names
+    /// gives).
+    pub fn unset() -> Self {
+        MarkerNames {
+            left_heel: String::new(),
+            right_heel: String::new(),
+            left_toe: String::new(),
+            right_toe: String::new(),
+            left_asis: String::new(),
+            right_asis: String::new(),
+            left_thigh_proximal: String::new(),
+            right_thigh_proximal: String::new(),
+            left_knee: String::new(),
+            right_knee: String::new(),
+            left_crutch_tip: String::new(),
+            right_crutch_tip: String::new(),
+            pelvis: Vec::new(),
+            com: Vec::new(),
+        }
+    }
+
+    /// The names with every empty one taken from a trial's landmark mapping (landmark -> label,
+    /// the vocabulary of `data/markersets/README.md`), and where the mapping has none, the
+    /// Plug-in Gait default.
+    pub fn resolved(&self, landmarks: &std::collections::BTreeMap<String, String>) -> MarkerNames {
+        let d = MarkerNames::default();
+        let one = |given: &str, from: &[&str], dflt: &str| -> String {
+            if !given.is_empty() {
+                return given.to_string();
+            }
+            from.iter()
+                .find_map(|l| landmarks.get(*l).cloned())
+                .unwrap_or_else(|| dflt.to_string())
+        };
+        let pelvis_lm: Vec<String> = ["asis_l", "asis_r", "psis_l", "psis_r", "sacrum"]
+            .iter()
+            .filter_map(|l| landmarks.get(*l).cloned())
+            .collect();
+        let list = |given: &[String], dflt: &[String]| -> Vec<String> {
+            if !given.is_empty() {
+                given.to_vec()
+            } else if !pelvis_lm.is_empty() {
+                pelvis_lm.clone()
+            } else {
+                dflt.to_vec()
+            }
+        };
+        MarkerNames {
+            left_heel: one(&self.left_heel, &["heel_l"], &d.left_heel),
+            right_heel: one(&self.right_heel, &["heel_r"], &d.right_heel),
+            left_toe: one(&self.left_toe, &["toe_l", "mt1_l", "mt5_l"], &d.left_toe),
+            right_toe: one(&self.right_toe, &["toe_r", "mt1_r", "mt5_r"], &d.right_toe),
+            left_asis: one(&self.left_asis, &["asis_l"], &d.left_asis),
+            right_asis: one(&self.right_asis, &["asis_r"], &d.right_asis),
+            left_thigh_proximal: one(&self.left_thigh_proximal, &["asis_l"], &d.left_thigh_proximal),
+            right_thigh_proximal: one(&self.right_thigh_proximal, &["asis_r"], &d.right_thigh_proximal),
+            left_knee: one(&self.left_knee, &["knee_lat_l"], &d.left_knee),
+            right_knee: one(&self.right_knee, &["knee_lat_r"], &d.right_knee),
+            left_crutch_tip: one(&self.left_crutch_tip, &["crutch_tip_l"], &d.left_crutch_tip),
+            right_crutch_tip: one(&self.right_crutch_tip, &["crutch_tip_r"], &d.right_crutch_tip),
+            pelvis: list(&self.pelvis, &d.pelvis),
+            com: list(&self.com, &d.com),
+        }
+    }
+
     pub fn heel(&self, s: Side) -> &str {
         if s == Side::Left {
             &self.left_heel
@@ -379,6 +446,8 @@ pub struct ParamConfig {
     /// step lengths; direction from the stance heels). `treadmill` forces either way.
     pub treadmill_speed_m_s: f64,
     pub treadmill: Option<bool>,
+    /// Marker names: as a file writes them, overrides of the trial's landmark mapping.
+    #[serde(default = "MarkerNames::unset")]
     pub markers: MarkerNames,
     pub start_events: StartEvents,
     /// Side-specific parameters and curves over each side's own cycles (foot strike to foot

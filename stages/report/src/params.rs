@@ -417,6 +417,17 @@ impl Ctx<'_> {
 /// Compute the cycles, parameters, curves and (with a normative band) GPS/MAP of one trial.
 pub fn parameters(trial: &TrialData, cfg: &ParamConfig) -> Result<TrialParameters, ReportError> {
     cfg.validate()?;
+    // names left empty (a configuration read from a file without them): the defaults
+    let resolved;
+    let cfg = if cfg.markers == cfg.markers.resolved(&Default::default()) {
+        cfg
+    } else {
+        resolved = ParamConfig {
+            markers: cfg.markers.resolved(&Default::default()),
+            ..cfg.clone()
+        };
+        &resolved
+    };
     let m = &trial.markers;
     let mut notes = Vec::new();
     let si = match &cfg.si_formula {
