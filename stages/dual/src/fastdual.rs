@@ -569,7 +569,8 @@ impl<const M: usize, const N: usize> fmt::Display for FHyperDual<M, N> {
 }
 
 // ---------------------------------------------------------------------------------------------
-// Everything else, shared by both types (written once in terms of the core methods above)
+// Everything else, shared by both types (written once in terms of the core methods above;
+// `crate::tracer::HessTracer` has the same core methods and uses it too)
 // ---------------------------------------------------------------------------------------------
 
 macro_rules! impl_forward_ad {
@@ -1454,6 +1455,7 @@ macro_rules! impl_forward_ad {
         }
     };
 }
+pub(crate) use impl_forward_ad;
 
 impl_forward_ad!([const N: usize], FDual<N>);
 impl_forward_ad!([const M: usize, const N: usize], FHyperDual<M, N>);

@@ -14,7 +14,8 @@ use num_dual::{Dual64, DualSVec64, HyperDualSVec64};
 /// Real-like scalar all differentiable routines are generic over.
 ///
 /// Implemented for `f64`, the branch-free [`crate::FDual<N>`] / [`crate::FHyperDual<M, N>`]
-/// (what `gaitlab-ocp` differentiates with), and num-dual's [`Dual64`], [`DualSVec64<N>`] and
+/// (what `gaitlab-ocp` differentiates with), the sparsity tracer [`crate::HessTracer`] (what it
+/// finds Hessian patterns with), and num-dual's [`Dual64`], [`DualSVec64<N>`] and
 /// [`HyperDualSVec64<M, N>`] (references in tests and benchmarks).
 ///
 /// * Elementary functions are [`nalgebra::ComplexField`] / [`RealField`] methods (`x.sin()`,
