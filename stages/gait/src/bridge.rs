@@ -8,14 +8,15 @@
 //! * a preallocated [`Workspace`] per scalar type (pools for `f64`, `JacDual` and `HessDual`,
 //!   selected with `Any::downcast_ref`; any other scalar type gets a fresh workspace per call);
 //! * with `second_order = false` the second-order part of `HessDual` results is reported as
-//!   zero, so the transcription finds no Hessian entries for the function (a Gauss–Newton-type
-//!   Hessian). Second derivatives are otherwise exact (one hyper-dual pass per Hessian block).
+//!   zero and `HessTracer` results carry no second-order pairs, so the transcription finds no
+//!   Hessian entries for the function (a Gauss–Newton-type Hessian). Second derivatives are
+//!   otherwise exact (one hyper-dual pass per Hessian block).
 
 use std::any::Any;
 use std::sync::Mutex;
 
 use gaitlab_body::{Model, Workspace};
-use gaitlab_ocp::scalar::{HessDual, JacDual, HESS_CHUNK};
+use gaitlab_ocp::scalar::{HessDual, HessTracer, JacDual, HESS_CHUNK};
 use gaitlab_ocp::{PointInfo, Scalar};
 
 /// A function of one collocation point written over the shared scalar trait.
@@ -54,8 +55,9 @@ pub struct Bridged<F> {
     ws_f: Pool<Workspace<f64>>,
     ws_j: Pool<Workspace<JacDual>>,
     ws_h: Pool<Workspace<HessDual>>,
-    /// `false`: report zero second derivatives (the transcription then finds no Hessian
-    /// entries for this function: a Gauss–Newton-type Hessian that ignores its curvature).
+    /// `false`: report zero second derivatives and no traced second-order pairs (the
+    /// transcription then finds no Hessian entries for this function: a Gauss–Newton-type
+    /// Hessian that ignores its curvature).
     pub second_order: bool,
 }
 
@@ -85,8 +87,11 @@ impl<F: BodyEval> Bridged<F> {
         }
         if !self.second_order {
             for o in out.iter_mut() {
-                if let Some(h) = (o as &mut dyn Any).downcast_mut::<HessDual>() {
+                let o = o as &mut dyn Any;
+                if let Some(h) = o.downcast_mut::<HessDual>() {
                     h.eps1eps2 = [[0.0; HESS_CHUNK]; HESS_CHUNK];
+                } else if let Some(t) = o.downcast_mut::<HessTracer>() {
+                    t.h = [0; HessTracer::WIDTH];
                 }
             }
         }
@@ -143,8 +148,8 @@ mod tests {
         }
     }
 
-    /// Pooled (`f64`, `JacDual`, `HessDual`) and unpooled (`FDual<2>`) scalars give the same
-    /// values; `second_order = false` zeroes only the second-order part.
+    /// Pooled (`f64`, `JacDual`, `HessDual`) and unpooled (`FDual<2>`, `HessTracer`) scalars
+    /// give the same values; `second_order = false` zeroes only the second-order part.
     #[test]
     fn any_scalar_type_and_first_order_only() {
         let (model, _) = gaitlab_body::load_model("builtin:fullbody").unwrap();
@@ -173,5 +178,21 @@ mod tests {
         b.call(&pt, &zh, &mut og);
         assert_eq!((og[0].re, og[0].eps1), (v, oh[0].eps1));
         assert!(og[0].eps1eps2.iter().flatten().all(|&e| e == 0.0));
+        // The sparsity tracer: first-order dependence kept, no second-order pairs.
+        let zt: Vec<HessTracer> = z
+            .iter()
+            .enumerate()
+            .map(|(k, &x)| match k < HessTracer::WIDTH {
+                true => HessTracer::from_re(x).derivative1(k).derivative2(k),
+                false => HessTracer::from_re(x),
+            })
+            .collect();
+        let mut ot = [HessTracer::from_re(0.0)];
+        b.call(&pt, &zt, &mut ot);
+        assert_eq!((ot[0].re, ot[0].d1 & 1), (v, 1));
+        assert!(ot[0].h.iter().all(|&w| w == 0));
+        b.second_order = true;
+        b.call(&pt, &zt, &mut ot);
+        assert!(ot[0].hess(0, 0));
     }
 }

@@ -10,10 +10,11 @@
 //! Because Rust closures cannot be generic over a type, user functions are small structs that
 //! implement these traits; `eval` must be generic over `D: Scalar` and use only `D` arithmetic on
 //! the inputs (constants through `D::from(c)`), so that the crate can evaluate it with `f64`,
-//! forward duals (exact Jacobians) and hyper-duals (exact Hessians).
+//! forward duals (exact Jacobians), hyper-duals (exact Hessians) and a sparsity tracer (the
+//! Hessian's pattern).
 
 use crate::error::Result;
-use crate::scalar::{HessDual, JacDual, Scalar};
+use crate::scalar::{HessDual, HessTracer, JacDual, Scalar};
 
 /// Sizes of a phase, handed to [`PointFunction::validate`] / [`EndpointFunction::validate`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -94,7 +95,7 @@ pub trait EndpointFunction: Send + Sync {
 }
 
 // ---------------------------------------------------------------------------------------------
-// Type erasure: the generic methods above are monomorphised for the three scalar types the
+// Type erasure: the generic methods above are monomorphised for the four scalar types the
 // crate uses, behind object-safe traits.
 
 pub(crate) trait ErasedPoint: Send + Sync {
@@ -103,6 +104,7 @@ pub(crate) trait ErasedPoint: Send + Sync {
     fn ev_f(&self, pt: &PointInfo, x: &[f64], u: &[f64], p: &[f64], out: &mut [f64]);
     fn ev_j(&self, pt: &PointInfo, x: &[JacDual], u: &[JacDual], p: &[JacDual], out: &mut [JacDual]);
     fn ev_h(&self, pt: &PointInfo, x: &[HessDual], u: &[HessDual], p: &[HessDual], out: &mut [HessDual]);
+    fn ev_t(&self, pt: &PointInfo, x: &[HessTracer], u: &[HessTracer], p: &[HessTracer], out: &mut [HessTracer]);
 }
 
 impl<T: PointFunction> ErasedPoint for T {
@@ -121,6 +123,9 @@ impl<T: PointFunction> ErasedPoint for T {
     fn ev_h(&self, pt: &PointInfo, x: &[HessDual], u: &[HessDual], p: &[HessDual], out: &mut [HessDual]) {
         self.eval(pt, x, u, p, out)
     }
+    fn ev_t(&self, pt: &PointInfo, x: &[HessTracer], u: &[HessTracer], p: &[HessTracer], out: &mut [HessTracer]) {
+        self.eval(pt, x, u, p, out)
+    }
 }
 
 pub(crate) trait ErasedEnd: Send + Sync {
@@ -129,6 +134,7 @@ pub(crate) trait ErasedEnd: Send + Sync {
     fn ev_f(&self, e: &Endpoints<'_, f64>, out: &mut [f64]);
     fn ev_j(&self, e: &Endpoints<'_, JacDual>, out: &mut [JacDual]);
     fn ev_h(&self, e: &Endpoints<'_, HessDual>, out: &mut [HessDual]);
+    fn ev_t(&self, e: &Endpoints<'_, HessTracer>, out: &mut [HessTracer]);
 }
 
 impl<T: EndpointFunction> ErasedEnd for T {
@@ -145,6 +151,9 @@ impl<T: EndpointFunction> ErasedEnd for T {
         self.eval(e, out)
     }
     fn ev_h(&self, e: &Endpoints<'_, HessDual>, out: &mut [HessDual]) {
+        self.eval(e, out)
+    }
+    fn ev_t(&self, e: &Endpoints<'_, HessTracer>, out: &mut [HessTracer]) {
         self.eval(e, out)
     }
 }
@@ -178,5 +187,13 @@ impl AdScalar for HessDual {
     }
     fn call_end(f: &dyn ErasedEnd, e: &Endpoints<'_, Self>, out: &mut [Self]) {
         f.ev_h(e, out)
+    }
+}
+impl AdScalar for HessTracer {
+    fn call_point(f: &dyn ErasedPoint, pt: &PointInfo, x: &[Self], u: &[Self], p: &[Self], out: &mut [Self]) {
+        f.ev_t(pt, x, u, p, out)
+    }
+    fn call_end(f: &dyn ErasedEnd, e: &Endpoints<'_, Self>, out: &mut [Self]) {
+        f.ev_t(e, out)
     }
 }
