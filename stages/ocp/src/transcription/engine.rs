@@ -31,19 +31,31 @@
 //!   point's values; evaluating at five points takes the union over the branches taken there.
 //!   Entries that are structurally present but zero for a given model (a product with a model
 //!   constant that is exactly 0) are kept as explicit zeros.
-//! * **Hessian: numeric, restricted to the structural Jacobian.** A NaN-seeded hyper-dual pass
-//!   cannot tell linear from nonlinear dependence: in the product rule
-//!   `(c·x)'' = c''x + c'_a x'_b + c'_b x'_a + c x''` the zero first derivatives of a constant
-//!   promoted to a dual (`S::from(d)`, model constants, the fixed duration) meet the NaN first
-//!   derivatives of a variable, so every product with a constant would mark all pairs of its
-//!   inputs; the Hessian would become dense per block. Second-order entries are therefore still
-//!   found numerically: a pair `(i, j)` is a candidate only if some output depends structurally
-//!   on both `i` and `j`, and it is kept if the random-weighted sum over the outputs of its
-//!   second derivative is nonzero or non-finite at one of the five probe points or at the
-//!   first block's own point with `probe` off (the point the guess is at; a real node's
-//!   structure is a subset of the union over nodes, so this only adds genuine entries). A
-//!   second derivative that vanishes at all six points is still dropped; the Jacobian (hence
-//!   the gradient of the Lagrangian and the constraint linearisation) stays exact.
+//! * **Hessian: structural, traced.** A NaN-seeded hyper-dual pass cannot tell linear from
+//!   nonlinear dependence (in `(c·x)'' = c''x + c'_a x'_b + c'_b x'_a + c x''` the zero first
+//!   derivatives of a constant meet the NaN ones of a variable, so every product with a
+//!   constant would mark all pairs of its inputs). The block is therefore evaluated with
+//!   [`HessTracer`]s, a sparsity tracer (value, the inputs a value depends on, and the input
+//!   pairs its second derivative may be nonzero for, propagated by the operations' rules:
+//!   sums and products with `f64` constants are linear, `a · b` adds `Da × Db`, `a / b` adds
+//!   `Da × Db` and `Db × Db`, a nonlinear function adds all pairs of its argument's
+//!   dependence, whatever its second derivative's value). The active inputs (those in the
+//!   structural Jacobian) are split into windows of [`HessTracer::WIDTH`]; one pass per pair
+//!   of windows, at each of the five probe points and at the first block's own point with
+//!   `probe` off (the point the guess is at; a real node's structure is a subset of the union
+//!   over nodes, so this only adds genuine entries). A pair is kept if some output's trace has
+//!   it; where some output's value is non-finite at a point, every pair of inputs that an
+//!   output depends on structurally is kept. The pattern does not depend on derivative values: a second
+//!   derivative that vanishes at all six points (a factor that is zero there, `sin''(0)`) is
+//!   kept. The tracer follows branches like the Jacobian's (at the points' values, union over
+//!   the six evaluations) and over-approximates: values that cancel (`x·y − y·x`), products
+//!   with model constants that are exactly 0, and `atan2`/`powf`'s mixed terms give explicit
+//!   zeros; a function that goes through `f64` values and back (`re()`) hides its structure
+//!   (its dual derivatives are zero there too). Every entry the hyper-duals compute as
+//!   nonzero at a traced point is in the pattern, so the pattern contains the former numeric
+//!   one; an entry's value does not depend on which other entries are computed (each
+//!   hyper-dual lane holds one pair). Functions that report a Gauss–Newton-type Hessian for
+//!   `HessDual` must report no pairs for `HessTracer` either (gaitlab-gait's bridge does).
 //!
 //! Only detected entries are ever computed; blocks without second derivatives (linear
 //! defects, linear constraints) cost nothing in the Hessian. The Jacobian passes seed one
@@ -65,7 +77,7 @@
 use std::collections::{BTreeSet, HashMap};
 
 use crate::problem::functions::AdScalar;
-use crate::scalar::{HessDual, JacDual, HESS_CHUNK, JAC_CHUNK};
+use crate::scalar::{HessDual, HessTracer, JacDual, HESS_CHUNK, JAC_CHUNK};
 
 /// A block function of its local inputs (NLP-scaled variables).
 pub(crate) trait BlockFn: Send + Sync {
@@ -78,6 +90,7 @@ pub(crate) trait ErasedBlock: Send + Sync {
     fn ev_f(&self, z: &[f64], out: &mut [f64], probe: bool);
     fn ev_j(&self, z: &[JacDual], out: &mut [JacDual], probe: bool);
     fn ev_h(&self, z: &[HessDual], out: &mut [HessDual], probe: bool);
+    fn ev_t(&self, z: &[HessTracer], out: &mut [HessTracer], probe: bool);
 }
 
 impl<T: BlockFn> ErasedBlock for T {
@@ -91,6 +104,9 @@ impl<T: BlockFn> ErasedBlock for T {
         self.eval(z, out, probe)
     }
     fn ev_h(&self, z: &[HessDual], out: &mut [HessDual], probe: bool) {
+        self.eval(z, out, probe)
+    }
+    fn ev_t(&self, z: &[HessTracer], out: &mut [HessTracer], probe: bool) {
         self.eval(z, out, probe)
     }
 }
@@ -209,16 +225,11 @@ fn hd(v: &HessDual, a: usize, b: usize) -> f64 {
     v.eps1eps2[a][b]
 }
 
-fn nonzero(v: f64) -> bool {
-    v != 0.0 || !v.is_finite()
-}
-
-/// Detect the local sparsity of a block at `z_guess` and random points (module docs).
-fn detect(f: &dyn ErasedBlock, n_in: usize, z_guess: &[f64], rng: &mut Rng) -> LocalPattern {
-    let n_out = f.n_out();
-    // Probing points (scaled variables are O(1)): the guess, a perturbed guess, small values of
-    // random sign, values in [0.5, 1.5] and in [-1.5, 1.5]. Several points take the union over
-    // the branches the function takes at different values.
+/// The sparsity probing points of a block (scaled variables are O(1)): the guess, a perturbed
+/// guess, small values of random sign, values in [0.5, 1.5] and in [-1.5, 1.5]. Several points
+/// take the union over the branches the function takes at different values.
+fn probe_points(z_guess: &[f64], rng: &mut Rng) -> Vec<Vec<f64>> {
+    let n_in = z_guess.len();
     let mut pts: Vec<Vec<f64>> = vec![z_guess.to_vec()];
     pts.push(z_guess.iter().map(|&v| v + 0.2 * (rng.next() - 0.5)).collect());
     pts.push(
@@ -228,11 +239,17 @@ fn detect(f: &dyn ErasedBlock, n_in: usize, z_guess: &[f64], rng: &mut Rng) -> L
     );
     pts.push((0..n_in).map(|_| 0.5 + rng.next()).collect());
     pts.push((0..n_in).map(|_| 3.0 * rng.next() - 1.5).collect());
-    // Structural Jacobian: NaN-seeded forward passes (a dependency tracer).
+    pts
+}
+
+/// Structural Jacobian pattern `(output, input)`: NaN-seeded forward passes at every point (a
+/// dependency tracer, module docs).
+fn structural_jacobian(f: &dyn ErasedBlock, pts: &[Vec<f64>]) -> BTreeSet<(usize, usize)> {
+    let n_in = pts[0].len();
     let mut jac = BTreeSet::new();
     let mut zl = vec![JacDual::from_re(0.0); n_in];
-    let mut out = vec![JacDual::from_re(0.0); n_out];
-    for z in &pts {
+    let mut out = vec![JacDual::from_re(0.0); f.n_out()];
+    for z in pts {
         for c0 in (0..n_in).step_by(JAC_CHUNK) {
             let c1 = (c0 + JAC_CHUNK).min(n_in);
             for (j, v) in zl.iter_mut().enumerate() {
@@ -252,8 +269,63 @@ fn detect(f: &dyn ErasedBlock, n_in: usize, z_guess: &[f64], rng: &mut Rng) -> L
             }
         }
     }
-    // Structural support of each output; Hessian candidates are the pairs within a support.
-    let mut support = vec![vec![false; n_in]; n_out];
+    jac
+}
+
+/// Structural Hessian pattern `(i, j)`, `i >= j`, of the block's outputs (together): the block
+/// evaluated with [`HessTracer`]s at every `(point, probe)`, one pass per pair of windows of
+/// the `active` inputs (module docs). Where an output's value is non-finite at a point, every
+/// pair `shared` by an output is kept.
+fn traced_hessian(
+    f: &dyn ErasedBlock,
+    evals: &[(&[f64], bool)],
+    active: &[usize],
+    shared: impl Fn(usize, usize) -> bool,
+) -> BTreeSet<(usize, usize)> {
+    let chunks: Vec<&[usize]> = active.chunks(HessTracer::WIDTH).collect();
+    let mut hess = BTreeSet::new();
+    let mut zl = vec![];
+    let mut out = vec![HessTracer::from_re(0.0); f.n_out()];
+    for &(z, probe) in evals {
+        for (ci, ca) in chunks.iter().enumerate() {
+            for cb in &chunks[ci..] {
+                zl.clear();
+                zl.extend(z.iter().map(|&v| HessTracer::from_re(v)));
+                for (pa, &j) in ca.iter().enumerate() {
+                    zl[j] = zl[j].derivative1(pa);
+                }
+                for (pb, &j) in cb.iter().enumerate() {
+                    zl[j] = zl[j].derivative2(pb);
+                }
+                out.iter_mut().for_each(|o| *o = HessTracer::from_re(0.0));
+                f.ev_t(&zl, &mut out, probe);
+                let bad = out.iter().any(|o| !o.re.is_finite());
+                for (pa, &ja) in ca.iter().enumerate() {
+                    let row = out.iter().fold(0u64, |acc, o| acc | o.h[pa]);
+                    for (pb, &jb) in cb.iter().enumerate() {
+                        if (row >> pb) & 1 == 1 || (bad && shared(ja, jb)) {
+                            hess.insert((ja.max(jb), ja.min(jb)));
+                        }
+                    }
+                }
+            }
+        }
+    }
+    hess
+}
+
+/// Detect the local sparsity of a block at `z_guess` and random points (module docs).
+fn detect(f: &dyn ErasedBlock, z_guess: &[f64], rng: &mut Rng) -> LocalPattern {
+    let n_out = f.n_out();
+    let pts = probe_points(z_guess, rng);
+    // (Drawn as the former numeric detector's output weights were, so that the probing points
+    // of the blocks detected later stay what they were.)
+    (0..n_out).for_each(|_| {
+        rng.next();
+    });
+    let jac = structural_jacobian(f, &pts);
+    // Structural support of each output; the non-finite fallback keeps the pairs within one.
+    let mut support = vec![vec![false; z_guess.len()]; n_out];
     for &(r, j) in &jac {
         support[r][j] = true;
     }
@@ -264,43 +336,14 @@ fn detect(f: &dyn ErasedBlock, n_in: usize, z_guess: &[f64], rng: &mut Rng) -> L
         .collect::<BTreeSet<_>>()
         .into_iter()
         .collect();
-    let w: Vec<f64> = (0..n_out).map(|_| 0.5 + rng.next()).collect();
-    let mut hess = BTreeSet::new();
-    let chunks: Vec<&[usize]> = active.chunks(HESS_CHUNK).collect();
-    // Numeric second derivatives at the probe points and at the guess with `probe` off.
-    let evals = pts.iter().map(|z| (z, true)).chain(std::iter::once((&pts[0], false)));
-    let mut out = vec![HessDual::from_re(0.0); n_out];
-    for (z, probe) in evals {
-        for (ci, ca) in chunks.iter().enumerate() {
-            for cb in chunks.iter().skip(ci) {
-                let mut zl: Vec<HessDual> = z.iter().map(|&v| HessDual::from_re(v)).collect();
-                for (pa, &j) in ca.iter().enumerate() {
-                    zl[j] = zl[j].derivative1(pa);
-                }
-                for (pb, &j) in cb.iter().enumerate() {
-                    zl[j] = zl[j].derivative2(pb);
-                }
-                out.iter_mut().for_each(|o| *o = HessDual::from_re(0.0));
-                f.ev_h(&zl, &mut out, probe);
-                for (pa, &ja) in ca.iter().enumerate() {
-                    for (pb, &jb) in cb.iter().enumerate() {
-                        if !shared(ja, jb) {
-                            continue;
-                        }
-                        let mut s = 0.0;
-                        let mut bad = false;
-                        for (r, o) in out.iter().enumerate() {
-                            s += w[r] * hd(o, pa, pb);
-                            bad |= !o.re.is_finite();
-                        }
-                        if nonzero(s) || bad {
-                            hess.insert((ja.max(jb), ja.min(jb)));
-                        }
-                    }
-                }
-            }
-        }
-    }
+    // The probe points and the guess with `probe` off (the point the first block is at; a real
+    // node's structure is a subset of the union over nodes, so this only adds genuine entries).
+    let evals: Vec<(&[f64], bool)> = pts
+        .iter()
+        .map(|z| (z.as_slice(), true))
+        .chain(std::iter::once((pts[0].as_slice(), false)))
+        .collect();
+    let hess = traced_hessian(f, &evals, &active, shared);
     let jac: Vec<(usize, usize)> = jac.into_iter().collect();
     LocalPattern {
         colors: color_columns(&jac, n_out),
@@ -321,14 +364,13 @@ impl Engine {
         let mut hess_slot: HashMap<(usize, usize), usize> = HashMap::new();
         let mut blocks = Vec::with_capacity(specs.len());
         for spec in specs {
-            let n_in = spec.vars.len();
             let zg: Vec<f64> = spec.vars.iter().map(|&g| z0[g]).collect();
             let pat = match spec.key {
                 Some(k) => cache
                     .entry(k)
-                    .or_insert_with(|| detect(spec.f.as_ref(), n_in, &zg, &mut rng))
+                    .or_insert_with(|| detect(spec.f.as_ref(), &zg, &mut rng))
                     .clone(),
-                None => detect(spec.f.as_ref(), n_in, &zg, &mut rng),
+                None => detect(spec.f.as_ref(), &zg, &mut rng),
             };
             // Jacobian / gradient slots, grouped by chunks of column classes (one direction per
             // class; for a single output every active input is its own class).
