@@ -11,7 +11,8 @@
 //!   [`Mesh`] in normalised time (each scheme a type behind one internal trait), fixed or free
 //!   final time, block-sparse exact derivatives from `gaitlab-dual`'s forward duals
 //!   ([`scalar::JacDual`], Jacobians) and hyper-duals ([`scalar::HessDual`], Hessians), sparsity
-//!   detected once per block kind.
+//!   traced once per block kind (NaN-seeded duals for the Jacobian, [`scalar::HessTracer`] for
+//!   the Hessian).
 //! * [`nlp`]: the [`Nlp`] and [`NlpSolver`] traits, the default [`RipoptSolver`], and a
 //!   finite-difference derivative checker.
 //!
