@@ -544,6 +544,38 @@ impl Session {
                 return Err(self.err("id.lowpass_hz", format!("{fc} Hz is impossible")));
             }
         }
+        self.check_scale()?;
+        let ev = &f.events;
+        // the lab frame is set in one place: [parameters] must not say otherwise
+        let pv = f.parameters.vertical_axis;
+        if pv != ev.vertical_axis.index() && pv != gaitlab_report::ParamConfig::default().vertical_axis {
+            return Err(self.err(
+                "parameters.vertical_axis",
+                format!(
+                    "{pv} would be ignored: the lab's vertical axis is [events] vertical_axis (\"{}\")",
+                    ["x", "y", "z"][ev.vertical_axis.index()]
+                ),
+            ));
+        }
+        if !(ev.plate_threshold_n > 0.0) {
+            return Err(self.err("events.plate_threshold_n", "must be > 0"));
+        }
+        if !(ev.plate_min_contact_s >= 0.0 && ev.plate_min_contact_s < 2.0) {
+            return Err(self.err("events.plate_min_contact_s", "must be in [0, 2) s"));
+        }
+        if !(ev.strike_speed_fraction > 0.0 && ev.strike_speed_fraction <= 1.0) {
+            return Err(self.err("events.strike_speed_fraction", "must be in (0, 1]"));
+        }
+        if !(ev.marker_rise_m > 0.0 && ev.marker_rise_m < 0.5) {
+            return Err(self.err("events.marker_rise_m", "must be in (0, 0.5) m"));
+        }
+        Ok(())
+    }
+
+    /// `[scale]`, when it is enabled: its static trial, setup file, time range, measurements,
+    /// manual factors and weights.
+    fn check_scale(&self) -> Result<(), String> {
+        let f = &self.file;
         if f.scale.enabled {
             let sc = &f.scale;
             self.static_trial()?;
@@ -582,30 +614,6 @@ impl Session {
             if !(sc.default_weight >= 0.0) || sc.weights.values().any(|w| !(*w >= 0.0)) {
                 return Err(self.err("scale.weights", "marker weights must be >= 0"));
             }
-        }
-        let ev = &f.events;
-        // the lab frame is set in one place: [parameters] must not say otherwise
-        let pv = f.parameters.vertical_axis;
-        if pv != ev.vertical_axis.index() && pv != gaitlab_report::ParamConfig::default().vertical_axis {
-            return Err(self.err(
-                "parameters.vertical_axis",
-                format!(
-                    "{pv} would be ignored: the lab's vertical axis is [events] vertical_axis (\"{}\")",
-                    ["x", "y", "z"][ev.vertical_axis.index()]
-                ),
-            ));
-        }
-        if !(ev.plate_threshold_n > 0.0) {
-            return Err(self.err("events.plate_threshold_n", "must be > 0"));
-        }
-        if !(ev.plate_min_contact_s >= 0.0 && ev.plate_min_contact_s < 2.0) {
-            return Err(self.err("events.plate_min_contact_s", "must be in [0, 2) s"));
-        }
-        if !(ev.strike_speed_fraction > 0.0 && ev.strike_speed_fraction <= 1.0) {
-            return Err(self.err("events.strike_speed_fraction", "must be in (0, 1]"));
-        }
-        if !(ev.marker_rise_m > 0.0 && ev.marker_rise_m < 0.5) {
-            return Err(self.err("events.marker_rise_m", "must be in (0, 0.5) m"));
         }
         Ok(())
     }
