@@ -2,24 +2,15 @@
 //! (`shared/data/c3d/_ezc3d_reference/*.json`), plus SGI/MIPS twins, the corrupt file and
 //! truncation/garbage robustness.
 
+mod common;
+
 use gaitlab_mocap::c3d::{self, C3dFile, ErrorKind};
 use gaitlab_mocap::forceplate;
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 
 fn data_dir() -> Option<PathBuf> {
-    let d = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data");
-    if d.is_dir() {
-        return Some(d);
-    }
-    if std::env::var_os("CI").is_some() {
-        panic!(
-            "shared test data not found at {} (CI is set, so this is an error)",
-            d.display()
-        );
-    }
-    eprintln!("NOTICE: {} is absent; skipping the C3D reference tests", d.display());
-    None
+    common::shared_data("the C3D reference tests")
 }
 
 fn find_c3d(root: &Path, name: &str) -> Option<PathBuf> {

@@ -3,26 +3,14 @@
 //! files, OpenSim TRCs) and on synthetic label sets: prefixes, no match, overrides, named and
 //! unknown profiles.
 
+mod common;
+
 use gaitlab_mocap::c3d::C3dFile;
 use gaitlab_mocap::markerset::{recognise, recognise_c3d, resolve, MarkerSpec, Recognition};
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 fn data_dir() -> Option<PathBuf> {
-    let d = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data");
-    if d.is_dir() {
-        return Some(d);
-    }
-    if std::env::var_os("CI").is_some() {
-        panic!(
-            "shared test data not found at {} (CI is set, so this is an error)",
-            d.display()
-        );
-    }
-    eprintln!(
-        "NOTICE: {} is absent; skipping the marker-set tests on real files",
-        d.display()
-    );
-    None
+    common::shared_data("the marker-set tests on real files")
 }
 
 fn labels(v: &[&str]) -> Vec<String> {

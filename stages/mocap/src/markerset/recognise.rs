@@ -5,7 +5,7 @@ use std::collections::{BTreeMap, BTreeSet, HashMap};
 use serde::Serialize;
 
 use super::points::{non_marker_by_name, non_marker_points, NonMarker};
-use super::{builtin_profiles, strip_prefix, Profile};
+use super::{builtin_profiles, strip_prefix, Profile, ProfileLandmark};
 use crate::c3d::C3dFile;
 
 /// Landmarks a gait session cannot do without: named in the message when they are not found.
@@ -29,7 +29,9 @@ pub struct Mapping {
     pub missing: Vec<String>,
     /// What was decided along the way: borrowed landmarks, repeated labels, overrides.
     pub notes: Vec<String>,
-    /// One paragraph: why this profile, and what to add to `[markers]` when something is missing.
+    /// One line: the profile (or that none fits), landmarks found, score, runner-up.
+    pub summary: String,
+    /// The summary, then what to add to `[markers]` when something is missing or unmapped.
     pub explanation: String,
 }
 
@@ -109,6 +111,15 @@ impl Prepared<'_> {
     fn take(&self, key: &str, used: &[bool]) -> Option<usize> {
         self.index.get(key)?.iter().copied().find(|&i| !used[i])
     }
+    /// The first free label any alias of `lm` matches, marked used.
+    fn claim(&self, lm: &ProfileLandmark, used: &mut [bool]) -> Option<usize> {
+        let i = lm
+            .labels
+            .iter()
+            .find_map(|a| self.take(&a.trim().to_ascii_lowercase(), used))?;
+        used[i] = true;
+        Some(i)
+    }
     /// A label given by name: exactly as written, else by its match key.
     pub fn find(&self, label: &str) -> Option<usize> {
         self.labels.iter().position(|l| l == label).or_else(|| {
@@ -162,12 +173,7 @@ pub(crate) fn match_profile(p: &Profile, prep: &Prepared) -> (BTreeMap<String, u
     let mut used = vec![false; prep.labels.len()];
     let mut map = BTreeMap::new();
     for lm in &p.landmarks {
-        if let Some(i) = lm
-            .labels
-            .iter()
-            .find_map(|a| prep.take(&a.trim().to_ascii_lowercase(), &used))
-        {
-            used[i] = true;
+        if let Some(i) = prep.claim(lm, &mut used) {
             map.insert(lm.landmark.clone(), i);
         }
     }
@@ -266,6 +272,7 @@ pub(crate) fn recognise_among(
         )
     };
     mapping.explanation = format!("{head}. {}", mapping.explanation);
+    mapping.summary = head;
     Recognition { mapping, ranking }
 }
 
@@ -280,12 +287,7 @@ fn borrow(profiles: &[Profile], prep: &Prepared, assigned: &mut BTreeMap<String,
             if assigned.contains_key(&lm.landmark) {
                 continue;
             }
-            if let Some(i) = lm
-                .labels
-                .iter()
-                .find_map(|a| prep.take(&a.trim().to_ascii_lowercase(), &used))
-            {
-                used[i] = true;
+            if let Some(i) = prep.claim(lm, &mut used) {
                 assigned.insert(lm.landmark.clone(), i);
                 notes.push(format!("{} = {} (a label of {})", lm.landmark, prep.labels[i], p.name));
             }
@@ -382,6 +384,7 @@ pub(crate) fn build_mapping(
         ));
     }
     Mapping {
+        summary: String::new(),
         profile: profile.map(|p| p.name.clone()),
         landmarks,
         unmapped,

@@ -140,10 +140,11 @@ pub fn resolve_with(spec: &MarkerSpec, labels: &[String], known: &[NonMarker]) -
         let p = super::profile(&spec.profile).ok_or_else(|| unknown_profile(&spec.profile))?;
         let (assigned, s) = match_profile(p, &prep);
         let mut m = build_mapping(Some(p), assigned, &prep, Vec::new());
-        m.explanation = format!(
-            "{} (named in [markers]): {} landmarks, {}/{} required, {} marker labels unmapped. {}",
-            p.name, s.matched, s.required_found, s.required, s.unmatched, m.explanation
+        m.summary = format!(
+            "{} (named in [markers]): {} landmarks, {}/{} required, {} marker labels unmapped",
+            p.name, s.matched, s.required_found, s.required, s.unmatched
         );
+        m.explanation = format!("{}. {}", m.summary, m.explanation);
         m
     };
     apply_overrides(&mut mapping, spec, &prep);
