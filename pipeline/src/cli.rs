@@ -111,6 +111,14 @@ enum Cmd {
         #[arg(long, default_value_t = 120.0)]
         max_wall_s: f64,
     },
+    /// Inspect a folder of capture files (C3D, TRC + GRF MOT, crutch load-cell CSV) and write a
+    /// commented session file of what it guesses (never overwrites one).
+    Init {
+        dir: PathBuf,
+        /// Session file to write (default: DIR/session.toml).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
     /// Write a synthetic capture session with its ground truth to DIR.
     Demo {
         dir: PathBuf,
@@ -410,6 +418,10 @@ fn dispatch(cmd: Cmd) -> Result<i32, String> {
             Ok(0)
         }
         Cmd::C3d { cmd } => crate::adapters::c3d_cmd::run(cmd_to(cmd)),
+        Cmd::Init { dir, out } => {
+            println!("{}", crate::adapters::init_cmd::run(&dir, out.as_deref())?);
+            Ok(0)
+        }
         Cmd::Demo { dir, seed, generator } => {
             use crate::adapters::demo::Generator;
             let g = match generator.as_str() {

@@ -8,6 +8,7 @@ pub mod events;
 pub mod id;
 pub mod ik;
 pub mod ingest;
+pub mod init_cmd;
 pub mod model_cmd;
 pub mod opensim_cmd;
 pub mod parameters;
