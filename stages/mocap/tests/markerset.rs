@@ -32,7 +32,13 @@ fn recognised(rel: &str) -> Option<Recognition> {
 }
 
 /// (file, profile, landmark = label pairs that must be found, unmapped marker labels)
-const REAL: &[(&str, &str, &[(&str, &str)], usize)] = &[
+type Expected = (
+    &'static str,
+    &'static str,
+    &'static [(&'static str, &'static str)],
+    usize,
+);
+const REAL: &[Expected] = &[
     (
         "c3d/c3d.org_via_c3dio/sample_00/Vicon Motion Systems/pyCGM2 lower limb CGM24 Walking01.c3d",
         "plugin_gait_lower",
