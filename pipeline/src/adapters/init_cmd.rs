@@ -431,9 +431,10 @@ fn vertical_axis(trials: &[TrialScan]) -> (usize, String) {
         return (
             k,
             format!(
-                "the loaded plates' force points along {} ({:.0} % of it, {n} plate records)",
+                "the loaded plates' force points along {} ({:.0} % of it, {})",
                 axis_name(k),
-                100.0 * share
+                100.0 * share,
+                plural(n, "plate record")
             ),
         );
     }
@@ -629,12 +630,12 @@ fn session_text(dir: &Path, out_dir: &Path) -> Result<String, String> {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "# gaitlab session written by `gaitlab init {}` from {} capture files.\n\
+        "# gaitlab session written by `gaitlab init {}` from {}.\n\
          # Every value is a guess from the files, explained next to it: check the lines marked CHECK and\n\
          # set the PLACEHOLDER subject values before `gaitlab run`. Paths are relative to this file; unknown\n\
          # keys are refused. Every setting: configs/example_session.toml.",
         dir.display(),
-        trials.len()
+        plural(trials.len(), "capture file")
     );
     for n in &notes {
         let _ = writeln!(s, "# note: {n}");
