@@ -131,10 +131,12 @@ fn main() {
         h.update(read(&manifest).as_bytes());
         hash_tree(&dir.join("src"), &mut h);
         // data a crate compiles in from outside its src/ (include_str!)
-        if name == "gaitlab-mocap" {
-            let data = root.join("data/markersets");
-            hash_tree(&data, &mut h);
-            println!("cargo:rerun-if-changed={}", data.display());
+        for (krate, dir) in [("gaitlab-mocap", "data/markersets"), ("gaitlab-report", "reports")] {
+            if name == krate {
+                let data = root.join(dir);
+                hash_tree(&data, &mut h);
+                println!("cargo:rerun-if-changed={}", data.display());
+            }
         }
         local.insert(name, short(h));
         println!("cargo:rerun-if-changed={}", manifest.display());

@@ -54,6 +54,13 @@ impl StageDef<Session> for Events {
         let syn = node("sync", inp.unit());
         let c3d_events: Vec<Event> =
             serde_json::from_value(inp.json(&ing, "events")?).map_err(|e| StageError::Internal(e.to_string()))?;
+        // `LHS`/`General` and the like as `Foot Strike`/`Left`; only foot events count as the
+        // file's own gait events
+        let c3d_events = gaitlab_mocap::events::normalise_c3d_events(&c3d_events);
+        let use_c3d = cfg.use_c3d_events
+            && c3d_events
+                .iter()
+                .any(|e| e.label == gaitlab_mocap::events::FOOT_STRIKE || e.label == gaitlab_mocap::events::FOOT_OFF);
         let markers =
             MarkerData::from_table(&inp.table(&syn, "markers")?).map_err(|e| StageError::Internal(e.to_string()))?;
         // Plate events come from the unfiltered plates at the analog rate: a low-pass smears the
@@ -125,11 +132,7 @@ impl StageDef<Session> for Events {
             ));
             Vec::new()
         };
-        let chosen = if cfg.use_c3d_events && !c3d_events.is_empty() {
-            c3d_events.clone()
-        } else {
-            detected.clone()
-        };
+        let chosen = if use_c3d { c3d_events.clone() } else { detected.clone() };
         out.json(
             "events",
             serde_json::json!({
@@ -137,7 +140,7 @@ impl StageDef<Session> for Events {
                 "detected": detected,
                 "kinematic": kinematic,
                 "c3d": c3d_events,
-                "source": if cfg.use_c3d_events && !c3d_events.is_empty() { "c3d" } else { "detected" },
+                "source": if use_c3d { "c3d" } else { "detected" },
             }),
         );
         Ok(out)

@@ -104,38 +104,10 @@ pub fn run(dir: &Path, out: Option<&Path>) -> Result<String, String> {
     ))
 }
 
-/// The session text as the loader accepts it: when this gaitlab's loader does not know the
-/// `[markers]` table yet, the table is written commented out (with a note).
+/// The session text, checked to load with the session loader.
 fn checked(out: &Path, text: String) -> Result<String, String> {
-    let first = match Session::parse(out, &text) {
-        Ok(_) => return Ok(text),
-        Err(e) => e,
-    };
-    if !first.contains("unknown field `markers`") {
-        return Err(format!(
-            "{}: the session init wrote does not load: {first}",
-            out.display()
-        ));
-    }
-    let mut commented = String::new();
-    let mut inside = false;
-    for line in text.lines() {
-        if line.trim() == "[markers]" {
-            inside = true;
-            commented
-                .push_str("# (this gaitlab's session loader does not know [markers] yet: uncomment it once it does)\n");
-        } else if line.trim().is_empty() {
-            inside = false;
-        }
-        if inside {
-            commented.push_str("# ");
-        }
-        commented.push_str(line);
-        commented.push('\n');
-    }
-    Session::parse(out, &commented)
-        .map_err(|e| format!("{}: the session init wrote does not load: {e}", out.display()))?;
-    Ok(commented)
+    Session::parse(out, &text).map_err(|e| format!("{}: the session init wrote does not load: {e}", out.display()))?;
+    Ok(text)
 }
 
 /// Files of `dir` (not its subfolders) by lower-case extension, sorted by name.
@@ -1071,6 +1043,14 @@ fn write_events(s: &mut String, trials: &[TrialScan], kinds: &[KindGuess], verti
         Some(t) => {
             let m = &t.recognition.mapping;
             let from = file_name(&t.file);
+            let _ = writeln!(
+                s,
+                "# heel and toe markers come from each trial's [markers] mapping; uncomment to override"
+            );
+            let kv = |s: &mut String, key: &str, value: &str, comment: &str| {
+                s.push_str("# ");
+                kv(s, key, value, comment)
+            };
             for (key, side, word) in [("left", "l", "left"), ("right", "r", "right")] {
                 match m.label(&format!("heel_{side}")) {
                     Some(h) => kv(s, &format!("{key}_heel"), &q(h), &format!("heel_{side} of {from}")),
@@ -1121,14 +1101,13 @@ mod tests {
     }
 
     /// Init `dir`, load what it wrote with the session loader, and return the session with
-    /// the file's text. The loader of this branch has no `[markers]` table: init then writes it
-    /// commented out (checked by `checked`), so the file loads as written.
+    /// the file's text (with its live `[markers]` table).
     fn init_and_load(dir: &Path) -> (Session, String) {
         let out = dir.join("session.toml");
         run(dir, None).unwrap();
         let text = std::fs::read_to_string(&out).unwrap();
         let s = Session::load(&out).unwrap_or_else(|e| panic!("{e}\n{text}"));
-        assert!(text.contains("[markers]"), "{text}");
+        assert!(text.lines().any(|l| l.trim() == "[markers]"), "{text}");
         (s, text)
     }
 
@@ -1167,10 +1146,12 @@ mod tests {
         .collect();
         assert_eq!(k, want, "{text}");
         assert_eq!(s.file.events.vertical_axis, crate::session::Axis::Z);
+        // foot markers are the mapping's: [events] names them only as commented overrides
         assert_eq!(
             (s.file.events.left_heel.as_str(), s.file.events.right_toe.as_str()),
-            ("LHEE", "RTOE")
+            ("", "")
         );
+        assert!(text.contains("# left_heel = \"LHEE\""), "{text}");
         assert_eq!(s.file.crutches.crutch.len(), 2, "{text}");
         assert!(s.file.scale.enabled && s.file.ik.enabled);
         let pass = s.trial("walk_pass").unwrap();
@@ -1240,7 +1221,7 @@ mod tests {
         assert_eq!(walk.files.len(), 2, "{text}");
         assert!(walk.external_loads.is_some(), "{text}");
         assert_eq!(s.file.events.vertical_axis, crate::session::Axis::Y, "{text}");
-        assert_eq!(s.file.events.left_toe, "L.Toe.Tip");
+        assert!(text.contains("# left_toe = \"L.Toe.Tip\""), "{text}");
         assert!(
             text.contains("subject01_walk1_ik.mot: no ground-force columns"),
             "{text}"

@@ -55,6 +55,46 @@ pub const FOOT_OFF: &str = "Foot Off";
 pub const CRUTCH_STRIKE: &str = "Crutch Strike";
 pub const CRUTCH_OFF: &str = "Crutch Off";
 
+/// C3D events in the names this crate uses: labs also write abbreviations with the side in the
+/// label and a `General` context (Qualisys: `LHS`, `RTO`; others: `LFS`, `RFO`, `Heel Strike`,
+/// `Toe Off`). Such an event becomes `Foot Strike`/`Foot Off` with context `Left`/`Right`;
+/// anything else is kept as it is.
+pub fn normalise_c3d_events(events: &[Event]) -> Vec<Event> {
+    events
+        .iter()
+        .map(|e| {
+            let label = e.label.trim();
+            let upper = label.to_ascii_uppercase();
+            let side_of = |c: char| match c {
+                'L' => Some("Left"),
+                'R' => Some("Right"),
+                _ => None,
+            };
+            let kind = |rest: &str| match rest {
+                "HS" | "FS" | "IC" => Some(FOOT_STRIKE),
+                "TO" | "FO" => Some(FOOT_OFF),
+                _ => None,
+            };
+            let sided = (upper.len() == 3)
+                .then(|| side_of(upper.chars().next().unwrap()).zip(kind(&upper[1..])))
+                .flatten();
+            let (context, label) = match sided {
+                Some((side, k)) => (side.to_string(), k),
+                None => match upper.as_str() {
+                    "HEEL STRIKE" | "FOOT CONTACT" | "INITIAL CONTACT" => (e.context.clone(), FOOT_STRIKE),
+                    "TOE OFF" => (e.context.clone(), FOOT_OFF),
+                    _ => return e.clone(),
+                },
+            };
+            Event {
+                label: label.to_string(),
+                context,
+                ..e.clone()
+            }
+        })
+        .collect()
+}
+
 fn by_time(mut ev: Vec<Event>) -> Vec<Event> {
     ev.sort_by(|a, b| a.time_s.partial_cmp(&b.time_s).unwrap());
     ev
@@ -797,5 +837,43 @@ mod tests {
         // the left contact from 0.57 measured by markers only: no cycle
         ev[1].source = "kinematic".into();
         assert!(measured_cycle(&ev, "any", 0.0, 3.0).is_none());
+    }
+}
+
+#[cfg(test)]
+mod normalise_tests {
+    use super::*;
+
+    fn ev(label: &str, context: &str) -> Event {
+        Event {
+            label: label.into(),
+            context: context.into(),
+            time_s: 1.0,
+            source: "c3d".into(),
+        }
+    }
+
+    #[test]
+    fn abbreviated_c3d_events_get_their_side_and_kind() {
+        let got = normalise_c3d_events(&[
+            ev("LHS", "General"),
+            ev("RTO", "General"),
+            ev("rfs", ""),
+            ev("Heel Strike", "Left"),
+            ev("Foot Strike", "Right"),
+            ev("Event", "General"),
+        ]);
+        let pairs: Vec<(&str, &str)> = got.iter().map(|e| (e.label.as_str(), e.context.as_str())).collect();
+        assert_eq!(
+            pairs,
+            [
+                ("Foot Strike", "Left"),
+                ("Foot Off", "Right"),
+                ("Foot Strike", "Right"),
+                ("Foot Strike", "Left"),
+                ("Foot Strike", "Right"),
+                ("Event", "General"),
+            ]
+        );
     }
 }
