@@ -112,7 +112,7 @@ fn export_writes_opensim_files_and_tables_that_match_ezc3d() {
         }
     }
     // the TRC reads back with the same labels and values (mm in the file, m in the table)
-    let trc = gaitlab_mocap::opensim_io::read_trc(out.path().join("markers.trc")).unwrap();
+    let trc = gaitlab_opensim::trc::read_trc(out.path().join("markers.trc")).unwrap();
     let m = parquet_io::read(&out.path().join("markers.parquet")).unwrap();
     assert_eq!(trc.n_frames, m.n_rows());
     let label = &trc.labels[5];
@@ -125,7 +125,7 @@ fn export_writes_opensim_files_and_tables_that_match_ezc3d() {
             col[f]
         );
     }
-    let grf = gaitlab_mocap::opensim_io::read_storage(out.path().join("grf.mot")).unwrap();
+    let grf = gaitlab_opensim::storage::read_storage(out.path().join("grf.mot")).unwrap();
     assert!(grf.table.get("ground_force_1_vy").is_some());
     assert_eq!(grf.table.n_rows(), fp.n_rows());
 }

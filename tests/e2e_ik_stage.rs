@@ -117,7 +117,7 @@ fn ik_stage_matches_opensim_on_subject01() {
     let q = stdout(&run_ok(&["show", s.to_str().unwrap(), "ik/walk1"]));
     let qpath = q.lines().find(|l| l.ends_with("q.parquet")).unwrap();
     let ours = parquet_io::read(std::path::Path::new(qpath)).unwrap();
-    let theirs = gaitlab_mocap::opensim_io::read_storage(
+    let theirs = gaitlab_opensim::storage::read_storage(
         data.join("opensim-reference/gait2354_subject01/subject01_walk1_ik_refmodel.mot"),
     )
     .unwrap();
@@ -174,7 +174,7 @@ fn id_stage_matches_opensim_on_subject01() {
     let tpath = tau.lines().find(|l| l.ends_with("tau.parquet")).unwrap();
     let ours = parquet_io::read(std::path::Path::new(tpath)).unwrap();
     let theirs =
-        gaitlab_mocap::opensim_io::read_storage(data.join("opensim-reference/gait2354_subject01/id_ref_inputs.sto"))
+        gaitlab_opensim::storage::read_storage(data.join("opensim-reference/gait2354_subject01/id_ref_inputs.sto"))
             .unwrap();
     let t_ours = ours.get("time_s").unwrap();
     let t_ref = theirs.table.get("time_s").unwrap();

@@ -41,9 +41,9 @@ fn model_markers_reproduce_opensims_ik_marker_errors() {
         "--out",
         trc_out.to_str().unwrap(),
     ]);
-    let model = gaitlab_mocap::opensim_io::read_trc(&trc_out).unwrap();
-    let model_t = gaitlab_mocap::opensim_io::read_trc_table(&trc_out).unwrap();
-    let exp = gaitlab_mocap::opensim_io::read_trc(pipe.join("subject01_walk1.trc")).unwrap();
+    let model = gaitlab_opensim::trc::read_trc(&trc_out).unwrap();
+    let model_t = gaitlab_opensim::trc::read_trc_table(&trc_out).unwrap();
+    let exp = gaitlab_opensim::trc::read_trc(pipe.join("subject01_walk1.trc")).unwrap();
     // markers with <apply>true</apply> in the IK task set
     let setup = std::fs::read_to_string(pipe.join("subject01_Setup_IK.xml")).unwrap();
     let mut tasks = Vec::new();
@@ -59,11 +59,11 @@ fn model_markers_reproduce_opensims_ik_marker_errors() {
         }
     }
     assert!(tasks.len() > 20, "{tasks:?}");
-    let errs = gaitlab_mocap::opensim_io::read_storage(refd.join("subject01_ik_marker_errors.sto")).unwrap();
+    let errs = gaitlab_opensim::storage::read_storage(refd.join("subject01_ik_marker_errors.sto")).unwrap();
     let t_err = errs.table.get("time_s").unwrap();
     let rms_ref = errs.table.get("marker_error_RMS").unwrap();
     let times = model_t.get("time_s").unwrap();
-    let exp_times = gaitlab_mocap::opensim_io::read_trc_table(pipe.join("subject01_walk1.trc")).unwrap();
+    let exp_times = gaitlab_opensim::trc::read_trc_table(pipe.join("subject01_walk1.trc")).unwrap();
     let exp_t = exp_times.get("time_s").unwrap();
     let mut worst: f64 = 0.0;
     for (k, &te) in t_err.iter().enumerate() {

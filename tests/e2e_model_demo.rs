@@ -350,7 +350,7 @@ fn crutch_weld_recovers_the_generators_weld() {
     // the welded model puts the crutch markers where the capture has them: forward kinematics
     // at PASS's IK coordinates against the synchronised crutch markers (lab z-up -> model y-up)
     let osim = show(&s, "crutch_weld/session", "model_with_crutches.osim");
-    let (model, _) = gaitlab_body::load_model(osim.to_str().unwrap()).unwrap();
+    let (model, _) = gaitlab_opensim::load_model(osim.to_str().unwrap()).unwrap();
     let q = parquet_io::read(&show(&s, "ik/walk_pass", "q.parquet")).unwrap();
     let mk = parquet_io::read(&show(&s, "sync/walk_pass", "markers.parquet")).unwrap();
     let mut ws = gaitlab_body::Workspace::<f64>::new(&model);

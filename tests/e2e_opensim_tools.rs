@@ -5,7 +5,7 @@
 mod common;
 use common::*;
 
-use gaitlab_mocap::opensim_io::read_storage;
+use gaitlab_opensim::storage::read_storage;
 
 #[test]
 fn scale_ik_id_chain_matches_opensim() {

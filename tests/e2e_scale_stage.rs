@@ -97,9 +97,9 @@ opensim_compatible = true
         "--setup",
         copy.path().join("subject01_Setup_Scale.xml").to_str().unwrap(),
     ]);
-    let (cli, _) = gaitlab_body::osim::read_osim(&copy.path().join("subject01_simbody.osim")).unwrap();
-    let (stage, _) = gaitlab_body::osim::read_osim(&art.join("model.osim")).unwrap();
-    let (opensim, _) = gaitlab_body::osim::read_osim(&refd.join("subject01_simbody.osim")).unwrap();
+    let (cli, _) = gaitlab_opensim::osim::read_osim(&copy.path().join("subject01_simbody.osim")).unwrap();
+    let (stage, _) = gaitlab_opensim::osim::read_osim(&art.join("model.osim")).unwrap();
+    let (opensim, _) = gaitlab_opensim::osim::read_osim(&refd.join("subject01_simbody.osim")).unwrap();
     let mut worst = 0.0f64;
     for m in &cli.markers {
         let o = stage
@@ -155,7 +155,7 @@ fn scale_stage_recovers_the_model_demo_subject() {
     let subject: toml::Value = toml::from_str(&std::fs::read_to_string(&s).unwrap()).unwrap();
     assert!((mass - subject["subject"]["mass_kg"].as_float().unwrap()).abs() < 1e-6);
     // placed markers vs the generating model's
-    let (placed, _) = gaitlab_body::osim::read_osim(&art.join("model.osim")).unwrap();
+    let (placed, _) = gaitlab_opensim::osim::read_osim(&art.join("model.osim")).unwrap();
     let truth = gaitlab_body::builtin::fullbody();
     let mut worst = (0.0f64, String::new());
     for m in &placed.markers {

@@ -71,7 +71,7 @@ fn track_command_writes_solution_and_summary() {
     }
     assert!(s["rmse_deg_mean"].as_f64().unwrap() < 2.0);
     assert!(s["rmse_cm_mean"].as_f64().unwrap() < 1.0);
-    let sol = gaitlab_mocap::opensim_io::read_storage(out.path().join("solution.sto")).unwrap();
+    let sol = gaitlab_opensim::storage::read_storage(out.path().join("solution.sto")).unwrap();
     assert_eq!(sol.table.n_rows(), 21);
 }
 
@@ -111,7 +111,7 @@ fn study_command_on_a_whole_rajagopal_stride() {
             stderr(&o)
         );
     }
-    let grf = gaitlab_mocap::opensim_io::read_storage(d.join("ExpData/grf_walk.mot")).unwrap();
+    let grf = gaitlab_opensim::storage::read_storage(d.join("ExpData/grf_walk.mot")).unwrap();
     let t = grf.table.get("time_s").unwrap();
     let fy = grf.table.get("ground_force_r_vy").unwrap();
     let strikes: Vec<f64> = (1..t.len())

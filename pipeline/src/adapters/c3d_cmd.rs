@@ -31,11 +31,11 @@ pub fn run(cmd: C3dCommand) -> Result<i32, String> {
             let commit = |name: &str| -> Result<(), String> {
                 std::fs::rename(tmp(name), out.join(name)).map_err(|e| format!("{}: {e}", out.join(name).display()))
             };
-            mocap::opensim_io::write_trc(tmp("markers.trc"), &cap.markers, mocap::opensim_io::LengthUnit::Mm)
+            gaitlab_opensim::trc::write_trc(tmp("markers.trc"), &cap.markers, gaitlab_opensim::trc::LengthUnit::Mm)
                 .map_err(|e| e.to_string())?;
             commit("markers.trc")?;
-            let grf = mocap::grf::plates_to_storage(&cap.plate_data, &cap.plates);
-            mocap::opensim_io::write_storage(tmp("grf.mot"), &grf).map_err(|e| e.to_string())?;
+            let grf = gaitlab_opensim::grf::plates_to_storage(&cap.plate_data, &cap.plates);
+            gaitlab_opensim::storage::write_storage(tmp("grf.mot"), &grf).map_err(|e| e.to_string())?;
             commit("grf.mot")?;
             for (name, t) in [
                 ("markers.parquet", cap.markers.to_table()),

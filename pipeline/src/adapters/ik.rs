@@ -189,9 +189,9 @@ pub fn fit_trial(fit: &Fit, inp: &Inputs, model: &body::Model) -> Result<Outputs
         )
         .expect("len");
     }
-    let st = gaitlab_mocap::opensim_io::Storage::new("ik", Some(true), mot);
+    let st = gaitlab_opensim::storage::Storage::new("ik", Some(true), mot);
     let tmp = std::env::temp_dir().join(format!("gaitlab-ik-{}-{}.mot", std::process::id(), inp.unit()));
-    gaitlab_mocap::opensim_io::write_storage(&tmp, &st).map_err(|e| StageError::Internal(e.to_string()))?;
+    gaitlab_opensim::storage::write_storage(&tmp, &st).map_err(|e| StageError::Internal(e.to_string()))?;
     let bytes = std::fs::read(&tmp).map_err(|e| StageError::Internal(e.to_string()))?;
     let _ = std::fs::remove_file(&tmp);
     out.file("ik.mot", bytes);

@@ -73,7 +73,7 @@ fn read_capture(path: &Path) -> Result<Capture, StageError> {
     match ext.as_str() {
         "c3d" => mocap::c3d::read(path).map_err(StageError::input),
         "trc" => {
-            let markers = mocap::opensim_io::read_trc(path).map_err(StageError::input)?;
+            let markers = gaitlab_opensim::trc::read_trc(path).map_err(StageError::input)?;
             Ok(Capture {
                 markers,
                 ..Default::default()
@@ -132,7 +132,7 @@ impl StageDef<Session> for Ingest {
         let trial = inp.unit();
         let mut out = Outputs::new();
         let mut capture: Option<Capture> = None;
-        let mut mot: Option<mocap::opensim_io::Storage> = None;
+        let mut mot: Option<gaitlab_opensim::storage::Storage> = None;
         let mut marker_file = None;
         for f in &cfg.files {
             let p = inp.file(f)?;
@@ -142,7 +142,7 @@ impl StageDef<Session> for Ingest {
                 .unwrap_or("")
                 .to_ascii_lowercase();
             if ext == "mot" {
-                mot = Some(mocap::opensim_io::read_storage(&p).map_err(StageError::input)?);
+                mot = Some(gaitlab_opensim::storage::read_storage(&p).map_err(StageError::input)?);
             } else if capture.is_some() {
                 return Err(StageError::input(format!("trial {trial}: more than one marker file")));
             } else {

@@ -3,7 +3,6 @@
 use std::path::Path;
 
 use gaitlab_body as body;
-use gaitlab_mocap as mocap;
 use gaitlab_mocap::MarkerData;
 
 /// `spec` is a `.osim` path or `builtin:fullbody`; `variant` e.g. `hat`, `full+crutches:hand`.
@@ -15,7 +14,7 @@ pub fn load(spec: &str, variant: Option<&str>) -> Result<body::Model, String> {
     if !spec.starts_with("builtin:") && !Path::new(spec).is_file() {
         return Err(format!("{spec}: model file not found"));
     }
-    let (m, warnings) = body::load_model(&full).map_err(|e| format!("{spec}: {e}"))?;
+    let (m, warnings) = gaitlab_opensim::load_model(&full).map_err(|e| format!("{spec}: {e}"))?;
     for w in warnings {
         eprintln!("warning: {spec}: {w}");
     }
@@ -36,7 +35,7 @@ pub fn info(spec: &str, variant: Option<&str>, json: bool) -> Result<i32, String
 /// the motion's rate, as OpenSim's IK writes its model marker locations.
 pub fn markers(spec: &str, variant: Option<&str>, motion: &Path, out: &Path) -> Result<i32, String> {
     let m = load(spec, variant)?;
-    let st = mocap::opensim_io::read_storage(motion).map_err(|e| e.to_string())?;
+    let st = gaitlab_opensim::storage::read_storage(motion).map_err(|e| e.to_string())?;
     let in_degrees = st.in_degrees.unwrap_or(true);
     let names: Vec<String> = st.table.names().to_vec();
     let n = st.table.n_rows();
@@ -76,14 +75,14 @@ pub fn markers(spec: &str, variant: Option<&str>, motion: &Path, out: &Path) -> 
         xyz_m: xyz,
     };
     // keep the motion's own time column (OpenSim files often carry rounded times)
-    let trc = mocap::opensim_io::TrcFile {
+    let trc = gaitlab_opensim::trc::TrcFile {
         name: out
             .file_name()
             .map(|n| n.to_string_lossy().to_string())
             .unwrap_or_default(),
         data_rate_hz: rate,
         camera_rate_hz: rate,
-        units: mocap::opensim_io::LengthUnit::Mm,
+        units: gaitlab_opensim::trc::LengthUnit::Mm,
         orig_data_rate_hz: rate,
         orig_data_start_frame: 1,
         orig_num_frames: n,
@@ -92,7 +91,7 @@ pub fn markers(spec: &str, variant: Option<&str>, motion: &Path, out: &Path) -> 
         markers: md,
     };
     let tmp = out.with_extension(format!("tmp-{}", std::process::id()));
-    mocap::opensim_io::write_trc_file(&tmp, &trc).map_err(|e| e.to_string())?;
+    gaitlab_opensim::trc::write_trc_file(&tmp, &trc).map_err(|e| e.to_string())?;
     std::fs::rename(&tmp, out).map_err(|e| format!("{}: {e}", out.display()))?;
     println!("{}", out.display());
     Ok(0)

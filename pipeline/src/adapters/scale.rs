@@ -346,7 +346,10 @@ impl StageDef<Session> for Scale {
                 skipped.join(", ")
             ));
         }
-        out.file(MODEL_FILE, body::osim::to_osim_string(&final_model).into_bytes());
+        out.file(
+            MODEL_FILE,
+            gaitlab_opensim::osim::to_osim_string(&final_model).into_bytes(),
+        );
         // the internal form (bodies, joints, coordinates, markers; `gaitlab model info --json`)
         out.json("model", final_model.info_json());
         let segs: Vec<String> = def.bodies.iter().map(|b| b.name.clone()).collect();

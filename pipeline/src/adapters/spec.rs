@@ -65,7 +65,7 @@ impl ModelSpec {
         }
     }
 
-    /// The unscaled source as a `body::load_model` spec (no variant).
+    /// The unscaled source as a `gaitlab_opensim::load_model` spec (no variant).
     pub fn source_spec(&self, inp: &Inputs) -> Result<String, StageError> {
         if self.source.starts_with("builtin:") {
             Ok(self.source.clone())
@@ -88,7 +88,7 @@ impl ModelSpec {
         } else {
             format!("{base}?variant={}", self.variant)
         };
-        body::load_model(&spec)
+        gaitlab_opensim::load_model(&spec)
             .map(|(m, _)| m)
             .map_err(|e| StageError::input(format!("model {}: {e}", self.source)))
     }

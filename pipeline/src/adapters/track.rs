@@ -313,7 +313,7 @@ impl StageDef<Session> for Track {
         let internal = |e: String| StageError::Internal(e);
         let model = if crutch {
             let path = inp.path(&node("crutch_weld", super::weld::UNIT), super::weld::WELDED_MODEL_FILE)?;
-            gaitlab_body::load_model(&path.display().to_string())
+            gaitlab_opensim::load_model(&path.display().to_string())
                 .map_err(|e| internal(format!("{}: {e}", path.display())))?
                 .0
         } else {

@@ -298,7 +298,7 @@ impl StageDef<Session> for CrutchWeld {
         let mut out = Outputs::new();
         out.file(
             WELDED_MODEL_FILE,
-            gaitlab_body::osim::to_osim_string(&welded).into_bytes(),
+            gaitlab_opensim::osim::to_osim_string(&welded).into_bytes(),
         );
         out.json(
             "weld",
@@ -358,7 +358,7 @@ impl StageDef<Session> for IkCrutch {
     fn run(&self, inp: &Inputs) -> Result<Outputs, StageError> {
         let c: IkCrutchConfig = inp.config_as()?;
         let path = inp.path(&node("crutch_weld", UNIT), WELDED_MODEL_FILE)?;
-        let (model, _) = gaitlab_body::load_model(&path.display().to_string())
+        let (model, _) = gaitlab_opensim::load_model(&path.display().to_string())
             .map_err(|e| StageError::Internal(format!("{}: {e}", path.display())))?;
         let fit = super::ik::Fit {
             ik: &c.ik,

@@ -4,6 +4,7 @@
 //! JSON written by data/opensim_refs/make_refs.py (run it just before for same-machine numbers).
 
 use gaitlab_body::*;
+use gaitlab_opensim::{load_model, osim};
 use nalgebra::{DMatrix, Vector3};
 use num_dual::{DualSVec64, HyperDualSVec64};
 use std::hint::black_box;

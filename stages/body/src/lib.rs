@@ -2,7 +2,8 @@
 //!
 //! * [`Model`] — immutable description (bodies, joints, coordinates, couplers, markers,
 //!   contact slots); [`Workspace`] — preallocated scratch (model/data split).
-//! * [`osim`] — OpenSim `.osim` import/export with OpenSim/Simbody joint semantics.
+//! * OpenSim `.osim` import/export (OpenSim/Simbody joint semantics) and loading a model
+//!   from a spec are in `gaitlab-opensim`, which builds this crate's [`ModelDef`].
 //! * Algorithms generic over [`Scalar`] (`f64`, `Dual64`, `DualSVec64<N>`,
 //!   `HyperDualSVec64<M, N>`, and the fast branch-free [`FDual<N>`] / [`FHyperDual<M, N>`]):
 //!   forward kinematics, marker Jacobians, inverse dynamics (RNEA), mass matrix, momenta,
@@ -19,13 +20,12 @@ pub mod jacobian;
 pub mod kinematics;
 pub mod model;
 pub mod momentum;
-pub mod osim;
 pub mod rnea;
 pub mod spatial;
 pub mod variant;
 pub mod workspace;
 
-pub use api::{load_model, model_markers_for_motion, MarkerRows};
+pub use api::{model_markers_for_motion, MarkerRows};
 pub use derivatives::{IdJacobian, IdWrt};
 pub use error::{BodyError, Result};
 pub use function::{Function, SimmSpline};

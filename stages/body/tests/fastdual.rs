@@ -5,6 +5,7 @@
 mod common;
 use common::*;
 use gaitlab_body::*;
+use gaitlab_opensim::load_model;
 use nalgebra::{Matrix3, RealField, SMatrix, Vector3};
 use num_dual::{Derivative, DualSVec64, HyperDualSVec64};
 

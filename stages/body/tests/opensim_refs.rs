@@ -5,6 +5,7 @@
 mod common;
 use common::*;
 use gaitlab_body::*;
+use gaitlab_opensim::osim;
 use nalgebra::Vector3;
 
 struct Case {

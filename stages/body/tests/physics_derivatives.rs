@@ -4,6 +4,7 @@ mod common;
 use common::*;
 use gaitlab_body::momentum::*;
 use gaitlab_body::*;
+use gaitlab_opensim::osim;
 use nalgebra::{DMatrix, Vector3};
 
 fn models() -> Vec<(String, Model)> {

@@ -34,7 +34,7 @@ pub struct MarkerFrames {
 impl MarkerFrames {
     /// Read a `.trc` file (any length unit; converted to metres; the file's own times kept).
     pub fn read_trc(path: &Path) -> Result<Self> {
-        let trc = gaitlab_mocap::opensim_io::read_trc_file(path).map_err(|e| FitError::io(path, e))?;
+        let trc = gaitlab_opensim::trc::read_trc_file(path).map_err(|e| FitError::io(path, e))?;
         let md = &trc.markers;
         let nm = md.labels.len();
         let xyz = (0..md.n_frames)

@@ -7,7 +7,7 @@ use crate::id::IdResult;
 use crate::ik::IkResult;
 use crate::modelinfo::{motion_types, OsimMotion};
 use gaitlab_body::Model;
-use gaitlab_mocap::opensim_io::{read_storage, write_storage, Storage};
+use gaitlab_opensim::storage::{read_storage, write_storage, Storage};
 use gaitlab_table::Table;
 use std::path::Path;
 

@@ -102,7 +102,7 @@ pub fn load_model(setup: &Path, item: &str, path: &Path) -> Result<Model> {
             format!("model file '{}' does not exist", path.display()),
         ));
     }
-    let (def, _warn) = gaitlab_body::osim::read_osim(path).map_err(|e| FitError::model(path, e))?;
+    let (def, _warn) = gaitlab_opensim::osim::read_osim(path).map_err(|e| FitError::model(path, e))?;
     Model::new(def).map_err(|e| FitError::model(path, e))
 }
 
@@ -596,7 +596,7 @@ pub fn run_scale_setup_with(setup: &Path, symmetric: bool) -> Result<ScaleSummar
         ));
     }
     let generic_xml = xml::read_text(&model_path)?;
-    let (mut def, _w) = gaitlab_body::osim::parse_osim(&generic_xml).map_err(|e| FitError::model(&model_path, e))?;
+    let (mut def, _w) = gaitlab_opensim::osim::parse_osim(&generic_xml).map_err(|e| FitError::model(&model_path, e))?;
     let parts = scale_setup_parts(setup, tool)?;
     if let Some(p) = &parts.marker_set_file {
         update_marker_set(&mut def, &read_marker_set(p)?);

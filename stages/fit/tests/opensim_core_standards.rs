@@ -98,7 +98,7 @@ fn scale_standard() {
     }
     eprintln!("Scale standard: max scale-factor diff {max_d:.2e} (std printed to 6 digits)");
     assert!(max_d < 5e-6);
-    let (std, _) = gaitlab_body::osim::read_osim(&dir.join("std_subject01_simbody.osim")).unwrap();
+    let (std, _) = gaitlab_opensim::osim::read_osim(&dir.join("std_subject01_simbody.osim")).unwrap();
     let mut worst = (0.0f64, String::new());
     let mut over = vec![];
     for m in &std.markers {

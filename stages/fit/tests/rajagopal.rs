@@ -111,7 +111,7 @@ fn debug_kinematics_at_opensim_pose() {
     let Some((dir, refd)) = setup_dir("raj-dbg") else {
         return;
     };
-    let (def, _) = gaitlab_body::osim::read_osim(&dir.join("Scale/subject_scaled_walk.osim")).unwrap();
+    let (def, _) = gaitlab_opensim::osim::read_osim(&dir.join("Scale/subject_scaled_walk.osim")).unwrap();
     let model = gaitlab_body::Model::new(def).unwrap();
     let (ik, _) = read_series(&refd.join("ik_output_walk.mot")).unwrap();
     let data = gaitlab_fit::MarkerFrames::read_trc(&dir.join("ExpData/motion_capture_walk.trc")).unwrap();

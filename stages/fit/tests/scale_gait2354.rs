@@ -42,7 +42,7 @@ fn scale_matches_opensim() {
     let total: f64 = sum.model.bodies.iter().map(|b| b.mass).sum();
     assert!((total - 72.6).abs() < 1e-9, "mass {total}");
     // placed markers vs OpenSim 4.6's scaled + placed model
-    let (rdef, _) = gaitlab_body::osim::read_osim(&refd.join("subject01_simbody.osim")).unwrap();
+    let (rdef, _) = gaitlab_opensim::osim::read_osim(&refd.join("subject01_simbody.osim")).unwrap();
     let mut worst = (0.0f64, String::new());
     let mut sum_d = 0.0;
     for m in &rdef.markers {
@@ -93,7 +93,7 @@ fn scale_matches_opensim() {
     eprintln!("joint frames: max diff {dj:.2e} m");
     assert!(dj < 1e-9);
     // the written model reads back with the same markers
-    let (wdef, _) = gaitlab_body::osim::read_osim(&dir.join("subject01_simbody.osim")).unwrap();
+    let (wdef, _) = gaitlab_opensim::osim::read_osim(&dir.join("subject01_simbody.osim")).unwrap();
     for m in &wdef.markers {
         let o = sum.model.markers.iter().find(|x| x.name == m.name).unwrap();
         assert!((o.offset - m.offset).norm() < 1e-12);

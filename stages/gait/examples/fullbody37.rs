@@ -67,7 +67,7 @@ fn fullbody_reference() -> (gaitlab_body::Model, TrackingReference, String) {
     };
     let s = model_session(7, &spec).unwrap();
     let tr = &s.trials[0].truth;
-    let (model, _) = gaitlab_body::load_model(&tr.model).unwrap();
+    let (model, _) = gaitlab_opensim::load_model(&tr.model).unwrap();
     let strikes: Vec<f64> = tr
         .events
         .iter()

@@ -29,7 +29,7 @@ fn main() {
         .any(|v| std::env::var(v).is_ok())
     {
         // Variant: residual curvature dropped from the Hessian.
-        let (model, _) = gaitlab_body::load_model(&args.model).unwrap();
+        let (model, _) = gaitlab_opensim::load_model(&args.model).unwrap();
         let r = load_opensim_reference(
             &model,
             &args.coordinates,

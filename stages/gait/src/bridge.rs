@@ -147,7 +147,7 @@ mod tests {
     /// values; `second_order = false` zeroes only the second-order part.
     #[test]
     fn any_scalar_type_and_first_order_only() {
-        let (model, _) = gaitlab_body::load_model("builtin:fullbody").unwrap();
+        let (model, _) = gaitlab_opensim::load_model("builtin:fullbody").unwrap();
         let n = model.ndof();
         let z: Vec<f64> = (0..n).map(|i| 0.1 + 0.01 * i as f64).collect();
         let mut b = Bridged::new(Fk, Arc::new(model));

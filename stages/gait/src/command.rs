@@ -2,8 +2,8 @@
 
 use std::path::{Path, PathBuf};
 
-use gaitlab_body::load_model;
-use gaitlab_mocap::opensim_io::{write_storage, Storage};
+use gaitlab_opensim::load_model;
+use gaitlab_opensim::storage::{write_storage, Storage};
 use gaitlab_table::Table;
 use serde_json::json;
 
@@ -14,7 +14,7 @@ use crate::GaitError;
 /// Arguments of `gaitlab track`.
 #[derive(Debug, Clone)]
 pub struct TrackArgs {
-    /// `.osim` path or `builtin:…` spec (see `gaitlab_body::load_model`).
+    /// `.osim` path or `builtin:…` spec (see `gaitlab_opensim::load_model`).
     pub model: String,
     /// Coordinates `.mot`/`.sto` (e.g. IK output).
     pub coordinates: PathBuf,

@@ -253,7 +253,7 @@ mod tests {
     use std::sync::Arc;
 
     fn setup(exact: bool, offset: f64) -> (MarkerGoal, Vec<f64>, usize) {
-        let (model, _) = gaitlab_body::load_model("builtin:fullbody").unwrap();
+        let (model, _) = gaitlab_opensim::load_model("builtin:fullbody").unwrap();
         let n = model.ndof();
         let q: Vec<f64> = (0..n).map(|i| 0.1 * ((i as f64) * 1.7).sin()).collect();
         let mut ws = Workspace::<f64>::new(&model);

@@ -3,8 +3,8 @@
 use std::path::{Path, PathBuf};
 
 use gaitlab_body::{Model, MotionType};
-use gaitlab_mocap::opensim_io::read_storage;
 use gaitlab_mocap::signal::{filtfilt, Butterworth};
+use gaitlab_opensim::storage::read_storage;
 
 use crate::GaitError;
 

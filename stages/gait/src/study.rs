@@ -4,7 +4,8 @@
 
 use std::path::Path;
 
-use gaitlab_body::{load_model, Model};
+use gaitlab_body::Model;
+use gaitlab_opensim::load_model;
 use serde_json::json;
 
 use crate::command::{summary_json, TrackArgs};

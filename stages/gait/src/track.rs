@@ -1029,7 +1029,7 @@ mod tests {
     /// finite differences of f64 evaluations.
     #[test]
     fn residual_derivatives_match_finite_differences() {
-        let (model, _) = gaitlab_body::load_model("builtin:fullbody").unwrap();
+        let (model, _) = gaitlab_opensim::load_model("builtin:fullbody").unwrap();
         let nb = model.n_bodies();
         let nq = model.ndof();
         let rf = ResidualFn {

@@ -20,7 +20,7 @@ fn data() -> Option<PathBuf> {
 }
 
 fn setup(d: &PathBuf, t0: f64, t1: f64) -> (gaitlab_body::Model, TrackingReference) {
-    let (model, _) = gaitlab_body::load_model(
+    let (model, _) = gaitlab_opensim::load_model(
         &d.join("opensim-reference/gait2354_subject01/subject01_simbody.osim")
             .display()
             .to_string(),

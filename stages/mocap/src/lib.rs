@@ -1,15 +1,15 @@
-//! Motion-capture data: readers and writers (C3D, OpenSim TRC/MOT/STO, crutch load-cell CSV),
-//! force-plate wrenches, signal processing (Butterworth, resampling, gaps) and gait events.
+//! Motion-capture data: readers and writers (C3D, crutch load-cell CSV; OpenSim TRC/MOT/STO are
+//! in gaitlab-opensim, on this crate's types), force-plate wrenches, signal processing
+//! (Butterworth, resampling, gaps) and gait events.
 //! Knows nothing of caching; every function works on plain data.
 
 pub mod c3d;
 pub mod events;
 pub mod forceplate;
-pub mod grf;
 pub mod loadcell;
-pub mod opensim_io;
 pub mod signal;
 pub mod sync;
+pub mod text;
 pub mod types;
 
 pub use types::*;

@@ -36,9 +36,9 @@ use std::path::Path;
 
 use gaitlab_table::Table;
 
-pub use crate::opensim_io::IoError;
-use crate::opensim_io::{format_f64, parse_cell, read_lines, write_text};
 use crate::signal::{resample_cubic, resample_linear, shift_times, SignalError};
+pub use crate::text::IoError;
+use crate::text::{format_f64, parse_cell, read_lines, write_text};
 
 /// How to read a load-cell CSV.
 #[derive(Clone, Debug, PartialEq)]

@@ -23,7 +23,8 @@
 //!   1.32739 m, L 0.66573 + 0.66247 = 1.32820 m, mean 1.32780 m; speed R 1.0756, L 1.0944 m/s.
 //! * Step width at the strikes (|z| difference): RHS 0.61818 0.16007 m, LHS 1.24519 0.13225 m.
 
-use gaitlab_mocap::opensim_io::{read_storage, read_trc};
+use gaitlab_opensim::storage::read_storage;
+use gaitlab_opensim::trc::read_trc;
 use gaitlab_report::*;
 
 fn data_dir() -> Option<std::path::PathBuf> {

@@ -5,11 +5,11 @@
 //! CoP is undefined (plate unloaded) force, point and torque are written as 0, as OpenSim
 //! tools do.
 
+use gaitlab_mocap::sync::plate_frame;
+use gaitlab_mocap::{ForcePlate, PlateData};
 use gaitlab_table::Table;
 
-use crate::opensim_io::Storage;
-use crate::sync::plate_frame;
-use crate::types::{ForcePlate, PlateData};
+use crate::storage::Storage;
 
 pub fn plates_to_storage(pd: &PlateData, geometry: &[ForcePlate]) -> Storage {
     let n = pd.n_samples();

@@ -13,9 +13,9 @@
 //! in F. BallJoint/FreeJoint rotations are body-fixed X-Y-Z Euler angles; UniversalJoint is
 //! X then Y; PinJoint is about Z; PlanarJoint is Rz, Tx, Ty; SliderJoint is Tx.
 
-use crate::error::{BodyError, Result};
-use crate::function::{Function, SimmSpline};
-use crate::model::*;
+use gaitlab_body::model::*;
+use gaitlab_body::spatial::{euler_xyz, euler_xyz_from_matrix, inertia_from6};
+use gaitlab_body::{BodyError, Function, Result, SimmSpline};
 use nalgebra::Vector3;
 use roxmltree::{Document, Node};
 use std::collections::{BTreeMap, HashMap};
@@ -437,14 +437,14 @@ fn resolve_frame(
         ));
     }
     // compose parent offset ∘ this offset
-    let rp = crate::spatial::euler_xyz(&parent_off.orientation);
-    let r = rp * crate::spatial::euler_xyz(&rf.o);
+    let rp = euler_xyz(&parent_off.orientation);
+    let r = rp * euler_xyz(&rf.o);
     Ok((
         body,
         OffsetFrame {
             name: name.to_string(),
             translation: parent_off.translation + rp * rf.t,
-            orientation: crate::spatial::euler_xyz_from_matrix(&r),
+            orientation: euler_xyz_from_matrix(&r),
         },
     ))
 }
@@ -486,10 +486,10 @@ pub fn parse_osim(xml: &str) -> Result<(ModelDef, Vec<String>)> {
             if v.len() != 6 {
                 return err(format!("body '{name}': <inertia> needs 6 numbers"));
             }
-            crate::spatial::inertia_from6(&[v[0], v[1], v[2], v[3], v[4], v[5]])
+            inertia_from6(&[v[0], v[1], v[2], v[3], v[4], v[5]])
         } else {
             let g = |t: &str| num(b, t, 0.0);
-            crate::spatial::inertia_from6(&[
+            inertia_from6(&[
                 g("inertia_xx")?,
                 g("inertia_yy")?,
                 g("inertia_zz")?,
@@ -641,7 +641,7 @@ pub fn parse_osim(xml: &str) -> Result<(ModelDef, Vec<String>)> {
             if !body_names.contains_key(&body) && body != GROUND {
                 // marker on an offset frame: fold the frame into the offset
                 let (bb, off) = resolve_frame(&body, &HashMap::new(), &global_frames, &body_names, 0)?;
-                offset = off.translation + crate::spatial::euler_xyz(&off.orientation) * offset;
+                offset = off.translation + euler_xyz(&off.orientation) * offset;
                 body = bb;
             }
             def.markers.push(MarkerDef {

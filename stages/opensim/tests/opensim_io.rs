@@ -3,7 +3,9 @@
 
 use std::path::{Path, PathBuf};
 
-use gaitlab_mocap::opensim_io::*;
+use gaitlab_opensim::storage::*;
+use gaitlab_opensim::trc::*;
+use gaitlab_opensim::IoError;
 use gaitlab_table::Table;
 
 /// `shared/data`, or `None` (with a notice) when absent; with `CI` set, absence fails.
@@ -20,7 +22,7 @@ fn data_dir() -> Option<PathBuf> {
 }
 
 fn tmp(name: &str) -> PathBuf {
-    let d = Path::new(env!("CARGO_TARGET_TMPDIR")).join("gaitlab-mocap-opensim_io");
+    let d = Path::new(env!("CARGO_TARGET_TMPDIR")).join("gaitlab-opensim-opensim_io");
     std::fs::create_dir_all(&d).unwrap();
     d.join(name)
 }
@@ -433,25 +435,4 @@ fn storage_4x_layout_new_and_errors() {
 
     let bad = Storage::new("x", None, Table::new().with("a", vec![1.0]).unwrap());
     assert!(write_storage(&p, &bad).unwrap_err().to_string().contains("no 'time_s'"));
-}
-
-#[test]
-fn format_f64_round_trips() {
-    for v in [
-        0.0,
-        -0.0,
-        1.0,
-        0.1,
-        1.0 / 3.0,
-        1e-7,
-        -2.5e-300,
-        6.02e23,
-        123456.789,
-        f64::MAX,
-        f64::MIN_POSITIVE,
-    ] {
-        assert_eq!(format_f64(v).parse::<f64>().unwrap().to_bits(), v.to_bits(), "{v}");
-    }
-    assert_eq!(format_f64(f64::NAN), "NaN");
-    assert_eq!(format_f64(0.25), "0.25");
 }

@@ -2,10 +2,9 @@
 //! SpatialTransforms), coordinates, coupler constraints, markers and contact spheres.
 //! Muscles, geometry and everything else the importer drops are not written.
 
-use crate::error::{BodyError, Result};
-use crate::function::Function;
-use crate::model::*;
-use crate::spatial::inertia_to6;
+use gaitlab_body::model::*;
+use gaitlab_body::spatial::inertia_to6;
+use gaitlab_body::{BodyError, Function, Result};
 use nalgebra::Vector3;
 use std::fmt::Write;
 
