@@ -12,7 +12,7 @@
 mod common;
 use common::*;
 
-use gaitlab_fit::scale::read_scale_set;
+use gaitlab_opensim::setup::read_scale_set;
 
 fn summary(cache: &std::path::Path) -> (std::path::PathBuf, serde_json::Value) {
     let units = cache.join("objects/scale/session");

@@ -115,7 +115,11 @@ pub(crate) fn plate_loads(
     plates: &PlateData,
     events: &[Event],
     hindfoot: Option<&Hindfoot>,
-) -> (Vec<fit::ExternalForceDef>, fit::filter::Series, Vec<String>) {
+) -> (
+    Vec<gaitlab_opensim::setup::ExternalForceDef>,
+    fit::filter::Series,
+    Vec<String>,
+) {
     let n = plates.n_samples();
     let time: Vec<f64> = (0..n)
         .map(|i| plates.start_time_s + i as f64 / plates.rate_hz)
@@ -192,7 +196,7 @@ pub(crate) fn plate_loads(
             names.push(format!("{prefix}{suffix}"));
             cols.push(fc[k].clone());
         }
-        defs.push(fit::ExternalForceDef {
+        defs.push(gaitlab_opensim::setup::ExternalForceDef {
             name: format!("{src}_{}", side.to_lowercase()),
             applied_to_body: body,
             force_expressed_in_body: "ground".into(),

@@ -7,6 +7,7 @@
 use gaitlab_body as body;
 use gaitlab_fit as fit;
 use gaitlab_mocap::MarkerData;
+use gaitlab_opensim as opensim;
 use gaitlab_table::Table;
 use std::path::PathBuf;
 
@@ -77,11 +78,11 @@ fn between<'a>(s: &'a str, a: &str, b: &str) -> Option<&'a str> {
 }
 
 /// Measurements of the `[scale]` table (or the built-in model's default set).
-fn inline_measurements(c: &ScaleConfig, model_source: &str) -> Vec<fit::scale::Measurement> {
+fn inline_measurements(c: &ScaleConfig, model_source: &str) -> Vec<opensim::setup::Measurement> {
     if c.measurement.is_empty() && model_source == "builtin:fullbody" {
         return body::builtin::measurement_set()
             .into_iter()
-            .map(|m| fit::scale::Measurement {
+            .map(|m| opensim::setup::Measurement {
                 name: m.name,
                 apply: true,
                 marker_pairs: m.pairs,
@@ -91,7 +92,7 @@ fn inline_measurements(c: &ScaleConfig, model_source: &str) -> Vec<fit::scale::M
     }
     c.measurement
         .iter()
-        .map(|m| fit::scale::Measurement {
+        .map(|m| opensim::setup::Measurement {
             name: m.name.clone(),
             apply: true,
             marker_pairs: m.pairs.iter().map(|[a, b]| (a.clone(), b.clone())).collect(),
@@ -111,7 +112,7 @@ fn inline_measurements(c: &ScaleConfig, model_source: &str) -> Vec<fit::scale::M
 /// tasks) or the `[scale]` weights, on the scaled model `smodel`.
 fn placement_settings(
     c: &ScaleConfig,
-    placer: Option<&(fit::setup::PlacerParts, PathBuf)>,
+    placer: Option<&(opensim::setup::PlacerParts, PathBuf)>,
     smodel: &body::Model,
     data: &fit::MarkerFrames,
     range: [f64; 2],
@@ -128,7 +129,7 @@ fn placement_settings(
                 setup,
             )
             .map_err(input)?;
-            (pl.tasks.markers.clone(), coords, pl.move_markers)
+            (fit::setup::marker_tasks(&pl.tasks.markers), coords, pl.move_markers)
         }
         None => (
             smodel
@@ -249,33 +250,36 @@ impl StageDef<Session> for Scale {
         let (mut settings, placer) = match &c.setup {
             Some(p) => {
                 let p = inp.file(p)?;
-                let parts = fit::setup::read_scale_setup_parts(&p).map_err(input)?;
+                let parts = opensim::setup::read_scale_setup_parts(&p).map_err(input)?;
                 if let Some(ms) = &parts.marker_set_file {
-                    let markers = fit::setup::read_marker_set(ms).map_err(input)?;
+                    let markers = opensim::setup::read_marker_set(ms).map_err(input)?;
                     fit::setup::update_marker_set(&mut def, &markers);
                 }
-                let settings = parts.scaler.unwrap_or(fit::scale::ScaleSettings {
-                    order: vec![],
-                    measurements: vec![],
-                    manual: vec![],
-                    time_range: whole,
-                    preserve_mass_distribution: false,
-                    subject_mass: -1.0,
-                    symmetric: false,
-                });
+                let settings = parts
+                    .scaler
+                    .map(fit::scale::ScaleSettings::from)
+                    .unwrap_or(fit::scale::ScaleSettings {
+                        order: vec![],
+                        measurements: vec![],
+                        manual: vec![],
+                        time_range: whole,
+                        preserve_mass_distribution: false,
+                        subject_mass: -1.0,
+                        symmetric: false,
+                    });
                 (settings, parts.placer.map(|pl| (pl, p.clone())))
             }
             None => (
                 fit::scale::ScaleSettings {
                     order: vec![
-                        fit::scale::ScalingStep::Measurements,
-                        fit::scale::ScalingStep::ManualScale,
+                        opensim::setup::ScalingStep::Measurements,
+                        opensim::setup::ScalingStep::ManualScale,
                     ],
                     measurements: inline_measurements(c, &cfg.model),
                     manual: c
                         .manual
                         .iter()
-                        .map(|m| fit::scale::ManualScale {
+                        .map(|m| opensim::setup::ManualScale {
                             segment: m.body.clone(),
                             factors: m.factors,
                             apply: true,
@@ -307,7 +311,7 @@ impl StageDef<Session> for Scale {
                 }
             }
         }
-        let uses_meas = settings.order.contains(&fit::scale::ScalingStep::Measurements);
+        let uses_meas = settings.order.contains(&opensim::setup::ScalingStep::Measurements);
         if uses_meas {
             fit::scale::check_measurement_markers(&generic, &model_src, &data, &settings.measurements)
                 .map_err(input)?;
@@ -346,14 +350,14 @@ impl StageDef<Session> for Scale {
                 skipped.join(", ")
             ));
         }
-        out.file(
-            MODEL_FILE,
-            gaitlab_opensim::osim::to_osim_string(&final_model).into_bytes(),
-        );
+        out.file(MODEL_FILE, opensim::osim::to_osim_string(&final_model).into_bytes());
         // the internal form (bodies, joints, coordinates, markers; `gaitlab model info --json`)
         out.json("model", final_model.info_json());
         let segs: Vec<String> = def.bodies.iter().map(|b| b.name.clone()).collect();
-        out.file("scale_set.xml", fit::scale::scale_set_xml(&segs, &factors).into_bytes());
+        out.file(
+            "scale_set.xml",
+            opensim::setup::scale_set_xml(&segs, &factors).into_bytes(),
+        );
         let mut js = serde_json::json!({
             "static_trial": st_name,
             "time_range_s": settings.time_range,

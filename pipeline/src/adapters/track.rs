@@ -48,7 +48,7 @@ struct Config {
 /// [`gait::FootGrf`] per body: force Σ F, applied at the ground origin with torque
 /// Σ (T + p × F). Stance where the summed vertical force exceeds `stance_n`.
 fn foot_grfs(
-    defs: &[gaitlab_fit::ExternalForceDef],
+    defs: &[gaitlab_opensim::setup::ExternalForceDef],
     series: &gaitlab_fit::filter::Series,
     t0: f64,
     t1: f64,

@@ -82,3 +82,15 @@ impl std::error::Error for FitError {}
 
 /// Crate result alias.
 pub type Result<T> = std::result::Result<T, FitError>;
+
+/// The setup readers' errors keep their meaning (and message).
+impl From<gaitlab_opensim::xml::XmlError> for FitError {
+    fn from(e: gaitlab_opensim::xml::XmlError) -> Self {
+        use gaitlab_opensim::xml::XmlError;
+        match e {
+            XmlError::Io { path, msg } => FitError::Io { path, msg },
+            XmlError::Setup { file, item, msg } => FitError::Setup { file, item, msg },
+            XmlError::Model { file, msg } => FitError::Model { file, msg },
+        }
+    }
+}

@@ -16,21 +16,9 @@ use crate::filter::{self, Series};
 use crate::gcv::GcvSpline;
 use crate::modelinfo::{motion_types, tree_order, OsimMotion};
 use gaitlab_body::{coordinate_forces, forward_kinematics, inverse_dynamics, ExternalLoad, Model, ModelDef, Workspace};
+use gaitlab_opensim::setup::ExternalForceDef;
 use nalgebra::Vector3;
 use std::path::{Path, PathBuf};
-
-/// One OpenSim `ExternalForce`.
-#[derive(Debug, Clone, PartialEq)]
-pub struct ExternalForceDef {
-    pub name: String,
-    pub applied_to_body: String,
-    pub force_expressed_in_body: String,
-    pub point_expressed_in_body: String,
-    /// Column prefixes (`ground_force_v` → `ground_force_vx|vy|vz`); empty = not applied.
-    pub force_identifier: String,
-    pub point_identifier: String,
-    pub torque_identifier: String,
-}
 
 /// Loads ready to evaluate: the force definitions and splines of their data columns.
 #[derive(Debug, Clone)]

@@ -1,7 +1,7 @@
 //! # gaitlab-fit — scaling, marker placement, IK and ID with OpenSim semantics
 //!
 //! Pure functions on top of `gaitlab-body` (model, kinematics, Jacobians, RNEA) and
-//! `gaitlab-mocap` (OpenSim file I/O):
+//! `gaitlab-opensim` (OpenSim files: models, setup XML, TRC/MOT/STO):
 //!
 //! * [`scale`] — OpenSim Scale Tool: measurement sets, manual scales, mass distribution,
 //!   optional left/right symmetry, marker placement on the static pose.
@@ -10,7 +10,7 @@
 //! * [`id`] — OpenSim ID tool: coordinate filtering and GCV-spline differentiation, external
 //!   loads, generalised forces in multibody-tree order with the pelvis residuals first.
 //! * [`setup`] — drop-in runners for OpenSim setup XML files ([`run_scale_setup`],
-//!   [`run_ik_setup`], [`run_id_setup`]).
+//!   [`run_ik_setup`], [`run_id_setup`]; the files are read by `gaitlab_opensim::setup`).
 //! * [`gcv`], [`filter`] — the OpenSim signal pieces these need (GCVSPL natural splines,
 //!   `Storage::pad`/`lowpassIIR`/`resample`).
 
@@ -25,16 +25,14 @@ pub mod lbfgsb;
 pub mod modelinfo;
 
 pub use error::{FitError, Result};
-pub use id::{inverse_dynamics_trial, ExternalForceDef, ExternalLoadsData, IdOptions, IdResult};
+pub use id::{inverse_dynamics_trial, ExternalLoadsData, IdOptions, IdResult};
 pub use ik::{
     inverse_kinematics, CoordinateTarget, CoordinateTask, IkMethod, IkOptions, IkResult, IkSolver, MarkerFrames,
     MarkerTask,
 };
-pub mod osim_out;
 mod refblas;
 pub mod scale;
 pub mod setup;
-pub mod xml;
 
 pub use setup::{
     run_id_setup, run_ik_setup, run_scale_setup, run_scale_setup_with, IdSummary, IkSummary, ScaleSummary,

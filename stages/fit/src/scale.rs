@@ -20,33 +20,9 @@
 use crate::error::{FitError, Result};
 use crate::ik::{CoordinateTarget, CoordinateTask, IkMethod, IkOptions, IkSolver, MarkerFrames, MarkerTask};
 use gaitlab_body::{forward_kinematics, marker_positions, Function, Model, ModelDef, Workspace, GROUND};
+use gaitlab_opensim::osim::axis_factor;
+use gaitlab_opensim::setup::{ManualScale, Measurement, ModelScaler, ScaleFactors, ScalingStep};
 use nalgebra::{Matrix3, Vector3};
-use std::collections::BTreeMap;
-
-/// One OpenSim `Measurement`.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Measurement {
-    pub name: String,
-    pub apply: bool,
-    pub marker_pairs: Vec<(String, String)>,
-    /// Bodies and the axes (0 = X, 1 = Y, 2 = Z) the factor applies to.
-    pub bodies: Vec<(String, Vec<usize>)>,
-}
-
-/// One manual `Scale` (segment and three factors).
-#[derive(Debug, Clone, PartialEq)]
-pub struct ManualScale {
-    pub segment: String,
-    pub factors: [f64; 3],
-    pub apply: bool,
-}
-
-/// A step of `scaling_order`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum ScalingStep {
-    Measurements,
-    ManualScale,
-}
 
 /// Everything `ModelScaler` needs.
 #[derive(Debug, Clone, PartialEq)]
@@ -63,6 +39,21 @@ pub struct ScaleSettings {
     pub symmetric: bool,
 }
 
+impl From<ModelScaler> for ScaleSettings {
+    /// A setup's `ModelScaler`, without the symmetry (OpenSim has none).
+    fn from(m: ModelScaler) -> Self {
+        ScaleSettings {
+            order: m.order,
+            measurements: m.measurements,
+            manual: m.manual,
+            time_range: m.time_range,
+            preserve_mass_distribution: m.preserve_mass_distribution,
+            subject_mass: m.subject_mass,
+            symmetric: false,
+        }
+    }
+}
+
 /// Result of one measurement.
 #[derive(Debug, Clone, PartialEq)]
 pub struct MeasurementReport {
@@ -72,9 +63,6 @@ pub struct MeasurementReport {
     /// NaN when a marker is missing (the measurement is then not used, as OpenSim).
     pub factor: f64,
 }
-
-/// Scale factors per body (bodies not listed keep 1 1 1).
-pub type ScaleFactors = BTreeMap<String, [f64; 3]>;
 
 /// Every marker of an applied measurement must be in the model (`model_src` names it in the
 /// error) and in the static marker data.
@@ -315,11 +303,6 @@ fn is_dof_identity(f: &Function) -> bool {
     matches!(f, Function::Linear { slope, intercept } if *slope == 1.0 && *intercept == 0.0)
 }
 
-/// Scale factor applied to a translation function on `axis` (`SpatialTransform::scale`).
-pub fn axis_factor(axis: &Vector3<f64>, s: [f64; 3]) -> f64 {
-    axis.x.abs() * s[0] + axis.y.abs() * s[1] + axis.z.abs() * s[2]
-}
-
 /// `Model::scale`: a scaled copy of `def` (see the module docs).
 pub fn scale_model_def(
     def: &ModelDef,
@@ -531,94 +514,9 @@ pub fn place_markers(def: &ModelDef, data: &MarkerFrames, settings: &PlacementSe
     })
 }
 
-/// Format like C++ `ostream << double` with precision 6 (`%g`), as OpenSim prints scale sets.
-pub fn format_g6(v: f64) -> String {
-    if v == 0.0 {
-        return "0".into();
-    }
-    let exp = v.abs().log10().floor() as i32;
-    if !(-5..6).contains(&exp) {
-        let s = format!("{:.5e}", v);
-        // trim mantissa zeros: 1.50000e7 -> 1.5e+07
-        let (m, e) = s.split_once('e').unwrap();
-        let m = if m.contains('.') {
-            m.trim_end_matches('0').trim_end_matches('.')
-        } else {
-            m
-        };
-        let e: i32 = e.parse().unwrap();
-        return format!("{m}e{}{:02}", if e < 0 { '-' } else { '+' }, e.abs());
-    }
-    let mut decimals = (5 - exp).max(0) as usize;
-    // rounding may carry into the next power of ten (9.999996 -> 10.0000): one decimal less
-    if format!("{:.*}", decimals, v.abs()).parse::<f64>().unwrap_or(0.0) >= 10f64.powi(exp + 1) && decimals > 0 {
-        decimals -= 1;
-    }
-    let s = format!("{:.*}", decimals, v);
-    if s.contains('.') {
-        s.trim_end_matches('0').trim_end_matches('.').to_string()
-    } else {
-        s
-    }
-}
-
-/// OpenSim `ScaleSet` XML for the given segments (in order) and factors.
-pub fn scale_set_xml(segments: &[String], sf: &ScaleFactors) -> String {
-    let mut s = String::from("<?xml version=\"1.0\" encoding=\"UTF-8\" ?>\n<OpenSimDocument Version=\"40600\">\n\t<ScaleSet name=\"ScaleSet\">\n\t\t<objects>\n");
-    for seg in segments {
-        let f = sf.get(seg).copied().unwrap_or([1.0; 3]);
-        s.push_str(&format!(
-            "\t\t\t<Scale>\n\t\t\t\t<scales> {} {} {}</scales>\n\t\t\t\t<segment>{}</segment>\n\t\t\t\t<apply>true</apply>\n\t\t\t</Scale>\n",
-            format_g6(f[0]),
-            format_g6(f[1]),
-            format_g6(f[2]),
-            seg
-        ));
-    }
-    s.push_str("\t\t</objects>\n\t\t<groups />\n\t</ScaleSet>\n</OpenSimDocument>\n");
-    s
-}
-
-/// Read an OpenSim `ScaleSet` XML file: (segment, factors) in file order.
-pub fn read_scale_set(path: &std::path::Path) -> Result<Vec<(String, [f64; 3])>> {
-    use crate::xml;
-    let txt = xml::read_text(path)?;
-    let doc = xml::parse(path, &txt)?;
-    let top = xml::top(&doc);
-    let set = if top.tag_name().name() == "ScaleSet" {
-        top
-    } else {
-        xml::child(top, "ScaleSet").unwrap_or(top)
-    };
-    let mut out = vec![];
-    for s in xml::objects(set) {
-        let seg = xml::text(s, "segment").unwrap_or("").to_string();
-        let v = xml::nums(path, s, "scales")?.unwrap_or_default();
-        if v.len() != 3 {
-            return Err(FitError::setup(
-                path,
-                "scales",
-                format!("segment '{seg}': needs 3 numbers"),
-            ));
-        }
-        out.push((seg, [v[0], v[1], v[2]]));
-    }
-    Ok(out)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-    #[test]
-    fn g6_formatting() {
-        assert_eq!(format_g6(1.0), "1");
-        assert_eq!(format_g6(1.0245770378331935), "1.02458");
-        assert_eq!(format_g6(0.98852300), "0.988523");
-        assert_eq!(format_g6(1.14724), "1.14724");
-        assert_eq!(format_g6(12.5), "12.5");
-        assert_eq!(format_g6(9.9999996), "10");
-        assert_eq!(format_g6(0.0012345678), "0.00123457");
-    }
     #[test]
     fn uniform_inertia_scaling() {
         let mut m = 2.0;

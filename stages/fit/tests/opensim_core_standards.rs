@@ -87,7 +87,7 @@ fn scale_standard() {
     };
     let dir = copy_dir(&res, &tmpdir("std-scale"));
     let sum = gaitlab_fit::run_scale_setup(&dir.join("subject01_Setup_Scale.xml")).unwrap();
-    let theirs = gaitlab_fit::scale::read_scale_set(&dir.join("std_subject01_scaleSet_applied.xml")).unwrap();
+    let theirs = gaitlab_opensim::setup::read_scale_set(&dir.join("std_subject01_scaleSet_applied.xml")).unwrap();
     let mut max_d = 0.0f64;
     for (seg, f) in &theirs {
         if let Some(o) = sum.factors.get(seg) {

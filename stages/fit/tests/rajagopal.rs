@@ -24,7 +24,7 @@ fn rajagopal_scale_factors() {
         return;
     };
     let sum = gaitlab_fit::run_scale_setup(&dir.join("Scale/scale_setup_walk_scaleOnly.xml")).unwrap();
-    let theirs = gaitlab_fit::scale::read_scale_set(&refd.join("scaleSet_applied_walk.xml")).unwrap();
+    let theirs = gaitlab_opensim::setup::read_scale_set(&refd.join("scaleSet_applied_walk.xml")).unwrap();
     let mut max_d = (0.0f64, String::new());
     let mut n = 0;
     for (seg, f) in &theirs {
@@ -118,7 +118,7 @@ fn debug_kinematics_at_opensim_pose() {
     let txt = std::fs::read_to_string(dir.join("IK/ik_setup_walk.xml")).unwrap();
     let doc = roxmltree::Document::parse(&txt).unwrap();
     let ts = doc.descendants().find(|n| n.has_tag_name("IKTaskSet")).unwrap();
-    let tasks = gaitlab_fit::setup::parse_ik_task_set(&dir.join("IK/ik_setup_walk.xml"), ts).unwrap();
+    let tasks = gaitlab_opensim::setup::parse_ik_task_set(&dir.join("IK/ik_setup_walk.xml"), ts).unwrap();
     let mt = gaitlab_fit::modelinfo::motion_types(&model);
     let mut q = vec![0.0; model.ndof()];
     for g in 0..model.ndof() {

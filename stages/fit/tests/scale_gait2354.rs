@@ -1,6 +1,6 @@
 mod common;
 use common::*;
-use gaitlab_fit::scale::{format_g6, read_scale_set};
+use gaitlab_opensim::setup::{format_g6, read_scale_set};
 
 /// Shipped setup with the generic model beside it: scale factors equal OpenSim 4.6's scale
 /// set (as printed, 6 significant digits) and placed markers within 2 mm of OpenSim 4.6's

@@ -178,12 +178,12 @@ impl TrackingReference {
     }
 }
 
-/// The enabled forces of an `ExternalLoads` XML (parsed by `gaitlab_fit::setup`'s ExternalLoads
+/// The enabled forces of an `ExternalLoads` XML (parsed by `gaitlab_opensim::setup`'s ExternalLoads
 /// parser, the project's one): `(body, force id, point id, torque id)` per force, and the data
 /// file (resolved against the XML's folder). Tracking takes forces and points in ground only.
 pub fn read_external_loads(path: &Path) -> Result<(Vec<(String, String, String, String)>, Option<PathBuf>), GaitError> {
     let (defs, datafile) =
-        gaitlab_fit::setup::parse_external_loads(path).map_err(|e| GaitError::Input(e.to_string()))?;
+        gaitlab_opensim::setup::parse_external_loads(path).map_err(|e| GaitError::Input(e.to_string()))?;
     let mut out = vec![];
     for d in defs {
         for (tag, v) in [

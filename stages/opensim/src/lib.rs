@@ -9,12 +9,17 @@
 //! * [`trc`] — marker trajectories (`.trc`); [`storage`] — storage files (`.mot`, `.sto`);
 //!   [`grf`] — plate wrenches as a ground-reaction storage. Their errors are mocap's
 //!   [`IoError`].
+//! * [`setup`] — setup XML of the Scale/IK/ID tools, their task, measurement, scale and marker
+//!   sets, `ExternalLoads`, as plain data (the runners are gaitlab-fit's); [`xml`] — the XML
+//!   helpers and [`xml::XmlError`], the error of these readers.
 
 pub mod grf;
 pub mod load;
 pub mod osim;
+pub mod setup;
 pub mod storage;
 pub mod trc;
+pub mod xml;
 
 pub use gaitlab_mocap::text::IoError;
 pub use load::load_model;

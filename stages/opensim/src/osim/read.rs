@@ -449,6 +449,119 @@ fn resolve_frame(
     ))
 }
 
+/// One joint element (`legacy_child`: the 3.x body it is nested in) as a [`JointDef`].
+fn joint_def(
+    j: Node,
+    legacy_child: Option<String>,
+    legacy: bool,
+    global_frames: &HashMap<String, RawFrame>,
+    body_names: &HashMap<String, ()>,
+) -> Result<JointDef> {
+    let tag = j.tag_name().name();
+    let jname = name_of(j);
+    let jt = joint_type(tag).ok_or_else(|| BodyError::Osim(format!("unsupported joint type <{tag}> '{jname}'")))?;
+    let coords = coordinates_of(j)?;
+    let (parent, child_b, pf, cf) = if let Some(cb) = legacy_child {
+        let parent = last(text(j, "parent_body").unwrap_or(GROUND)).to_string();
+        let pf = OffsetFrame {
+            name: format!("{parent}_offset"),
+            translation: vec3(j, "location_in_parent")?,
+            orientation: vec3(j, "orientation_in_parent")?,
+        };
+        let cf = OffsetFrame {
+            name: format!("{cb}_offset"),
+            translation: vec3(j, "location")?,
+            orientation: vec3(j, "orientation")?,
+        };
+        if boolean(j, "reverse", false) {
+            return err(format!("joint '{jname}': reversed joints are not supported"));
+        }
+        (parent, cb, pf, cf)
+    } else {
+        let mut local = HashMap::new();
+        if let Some(fr) = child(j, "frames") {
+            collect_frames(fr, &mut local)?;
+        }
+        let pref = last(text(j, "socket_parent_frame").unwrap_or("")).to_string();
+        let cref = last(text(j, "socket_child_frame").unwrap_or("")).to_string();
+        let (pb, pf) = resolve_frame(&pref, &local, &global_frames, &body_names, 0)?;
+        let (cb, cf) = resolve_frame(&cref, &local, &global_frames, &body_names, 0)?;
+        (pb, cb, pf, cf)
+    };
+    let mut axes = match jt {
+        JointType::Custom => {
+            let st = child(j, "SpatialTransform")
+                .ok_or_else(|| BodyError::Osim(format!("CustomJoint '{jname}' has no SpatialTransform")))?;
+            spatial_transform(st, &jname, legacy)?
+        }
+        t => standard_axes(t, &coords, &jname)?,
+    };
+    for a in axes.iter_mut() {
+        if a.coordinate.as_deref() == Some("") {
+            a.coordinate = None;
+        }
+    }
+    let mut coords = coords;
+    for c in coords.iter_mut() {
+        let rot = axes[..3].iter().any(|a| a.coordinate.as_deref() == Some(&c.name));
+        let tr = axes[3..].iter().any(|a| a.coordinate.as_deref() == Some(&c.name));
+        c.motion = match (rot, tr) {
+            (true, true) => MotionType::Coupled,
+            (false, true) => MotionType::Translational,
+            _ => MotionType::Rotational,
+        };
+    }
+    Ok(JointDef {
+        name: jname,
+        joint_type: jt,
+        parent,
+        child: child_b,
+        parent_frame: pf,
+        child_frame: cf,
+        axes,
+        coordinates: coords,
+    })
+}
+
+/// The enforced `CoordinateCouplerConstraint`s of the `ConstraintSet` (other constraints are
+/// counted as dropped).
+fn couplers(model: Node, def: &mut ModelDef, dropped: &mut Dropped) -> Result<()> {
+    if let Some(cs) = child(model, "ConstraintSet") {
+        for c in objects(cs) {
+            let tag = c.tag_name().name();
+            if tag != "CoordinateCouplerConstraint" {
+                dropped.add(format!("constraint {tag}"), 1);
+                continue;
+            }
+            let enforced = boolean(c, "isEnforced", true) && !boolean(c, "isDisabled", false);
+            if !enforced {
+                dropped.add("disabled CoordinateCouplerConstraint", 1);
+                continue;
+            }
+            let ind: Vec<&str> = text(c, "independent_coordinate_names")
+                .unwrap_or("")
+                .split_whitespace()
+                .collect();
+            if ind.len() != 1 {
+                return err(format!(
+                    "coupler '{}': exactly one independent coordinate supported",
+                    name_of(c)
+                ));
+            }
+            let f = find_function(c)?
+                .ok_or_else(|| BodyError::Osim(format!("coupler '{}' has no function", name_of(c))))?;
+            def.couplers.push(CouplerDef {
+                name: name_of(c),
+                dependent: text(c, "dependent_coordinate_name").unwrap_or("").to_string(),
+                independent: ind[0].to_string(),
+                function: f,
+                scale: num(c, "scale_factor", 1.0)?,
+            });
+        }
+    }
+    Ok(())
+}
+
 /// Parse `.osim` XML text. Returns the description and warnings (at most one line about
 /// dropped content, plus any oddities).
 pub fn parse_osim(xml: &str) -> Result<(ModelDef, Vec<String>)> {
@@ -531,105 +644,11 @@ pub fn parse_osim(xml: &str) -> Result<(ModelDef, Vec<String>)> {
     }
     // --- joints
     for (j, legacy_child) in joint_nodes {
-        let tag = j.tag_name().name();
-        let jname = name_of(j);
-        let jt = joint_type(tag).ok_or_else(|| BodyError::Osim(format!("unsupported joint type <{tag}> '{jname}'")))?;
-        let coords = coordinates_of(j)?;
-        let (parent, child_b, pf, cf) = if let Some(cb) = legacy_child {
-            let parent = last(text(j, "parent_body").unwrap_or(GROUND)).to_string();
-            let pf = OffsetFrame {
-                name: format!("{parent}_offset"),
-                translation: vec3(j, "location_in_parent")?,
-                orientation: vec3(j, "orientation_in_parent")?,
-            };
-            let cf = OffsetFrame {
-                name: format!("{cb}_offset"),
-                translation: vec3(j, "location")?,
-                orientation: vec3(j, "orientation")?,
-            };
-            if boolean(j, "reverse", false) {
-                return err(format!("joint '{jname}': reversed joints are not supported"));
-            }
-            (parent, cb, pf, cf)
-        } else {
-            let mut local = HashMap::new();
-            if let Some(fr) = child(j, "frames") {
-                collect_frames(fr, &mut local)?;
-            }
-            let pref = last(text(j, "socket_parent_frame").unwrap_or("")).to_string();
-            let cref = last(text(j, "socket_child_frame").unwrap_or("")).to_string();
-            let (pb, pf) = resolve_frame(&pref, &local, &global_frames, &body_names, 0)?;
-            let (cb, cf) = resolve_frame(&cref, &local, &global_frames, &body_names, 0)?;
-            (pb, cb, pf, cf)
-        };
-        let mut axes = match jt {
-            JointType::Custom => {
-                let st = child(j, "SpatialTransform")
-                    .ok_or_else(|| BodyError::Osim(format!("CustomJoint '{jname}' has no SpatialTransform")))?;
-                spatial_transform(st, &jname, legacy)?
-            }
-            t => standard_axes(t, &coords, &jname)?,
-        };
-        for a in axes.iter_mut() {
-            if a.coordinate.as_deref() == Some("") {
-                a.coordinate = None;
-            }
-        }
-        let mut coords = coords;
-        for c in coords.iter_mut() {
-            let rot = axes[..3].iter().any(|a| a.coordinate.as_deref() == Some(&c.name));
-            let tr = axes[3..].iter().any(|a| a.coordinate.as_deref() == Some(&c.name));
-            c.motion = match (rot, tr) {
-                (true, true) => MotionType::Coupled,
-                (false, true) => MotionType::Translational,
-                _ => MotionType::Rotational,
-            };
-        }
-        def.joints.push(JointDef {
-            name: jname,
-            joint_type: jt,
-            parent,
-            child: child_b,
-            parent_frame: pf,
-            child_frame: cf,
-            axes,
-            coordinates: coords,
-        });
+        def.joints
+            .push(joint_def(j, legacy_child, legacy, &global_frames, &body_names)?);
     }
     // --- constraints
-    if let Some(cs) = child(model, "ConstraintSet") {
-        for c in objects(cs) {
-            let tag = c.tag_name().name();
-            if tag != "CoordinateCouplerConstraint" {
-                dropped.add(format!("constraint {tag}"), 1);
-                continue;
-            }
-            let enforced = boolean(c, "isEnforced", true) && !boolean(c, "isDisabled", false);
-            if !enforced {
-                dropped.add("disabled CoordinateCouplerConstraint", 1);
-                continue;
-            }
-            let ind: Vec<&str> = text(c, "independent_coordinate_names")
-                .unwrap_or("")
-                .split_whitespace()
-                .collect();
-            if ind.len() != 1 {
-                return err(format!(
-                    "coupler '{}': exactly one independent coordinate supported",
-                    name_of(c)
-                ));
-            }
-            let f = find_function(c)?
-                .ok_or_else(|| BodyError::Osim(format!("coupler '{}' has no function", name_of(c))))?;
-            def.couplers.push(CouplerDef {
-                name: name_of(c),
-                dependent: text(c, "dependent_coordinate_name").unwrap_or("").to_string(),
-                independent: ind[0].to_string(),
-                function: f,
-                scale: num(c, "scale_factor", 1.0)?,
-            });
-        }
-    }
+    couplers(model, &mut def, &mut dropped)?;
     // --- markers
     if let Some(ms) = child(model, "MarkerSet") {
         for m in objects(ms).filter(|m| m.tag_name().name() == "Marker") {

@@ -1,17 +1,67 @@
-//! Small helpers for reading OpenSim XML documents (setup files, task sets, loads).
+//! Small helpers for reading OpenSim XML documents (setup files, task sets, loads), and the
+//! error of every reader of those documents.
 
-use crate::error::{FitError, Result};
 use roxmltree::{Document, Node};
+use std::fmt;
 use std::path::{Path, PathBuf};
+
+/// What can go wrong reading an OpenSim XML document (setup, task set, loads, scale set,
+/// marker set) or the model it names; every variant names the file.
+#[derive(Debug, Clone, PartialEq)]
+pub enum XmlError {
+    /// A file could not be read or written.
+    Io { path: PathBuf, msg: String },
+    /// A document is malformed or lacks an item.
+    Setup { file: PathBuf, item: String, msg: String },
+    /// A model could not be imported or built.
+    Model { file: PathBuf, msg: String },
+}
+
+impl XmlError {
+    pub(crate) fn io(path: &Path, e: impl fmt::Display) -> Self {
+        XmlError::Io {
+            path: path.to_path_buf(),
+            msg: e.to_string(),
+        }
+    }
+    pub(crate) fn setup(file: &Path, item: impl Into<String>, msg: impl Into<String>) -> Self {
+        XmlError::Setup {
+            file: file.to_path_buf(),
+            item: item.into(),
+            msg: msg.into(),
+        }
+    }
+    pub(crate) fn model(file: &Path, msg: impl fmt::Display) -> Self {
+        XmlError::Model {
+            file: file.to_path_buf(),
+            msg: msg.to_string(),
+        }
+    }
+}
+
+impl fmt::Display for XmlError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            XmlError::Io { path, msg } => write!(f, "{}: {msg}", path.display()),
+            XmlError::Setup { file, item, msg } => write!(f, "{}: <{item}>: {msg}", file.display()),
+            XmlError::Model { file, msg } => write!(f, "{}: model: {msg}", file.display()),
+        }
+    }
+}
+
+impl std::error::Error for XmlError {}
+
+/// Result of the XML readers.
+pub type Result<T> = std::result::Result<T, XmlError>;
 
 /// Read a file to a string (error names the file).
 pub fn read_text(path: &Path) -> Result<String> {
-    std::fs::read_to_string(path).map_err(|e| FitError::io(path, e))
+    std::fs::read_to_string(path).map_err(|e| XmlError::io(path, e))
 }
 
 /// Parse XML text (error names the file).
 pub fn parse<'a>(path: &Path, text: &'a str) -> Result<Document<'a>> {
-    Document::parse(text).map_err(|e| FitError::setup(path, "xml", e.to_string()))
+    Document::parse(text).map_err(|e| XmlError::setup(path, "xml", e.to_string()))
 }
 
 /// The tool / object element of an OpenSim document: the root's first element child when the
@@ -64,7 +114,7 @@ pub fn parse_f64(s: &str) -> Option<f64> {
 pub fn num(file: &Path, n: Node, tag: &str, default: f64) -> Result<f64> {
     match text(n, tag) {
         None => Ok(default),
-        Some(s) => parse_f64(s).ok_or_else(|| FitError::setup(file, tag, format!("'{s}' is not a number"))),
+        Some(s) => parse_f64(s).ok_or_else(|| XmlError::setup(file, tag, format!("'{s}' is not a number"))),
     }
 }
 
@@ -74,7 +124,7 @@ pub fn nums(file: &Path, n: Node, tag: &str) -> Result<Option<Vec<f64>>> {
         None => Ok(None),
         Some(s) => s
             .split_whitespace()
-            .map(|t| parse_f64(t).ok_or_else(|| FitError::setup(file, tag, format!("'{t}' is not a number"))))
+            .map(|t| parse_f64(t).ok_or_else(|| XmlError::setup(file, tag, format!("'{t}' is not a number"))))
             .collect::<Result<Vec<f64>>>()
             .map(Some),
     }

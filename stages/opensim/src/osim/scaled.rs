@@ -14,12 +14,19 @@
 //!
 //! Also lists the model's physical frames in OpenSim component order (for the `ScaleSet`).
 
-use crate::error::{FitError, Result};
-use crate::scale::{axis_factor, ScaleFactors};
+use crate::setup::ScaleFactors;
+use crate::xml::{Result, XmlError};
 use gaitlab_body::{ModelDef, GROUND};
+use nalgebra::Vector3;
 use roxmltree::{Document, Node};
 use std::collections::HashMap;
 use std::path::Path;
+
+/// Scale factor applied to a translation function on `axis` of a body scaled by `s`
+/// (`SpatialTransform::scale`).
+pub fn axis_factor(axis: &Vector3<f64>, s: [f64; 3]) -> f64 {
+    axis.x.abs() * s[0] + axis.y.abs() * s[1] + axis.z.abs() * s[2]
+}
 
 fn last(path: &str) -> &str {
     path.trim().trim_end_matches('/').rsplit('/').next().unwrap_or("")
@@ -75,15 +82,129 @@ impl Edits {
     }
 }
 
+/// The edits of one `CustomJoint`: 3.x joint locations, translation functions wrapped in (or
+/// their `MultiplierFunction` scaled by) the parent body's factor along their axis.
+fn custom_joint_edits(
+    n: Node,
+    generic_xml: &str,
+    factors: &dyn Fn(&str) -> [f64; 3],
+    base_body: &dyn Fn(&str) -> String,
+    ed: &mut Edits,
+) {
+    // parent base body: 4.x socket_parent_frame; 3.x parent_body
+    let pbody = if let Some(p) = child(n, "socket_parent_frame").and_then(|p| p.text()) {
+        base_body(last(p))
+    } else {
+        child(n, "parent_body")
+            .and_then(|p| p.text())
+            .map(|p| last(p).to_string())
+            .unwrap_or_else(|| GROUND.into())
+    };
+    let s = factors(&pbody);
+    // 3.x joint locations
+    if child(n, "socket_parent_frame").is_none() {
+        if let Some(l) = child(n, "location_in_parent") {
+            let v = nums(l.text().unwrap_or(""));
+            if v.len() == 3 {
+                ed.set_text(l, fmt3([v[0] * s[0], v[1] * s[1], v[2] * s[2]]));
+            }
+        }
+        let cb = n
+            .ancestors()
+            .find(|a| a.tag_name().name() == "Body")
+            .and_then(|b| b.attribute("name"))
+            .unwrap_or("");
+        let sc = factors(cb);
+        if let Some(l) = child(n, "location") {
+            let v = nums(l.text().unwrap_or(""));
+            if v.len() == 3 {
+                ed.set_text(l, fmt3([v[0] * sc[0], v[1] * sc[1], v[2] * sc[2]]));
+            }
+        }
+    }
+    let Some(st) = child(n, "SpatialTransform") else {
+        return;
+    };
+    for ta in st
+        .children()
+        .filter(|c| c.is_element() && c.tag_name().name() == "TransformAxis")
+    {
+        let nm = ta.attribute("name").unwrap_or("");
+        if !nm.starts_with("translation") {
+            continue;
+        }
+        let axis = nums(child(ta, "axis").and_then(|a| a.text()).unwrap_or("1 0 0"));
+        let axis = if axis.len() == 3 {
+            Vector3::new(axis[0], axis[1], axis[2])
+        } else {
+            Vector3::x()
+        };
+        let Some(f) = ta
+            .children()
+            .find(|c| c.is_element() && !matches!(c.tag_name().name(), "coordinates" | "axis"))
+        else {
+            continue;
+        };
+        let fnode = if f.tag_name().name() == "function" {
+            f.children().find(|c| c.is_element())
+        } else {
+            Some(f)
+        };
+        let Some(fnode) = fnode else { continue };
+        let tag = fnode.tag_name().name();
+        if tag == "LinearFunction" {
+            let c = nums(child(fnode, "coefficients").and_then(|c| c.text()).unwrap_or("1 0"));
+            if c.len() == 2 && c[0] == 1.0 && c[1] == 0.0 {
+                continue;
+            }
+        }
+        let k = axis_factor(&axis, s);
+        if tag == "MultiplierFunction" {
+            if let Some(sc) = child(fnode, "scale") {
+                let old = sc.text().unwrap_or("1").trim().parse::<f64>().unwrap_or(1.0);
+                ed.set_text(sc, format!("{}", old * k));
+            }
+            continue;
+        }
+        let inner = &generic_xml[fnode.range()];
+        ed.0.push((fnode.range(), format!("<MultiplierFunction name=\"function\"><function>{inner}</function><scale>{k}</scale></MultiplierFunction>")));
+    }
+}
+
+/// `generic_xml` with the edits applied.
+fn apply_edits(generic_xml: &str, mut edits: Vec<(std::ops::Range<usize>, String)>) -> String {
+    // nested edits: a MultiplierFunction wrap contains no other edit; Body/MarkerSet edits
+    // are disjoint. Drop edits inside a replaced range (the replacement used the original).
+    edits.sort_by_key(|(r, _)| (r.start, std::cmp::Reverse(r.end)));
+    let mut kept: Vec<(std::ops::Range<usize>, String)> = vec![];
+    for (r, s) in edits {
+        if let Some((lr, _)) = kept.last() {
+            if r.start < lr.end {
+                continue;
+            }
+        }
+        kept.push((r, s));
+    }
+    let mut out = String::with_capacity(generic_xml.len() + 4096);
+    let mut pos = 0;
+    for (r, s) in kept {
+        out.push_str(&generic_xml[pos..r.start]);
+        out.push_str(&s);
+        pos = r.end;
+    }
+    out.push_str(&generic_xml[pos..]);
+    out
+}
+
 /// Write the scaled model. `generic_xml`: the generic model's text; `def`: the scaled and
 /// placed description; `sf`: the body scale factors used.
 pub fn scaled_osim_xml(generic_xml: &str, def: &ModelDef, sf: &ScaleFactors, name: &str, src: &Path) -> Result<String> {
-    let doc = Document::parse(generic_xml).map_err(|e| FitError::model(src, e))?;
+    let doc = Document::parse(generic_xml).map_err(|e| XmlError::model(src, e))?;
     let root = doc.root_element();
     let model = if root.tag_name().name() == "Model" {
         root
     } else {
-        child(root, "Model").ok_or_else(|| FitError::model(src, "no <Model>"))?
+        child(root, "Model").ok_or_else(|| XmlError::model(src, "no <Model>"))?
     };
     let factors = |b: &str| -> [f64; 3] { sf.get(b).copied().unwrap_or([1.0; 3]) };
     let bodies: HashMap<&str, &gaitlab_body::BodyDef> = def.bodies.iter().map(|b| (b.name.as_str(), b)).collect();
@@ -184,86 +305,7 @@ pub fn scaled_osim_xml(generic_xml: &str, def: &ModelDef, sf: &ScaleFactors, nam
                     ed.set_text(t, fmt3([v[0] * s[0], v[1] * s[1], v[2] * s[2]]));
                 }
             }
-            "CustomJoint" => {
-                // parent base body: 4.x socket_parent_frame; 3.x parent_body
-                let pbody = if let Some(p) = child(n, "socket_parent_frame").and_then(|p| p.text()) {
-                    base_body(last(p))
-                } else {
-                    child(n, "parent_body")
-                        .and_then(|p| p.text())
-                        .map(|p| last(p).to_string())
-                        .unwrap_or_else(|| GROUND.into())
-                };
-                let s = factors(&pbody);
-                // 3.x joint locations
-                if child(n, "socket_parent_frame").is_none() {
-                    if let Some(l) = child(n, "location_in_parent") {
-                        let v = nums(l.text().unwrap_or(""));
-                        if v.len() == 3 {
-                            ed.set_text(l, fmt3([v[0] * s[0], v[1] * s[1], v[2] * s[2]]));
-                        }
-                    }
-                    let cb = n
-                        .ancestors()
-                        .find(|a| a.tag_name().name() == "Body")
-                        .and_then(|b| b.attribute("name"))
-                        .unwrap_or("");
-                    let sc = factors(cb);
-                    if let Some(l) = child(n, "location") {
-                        let v = nums(l.text().unwrap_or(""));
-                        if v.len() == 3 {
-                            ed.set_text(l, fmt3([v[0] * sc[0], v[1] * sc[1], v[2] * sc[2]]));
-                        }
-                    }
-                }
-                let Some(st) = child(n, "SpatialTransform") else {
-                    continue;
-                };
-                for ta in st
-                    .children()
-                    .filter(|c| c.is_element() && c.tag_name().name() == "TransformAxis")
-                {
-                    let nm = ta.attribute("name").unwrap_or("");
-                    if !nm.starts_with("translation") {
-                        continue;
-                    }
-                    let axis = nums(child(ta, "axis").and_then(|a| a.text()).unwrap_or("1 0 0"));
-                    let axis = if axis.len() == 3 {
-                        nalgebra::Vector3::new(axis[0], axis[1], axis[2])
-                    } else {
-                        nalgebra::Vector3::x()
-                    };
-                    let Some(f) = ta
-                        .children()
-                        .find(|c| c.is_element() && !matches!(c.tag_name().name(), "coordinates" | "axis"))
-                    else {
-                        continue;
-                    };
-                    let fnode = if f.tag_name().name() == "function" {
-                        f.children().find(|c| c.is_element())
-                    } else {
-                        Some(f)
-                    };
-                    let Some(fnode) = fnode else { continue };
-                    let tag = fnode.tag_name().name();
-                    if tag == "LinearFunction" {
-                        let c = nums(child(fnode, "coefficients").and_then(|c| c.text()).unwrap_or("1 0"));
-                        if c.len() == 2 && c[0] == 1.0 && c[1] == 0.0 {
-                            continue;
-                        }
-                    }
-                    let k = axis_factor(&axis, s);
-                    if tag == "MultiplierFunction" {
-                        if let Some(sc) = child(fnode, "scale") {
-                            let old = sc.text().unwrap_or("1").trim().parse::<f64>().unwrap_or(1.0);
-                            ed.set_text(sc, format!("{}", old * k));
-                        }
-                        continue;
-                    }
-                    let inner = &generic_xml[fnode.range()];
-                    ed.0.push((fnode.range(), format!("<MultiplierFunction name=\"function\"><function>{inner}</function><scale>{k}</scale></MultiplierFunction>")));
-                }
-            }
+            "CustomJoint" => custom_joint_edits(n, generic_xml, &factors, &base_body, &mut ed),
             "MarkerSet" => {
                 if n.parent().map(|p| p.tag_name().name()) != Some(model.tag_name().name()) {
                     continue;
@@ -297,25 +339,5 @@ pub fn scaled_osim_xml(generic_xml: &str, def: &ModelDef, sf: &ScaleFactors, nam
             _ => {}
         }
     }
-    // nested edits: a MultiplierFunction wrap contains no other edit; Body/MarkerSet edits
-    // are disjoint. Drop edits inside a replaced range (the replacement used the original).
-    ed.0.sort_by_key(|(r, _)| (r.start, std::cmp::Reverse(r.end)));
-    let mut kept: Vec<(std::ops::Range<usize>, String)> = vec![];
-    for (r, s) in ed.0 {
-        if let Some((lr, _)) = kept.last() {
-            if r.start < lr.end {
-                continue;
-            }
-        }
-        kept.push((r, s));
-    }
-    let mut out = String::with_capacity(generic_xml.len() + 4096);
-    let mut pos = 0;
-    for (r, s) in kept {
-        out.push_str(&generic_xml[pos..r.start]);
-        out.push_str(&s);
-        pos = r.end;
-    }
-    out.push_str(&generic_xml[pos..]);
-    Ok(out)
+    Ok(apply_edits(generic_xml, ed.0))
 }
