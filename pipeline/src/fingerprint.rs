@@ -39,4 +39,14 @@ mod tests {
             "{sync:?}"
         );
     }
+
+    #[test]
+    fn the_opensim_formats_crate_is_in_the_fingerprints() {
+        // ingest reads TRC/MOT, scale writes `.osim` and the scale set, ik/id/track read setups
+        // and storages: all through gaitlab-opensim
+        for m in ["ingest", "scale", "ik", "id", "track"] {
+            let fp = super::of(&format!("gaitlab_pipeline::adapters::{m}"));
+            assert!(fp.contains_key("gaitlab-opensim"), "{m}: {fp:?}");
+        }
+    }
 }

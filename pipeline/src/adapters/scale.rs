@@ -255,22 +255,19 @@ impl StageDef<Session> for Scale {
                     let markers = opensim::setup::read_marker_set(ms).map_err(input)?;
                     fit::setup::update_marker_set(&mut def, &markers);
                 }
-                let settings = parts
-                    .scaler
-                    .map(fit::scale::ScaleSettings::from)
-                    .unwrap_or(fit::scale::ScaleSettings {
-                        order: vec![],
-                        measurements: vec![],
-                        manual: vec![],
-                        time_range: whole,
-                        preserve_mass_distribution: false,
-                        subject_mass: -1.0,
-                        symmetric: false,
-                    });
+                let settings = parts.scaler.unwrap_or(opensim::setup::ScaleSettings {
+                    order: vec![],
+                    measurements: vec![],
+                    manual: vec![],
+                    time_range: whole,
+                    preserve_mass_distribution: false,
+                    subject_mass: -1.0,
+                    symmetric: false,
+                });
                 (settings, parts.placer.map(|pl| (pl, p.clone())))
             }
             None => (
-                fit::scale::ScaleSettings {
+                opensim::setup::ScaleSettings {
                     order: vec![
                         opensim::setup::ScalingStep::Measurements,
                         opensim::setup::ScalingStep::ManualScale,

@@ -1,5 +1,5 @@
-//! File glue: OpenSim `.mot`/`.sto` in and out (through `gaitlab-mocap`), IK/ID outputs in
-//! the layout OpenSim's tools write.
+//! File glue: OpenSim `.mot`/`.sto` in and out (through `gaitlab-opensim`) as this crate's
+//! series, IK/ID outputs in the layout OpenSim's tools write.
 
 use crate::error::{FitError, Result};
 use crate::filter::Series;
@@ -11,7 +11,8 @@ use gaitlab_opensim::storage::{read_storage, write_storage, Storage};
 use gaitlab_table::Table;
 use std::path::Path;
 
-/// Read a storage file: the series (time + columns) and its `inDegrees` flag (false if absent).
+/// Read a storage file: the series (time + columns) and whether it is in degrees (see
+/// `Storage::in_degrees_or_legacy`).
 pub fn read_series(path: &Path) -> Result<(Series, bool)> {
     let st = read_storage(path).map_err(|e| FitError::io(path, e))?;
     let t = &st.table;
@@ -28,11 +29,7 @@ pub fn read_series(path: &Path) -> Result<(Series, bool)> {
         names.push(n.to_string());
         cols.push(c.to_vec());
     }
-    // OpenSim Storage: files without a `version` line (< 1) that are `.mot` are in degrees
-    // (SIMM convention); otherwise `inDegrees` decides (default no).
-    let legacy_mot =
-        st.header_value("version").is_none() && path.extension().is_some_and(|e| e.eq_ignore_ascii_case("mot"));
-    Ok((Series { time, names, cols }, st.in_degrees.unwrap_or(legacy_mot)))
+    Ok((Series { time, names, cols }, st.in_degrees_or_legacy(path)))
 }
 
 /// Write columns as an OpenSim storage file with the classic header.

@@ -21,38 +21,8 @@ use crate::error::{FitError, Result};
 use crate::ik::{CoordinateTarget, CoordinateTask, IkMethod, IkOptions, IkSolver, MarkerFrames, MarkerTask};
 use gaitlab_body::{forward_kinematics, marker_positions, Function, Model, ModelDef, Workspace, GROUND};
 use gaitlab_opensim::osim::axis_factor;
-use gaitlab_opensim::setup::{ManualScale, Measurement, ModelScaler, ScaleFactors, ScalingStep};
+use gaitlab_opensim::setup::{Measurement, ScaleFactors, ScaleSettings, ScalingStep};
 use nalgebra::{Matrix3, Vector3};
-
-/// Everything `ModelScaler` needs.
-#[derive(Debug, Clone, PartialEq)]
-pub struct ScaleSettings {
-    pub order: Vec<ScalingStep>,
-    pub measurements: Vec<Measurement>,
-    pub manual: Vec<ManualScale>,
-    /// Static-trial window for the measurements.
-    pub time_range: [f64; 2],
-    pub preserve_mass_distribution: bool,
-    /// Subject mass (kg); <= 0 keeps the (scaled) model mass.
-    pub subject_mass: f64,
-    /// Average `_r`/`_l` body factors after each measurement step (thesis); OpenSim does not.
-    pub symmetric: bool,
-}
-
-impl From<ModelScaler> for ScaleSettings {
-    /// A setup's `ModelScaler`, without the symmetry (OpenSim has none).
-    fn from(m: ModelScaler) -> Self {
-        ScaleSettings {
-            order: m.order,
-            measurements: m.measurements,
-            manual: m.manual,
-            time_range: m.time_range,
-            preserve_mass_distribution: m.preserve_mass_distribution,
-            subject_mass: m.subject_mass,
-            symmetric: false,
-        }
-    }
-}
 
 /// Result of one measurement.
 #[derive(Debug, Clone, PartialEq)]

@@ -234,7 +234,7 @@ pub fn run_id_setup(setup: &Path) -> Result<IdSummary> {
 
 // ------------------------------------------------------------------------------------ scale
 
-use crate::scale::{self, MeasurementReport, PlacementSettings, ScaleSettings};
+use crate::scale::{self, MeasurementReport, PlacementSettings};
 use gaitlab_body::{MarkerDef, ModelDef};
 use gaitlab_opensim::setup::{marker_set_xml, read_marker_set, scale_set_xml, ScaleFactors, ScalingStep};
 
@@ -290,8 +290,7 @@ pub fn run_scale_setup_with(setup: &Path, symmetric: bool) -> Result<ScaleSummar
     let mut factors: ScaleFactors = generic.body_names().iter().map(|b| (b.to_string(), [1.0; 3])).collect();
     let mut reports = vec![];
     let mut scaled = def.clone();
-    if let Some(scaler) = parts.scaler {
-        let mut settings = ScaleSettings::from(scaler);
+    if let Some(mut settings) = parts.scaler {
         settings.symmetric = symmetric;
         let data = match tool.scaler_marker_file()? {
             Some(p) => Some(MarkerFrames::read_trc(&p)?),

@@ -42,6 +42,14 @@ impl Storage {
     pub fn header_value(&self, key: &str) -> Option<&str> {
         self.header.iter().find(|(k, _)| k == key).map(|(_, v)| v.as_str())
     }
+    /// Whether the rotational values of the file `path` are in degrees, by OpenSim `Storage`'s
+    /// rule: `inDegrees` when the header has it; otherwise (default no) degrees only for a
+    /// `.mot` file without a `version` line (< 1, the SIMM convention).
+    pub fn in_degrees_or_legacy(&self, path: &Path) -> bool {
+        let legacy_mot =
+            self.header_value("version").is_none() && path.extension().is_some_and(|e| e.eq_ignore_ascii_case("mot"));
+        self.in_degrees.unwrap_or(legacy_mot)
+    }
 }
 
 /// Read a `.mot` or `.sto` file. The time column (`time`) becomes `time_s`.

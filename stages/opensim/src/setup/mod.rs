@@ -13,7 +13,7 @@ mod tool;
 pub use loads::{parse_external_loads, ExternalForceDef};
 pub use scale::{
     format_g6, marker_set_xml, read_marker_set, read_scale_set, read_scale_setup_parts, scale_set_xml, ManualScale,
-    Measurement, ModelScaler, PlacerParts, ScaleFactors, ScaleSetupParts, ScalingStep,
+    Measurement, PlacerParts, ScaleFactors, ScaleSettings, ScaleSetupParts, ScalingStep,
 };
 pub use tasks::{parse_ik_task_set, CoordinateTaskSpec, IkTaskSet, MarkerTaskSpec, ValueType};
 pub use tool::ToolSetup;

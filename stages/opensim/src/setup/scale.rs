@@ -2,7 +2,7 @@
 //! `ScaleSet` (manual scales; the scale set written), `MarkerSet`; `MarkerPlacer` settings.
 
 use super::tasks::{parse_ik_task_set, IkTaskSet};
-use super::tool::time_range;
+use super::tool::{optional_file, time_range};
 use crate::xml::{self, boolean, child, num, nums, objects, resolve, text, Result, XmlError};
 use gaitlab_body::MarkerDef;
 use roxmltree::Node;
@@ -34,17 +34,21 @@ pub enum ScalingStep {
     ManualScale,
 }
 
-/// A parsed `ModelScaler` (when applied): what OpenSim's model scaler needs.
+/// Everything `ModelScaler` needs: a setup's applied `ModelScaler` (with the tool's `<mass>`)
+/// or the same settings from elsewhere.
 #[derive(Debug, Clone, PartialEq)]
-pub struct ModelScaler {
+pub struct ScaleSettings {
     pub order: Vec<ScalingStep>,
     pub measurements: Vec<Measurement>,
     pub manual: Vec<ManualScale>,
     /// Static-trial window for the measurements.
     pub time_range: [f64; 2],
     pub preserve_mass_distribution: bool,
-    /// The setup's `<mass>` (kg); <= 0 keeps the (scaled) model mass.
+    /// Subject mass (kg); <= 0 keeps the (scaled) model mass.
     pub subject_mass: f64,
+    /// Average `_r`/`_l` body factors after each measurement step (thesis); OpenSim does not,
+    /// and no setup says so (false when read).
+    pub symmetric: bool,
 }
 
 /// Scale factors per body (bodies not listed keep 1 1 1).
@@ -195,7 +199,7 @@ pub fn marker_set_xml(markers: &[MarkerDef]) -> String {
 #[derive(Debug, Clone)]
 pub struct ScaleSetupParts {
     /// `ModelScaler` (when applied).
-    pub scaler: Option<ModelScaler>,
+    pub scaler: Option<ScaleSettings>,
     /// `MarkerPlacer` (when applied).
     pub placer: Option<PlacerParts>,
     /// `GenericModelMaker/marker_set_file`, resolved against the setup (must exist).
@@ -223,7 +227,7 @@ pub fn read_scale_setup_parts(setup: &Path) -> Result<ScaleSetupParts> {
 pub(crate) fn scale_setup_parts(setup: &Path, tool: Node) -> Result<ScaleSetupParts> {
     let mass = num(setup, tool, "mass", -1.0)?;
     let scaler = match child(tool, "ModelScaler").filter(|m| boolean(*m, "apply", true)) {
-        Some(ms) => Some(ModelScaler {
+        Some(ms) => Some(ScaleSettings {
             order: scaling_order(setup, ms)?,
             measurements: match child(ms, "MeasurementSet") {
                 Some(n) => parse_measurement_set(setup, n)?,
@@ -236,6 +240,7 @@ pub(crate) fn scale_setup_parts(setup: &Path, tool: Node) -> Result<ScaleSetupPa
             time_range: time_range(setup, ms)?,
             preserve_mass_distribution: boolean(ms, "preserve_mass_distribution", false),
             subject_mass: mass,
+            symmetric: false,
         }),
         None => None,
     };
@@ -251,18 +256,8 @@ pub(crate) fn scale_setup_parts(setup: &Path, tool: Node) -> Result<ScaleSetupPa
         }),
         None => None,
     };
-    let marker_set_file = match child(tool, "GenericModelMaker").and_then(|g| text(g, "marker_set_file")) {
-        Some(ms) => {
-            let p = resolve(setup, ms);
-            if !p.exists() {
-                return Err(XmlError::setup(
-                    setup,
-                    "marker_set_file",
-                    format!("file '{}' does not exist", p.display()),
-                ));
-            }
-            Some(p)
-        }
+    let marker_set_file = match child(tool, "GenericModelMaker") {
+        Some(g) => optional_file(setup, g, "marker_set_file")?,
         None => None,
     };
     Ok(ScaleSetupParts {

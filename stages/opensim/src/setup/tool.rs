@@ -15,8 +15,11 @@ fn model_file_path(setup: &Path, node: Node) -> Result<PathBuf> {
     Ok(resolve(setup, f))
 }
 
-fn required_file(setup: &Path, n: Node, tag: &str) -> Result<PathBuf> {
-    let v = text(n, tag).ok_or_else(|| XmlError::setup(setup, tag, "missing or empty"))?;
+/// `<tag>` of `n`, resolved; when given, the file must exist.
+pub(crate) fn optional_file(setup: &Path, n: Node, tag: &str) -> Result<Option<PathBuf>> {
+    let Some(v) = text(n, tag) else {
+        return Ok(None);
+    };
     let p = resolve(setup, v);
     if !p.exists() {
         return Err(XmlError::setup(
@@ -25,7 +28,11 @@ fn required_file(setup: &Path, n: Node, tag: &str) -> Result<PathBuf> {
             format!("file '{}' does not exist", p.display()),
         ));
     }
-    Ok(p)
+    Ok(Some(p))
+}
+
+fn required_file(setup: &Path, n: Node, tag: &str) -> Result<PathBuf> {
+    optional_file(setup, n, tag)?.ok_or_else(|| XmlError::setup(setup, tag, "missing or empty"))
 }
 
 /// `<time_range>` of a setup element: all time when absent.
@@ -153,20 +160,7 @@ impl<'a> ToolSetup<'a> {
 
     /// ID: `<external_loads_file>` (must exist when given).
     pub fn external_loads_file(&self) -> Result<Option<PathBuf>> {
-        match text(self.tool(), "external_loads_file") {
-            Some(f) => {
-                let p = resolve(self.file, f);
-                if !p.exists() {
-                    return Err(XmlError::setup(
-                        self.file,
-                        "external_loads_file",
-                        format!("file '{}' does not exist", p.display()),
-                    ));
-                }
-                Ok(Some(p))
-            }
-            None => Ok(None),
-        }
+        optional_file(self.file, self.tool(), "external_loads_file")
     }
 
     /// ID: `<lowpass_cutoff_frequency_for_coordinates>` (Hz; default -1, no filtering).
@@ -222,18 +216,8 @@ impl<'a> ToolSetup<'a> {
     /// Scale: `ModelScaler/marker_file` (must exist when given); None without an applied
     /// `ModelScaler`.
     pub fn scaler_marker_file(&self) -> Result<Option<PathBuf>> {
-        match self.applied("ModelScaler").and_then(|ms| text(ms, "marker_file")) {
-            Some(f) => {
-                let p = resolve(self.file, f);
-                if !p.exists() {
-                    return Err(XmlError::setup(
-                        self.file,
-                        "marker_file",
-                        format!("file '{}' does not exist", p.display()),
-                    ));
-                }
-                Ok(Some(p))
-            }
+        match self.applied("ModelScaler") {
+            Some(ms) => optional_file(self.file, ms, "marker_file"),
             None => Ok(None),
         }
     }
