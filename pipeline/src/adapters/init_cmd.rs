@@ -213,7 +213,7 @@ fn plate_scan(force_n: &[[f64; 3]], plate_type: u32) -> PlateScan {
 }
 
 fn scan_trc(path: &Path, taken: &[String]) -> Result<TrialScan, String> {
-    let t = mocap::opensim_io::read_trc_file(path).map_err(|e| e.to_string())?;
+    let t = gaitlab_opensim::trc::read_trc_file(path).map_err(|e| e.to_string())?;
     Ok(TrialScan {
         file: path.to_path_buf(),
         name: trial_name(&stem(path), taken),
@@ -232,7 +232,7 @@ fn scan_trc(path: &Path, taken: &[String]) -> Result<TrialScan, String> {
 /// A `.mot` with ground-force columns (`…force_vx|vy|vz`); `None` for other storages (IK
 /// results, …).
 fn scan_mot(path: &Path) -> Option<MotScan> {
-    let st = mocap::opensim_io::read_storage(path).ok()?;
+    let st = gaitlab_opensim::storage::read_storage(path).ok()?;
     let mut force = [0.0; 3];
     let mut any = false;
     for (name, col) in st.table.columns() {

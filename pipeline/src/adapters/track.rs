@@ -48,7 +48,7 @@ struct Config {
 /// [`gait::FootGrf`] per body: force Σ F, applied at the ground origin with torque
 /// Σ (T + p × F). Stance where the summed vertical force exceeds `stance_n`.
 fn foot_grfs(
-    defs: &[gaitlab_fit::ExternalForceDef],
+    defs: &[gaitlab_opensim::setup::ExternalForceDef],
     series: &gaitlab_fit::filter::Series,
     t0: f64,
     t1: f64,
@@ -313,7 +313,7 @@ impl StageDef<Session> for Track {
         let internal = |e: String| StageError::Internal(e);
         let model = if crutch {
             let path = inp.path(&node("crutch_weld", super::weld::UNIT), super::weld::WELDED_MODEL_FILE)?;
-            gaitlab_body::load_model(&path.display().to_string())
+            gaitlab_opensim::load_model(&path.display().to_string())
                 .map_err(|e| internal(format!("{}: {e}", path.display())))?
                 .0
         } else {

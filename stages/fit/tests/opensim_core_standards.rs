@@ -87,7 +87,7 @@ fn scale_standard() {
     };
     let dir = copy_dir(&res, &tmpdir("std-scale"));
     let sum = gaitlab_fit::run_scale_setup(&dir.join("subject01_Setup_Scale.xml")).unwrap();
-    let theirs = gaitlab_fit::scale::read_scale_set(&dir.join("std_subject01_scaleSet_applied.xml")).unwrap();
+    let theirs = gaitlab_opensim::setup::read_scale_set(&dir.join("std_subject01_scaleSet_applied.xml")).unwrap();
     let mut max_d = 0.0f64;
     for (seg, f) in &theirs {
         if let Some(o) = sum.factors.get(seg) {
@@ -98,7 +98,7 @@ fn scale_standard() {
     }
     eprintln!("Scale standard: max scale-factor diff {max_d:.2e} (std printed to 6 digits)");
     assert!(max_d < 5e-6);
-    let (std, _) = gaitlab_body::osim::read_osim(&dir.join("std_subject01_simbody.osim")).unwrap();
+    let (std, _) = gaitlab_opensim::osim::read_osim(&dir.join("std_subject01_simbody.osim")).unwrap();
     let mut worst = (0.0f64, String::new());
     let mut over = vec![];
     for m in &std.markers {

@@ -24,7 +24,7 @@ fn rajagopal_scale_factors() {
         return;
     };
     let sum = gaitlab_fit::run_scale_setup(&dir.join("Scale/scale_setup_walk_scaleOnly.xml")).unwrap();
-    let theirs = gaitlab_fit::scale::read_scale_set(&refd.join("scaleSet_applied_walk.xml")).unwrap();
+    let theirs = gaitlab_opensim::setup::read_scale_set(&refd.join("scaleSet_applied_walk.xml")).unwrap();
     let mut max_d = (0.0f64, String::new());
     let mut n = 0;
     for (seg, f) in &theirs {
@@ -111,14 +111,14 @@ fn debug_kinematics_at_opensim_pose() {
     let Some((dir, refd)) = setup_dir("raj-dbg") else {
         return;
     };
-    let (def, _) = gaitlab_body::osim::read_osim(&dir.join("Scale/subject_scaled_walk.osim")).unwrap();
+    let (def, _) = gaitlab_opensim::osim::read_osim(&dir.join("Scale/subject_scaled_walk.osim")).unwrap();
     let model = gaitlab_body::Model::new(def).unwrap();
     let (ik, _) = read_series(&refd.join("ik_output_walk.mot")).unwrap();
     let data = gaitlab_fit::MarkerFrames::read_trc(&dir.join("ExpData/motion_capture_walk.trc")).unwrap();
     let txt = std::fs::read_to_string(dir.join("IK/ik_setup_walk.xml")).unwrap();
     let doc = roxmltree::Document::parse(&txt).unwrap();
     let ts = doc.descendants().find(|n| n.has_tag_name("IKTaskSet")).unwrap();
-    let tasks = gaitlab_fit::setup::parse_ik_task_set(&dir.join("IK/ik_setup_walk.xml"), ts).unwrap();
+    let tasks = gaitlab_opensim::setup::parse_ik_task_set(&dir.join("IK/ik_setup_walk.xml"), ts).unwrap();
     let mt = gaitlab_fit::modelinfo::motion_types(&model);
     let mut q = vec![0.0; model.ndof()];
     for g in 0..model.ndof() {

@@ -17,6 +17,14 @@ fn labels(v: &[&str]) -> Vec<String> {
     v.iter().map(|s| s.to_string()).collect()
 }
 
+/// The marker labels of a TRC file: its fourth line, after `Frame#` and `Time` (the TRC reader
+/// lives in gaitlab-opensim, which depends on this crate).
+fn trc_labels(path: &std::path::Path) -> Vec<String> {
+    let text = std::fs::read_to_string(path).unwrap();
+    let line = text.lines().nth(3).unwrap();
+    line.split('\t').skip(2).map(str::trim).filter(|l| !l.is_empty()).map(String::from).collect()
+}
+
 /// Recognition of a shared file (C3D or TRC), `None` with a notice when it is absent.
 fn recognised(rel: &str) -> Option<Recognition> {
     let path = data_dir()?.join(rel);
@@ -25,7 +33,7 @@ fn recognised(rel: &str) -> Option<Recognition> {
         return None;
     }
     Some(if rel.ends_with(".trc") {
-        recognise(&gaitlab_mocap::opensim_io::read_trc(&path).unwrap().labels)
+        recognise(&trc_labels(&path))
     } else {
         recognise_c3d(&C3dFile::open(&path).unwrap())
     })

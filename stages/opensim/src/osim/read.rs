@@ -13,9 +13,9 @@
 //! in F. BallJoint/FreeJoint rotations are body-fixed X-Y-Z Euler angles; UniversalJoint is
 //! X then Y; PinJoint is about Z; PlanarJoint is Rz, Tx, Ty; SliderJoint is Tx.
 
-use crate::error::{BodyError, Result};
-use crate::function::{Function, SimmSpline};
-use crate::model::*;
+use gaitlab_body::model::*;
+use gaitlab_body::spatial::{euler_xyz, euler_xyz_from_matrix, inertia_from6};
+use gaitlab_body::{BodyError, Function, Result, SimmSpline};
 use nalgebra::Vector3;
 use roxmltree::{Document, Node};
 use std::collections::{BTreeMap, HashMap};
@@ -437,16 +437,129 @@ fn resolve_frame(
         ));
     }
     // compose parent offset ∘ this offset
-    let rp = crate::spatial::euler_xyz(&parent_off.orientation);
-    let r = rp * crate::spatial::euler_xyz(&rf.o);
+    let rp = euler_xyz(&parent_off.orientation);
+    let r = rp * euler_xyz(&rf.o);
     Ok((
         body,
         OffsetFrame {
             name: name.to_string(),
             translation: parent_off.translation + rp * rf.t,
-            orientation: crate::spatial::euler_xyz_from_matrix(&r),
+            orientation: euler_xyz_from_matrix(&r),
         },
     ))
+}
+
+/// One joint element (`legacy_child`: the 3.x body it is nested in) as a [`JointDef`].
+fn joint_def(
+    j: Node,
+    legacy_child: Option<String>,
+    legacy: bool,
+    global_frames: &HashMap<String, RawFrame>,
+    body_names: &HashMap<String, ()>,
+) -> Result<JointDef> {
+    let tag = j.tag_name().name();
+    let jname = name_of(j);
+    let jt = joint_type(tag).ok_or_else(|| BodyError::Osim(format!("unsupported joint type <{tag}> '{jname}'")))?;
+    let coords = coordinates_of(j)?;
+    let (parent, child_b, pf, cf) = if let Some(cb) = legacy_child {
+        let parent = last(text(j, "parent_body").unwrap_or(GROUND)).to_string();
+        let pf = OffsetFrame {
+            name: format!("{parent}_offset"),
+            translation: vec3(j, "location_in_parent")?,
+            orientation: vec3(j, "orientation_in_parent")?,
+        };
+        let cf = OffsetFrame {
+            name: format!("{cb}_offset"),
+            translation: vec3(j, "location")?,
+            orientation: vec3(j, "orientation")?,
+        };
+        if boolean(j, "reverse", false) {
+            return err(format!("joint '{jname}': reversed joints are not supported"));
+        }
+        (parent, cb, pf, cf)
+    } else {
+        let mut local = HashMap::new();
+        if let Some(fr) = child(j, "frames") {
+            collect_frames(fr, &mut local)?;
+        }
+        let pref = last(text(j, "socket_parent_frame").unwrap_or("")).to_string();
+        let cref = last(text(j, "socket_child_frame").unwrap_or("")).to_string();
+        let (pb, pf) = resolve_frame(&pref, &local, &global_frames, &body_names, 0)?;
+        let (cb, cf) = resolve_frame(&cref, &local, &global_frames, &body_names, 0)?;
+        (pb, cb, pf, cf)
+    };
+    let mut axes = match jt {
+        JointType::Custom => {
+            let st = child(j, "SpatialTransform")
+                .ok_or_else(|| BodyError::Osim(format!("CustomJoint '{jname}' has no SpatialTransform")))?;
+            spatial_transform(st, &jname, legacy)?
+        }
+        t => standard_axes(t, &coords, &jname)?,
+    };
+    for a in axes.iter_mut() {
+        if a.coordinate.as_deref() == Some("") {
+            a.coordinate = None;
+        }
+    }
+    let mut coords = coords;
+    for c in coords.iter_mut() {
+        let rot = axes[..3].iter().any(|a| a.coordinate.as_deref() == Some(&c.name));
+        let tr = axes[3..].iter().any(|a| a.coordinate.as_deref() == Some(&c.name));
+        c.motion = match (rot, tr) {
+            (true, true) => MotionType::Coupled,
+            (false, true) => MotionType::Translational,
+            _ => MotionType::Rotational,
+        };
+    }
+    Ok(JointDef {
+        name: jname,
+        joint_type: jt,
+        parent,
+        child: child_b,
+        parent_frame: pf,
+        child_frame: cf,
+        axes,
+        coordinates: coords,
+    })
+}
+
+/// The enforced `CoordinateCouplerConstraint`s of the `ConstraintSet` (other constraints are
+/// counted as dropped).
+fn couplers(model: Node, def: &mut ModelDef, dropped: &mut Dropped) -> Result<()> {
+    if let Some(cs) = child(model, "ConstraintSet") {
+        for c in objects(cs) {
+            let tag = c.tag_name().name();
+            if tag != "CoordinateCouplerConstraint" {
+                dropped.add(format!("constraint {tag}"), 1);
+                continue;
+            }
+            let enforced = boolean(c, "isEnforced", true) && !boolean(c, "isDisabled", false);
+            if !enforced {
+                dropped.add("disabled CoordinateCouplerConstraint", 1);
+                continue;
+            }
+            let ind: Vec<&str> = text(c, "independent_coordinate_names")
+                .unwrap_or("")
+                .split_whitespace()
+                .collect();
+            if ind.len() != 1 {
+                return err(format!(
+                    "coupler '{}': exactly one independent coordinate supported",
+                    name_of(c)
+                ));
+            }
+            let f = find_function(c)?
+                .ok_or_else(|| BodyError::Osim(format!("coupler '{}' has no function", name_of(c))))?;
+            def.couplers.push(CouplerDef {
+                name: name_of(c),
+                dependent: text(c, "dependent_coordinate_name").unwrap_or("").to_string(),
+                independent: ind[0].to_string(),
+                function: f,
+                scale: num(c, "scale_factor", 1.0)?,
+            });
+        }
+    }
+    Ok(())
 }
 
 /// Parse `.osim` XML text. Returns the description and warnings (at most one line about
@@ -486,10 +599,10 @@ pub fn parse_osim(xml: &str) -> Result<(ModelDef, Vec<String>)> {
             if v.len() != 6 {
                 return err(format!("body '{name}': <inertia> needs 6 numbers"));
             }
-            crate::spatial::inertia_from6(&[v[0], v[1], v[2], v[3], v[4], v[5]])
+            inertia_from6(&[v[0], v[1], v[2], v[3], v[4], v[5]])
         } else {
             let g = |t: &str| num(b, t, 0.0);
-            crate::spatial::inertia_from6(&[
+            inertia_from6(&[
                 g("inertia_xx")?,
                 g("inertia_yy")?,
                 g("inertia_zz")?,
@@ -531,105 +644,11 @@ pub fn parse_osim(xml: &str) -> Result<(ModelDef, Vec<String>)> {
     }
     // --- joints
     for (j, legacy_child) in joint_nodes {
-        let tag = j.tag_name().name();
-        let jname = name_of(j);
-        let jt = joint_type(tag).ok_or_else(|| BodyError::Osim(format!("unsupported joint type <{tag}> '{jname}'")))?;
-        let coords = coordinates_of(j)?;
-        let (parent, child_b, pf, cf) = if let Some(cb) = legacy_child {
-            let parent = last(text(j, "parent_body").unwrap_or(GROUND)).to_string();
-            let pf = OffsetFrame {
-                name: format!("{parent}_offset"),
-                translation: vec3(j, "location_in_parent")?,
-                orientation: vec3(j, "orientation_in_parent")?,
-            };
-            let cf = OffsetFrame {
-                name: format!("{cb}_offset"),
-                translation: vec3(j, "location")?,
-                orientation: vec3(j, "orientation")?,
-            };
-            if boolean(j, "reverse", false) {
-                return err(format!("joint '{jname}': reversed joints are not supported"));
-            }
-            (parent, cb, pf, cf)
-        } else {
-            let mut local = HashMap::new();
-            if let Some(fr) = child(j, "frames") {
-                collect_frames(fr, &mut local)?;
-            }
-            let pref = last(text(j, "socket_parent_frame").unwrap_or("")).to_string();
-            let cref = last(text(j, "socket_child_frame").unwrap_or("")).to_string();
-            let (pb, pf) = resolve_frame(&pref, &local, &global_frames, &body_names, 0)?;
-            let (cb, cf) = resolve_frame(&cref, &local, &global_frames, &body_names, 0)?;
-            (pb, cb, pf, cf)
-        };
-        let mut axes = match jt {
-            JointType::Custom => {
-                let st = child(j, "SpatialTransform")
-                    .ok_or_else(|| BodyError::Osim(format!("CustomJoint '{jname}' has no SpatialTransform")))?;
-                spatial_transform(st, &jname, legacy)?
-            }
-            t => standard_axes(t, &coords, &jname)?,
-        };
-        for a in axes.iter_mut() {
-            if a.coordinate.as_deref() == Some("") {
-                a.coordinate = None;
-            }
-        }
-        let mut coords = coords;
-        for c in coords.iter_mut() {
-            let rot = axes[..3].iter().any(|a| a.coordinate.as_deref() == Some(&c.name));
-            let tr = axes[3..].iter().any(|a| a.coordinate.as_deref() == Some(&c.name));
-            c.motion = match (rot, tr) {
-                (true, true) => MotionType::Coupled,
-                (false, true) => MotionType::Translational,
-                _ => MotionType::Rotational,
-            };
-        }
-        def.joints.push(JointDef {
-            name: jname,
-            joint_type: jt,
-            parent,
-            child: child_b,
-            parent_frame: pf,
-            child_frame: cf,
-            axes,
-            coordinates: coords,
-        });
+        def.joints
+            .push(joint_def(j, legacy_child, legacy, &global_frames, &body_names)?);
     }
     // --- constraints
-    if let Some(cs) = child(model, "ConstraintSet") {
-        for c in objects(cs) {
-            let tag = c.tag_name().name();
-            if tag != "CoordinateCouplerConstraint" {
-                dropped.add(format!("constraint {tag}"), 1);
-                continue;
-            }
-            let enforced = boolean(c, "isEnforced", true) && !boolean(c, "isDisabled", false);
-            if !enforced {
-                dropped.add("disabled CoordinateCouplerConstraint", 1);
-                continue;
-            }
-            let ind: Vec<&str> = text(c, "independent_coordinate_names")
-                .unwrap_or("")
-                .split_whitespace()
-                .collect();
-            if ind.len() != 1 {
-                return err(format!(
-                    "coupler '{}': exactly one independent coordinate supported",
-                    name_of(c)
-                ));
-            }
-            let f = find_function(c)?
-                .ok_or_else(|| BodyError::Osim(format!("coupler '{}' has no function", name_of(c))))?;
-            def.couplers.push(CouplerDef {
-                name: name_of(c),
-                dependent: text(c, "dependent_coordinate_name").unwrap_or("").to_string(),
-                independent: ind[0].to_string(),
-                function: f,
-                scale: num(c, "scale_factor", 1.0)?,
-            });
-        }
-    }
+    couplers(model, &mut def, &mut dropped)?;
     // --- markers
     if let Some(ms) = child(model, "MarkerSet") {
         for m in objects(ms).filter(|m| m.tag_name().name() == "Marker") {
@@ -641,7 +660,7 @@ pub fn parse_osim(xml: &str) -> Result<(ModelDef, Vec<String>)> {
             if !body_names.contains_key(&body) && body != GROUND {
                 // marker on an offset frame: fold the frame into the offset
                 let (bb, off) = resolve_frame(&body, &HashMap::new(), &global_frames, &body_names, 0)?;
-                offset = off.translation + crate::spatial::euler_xyz(&off.orientation) * offset;
+                offset = off.translation + euler_xyz(&off.orientation) * offset;
                 body = bb;
             }
             def.markers.push(MarkerDef {
