@@ -32,6 +32,7 @@ pub use ik::{
 };
 pub mod osim_out;
 mod refblas;
+pub mod register;
 pub mod scale;
 pub mod setup;
 pub mod xml;
