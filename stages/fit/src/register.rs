@@ -10,7 +10,8 @@
 //! Method:
 //!
 //! 1. **Body poses.** Per trial, IK ([`IkSolver`], Levenberg–Marquardt, warm-started frame to
-//!    frame from the model's default pose) with the landmarks only, on at most
+//!    frame from the model's default pose) with the landmarks only (their own weights, plus
+//!    [`RegisterOptions::coordinate_tasks`]), on at most
 //!    [`RegisterOptions::max_frames_per_trial`] evenly spaced frames; a frame is used when every
 //!    landmark the trial has is present in it. A trial needs at least 3 landmarks.
 //! 2. **Which body.** The candidate bodies are the *tracked* ones: a body that carries a
@@ -21,19 +22,28 @@
 //!    *spread* on that body is the RMS distance from their mean. The label goes to the body of
 //!    smallest spread. When the runner-up is within [`RegisterOptions::ambiguity_margin_m`]
 //!    (a marker near a joint, or a joint the trials hardly move), the choice is the body of
-//!    smaller spread over the walking frames alone, and the report says so.
+//!    smallest spread over the walking frames alone (the static frames, one pose, do not tell
+//!    bodies apart). When several are within [`RegisterOptions::tie_m`] of that too, the trials
+//!    cannot tell them apart — the IK does not move them relative to each other (a joint held
+//!    by a coordinate task, or one the landmarks do not observe) — and the marker goes, by
+//!    convention, to the heaviest: the main segment of the group that moves as one (with
+//!    subtalar and MTP held, the calcaneus for every foot marker, as OpenSim's gait models).
+//!    The choice does not change an IK that holds those joints too; register with them free
+//!    if the final IK frees them. The report says which rule decided, with the figures.
 //! 3. **Offset.** The mean of the label's body-frame positions over the static frames.
 //! 4. **Second pass** (optional, [`RegisterOptions::second_pass`]): IK again on the same
-//!    frames with the landmarks (weight [`RegisterOptions::landmark_weight`]) and the
-//!    registered markers (weight 1) at their offsets; offsets, residuals and flags are
-//!    re-fitted from these poses. Markers that come out flagged are left out of the next
-//!    round's IK (a sliding marker would drag its body) until the flagged set stops changing
-//!    (at most 3 rounds); the report lists them. The bodies stay those of step 2: in this IK a
-//!    marker pulls its own body towards it, so its spreads would no longer compare bodies
-//!    fairly. It helps where the landmarks leave a joint undetermined in the walking trials
-//!    (with pelvis, heel and toe landmarks only, the rotation of the leg about the hip–foot
-//!    line): the thigh and shank clusters fix it, and the residuals then measure how the
-//!    marker moves on its body rather than the error of the landmark-only poses.
+//!    frames with the landmarks and the registered markers (weight
+//!    [`RegisterOptions::registered_weight`]) at their offsets. Each marker's offset, residual
+//!    and flags are then re-fitted from an IK *without* it (leave one out, warm-started from
+//!    the full IK), so that a marker cannot hide how it moves by dragging its body. Markers
+//!    that come out flagged are left out of the next round's IK until the flagged set stops
+//!    changing (at most 3 rounds); the report lists them. The bodies stay those of step 2 (in
+//!    an IK with the marker, it pulls its own body towards it). The second pass helps where
+//!    the landmarks leave a joint undetermined in the walking trials (with pelvis, heel and
+//!    toe landmarks only, the rotation of the leg about the hip–foot line): the other markers
+//!    of the cluster fix it, and the residual then measures how the marker moves on its body
+//!    rather than the error of the landmark-only poses. It costs one IK per registered marker
+//!    and round (subject01, 23 markers, 111 frames: about 2.5 s against 0.1 s for one pass).
 //! 5. **Residual and flags.** Residual = RMS distance of the body-frame positions from the
 //!    offset over all used frames. A marker is flagged "moved on its body" when its residual
 //!    exceeds [`RegisterOptions::moved_residual_m`] or its mean body-frame position in the
@@ -50,30 +60,38 @@
 //! marker which is not a landmark is an error.
 
 use crate::error::{FitError, Result};
-use crate::ik::{IkOptions, IkSolver, MarkerFrames, MarkerTask};
+use crate::ik::{CoordinateTarget, CoordinateTask, IkOptions, IkSolver, MarkerFrames, MarkerTask};
 use gaitlab_body::{forward_kinematics, MarkerDef, Model, ModelDef, Workspace};
 use nalgebra::{Matrix3, Vector3};
 use serde::Serialize;
 use std::collections::BTreeSet;
 
-/// A marker the model has (`model_marker`) and the label that names it in the trials.
+/// A marker the model has (`model_marker`), the label that names it in the trials, and its
+/// IK weight.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Landmark {
     pub model_marker: String,
     pub label: String,
+    pub weight: f64,
 }
 
 impl Landmark {
+    /// Weight 1.
     pub fn new(model_marker: &str, label: &str) -> Self {
         Landmark {
             model_marker: model_marker.into(),
             label: label.into(),
+            weight: 1.0,
         }
+    }
+    pub fn with_weight(mut self, weight: f64) -> Self {
+        self.weight = weight;
+        self
     }
 }
 
 /// Settings of [`register`].
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct RegisterOptions {
     /// Frames per trial used (evenly spaced); the whole trial when it has fewer.
     pub max_frames_per_trial: usize,
@@ -81,6 +99,9 @@ pub struct RegisterOptions {
     pub min_walking_frames: usize,
     /// Runner-up spread closer than this to the best: resolved by the walking spread.
     pub ambiguity_margin_m: f64,
+    /// Walking spreads closer than this: the trials cannot tell the bodies apart (the heaviest
+    /// is taken).
+    pub tie_m: f64,
     /// Smallest spread above this: unregistered.
     pub max_spread_m: f64,
     /// Residual above this: flagged as moving on its body.
@@ -89,8 +110,11 @@ pub struct RegisterOptions {
     pub moved_shift_m: f64,
     /// Re-fit offsets and residuals after IK with the registered markers.
     pub second_pass: bool,
-    /// Weight of the landmarks in the second pass (registered markers weigh 1).
-    pub landmark_weight: f64,
+    /// IK weight of the registered markers in the second pass (landmarks: their own).
+    pub registered_weight: f64,
+    /// Coordinate tasks of every IK (fixed targets: [`CoordinateTarget::Default`] or
+    /// [`CoordinateTarget::Value`]), e.g. joints the final IK holds.
+    pub coordinate_tasks: Vec<CoordinateTask>,
     pub ik: IkOptions,
 }
 
@@ -100,11 +124,13 @@ impl Default for RegisterOptions {
             max_frames_per_trial: 60,
             min_walking_frames: 10,
             ambiguity_margin_m: 0.003,
+            tie_m: 0.0005,
             max_spread_m: 0.04,
             moved_residual_m: 0.015,
             moved_shift_m: 0.015,
             second_pass: true,
-            landmark_weight: 10.0,
+            registered_weight: 1.0,
+            coordinate_tasks: vec![],
             ik: IkOptions::default(),
         }
     }
@@ -152,10 +178,13 @@ pub struct LandmarkFit {
     pub model_marker: String,
     pub label: String,
     pub body: String,
-    /// RMS and largest IK marker error over the used frames (m).
-    pub rms_m: f64,
+    /// RMS IK marker error over the used static and walking frames (None: no such frame),
+    /// and the largest (m).
+    pub static_rms_m: Option<f64>,
+    pub walking_rms_m: Option<f64>,
     pub max_m: f64,
-    pub frames: usize,
+    pub frames_static: usize,
+    pub frames_walking: usize,
 }
 
 /// The registration report.
@@ -215,6 +244,8 @@ struct Poses {
     /// Task labels present in the trial and their IK errors `[used frame][task]` (m).
     labels: Vec<String>,
     errors: Vec<Vec<f64>>,
+    /// Generalised coordinates per used frame.
+    q: Vec<Vec<f64>>,
 }
 
 /// Count, sum and sum of squared norms of body-frame positions.
@@ -290,11 +321,11 @@ pub fn register(
         .map(|l| Task {
             marker: l.model_marker.clone(),
             label: l.label.clone(),
-            weight: 1.0,
+            weight: l.weight,
             landmark: true,
         })
         .collect();
-    let poses = solve_trials(&model, &trials, &tasks, opts)?;
+    let poses = solve_trials(&model, &trials, &tasks, opts, None)?;
     let tracked = tracked_bodies(&model, landmarks);
     let mut markers = vec![];
     let mut unregistered = vec![];
@@ -312,25 +343,8 @@ pub fn register(
     let (mut final_model, mut final_tasks, mut final_poses) = (model, tasks, poses);
     let mut left_out = vec![];
     if opts.second_pass && !markers.is_empty() {
-        let src = &static_trial.source;
-        // IK with the landmarks and the registered markers; markers that come out flagged are
-        // left out of the next IK (a sliding marker would pull its body), until the flagged
-        // set no longer changes (at most 3 rounds)
-        for _ in 0..3 {
-            final_model = Model::new(out.clone()).map_err(|e| FitError::model(src, e))?;
-            final_tasks = second_pass_tasks(landmarks, &markers, &left_out, opts);
-            final_poses = solve_trials(&final_model, &trials, &final_tasks, opts)?;
-            for m in markers.iter_mut() {
-                let st = body_frame_stats(&final_model, &final_poses, &trials, &m.label);
-                refit(&final_model, m, &st, opts);
-            }
-            out = output_def(def, landmarks, &markers, src)?;
-            let flagged: Vec<String> = markers.iter().filter(|m| m.flagged).map(|m| m.label.clone()).collect();
-            if flagged == left_out {
-                break;
-            }
-            left_out = flagged;
-        }
+        let sp = second_pass(def, landmarks, &mut markers, &trials, opts, &static_trial.source)?;
+        (out, final_model, final_tasks, final_poses, left_out) = sp;
     }
     let landmark_fits = landmark_fits(&final_model, &final_tasks, landmarks, &final_poses);
     let count = |walk: bool| -> usize {
@@ -357,6 +371,48 @@ pub fn register(
     Ok((out, report))
 }
 
+/// The outcome of the second pass: the output model, the model, tasks and poses of its last
+/// IK, and the markers left out of that IK.
+type SecondPass = (ModelDef, Model, Vec<Task>, Vec<Poses>, Vec<String>);
+
+/// Step 4: IK with the landmarks and the registered markers; each marker's offset, residual
+/// and flags come from an IK without it (leave one out, warm-started from the full IK), so that
+/// a marker cannot hide its motion by dragging its body. Markers that come out flagged are
+/// left out of the next round, until the flagged set no longer changes (at most 3 rounds).
+fn second_pass(
+    def: &ModelDef,
+    landmarks: &[Landmark],
+    markers: &mut [RegisteredMarker],
+    trials: &[&MarkerFrames],
+    opts: &RegisterOptions,
+    src: &std::path::Path,
+) -> Result<SecondPass> {
+    let mut left_out: Vec<String> = vec![];
+    for round in 0..3 {
+        let out = output_def(def, landmarks, markers, src)?;
+        let model = Model::new(out).map_err(|e| FitError::model(src, e))?;
+        let tasks = second_pass_tasks(landmarks, markers, &left_out, opts);
+        let poses = solve_trials(&model, trials, &tasks, opts, None)?;
+        for m in markers.iter_mut() {
+            let st = if left_out.contains(&m.label) {
+                body_frame_stats(&model, &poses, trials, &m.label)
+            } else {
+                let without: Vec<Task> = tasks.iter().filter(|t| t.label != m.label).cloned().collect();
+                let loo = solve_trials(&model, trials, &without, opts, Some(&poses))?;
+                body_frame_stats(&model, &loo, trials, &m.label)
+            };
+            refit(&model, m, &st, opts);
+        }
+        let flagged: Vec<String> = markers.iter().filter(|m| m.flagged).map(|m| m.label.clone()).collect();
+        if flagged == left_out || round == 2 {
+            let out = output_def(def, landmarks, markers, src)?;
+            return Ok((out, model, tasks, poses, left_out));
+        }
+        left_out = flagged;
+    }
+    unreachable!("the last round returns")
+}
+
 /// Tasks of the second pass: the landmarks (by label) and the registered markers not left out.
 fn second_pass_tasks(
     landmarks: &[Landmark],
@@ -366,12 +422,12 @@ fn second_pass_tasks(
 ) -> Vec<Task> {
     landmarks
         .iter()
-        .map(|l| (l.label.clone(), opts.landmark_weight, true))
+        .map(|l| (l.label.clone(), l.weight, true))
         .chain(
             markers
                 .iter()
                 .filter(|m| !left_out.contains(&m.label))
-                .map(|m| (m.label.clone(), 1.0, false)),
+                .map(|m| (m.label.clone(), opts.registered_weight, false)),
         )
         .map(|(label, weight, landmark)| Task {
             marker: label.clone(),
@@ -456,11 +512,18 @@ fn used_frames(data: &MarkerFrames, cols: &[usize], max: usize) -> Vec<usize> {
 }
 
 /// IK of every trial with `tasks` (those whose label the trial has).
-fn solve_trials(model: &Model, trials: &[&MarkerFrames], tasks: &[Task], opts: &RegisterOptions) -> Result<Vec<Poses>> {
+/// `warm`: poses of an IK on the same frames whose solutions start each frame.
+fn solve_trials(
+    model: &Model,
+    trials: &[&MarkerFrames],
+    tasks: &[Task],
+    opts: &RegisterOptions,
+    warm: Option<&[Poses]>,
+) -> Result<Vec<Poses>> {
     trials
         .iter()
         .enumerate()
-        .map(|(k, t)| solve_trial(model, k, t, tasks, opts))
+        .map(|(k, t)| solve_trial(model, k, t, tasks, opts, warm.map(|w| &w[k])))
         .collect()
 }
 
@@ -470,6 +533,7 @@ fn solve_trial(
     data: &MarkerFrames,
     tasks: &[Task],
     opts: &RegisterOptions,
+    warm: Option<&Poses>,
 ) -> Result<Poses> {
     let present: Vec<&Task> = tasks.iter().filter(|t| data.index_of(&t.label).is_some()).collect();
     let landmarks = present.iter().filter(|t| t.landmark).count();
@@ -492,7 +556,9 @@ fn solve_trial(
             weight: t.weight,
         })
         .collect();
-    let solver = IkSolver::new(model, &mtasks, &[], opts.ik).map_err(|e| FitError::data(&data.source, "model", e))?;
+    let solver = IkSolver::new(model, &mtasks, &opts.coordinate_tasks, opts.ik)
+        .map_err(|e| FitError::data(&data.source, "model", e))?;
+    let coord_targets = coordinate_targets(model, &opts.coordinate_tasks, &data.source)?;
     // the landmarks decide which frames are used; registered markers may have gaps
     let frames = used_frames(data, &cols[..landmarks], opts.max_frames_per_trial);
     if frames.is_empty() {
@@ -512,10 +578,15 @@ fn solve_trial(
         pos: vec![],
         labels: present.iter().map(|t| t.label.clone()).collect(),
         errors: vec![],
+        q: vec![],
     };
-    for &f in &frames {
+    debug_assert!(warm.is_none_or(|w| w.frames == frames), "warm start on other frames");
+    for (k, &f) in frames.iter().enumerate() {
+        if let Some(w) = warm {
+            q.copy_from_slice(&w.q[k]);
+        }
         let targets = solver.frame_targets(data, &cols, f);
-        let fit = solver.solve(&mut s, &mut q, &targets, &[]);
+        let fit = solver.solve(&mut s, &mut q, &targets, &coord_targets);
         if q.iter().any(|v| !v.is_finite()) {
             return Err(FitError::Numeric(format!(
                 "{}: IK diverged at t = {}",
@@ -529,8 +600,28 @@ fn solve_trial(
         out.pos
             .push((0..model.n_bodies()).map(|b| ws.body_position(b)).collect());
         out.errors.push(fit.marker_error);
+        out.q.push(q.clone());
     }
     Ok(out)
+}
+
+/// Fixed targets of the coordinate tasks (model units).
+fn coordinate_targets(model: &Model, tasks: &[CoordinateTask], source: &std::path::Path) -> Result<Vec<f64>> {
+    tasks
+        .iter()
+        .map(|c| match &c.target {
+            CoordinateTarget::Value(v) => Ok(*v),
+            CoordinateTarget::Default => model
+                .coordinate_index(&c.name)
+                .map(|i| model.coordinate(i).def.default_value)
+                .ok_or_else(|| FitError::data(source, &c.name, "coordinate task: not a coordinate of the model")),
+            CoordinateTarget::Trajectory(_) => Err(FitError::data(
+                source,
+                &c.name,
+                "coordinate task: registration takes fixed targets only (default or value)",
+            )),
+        })
+        .collect()
 }
 
 /// Body-frame statistics of `label` on every body over the used frames.
@@ -605,30 +696,19 @@ fn assign(
             Some((best, best_spread)),
         ));
     }
-    let mut runner = ranked.get(1).copied();
+    // every body within the margin of the best is a contender
+    let group: Vec<usize> = ranked
+        .iter()
+        .take_while(|r| r.1 - best_spread < opts.ambiguity_margin_m)
+        .map(|r| r.0)
+        .collect();
     let mut ambiguity = None;
-    if let Some((other, other_spread)) = runner {
-        if other_spread - best_spread < opts.ambiguity_margin_m {
-            let (wb, wo) = (st[best].1.spread(), st[other].1.spread());
-            let swap = wo < wb;
-            let (chosen, rejected) = if swap { (other, best) } else { (best, other) };
-            ambiguity = Some(format!(
-                "{} and {} within {:.1} mm ({:.1} vs {:.1} mm); {} has the smaller walking spread ({:.1} vs {:.1} mm)",
-                model.body(best).name,
-                model.body(other).name,
-                1e3 * opts.ambiguity_margin_m,
-                1e3 * best_spread,
-                1e3 * other_spread,
-                model.body(chosen).name,
-                1e3 * wb.min(wo),
-                1e3 * wb.max(wo)
-            ));
-            if swap {
-                runner = Some((rejected, best_spread));
-                best = chosen;
-            }
-        }
+    if group.len() > 1 {
+        let (chosen, why) = resolve_ambiguity(model, st, &group, opts);
+        best = chosen;
+        ambiguity = Some(why);
     }
+    let runner = ranked.iter().find(|r| r.0 != best).copied();
     let spread = st[best].0.merged(&st[best].1).spread();
     Ok(RegisteredMarker {
         label: label.into(),
@@ -646,6 +726,60 @@ fn assign(
         flagged: false,
         why: vec![],
     })
+}
+
+/// Step 2, ambiguous case (`group`: the bodies within the margin, best first): the body of
+/// smallest walking spread; when others are within [`RegisterOptions::tie_m`] of it too (the
+/// trials do not move them relative to each other), the heaviest of those. Returns the body
+/// and the reason for the report.
+fn resolve_ambiguity(model: &Model, st: &Stats, group: &[usize], opts: &RegisterOptions) -> (usize, String) {
+    let name = |i: usize| model.body(i).name.as_str();
+    let list = |v: &[(usize, f64)]| -> String {
+        v.iter()
+            .map(|(b, x)| format!("{} {:.1}", name(*b), 1e3 * x))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let all: Vec<(usize, f64)> = group.iter().map(|&b| (b, st[b].0.merged(&st[b].1).spread())).collect();
+    let head = format!(
+        "spreads within {:.1} mm (mm: {})",
+        1e3 * opts.ambiguity_margin_m,
+        list(&all)
+    );
+    let mut walking: Vec<(usize, f64)> = group.iter().map(|&b| (b, st[b].1.spread())).collect();
+    walking.sort_by(|a, b| a.1.total_cmp(&b.1));
+    let tied: Vec<usize> = walking
+        .iter()
+        .take_while(|w| w.1 - walking[0].1 < opts.tie_m)
+        .map(|w| w.0)
+        .collect();
+    if tied.len() == 1 {
+        let why = format!(
+            "{head}; {} has the smallest walking spread (mm: {})",
+            name(tied[0]),
+            list(&walking)
+        );
+        return (tied[0], why);
+    }
+    // the trials cannot tell these apart: the main segment of the group that moves as one
+    let heaviest = tied
+        .iter()
+        .copied()
+        .max_by(|a, b| model.body(*a).mass.total_cmp(&model.body(*b).mass))
+        .unwrap();
+    let masses: Vec<(usize, f64)> = tied.iter().map(|&b| (b, model.body(b).mass)).collect();
+    let why = format!(
+        "{head}; walking spreads within {:.1} mm (the trials do not move {} relative to each other): the heaviest, {} (kg: {})",
+        1e3 * opts.tie_m,
+        tied.iter().map(|&b| name(b)).collect::<Vec<_>>().join(", "),
+        name(heaviest),
+        masses
+            .iter()
+            .map(|(b, m)| format!("{} {:.2}", name(*b), m))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    (heaviest, why)
 }
 
 /// Steps 3 and 5: offset from the static frames, residuals and flags on the marker's body.
@@ -722,17 +856,20 @@ fn landmark_fits(model: &Model, tasks: &[Task], landmarks: &[Landmark], poses: &
         .iter()
         .zip(tasks)
         .map(|(l, t)| {
-            let (mut sq, mut mx, mut n) = (0.0, 0.0f64, 0usize);
+            // [static, walking]: sum of squares, count
+            let (mut sq, mut n, mut mx) = ([0.0; 2], [0usize; 2], 0.0f64);
             for p in poses {
                 let Some(k) = p.labels.iter().position(|x| x == &l.label) else {
                     continue;
                 };
+                let w = (p.trial > 0) as usize;
                 for e in p.errors.iter().map(|e| e[k]).filter(|e| e.is_finite()) {
-                    sq += e * e;
+                    sq[w] += e * e;
+                    n[w] += 1;
                     mx = mx.max(e);
-                    n += 1;
                 }
             }
+            let rms = |w: usize| (n[w] > 0).then(|| (sq[w] / n[w] as f64).sqrt());
             let body = model
                 .marker_index(&t.marker)
                 .and_then(|i| model.marker(i).body)
@@ -741,9 +878,11 @@ fn landmark_fits(model: &Model, tasks: &[Task], landmarks: &[Landmark], poses: &
                 model_marker: l.model_marker.clone(),
                 label: l.label.clone(),
                 body,
-                rms_m: if n > 0 { (sq / n as f64).sqrt() } else { f64::NAN },
+                static_rms_m: rms(0),
+                walking_rms_m: rms(1),
                 max_m: mx,
-                frames: n,
+                frames_static: n[0],
+                frames_walking: n[1],
             }
         })
         .collect()
@@ -898,7 +1037,7 @@ mod tests {
                 second_pass,
                 ..RegisterOptions::default()
             };
-            let (out, rep) = register(&input, &st, &[walk.clone()], &landmarks(), &opts).unwrap();
+            let (out, rep) = register(&input, &st, std::slice::from_ref(&walk), &landmarks(), &opts).unwrap();
             eprintln!("second pass {second_pass}: {:.3} s", rep.wall_s);
             for (n, b, o) in EXTRA {
                 if n == "elbow" {
@@ -932,9 +1071,13 @@ mod tests {
                 }
             }
             for l in &rep.landmarks {
-                assert!(l.rms_m < 3e-3, "{}: landmark rms {}", l.label, l.rms_m);
+                for rms in [l.static_rms_m, l.walking_rms_m].into_iter().flatten() {
+                    assert!(rms < 3e-3, "{}: landmark rms {}", l.label, rms);
+                }
             }
             assert!(out.markers.iter().any(|m| m.name == "c.RASI" && m.body == "pelvis"));
+            let json = serde_json::to_string(&rep).unwrap();
+            assert!(json.contains("\"offset_m\"") && json.contains("\"left_out_of_second_pass\""));
             assert!(Model::new(out).is_ok());
         }
         eprintln!(
@@ -950,7 +1093,14 @@ mod tests {
         let (_, input, st, walk) = subject();
         let mut lm = landmarks();
         lm.push(Landmark::new("NOPE", "c.RASI"));
-        let e = register(&input, &st, &[walk.clone()], &lm, &RegisterOptions::default()).unwrap_err();
+        let e = register(
+            &input,
+            &st,
+            std::slice::from_ref(&walk),
+            &lm,
+            &RegisterOptions::default(),
+        )
+        .unwrap_err();
         assert!(e.to_string().contains("'NOPE'"), "{e}");
         let lm = vec![Landmark::new("RASI", "nowhere")];
         let e = register(&input, &st, &[walk], &lm, &RegisterOptions::default()).unwrap_err();
