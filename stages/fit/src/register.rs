@@ -23,13 +23,13 @@
 //!    smallest spread. When the runner-up is within [`RegisterOptions::ambiguity_margin_m`]
 //!    (a marker near a joint, or a joint the trials hardly move), the choice is the body of
 //!    smallest spread over the walking frames alone (the static frames, one pose, do not tell
-//!    bodies apart). When several are within [`RegisterOptions::tie_m`] of that too, the trials
-//!    cannot tell them apart — the IK does not move them relative to each other (a joint held
-//!    by a coordinate task, or one the landmarks do not observe) — and the marker goes, by
-//!    convention, to the heaviest: the main segment of the group that moves as one (with
-//!    subtalar and MTP held, the calcaneus for every foot marker, as OpenSim's gait models).
-//!    The choice does not change an IK that holds those joints too; register with them free
-//!    if the final IK frees them. The report says which rule decided, with the figures.
+//!    bodies apart). When several are within [`RegisterOptions::tie_m`] of that too, the
+//!    trials cannot tell them apart — the IK does not move them relative to each other where
+//!    the marker is (a joint held by a coordinate task, or a marker on a joint's centre) — and
+//!    the marker goes, by convention, to the heaviest: the main segment of the group (with
+//!    subtalar and MTP held, the calcaneus for every foot marker, as in OpenSim's gait
+//!    models). The choice does not change an IK that holds those joints too; register with
+//!    them free if the final IK frees them. The report says which rule decided, with figures.
 //! 3. **Offset.** The mean of the label's body-frame positions over the static frames.
 //! 4. **Second pass** (optional, [`RegisterOptions::second_pass`]): IK again on the same
 //!    frames with the landmarks and the registered markers (weight
@@ -143,17 +143,19 @@ pub struct RegisteredMarker {
     pub body: String,
     /// Position in the body frame (m).
     pub offset_m: [f64; 3],
-    /// RMS distance from the offset over all used frames (body frame, m).
+    /// RMS distance of its body-frame positions from the offset over all used frames (m);
+    /// with the second pass, on the poses of an IK without the marker.
     pub residual_m: f64,
     /// The same over the walking frames only.
     pub walking_residual_m: f64,
     /// Distance of the walking mean from the static offset (m).
     pub static_walking_shift_m: f64,
-    /// Spread on its body in the assignment step (m).
+    /// Spread on its body in the assignment step (landmark-only poses, m).
     pub spread_m: f64,
+    /// Frames in which the label is present, among the used ones.
     pub frames_static: usize,
     pub frames_walking: usize,
-    /// Second-smallest spread: its body and spread (m).
+    /// The other body of smallest spread in the assignment step, and that spread (m).
     pub runner_up: Option<String>,
     pub runner_up_spread_m: Option<f64>,
     /// How an ambiguous assignment was resolved.
@@ -315,6 +317,13 @@ pub fn register(
     let t0 = std::time::Instant::now();
     let model = Model::new(def.clone()).map_err(|e| FitError::model(&static_trial.source, e))?;
     check_landmarks(&model, static_trial, landmarks)?;
+    if !(opts.registered_weight > 0.0 && opts.registered_weight.is_finite()) {
+        return Err(FitError::data(
+            &static_trial.source,
+            "registered_weight",
+            format!("{} is not a positive number", opts.registered_weight),
+        ));
+    }
     let trials: Vec<&MarkerFrames> = std::iter::once(static_trial).chain(walking).collect();
     let tasks: Vec<Task> = landmarks
         .iter()
@@ -438,7 +447,8 @@ fn second_pass_tasks(
         .collect()
 }
 
-/// Every landmark names a model marker and a label of the static trial, each once.
+/// Every landmark names a model marker and a label of the static trial, each once, with a
+/// positive weight.
 fn check_landmarks(model: &Model, static_trial: &MarkerFrames, landmarks: &[Landmark]) -> Result<()> {
     let mut markers = BTreeSet::new();
     let mut labels = BTreeSet::new();
@@ -455,6 +465,13 @@ fn check_landmarks(model: &Model, static_trial: &MarkerFrames, landmarks: &[Land
                 &static_trial.source,
                 &l.label,
                 format!("label of landmark '{}' is not in the static trial", l.model_marker),
+            ));
+        }
+        if !(l.weight > 0.0 && l.weight.is_finite()) {
+            return Err(FitError::data(
+                &static_trial.source,
+                &l.label,
+                format!("landmark weight {} is not a positive number", l.weight),
             ));
         }
         if !markers.insert(l.model_marker.as_str()) {
@@ -769,7 +786,7 @@ fn resolve_ambiguity(model: &Model, st: &Stats, group: &[usize], opts: &Register
         .unwrap();
     let masses: Vec<(usize, f64)> = tied.iter().map(|&b| (b, model.body(b).mass)).collect();
     let why = format!(
-        "{head}; walking spreads within {:.1} mm (the trials do not move {} relative to each other): the heaviest, {} (kg: {})",
+        "{head}; walking spreads within {:.1} mm (the trials cannot tell {} apart: they do not move relative to each other where the marker is, as at their joint or with the joint held): the heaviest, {} (kg: {})",
         1e3 * opts.tie_m,
         tied.iter().map(|&b| name(b)).collect::<Vec<_>>().join(", "),
         name(heaviest),
@@ -790,7 +807,7 @@ fn refit(model: &Model, m: &mut RegisteredMarker, st: &Stats, opts: &RegisterOpt
     m.offset_m = [offset.x, offset.y, offset.z];
     m.residual_m = s.merged(w).rms_from(&offset);
     m.walking_residual_m = w.rms_from(&offset);
-    m.static_walking_shift_m = (w.mean() - offset).norm();
+    m.static_walking_shift_m = if w.n > 0 { (w.mean() - offset).norm() } else { f64::NAN };
     m.frames_static = s.n;
     m.frames_walking = w.n;
     m.why.clear();
@@ -1016,6 +1033,19 @@ mod tests {
                 fixed: false,
             });
         }
+        // a marker at the right knee's centre: on femur and tibia alike
+        let (femur, tibia) = (
+            |m: &Model| m.body_index("femur_r").unwrap(),
+            |m: &Model| m.body_index("tibia_r").unwrap(),
+        );
+        let m = Model::new(truth.clone()).unwrap();
+        assert_eq!(m.parent(tibia(&m)), Some(femur(&m)));
+        truth.markers.push(MarkerDef {
+            name: "knee_c".into(),
+            body: "femur_r".into(),
+            offset: m.joint(tibia(&m)).p_pf,
+            fixed: false,
+        });
         let truth = Model::new(truth).unwrap();
         let st = trial(&truth, false, 30);
         let walk = trial(&truth, true, 120);
@@ -1085,6 +1115,26 @@ mod tests {
             1e3 * sum_err[0] / 7.0,
             1e3 * sum_err[1] / 7.0
         );
+    }
+
+    /// A marker at a joint centre is ambiguous, reported so, and its offset is right in the
+    /// frame of the body it got.
+    #[test]
+    fn marker_at_a_joint_centre_is_ambiguous() {
+        let (truth, input, st, walk) = subject();
+        let (_, rep) = register(&input, &st, &[walk], &landmarks(), &RegisterOptions::default()).unwrap();
+        let m = rep.marker("knee_c").expect("knee_c registered");
+        eprintln!("knee_c: {} {:?} {:?}", m.body, m.offset_m, m.ambiguity);
+        assert!(m.ambiguity.is_some(), "{m:?}");
+        let tibia = truth.body_index("tibia_r").unwrap();
+        let expected = match m.body.as_str() {
+            "femur_r" => truth.joint(tibia).p_pf,
+            "tibia_r" => truth.joint(tibia).p_bm,
+            b => panic!("knee_c on {b}"),
+        };
+        let err = (Vector3::from(m.offset_m) - expected).norm();
+        assert!(err < 1e-3, "knee_c offset error {err} m");
+        assert!(!m.flagged, "{:?}", m.why);
     }
 
     /// One-line errors naming the item.
