@@ -31,6 +31,7 @@ pub use ik::{
     MarkerTask,
 };
 mod refblas;
+pub mod register;
 pub mod scale;
 pub mod setup;
 
