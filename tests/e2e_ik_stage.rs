@@ -103,6 +103,8 @@ lowpass_hz = 6.0
         "--only",
         "ik",
         "--only",
+        "markers",
+        "--only",
         "events",
         "--only",
         "id",

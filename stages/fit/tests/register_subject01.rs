@@ -7,9 +7,8 @@ use common::*;
 use gaitlab_body::{builtin, MarkerDef, Model, ModelDef};
 use gaitlab_fit::ik::{inverse_kinematics, CoordinateTarget, CoordinateTask, IkOptions, MarkerFrames, MarkerTask};
 use gaitlab_fit::register::{register, with_model_names, Landmark, RegisterOptions, Registration};
-use gaitlab_fit::scale::{
-    compute_scale_factors, place_markers, scale_model_def, Measurement, PlacementSettings, ScaleSettings, ScalingStep,
-};
+use gaitlab_fit::scale::{compute_scale_factors, place_markers, scale_model_def, PlacementSettings};
+use gaitlab_opensim::setup::{Measurement, ScaleSettings, ScalingStep};
 use nalgebra::Vector3;
 use std::path::Path;
 
