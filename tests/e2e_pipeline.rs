@@ -6,7 +6,7 @@ use common::*;
 use std::time::Instant;
 
 /// Per-trial stages that apply to every trial, and the walking-only / session-level nodes.
-const ALL_STAGES: [&str; 3] = ["ingest", "sync", "events"];
+const ALL_STAGES: [&str; 4] = ["ingest", "sync", "markers", "events"];
 const TRIALS: [&str; 3] = ["static", "walk_normal", "walk_crutch"];
 const WALKS: [&str; 2] = ["walk_normal", "walk_crutch"];
 
