@@ -82,20 +82,15 @@ impl StageDef<Session> for Events {
         }
         // heel and toe markers: as [events] names them, else the trial's [markers] mapping
         let lm = super::markers::landmarks(inp, inp.unit())?;
-        let pick = |given: &str, landmarks: &[&str], old_default: &str| -> String {
-            if !given.is_empty() {
-                return given.to_string();
-            }
-            landmarks
-                .iter()
-                .find_map(|l| lm.get(*l).cloned())
-                .unwrap_or_else(|| old_default.to_string())
+        use gaitlab_mocap::markerset::{given_or_landmark, FOREFOOT};
+        let pick = |given: &str, bases: &[&str], side: &str, fallback: &str| {
+            given_or_landmark(given, &lm, bases, side, fallback)
         };
         let cfg = EventsConfig {
-            left_heel: pick(&cfg.left_heel, &["heel_l"], "LHEE"),
-            left_toe: pick(&cfg.left_toe, &["toe_l", "mt1_l", "mt5_l"], "LTOE"),
-            right_heel: pick(&cfg.right_heel, &["heel_r"], "RHEE"),
-            right_toe: pick(&cfg.right_toe, &["toe_r", "mt1_r", "mt5_r"], "RTOE"),
+            left_heel: pick(&cfg.left_heel, &["heel"], "l", "LHEE"),
+            left_toe: pick(&cfg.left_toe, &FOREFOOT, "l", "LTOE"),
+            right_heel: pick(&cfg.right_heel, &["heel"], "r", "RHEE"),
+            right_toe: pick(&cfg.right_toe, &FOREFOOT, "r", "RTOE"),
             ..cfg
         };
         let opts = EventOptions {

@@ -257,14 +257,10 @@ impl MarkerNames {
     /// the vocabulary of `data/markersets/README.md`), and where the mapping has none, the
     /// Plug-in Gait default.
     pub fn resolved(&self, landmarks: &std::collections::BTreeMap<String, String>) -> MarkerNames {
+        use gaitlab_mocap::markerset::{given_or_landmark, FOREFOOT};
         let d = MarkerNames::default();
-        let one = |given: &str, from: &[&str], dflt: &str| -> String {
-            if !given.is_empty() {
-                return given.to_string();
-            }
-            from.iter()
-                .find_map(|l| landmarks.get(*l).cloned())
-                .unwrap_or_else(|| dflt.to_string())
+        let one = |given: &str, bases: &[&str], side: &str, dflt: &str| {
+            given_or_landmark(given, landmarks, bases, side, dflt)
         };
         let pelvis_lm: Vec<String> = ["asis_l", "asis_r", "psis_l", "psis_r", "sacrum"]
             .iter()
@@ -280,18 +276,18 @@ impl MarkerNames {
             }
         };
         MarkerNames {
-            left_heel: one(&self.left_heel, &["heel_l"], &d.left_heel),
-            right_heel: one(&self.right_heel, &["heel_r"], &d.right_heel),
-            left_toe: one(&self.left_toe, &["toe_l", "mt1_l", "mt5_l"], &d.left_toe),
-            right_toe: one(&self.right_toe, &["toe_r", "mt1_r", "mt5_r"], &d.right_toe),
-            left_asis: one(&self.left_asis, &["asis_l"], &d.left_asis),
-            right_asis: one(&self.right_asis, &["asis_r"], &d.right_asis),
-            left_thigh_proximal: one(&self.left_thigh_proximal, &["asis_l"], &d.left_thigh_proximal),
-            right_thigh_proximal: one(&self.right_thigh_proximal, &["asis_r"], &d.right_thigh_proximal),
-            left_knee: one(&self.left_knee, &["knee_lat_l"], &d.left_knee),
-            right_knee: one(&self.right_knee, &["knee_lat_r"], &d.right_knee),
-            left_crutch_tip: one(&self.left_crutch_tip, &["crutch_tip_l"], &d.left_crutch_tip),
-            right_crutch_tip: one(&self.right_crutch_tip, &["crutch_tip_r"], &d.right_crutch_tip),
+            left_heel: one(&self.left_heel, &["heel"], "l", &d.left_heel),
+            right_heel: one(&self.right_heel, &["heel"], "r", &d.right_heel),
+            left_toe: one(&self.left_toe, &FOREFOOT, "l", &d.left_toe),
+            right_toe: one(&self.right_toe, &FOREFOOT, "r", &d.right_toe),
+            left_asis: one(&self.left_asis, &["asis"], "l", &d.left_asis),
+            right_asis: one(&self.right_asis, &["asis"], "r", &d.right_asis),
+            left_thigh_proximal: one(&self.left_thigh_proximal, &["asis"], "l", &d.left_thigh_proximal),
+            right_thigh_proximal: one(&self.right_thigh_proximal, &["asis"], "r", &d.right_thigh_proximal),
+            left_knee: one(&self.left_knee, &["knee_lat"], "l", &d.left_knee),
+            right_knee: one(&self.right_knee, &["knee_lat"], "r", &d.right_knee),
+            left_crutch_tip: one(&self.left_crutch_tip, &["crutch_tip"], "l", &d.left_crutch_tip),
+            right_crutch_tip: one(&self.right_crutch_tip, &["crutch_tip"], "r", &d.right_crutch_tip),
             pelvis: list(&self.pelvis, &d.pelvis),
             com: list(&self.com, &d.com),
         }

@@ -418,14 +418,12 @@ impl Ctx<'_> {
 pub fn parameters(trial: &TrialData, cfg: &ParamConfig) -> Result<TrialParameters, ReportError> {
     cfg.validate()?;
     // names left empty (a configuration read from a file without them): the defaults
+    let markers = cfg.markers.resolved(&Default::default());
     let resolved;
-    let cfg = if cfg.markers == cfg.markers.resolved(&Default::default()) {
+    let cfg = if cfg.markers == markers {
         cfg
     } else {
-        resolved = ParamConfig {
-            markers: cfg.markers.resolved(&Default::default()),
-            ..cfg.clone()
-        };
+        resolved = ParamConfig { markers, ..cfg.clone() };
         &resolved
     };
     let m = &trial.markers;

@@ -95,6 +95,38 @@ pub fn is_landmark(name: &str) -> bool {
     })
 }
 
+/// The forefoot landmarks that stand for a side's toe-off marker, in order of preference.
+pub const FOREFOOT: [&str; 3] = ["toe", "mt1", "mt5"];
+
+/// The landmark (with its side suffix) and label of the first of `bases` that `landmarks`
+/// (landmark → label) has on `side` (`"l"` or `"r"`): e.g. `(&FOREFOOT, "l")` gives `toe_l`,
+/// else `mt1_l`, else `mt5_l`.
+pub fn first_sided<'a>(
+    landmarks: &'a std::collections::BTreeMap<String, String>,
+    bases: &[&str],
+    side: &str,
+) -> Option<(String, &'a str)> {
+    bases
+        .iter()
+        .map(|b| format!("{b}_{side}"))
+        .find_map(|lm| landmarks.get(&lm).map(|l| (lm, l.as_str())))
+}
+
+/// A stage's marker name: `given` when the session names one (an override), else the label of
+/// the first of `bases` the trial's mapping has on `side`, else `fallback`.
+pub fn given_or_landmark(
+    given: &str,
+    landmarks: &std::collections::BTreeMap<String, String>,
+    bases: &[&str],
+    side: &str,
+    fallback: &str,
+) -> String {
+    if !given.is_empty() {
+        return given.to_string();
+    }
+    first_sided(landmarks, bases, side).map_or_else(|| fallback.to_string(), |(_, l)| l.to_string())
+}
+
 /// Every landmark name, in vocabulary order (`asis_l`, `asis_r`, `psis_l`, …).
 pub fn landmark_names() -> Vec<String> {
     let mut out = Vec::new();

@@ -44,10 +44,7 @@ impl Mapping {
     /// The forefoot marker for toe-off events on `side` (`"l"` or `"r"`): `toe`, else `mt1`,
     /// else `mt5`, as (landmark, label).
     pub fn event_toe(&self, side: &str) -> Option<(String, &str)> {
-        ["toe", "mt1", "mt5"]
-            .iter()
-            .map(|b| format!("{b}_{side}"))
-            .find_map(|lm| self.label(&lm).map(|l| (lm, l)))
+        super::first_sided(&self.landmarks, &super::FOREFOOT, side)
     }
 }
 
