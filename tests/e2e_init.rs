@@ -18,7 +18,10 @@ fn shared() -> Option<PathBuf> {
     if d.is_dir() {
         Some(d)
     } else {
-        eprintln!("NOTICE: {} is absent; skipping the init tests on real files", d.display());
+        eprintln!(
+            "NOTICE: {} is absent; skipping the init tests on real files",
+            d.display()
+        );
         None
     }
 }
@@ -48,7 +51,11 @@ fn init_and_run(files: &[PathBuf]) -> (tempfile::TempDir, PathBuf) {
     std::fs::write(&s, edited.join("\n") + "\n").unwrap();
     // a second init never overwrites
     let again = gaitlab().args(["init", dir.path().to_str().unwrap()]).output().unwrap();
-    assert!(!again.status.success() && stderr(&again).contains("session.toml"), "{}", stderr(&again));
+    assert!(
+        !again.status.success() && stderr(&again).contains("session.toml"),
+        "{}",
+        stderr(&again)
+    );
     run_ok(&["run", s.to_str().unwrap()]);
     let report = show(&s, "report/session", "report.html");
     assert!(std::fs::metadata(&report).unwrap().len() > 10_000);
@@ -57,8 +64,18 @@ fn init_and_run(files: &[PathBuf]) -> (tempfile::TempDir, PathBuf) {
 
 /// `side`'s bilateral parameter `key` per cycle, from the trial's parameters.json.
 fn per_cycle(p: &serde_json::Value, key: &str, side: &str) -> Vec<f64> {
-    let e = p["parameters"].as_array().unwrap().iter().find(|x| x["key"] == key).unwrap();
-    e[side]["per_cycle"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect()
+    let e = p["parameters"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|x| x["key"] == key)
+        .unwrap();
+    e[side]["per_cycle"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect()
 }
 
 #[test]

@@ -22,7 +22,12 @@ fn labels(v: &[&str]) -> Vec<String> {
 fn trc_labels(path: &std::path::Path) -> Vec<String> {
     let text = std::fs::read_to_string(path).unwrap();
     let line = text.lines().nth(3).unwrap();
-    line.split('\t').skip(2).map(str::trim).filter(|l| !l.is_empty()).map(String::from).collect()
+    line.split('\t')
+        .skip(2)
+        .map(str::trim)
+        .filter(|l| !l.is_empty())
+        .map(String::from)
+        .collect()
 }
 
 /// Recognition of a shared file (C3D or TRC), `None` with a notice when it is absent.
