@@ -519,7 +519,9 @@ impl Default for ParamConfig {
             progression: "auto".into(),
             treadmill_speed_m_s: 0.2,
             treadmill: None,
-            markers: MarkerNames::default(),
+            // empty: each trial's landmark mapping, then the Plug-in Gait names, fill them in
+            // (a session without a [parameters] table must not pin Plug-in Gait names)
+            markers: MarkerNames::unset(),
             start_events: StartEvents::default(),
             per_side_cycles: None,
             crutch_rise_m: 0.02,
