@@ -1,6 +1,7 @@
 //! OpenSim `.osim` reading and writing: [`read`] and [`write`] of body's model description,
 //! and [`scaled`], a scaled model written by editing the generic model's XML.
 
+pub mod contact;
 pub mod read;
 pub mod scaled;
 pub mod write;

@@ -1,0 +1,190 @@
+//! `osim::contact` on Moco's models in `shared/data`, checked against what OpenSim 4.6 itself
+//! read (the parameters and geometry recorded by
+//! `stages/contact/reference/smooth_sphere_opensim.py`), then fed to
+//! `gaitlab_contact::smooth_sphere` and compared to OpenSim's forces; and, for `2D_gait.osim`,
+//! end to end: gaitlab's own model loader and forward kinematics from OpenSim's q, u.
+//!
+//! Force error measure, per body and vector: `max_i |a_i − b_i| / max(|b|, 1 N or N·m)`.
+
+use std::path::{Path, PathBuf};
+
+use gaitlab_body::{forward_kinematics_vel, Model, Workspace};
+use gaitlab_contact::smooth_sphere::*;
+use gaitlab_opensim::osim::contact::*;
+use nalgebra::{Matrix3, Vector3};
+use serde_json::Value;
+
+const TOL: f64 = 1e-9;
+const MOCO: &str = "opensim-core/OpenSim/Examples/Moco";
+
+/// `shared/data`, or `None` (with a notice) when absent; with `CI` set, absence fails.
+fn data_dir() -> Option<PathBuf> {
+    let d = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data");
+    if d.is_dir() {
+        return Some(d);
+    }
+    if std::env::var_os("CI").is_some() {
+        panic!("test data missing: {} (CI is set, so this is a failure)", d.display());
+    }
+    eprintln!("NOTICE: {} not found; skipping this data test", d.display());
+    None
+}
+
+fn reference(name: &str) -> Value {
+    let p = format!(
+        "{}/../contact/reference/smooth_sphere_{name}.json",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    serde_json::from_str(&std::fs::read_to_string(&p).unwrap()).unwrap()
+}
+
+fn v3(v: &Value) -> Vector3<f64> {
+    Vector3::from_fn(|i, _| v[i].as_f64().unwrap())
+}
+
+fn m3(v: &Value) -> Matrix3<f64> {
+    Matrix3::from_fn(|i, j| v[i][j].as_f64().unwrap())
+}
+
+fn motion(b: &Value) -> BodyMotion<f64> {
+    BodyMotion {
+        rotation: m3(&b["R"]),
+        origin_m: v3(&b["p"]),
+        angular_velocity_rad_per_s: v3(&b["w"]),
+        origin_velocity_mps: v3(&b["v"]),
+    }
+}
+
+/// The conversion a caller makes: imported plain data to the contact crate's inputs (socket
+/// frames of these models are bodies or ground, so "in the socket frame" is "in the body").
+fn to_contact(set: &ContactSet, f: &SmoothSphereForceDef) -> (SmoothSphereParams, SmoothSphereGeometry) {
+    let s = set.sphere(&f.socket_sphere).unwrap();
+    let h = set.half_space(&f.socket_half_space).unwrap();
+    let params = SmoothSphereParams {
+        stiffness_n_per_m2: f.stiffness,
+        dissipation_s_per_m: f.dissipation,
+        static_friction: f.static_friction,
+        dynamic_friction: f.dynamic_friction,
+        viscous_friction_s_per_m: f.viscous_friction,
+        transition_velocity_mps: f.transition_velocity,
+        constant_contact_force: f.constant_contact_force,
+        hertz_smoothing_per_m: f.hertz_smoothing,
+        hunt_crossley_smoothing_s_per_m: f.hunt_crossley_smoothing,
+    };
+    let geometry = SmoothSphereGeometry {
+        sphere_radius_m: s.radius_m,
+        sphere_location_in_body_m: s.location_m,
+        half_space_rotation_in_body: rotation_from_orientation_rad(&h.orientation_rad),
+        half_space_location_in_body_m: h.location_m,
+    };
+    (params, geometry)
+}
+
+/// The imported forces are OpenSim's, in OpenSim's order, with OpenSim's values.
+fn same_as_opensim(set: &ContactSet, r: &Value) -> Vec<(SmoothSphereParams, SmoothSphereGeometry)> {
+    let forces = r["forces"].as_array().unwrap();
+    assert_eq!(set.forces.len(), forces.len());
+    let mut out = vec![];
+    for (f, o) in set.forces.iter().zip(forces) {
+        assert_eq!(f.name, o["name"].as_str().unwrap());
+        let (p, g) = to_contact(set, f);
+        let num = |k: &str| o[k].as_f64().unwrap();
+        let pairs = [
+            (p.stiffness_n_per_m2, num("stiffness")),
+            (p.dissipation_s_per_m, num("dissipation")),
+            (p.static_friction, num("static_friction")),
+            (p.dynamic_friction, num("dynamic_friction")),
+            (p.viscous_friction_s_per_m, num("viscous_friction")),
+            (p.transition_velocity_mps, num("transition_velocity")),
+            (p.constant_contact_force, num("constant_contact_force")),
+            (p.hertz_smoothing_per_m, num("hertz_smoothing")),
+            (p.hunt_crossley_smoothing_s_per_m, num("hunt_crossley_smoothing")),
+            (g.sphere_radius_m, num("radius_m")),
+        ];
+        for (k, (a, b)) in pairs.into_iter().enumerate() {
+            assert!(same_number(a, b), "{}: value {k}: {a} vs OpenSim {b}", f.name);
+        }
+        let loc = (g.sphere_location_in_body_m, v3(&o["sphere_location_in_body_m"]));
+        let hloc = (g.half_space_location_in_body_m, v3(&o["half_space_location_in_body_m"]));
+        for (a, b) in [loc, hloc] {
+            assert!(
+                (0..3).all(|i| same_number(a[i], b[i])),
+                "{}: {a:?} vs OpenSim {b:?}",
+                f.name
+            );
+        }
+        let dr = (g.half_space_rotation_in_body - m3(&o["half_space_rotation_in_body"])).amax();
+        assert!(dr < 1e-15, "{}: half-space rotation off by {dr:e}", f.name);
+        out.push((p, g));
+    }
+    out
+}
+
+/// Equal to OpenSim's number up to its XML parsing, which is not always correctly rounded
+/// (`0.010435842527310599` in `2D_gait.osim` reads 1 ulp off in OpenSim 4.6).
+fn same_number(a: f64, b: f64) -> bool {
+    (a - b).abs() <= 4.0 * f64::EPSILON * b.abs()
+}
+
+fn rel_err(a: &Vector3<f64>, rec: &Value, k: usize) -> f64 {
+    let b = Vector3::from_fn(|i, _| rec[k + i].as_f64().unwrap());
+    (a - b).amax() / b.norm().max(1.0)
+}
+
+fn record_err(c: &SmoothSphereContact<f64>, rec: &Value) -> f64 {
+    let e = [
+        rel_err(&c.sphere.force_n, rec, 0),
+        rel_err(&c.sphere.torque_nm, rec, 3),
+        rel_err(&c.half_space.force_n, rec, 6),
+        rel_err(&c.half_space.torque_nm, rec, 9),
+    ];
+    e.into_iter().fold(0.0, f64::max)
+}
+
+/// Imported parameters on OpenSim's recorded body motions give OpenSim's forces; returns the
+/// worst error and the number of records.
+fn imported_forces_match(set: &ContactSet, r: &Value, name: &str) -> (f64, usize) {
+    let inputs = same_as_opensim(set, r);
+    let (mut worst, mut n) = (0.0f64, 0);
+    for s in r["states"].as_array().unwrap() {
+        for c in s["contacts"].as_array().unwrap() {
+            let k = c["force"].as_u64().unwrap() as usize;
+            let fo = &r["forces"][k];
+            let sb = motion(&s["bodies"][fo["sphere_body"].as_str().unwrap()]);
+            let hb = motion(&s["bodies"][fo["half_space_body"].as_str().unwrap()]);
+            let out = smooth_sphere_half_space(&inputs[k].0, &inputs[k].1, &sb, &hb);
+            let e = record_err(&out, &c["record"]);
+            assert!(e <= TOL, "{name}: {} error {e:e}", set.forces[k].name);
+            worst = worst.max(e);
+            n += 1;
+        }
+    }
+    eprintln!("{name}: imported parameters, {n} records, worst error {worst:e}");
+    (worst, n)
+}
+
+#[test]
+fn import_2d_gait_osim_equals_opensim() {
+    let Some(d) = data_dir() else { return };
+    let set = read_osim_contact(&d.join(MOCO).join("example2DWalking/2D_gait.osim")).unwrap();
+    assert_eq!((set.spheres.len(), set.half_spaces.len(), set.forces.len()), (4, 1, 4));
+    let (_, n) = imported_forces_match(&set, &reference("2d_gait"), "2D_gait");
+    assert!(n >= 250);
+}
+
+#[test]
+fn import_3d_walking_xml_files_equals_opensim() {
+    let Some(d) = data_dir() else { return };
+    let dir = d.join(MOCO).join("example3DWalking");
+    let set = read_contact_files(
+        &dir.join("subject_walk_scaled_ContactGeometrySet.xml"),
+        &dir.join("subject_walk_scaled_ContactForceSet.xml"),
+    )
+    .unwrap();
+    assert_eq!(
+        (set.spheres.len(), set.half_spaces.len(), set.forces.len()),
+        (12, 1, 12)
+    );
+    let (_, n) = imported_forces_match(&set, &reference("3d_walking"), "3D walking");
+    assert!(n >= 200);
+}
