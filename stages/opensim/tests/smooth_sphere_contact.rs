@@ -188,3 +188,146 @@ fn import_3d_walking_xml_files_equals_opensim() {
     let (_, n) = imported_forces_match(&set, &reference("3d_walking"), "3D walking");
     assert!(n >= 200);
 }
+
+/// Body motion from gaitlab's forward kinematics (velocity level).
+fn gaitlab_motion(ws: &Workspace<f64>, b: usize) -> BodyMotion<f64> {
+    BodyMotion {
+        rotation: ws.rot[b],
+        origin_m: ws.pos[b],
+        angular_velocity_rad_per_s: ws.omega[b],
+        origin_velocity_mps: ws.vel[b],
+    }
+}
+
+/// gaitlab's state vectors from OpenSim's coordinate values and speeds.
+fn gaitlab_state(model: &Model, r: &Value, s: &Value) -> (Vec<f64>, Vec<f64>) {
+    let (mut q, mut u) = (vec![0.0; model.ndof()], vec![0.0; model.ndof()]);
+    for (k, name) in r["coordinates"].as_array().unwrap().iter().enumerate() {
+        let g = model.dof_index(name.as_str().unwrap()).expect("coordinate is a dof");
+        q[g] = s["q"][k].as_f64().unwrap();
+        u[g] = s["u"][k].as_f64().unwrap();
+    }
+    (q, u)
+}
+
+fn motion_err(a: &BodyMotion<f64>, b: &BodyMotion<f64>) -> f64 {
+    let e = [
+        (a.rotation - b.rotation).amax(),
+        (a.origin_m - b.origin_m).amax(),
+        (a.angular_velocity_rad_per_s - b.angular_velocity_rad_per_s).amax(),
+        (a.origin_velocity_mps - b.origin_velocity_mps).amax(),
+    ];
+    e.into_iter().fold(0.0, f64::max)
+}
+
+/// End to end on 2D_gait.osim: gaitlab's loader and forward kinematics from OpenSim's q, u,
+/// the imported contact, and our force, against OpenSim's forces.
+#[test]
+fn end_to_end_2d_gait_from_q_u_equals_opensim() {
+    let Some(d) = data_dir() else { return };
+    let file = d.join(MOCO).join("example2DWalking/2D_gait.osim");
+    let (model, _) = gaitlab_opensim::load_model(file.to_str().unwrap()).unwrap();
+    let set = read_osim_contact(&file).unwrap();
+    let r = reference("2d_gait");
+    let mut ws = Workspace::<f64>::new(&model);
+    let (mut worst_kin, mut worst, mut n) = (0.0f64, 0.0f64, 0);
+    for s in r["states"].as_array().unwrap() {
+        let (q, u) = gaitlab_state(&model, &r, s);
+        forward_kinematics_vel(&model, &mut ws, &q, &u);
+        for c in s["contacts"].as_array().unwrap() {
+            let f = &set.forces[c["force"].as_u64().unwrap() as usize];
+            let (p, g) = to_contact(&set, f);
+            let body = set
+                .sphere(&f.socket_sphere)
+                .unwrap()
+                .socket_frame
+                .rsplit('/')
+                .next()
+                .unwrap();
+            let sb = gaitlab_motion(&ws, model.body_index(body).unwrap());
+            worst_kin = worst_kin.max(motion_err(&sb, &motion(&s["bodies"][body])));
+            let out = smooth_sphere_half_space(&p, &g, &sb, &BodyMotion::ground());
+            let e = record_err(&out, &c["record"]);
+            assert!(e <= TOL, "{}: error {e:e}", f.name);
+            worst = worst.max(e);
+            n += 1;
+        }
+    }
+    eprintln!("2D_gait end to end: {n} records, body motion off by {worst_kin:e}, worst force error {worst:e}");
+    assert!(worst_kin < 1e-12 && n >= 250);
+}
+
+fn tmp_file(name: &str, text: &str) -> PathBuf {
+    let d = Path::new(env!("CARGO_TARGET_TMPDIR")).join("gaitlab-opensim-smooth_sphere_contact");
+    std::fs::create_dir_all(&d).unwrap();
+    let p = d.join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+const GEOMETRY: &str = r#"<OpenSimDocument Version="40600"><ContactGeometrySet name="g"><objects>
+<ContactHalfSpace name="floor"><socket_frame>/ground</socket_frame><orientation>0 0 -1.5707963267948966</orientation></ContactHalfSpace>
+<ContactSphere name="heel"><socket_frame>/bodyset/calcn_r</socket_frame><location>0.01 0 0</location><radius>RADIUS</radius></ContactSphere>
+</objects></ContactGeometrySet></OpenSimDocument>"#;
+
+const FORCES: &str = r#"<OpenSimDocument Version="40600"><ForceSet name="f"><objects>
+<SmoothSphereHalfSpaceForce name="contactHeel"><socket_sphere>/contactgeometryset/SPHERE</socket_sphere>
+<socket_half_space>/contactgeometryset/floor</socket_half_space><stiffness>STIFF</stiffness></SmoothSphereHalfSpaceForce>
+</objects></ForceSet></OpenSimDocument>"#;
+
+fn read_pair(tag: &str, radius: &str, sphere: &str, stiffness: &str) -> Result<ContactSet, String> {
+    let g = tmp_file(&format!("{tag}_geometry.xml"), &GEOMETRY.replace("RADIUS", radius));
+    let f = FORCES.replace("SPHERE", sphere).replace("STIFF", stiffness);
+    let f = tmp_file(&format!("{tag}_forces.xml"), &f);
+    read_contact_files(&g, &f).map_err(|e| e.to_string())
+}
+
+#[test]
+fn defaults_and_one_line_errors_naming_file_and_item() {
+    let ok = read_pair("ok", "0.035", "heel", "1e6").unwrap();
+    let f = &ok.forces[0];
+    assert_eq!((f.stiffness, f.dissipation, f.transition_velocity), (1e6, 0.0, 0.01));
+    assert_eq!(
+        (f.constant_contact_force, f.hertz_smoothing, f.hunt_crossley_smoothing),
+        (1e-5, 300.0, 50.0)
+    );
+    assert_eq!(
+        ok.sphere("/contactgeometryset/heel").unwrap().location_m,
+        Vector3::new(0.01, 0.0, 0.0)
+    );
+    let cases = [
+        (
+            "stiff",
+            "0.035",
+            "heel",
+            "lots",
+            "stiff_forces.xml",
+            "<SmoothSphereHalfSpaceForce 'contactHeel'/stiffness>: bad value 'lots'",
+        ),
+        (
+            "radius",
+            "-1",
+            "heel",
+            "1e6",
+            "radius_geometry.xml",
+            "<ContactSphere 'heel'/radius>: missing or not positive",
+        ),
+        (
+            "socket",
+            "0.035",
+            "toe",
+            "1e6",
+            "socket_forces.xml",
+            "no ContactSphere '/contactgeometryset/toe'",
+        ),
+    ];
+    for (tag, radius, sphere, stiff, file, item) in cases {
+        let e = read_pair(tag, radius, sphere, stiff).unwrap_err();
+        eprintln!("{e}");
+        assert!(!e.contains('\n') && e.contains(file) && e.contains(item), "{e}");
+    }
+    let e = read_contact_force_set(Path::new("/nonexistent/forces.xml"))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("/nonexistent/forces.xml"), "{e}");
+}
