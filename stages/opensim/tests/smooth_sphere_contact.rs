@@ -203,7 +203,15 @@ fn gaitlab_motion(ws: &Workspace<f64>, b: usize) -> BodyMotion<f64> {
 fn gaitlab_state(model: &Model, r: &Value, s: &Value) -> (Vec<f64>, Vec<f64>) {
     let (mut q, mut u) = (vec![0.0; model.ndof()], vec![0.0; model.ndof()]);
     for (k, name) in r["coordinates"].as_array().unwrap().iter().enumerate() {
-        let g = model.dof_index(name.as_str().unwrap()).expect("coordinate is a dof");
+        let name = name.as_str().unwrap();
+        let Some(g) = model.dof_index(name) else {
+            // Coupled (the patella's knee_angle_*_beta): off the foot's chain, set by gaitlab.
+            assert!(
+                model.coordinate_index(name).is_some() && name.ends_with("_beta"),
+                "{name}"
+            );
+            continue;
+        };
         q[g] = s["q"][k].as_f64().unwrap();
         u[g] = s["u"][k].as_f64().unwrap();
     }
@@ -220,23 +228,19 @@ fn motion_err(a: &BodyMotion<f64>, b: &BodyMotion<f64>) -> f64 {
     e.into_iter().fold(0.0, f64::max)
 }
 
-/// End to end on 2D_gait.osim: gaitlab's loader and forward kinematics from OpenSim's q, u,
-/// the imported contact, and our force, against OpenSim's forces.
-#[test]
-fn end_to_end_2d_gait_from_q_u_equals_opensim() {
-    let Some(d) = data_dir() else { return };
-    let file = d.join(MOCO).join("example2DWalking/2D_gait.osim");
-    let (model, _) = gaitlab_opensim::load_model(file.to_str().unwrap()).unwrap();
-    let set = read_osim_contact(&file).unwrap();
-    let r = reference("2d_gait");
+/// End to end: gaitlab's loader and forward kinematics from OpenSim's q, u, the imported
+/// contact, and our force, against OpenSim's forces; returns (records, worst body-motion
+/// difference, worst force error).
+fn end_to_end(model_file: &Path, set: &ContactSet, r: &Value) -> (usize, f64, f64) {
+    let (model, _) = gaitlab_opensim::load_model(model_file.to_str().unwrap()).unwrap();
     let mut ws = Workspace::<f64>::new(&model);
     let (mut worst_kin, mut worst, mut n) = (0.0f64, 0.0f64, 0);
     for s in r["states"].as_array().unwrap() {
-        let (q, u) = gaitlab_state(&model, &r, s);
+        let (q, u) = gaitlab_state(&model, r, s);
         forward_kinematics_vel(&model, &mut ws, &q, &u);
         for c in s["contacts"].as_array().unwrap() {
             let f = &set.forces[c["force"].as_u64().unwrap() as usize];
-            let (p, g) = to_contact(&set, f);
+            let (p, g) = to_contact(set, f);
             let body = set
                 .sphere(&f.socket_sphere)
                 .unwrap()
@@ -253,8 +257,33 @@ fn end_to_end_2d_gait_from_q_u_equals_opensim() {
             n += 1;
         }
     }
-    eprintln!("2D_gait end to end: {n} records, body motion off by {worst_kin:e}, worst force error {worst:e}");
+    eprintln!(
+        "{}: end to end, {n} records, body motion off by {worst_kin:e}, worst force error {worst:e}",
+        model_file.display()
+    );
+    (n, worst_kin, worst)
+}
+
+#[test]
+fn end_to_end_2d_gait_from_q_u_equals_opensim() {
+    let Some(d) = data_dir() else { return };
+    let file = d.join(MOCO).join("example2DWalking/2D_gait.osim");
+    let set = read_osim_contact(&file).unwrap();
+    let (n, worst_kin, _) = end_to_end(&file, &set, &reference("2d_gait"));
     assert!(worst_kin < 1e-12 && n >= 250);
+}
+
+#[test]
+fn end_to_end_3d_walking_from_q_u_equals_opensim() {
+    let Some(d) = data_dir() else { return };
+    let dir = d.join(MOCO).join("example3DWalking");
+    let set = read_contact_files(
+        &dir.join("subject_walk_scaled_ContactGeometrySet.xml"),
+        &dir.join("subject_walk_scaled_ContactForceSet.xml"),
+    )
+    .unwrap();
+    let (n, worst_kin, _) = end_to_end(&dir.join("subject_walk_scaled.osim"), &set, &reference("3d_walking"));
+    assert!(worst_kin < 1e-12 && n >= 200);
 }
 
 fn tmp_file(name: &str, text: &str) -> PathBuf {
