@@ -12,7 +12,8 @@ SmoothSphereHalfSpaceForce whose sphere is within 5 mm of the floor or deeper:
 Model-level data: coordinate names, each force's parameters as OpenSim holds them, the sphere
 radius/location and the half-space frame in their bodies.
 
-Run from the repository root (models are read from ../shared/data):
+Models are read from ../shared/data relative to the repository root (paths are resolved from this
+file, so the working directory does not matter). Command used, from the repository root:
     /tmp/venv-osim/bin/python stages/contact/reference/smooth_sphere_opensim.py
 """
 import json

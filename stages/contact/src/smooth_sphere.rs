@@ -201,7 +201,7 @@ pub fn hertz_force_n<T: Scalar>(params: &SmoothSphereParams, sphere_radius_m: f6
     let gain = (4.0 / 3.0) * k * (sphere_radius_m * k).sqrt();
     let s = (indentation_m * indentation_m + params.constant_contact_force).sqrt();
     let f_pos = s.powf(T::cst(1.5)) * gain;
-    f_pos * (step(indentation_m * params.hertz_smoothing_per_m))
+    f_pos * step(indentation_m * params.hertz_smoothing_per_m)
 }
 
 /// Smoothed Hunt–Crossley normal force magnitude `f` (N) from `f_h` and the normal slip speed.
