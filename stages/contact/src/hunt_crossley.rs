@@ -12,9 +12,11 @@
 //! * `q > 0` replaces `|δ|` of Eq. 3.6, so `δ^{3/2}` is never taken of a negative number;
 //!   `q^{3/2}` is `q · sqrt(q)`, and where `q` underflows to exactly 0 (`δ < −0.0075 m` with
 //!   the default width) the power is the constant 0: value and derivatives 0, no `0 · ∞`.
-//! * Onset error (default `b_δ` = **1e-5 m**): at most `K_n (b_δ ln 2)^{3/2}` at `δ = 0`:
-//!   **1.8e-2 N for K_n = 1e6 N/m^{3/2}, 0.18 N for 1e7**; from `δ = 0.2 mm` on, the relative
-//!   error `(3/2) (b_δ/δ) e^{−δ/b_δ}` is below `2e-10`.
+//! * Onset error (default `b_δ` = **1e-5 m**): `K_n (q^{3/2} − max(δ, 0)^{3/2})` is at most
+//!   `0.6258 K_n b_δ^{3/2}` (reached at `δ ≈ 0.27 b_δ`; at `δ = 0` it is
+//!   `K_n (b_δ ln 2)^{3/2} = 0.577 K_n b_δ^{3/2}`): **2.0e-2 N for K_n = 1e6 N/m^{3/2},
+//!   0.20 N for 1e7**; from `δ = 0.2 mm` on, the relative error
+//!   `(3/2) (b_δ/δ) e^{−δ/b_δ}` is below `2e-10`.
 //! * Swing residual: a tip `h` above the ground gives at most `K_n (b_δ e^{−h/b_δ})^{3/2}` times
 //!   the damping factor; below `1e-6 N` for `h ≥ 0.15 mm` (K_n ≤ 1e8, factor ≤ 10), exactly 0
 //!   from 7.5 mm.
@@ -75,9 +77,10 @@ impl Default for TipSmoothing {
 }
 
 impl TipSmoothing {
-    /// Largest onset error `K_n (b_δ ln 2)^{3/2}` (N) for a stiffness `K_n` (N/m^{3/2}).
+    /// Largest onset error `0.6258 K_n b_δ^{3/2}` (N) for a stiffness `K_n` (N/m^{3/2}) and
+    /// damping factor 1 (`max_u sp(u)^{3/2} − max(u, 0)^{3/2} = 0.62578` at `u ≈ 0.27`).
     pub fn max_onset_error_n(&self, stiffness_n_per_m1p5: f64) -> f64 {
-        stiffness_n_per_m1p5 * (self.onset_width_m * std::f64::consts::LN_2).powf(1.5)
+        0.62578 * stiffness_n_per_m1p5 * self.onset_width_m.powf(1.5)
     }
 }
 
