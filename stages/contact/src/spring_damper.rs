@@ -135,7 +135,7 @@ pub enum Segment {
     Forefoot,
 }
 
-/// Where the foot wrench is applied (METHODS §3.1, Eq. 3.5 and the [IMPL] note).
+/// Where the foot wrench is applied (METHODS §3.1, Eq. 3.5 and the `[IMPL]` note).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Application {
     /// The thesis' choice: every unit's force and moment, the forefoot units' included, is
