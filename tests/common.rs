@@ -173,3 +173,25 @@ pub fn copy_dir(from: &Path, to: &Path) {
         }
     }
 }
+
+/// The `IKMarkerTask`s of an OpenSim IK or scale setup's text: (marker, apply, weight).
+pub fn opensim_ik_marker_tasks(setup: &str) -> Vec<(String, bool, f64)> {
+    setup
+        .split("<IKMarkerTask")
+        .skip(1)
+        .map(|block| {
+            let name = block.split('"').nth(1).unwrap().to_string();
+            let apply = block
+                .split("<apply>")
+                .nth(1)
+                .is_none_or(|s| s.trim_start().starts_with("true"));
+            let w: f64 = block
+                .split("<weight>")
+                .nth(1)
+                .and_then(|s| s.split('<').next())
+                .and_then(|s| s.trim().parse().ok())
+                .unwrap_or(1.0);
+            (name, apply, w)
+        })
+        .collect()
+}

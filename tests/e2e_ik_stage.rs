@@ -12,18 +12,7 @@ fn subject01_session(data: &std::path::Path) -> (tempfile::TempDir, std::path::P
     let setup = std::fs::read_to_string(pipe.join("subject01_Setup_IK.xml")).unwrap();
     let mut weights = String::new();
     let mut exclude = Vec::new();
-    for block in setup.split("<IKMarkerTask").skip(1) {
-        let name = block.split('"').nth(1).unwrap();
-        let apply = block
-            .split("<apply>")
-            .nth(1)
-            .is_none_or(|s| s.trim_start().starts_with("true"));
-        let w: f64 = block
-            .split("<weight>")
-            .nth(1)
-            .and_then(|s| s.split('<').next())
-            .and_then(|s| s.trim().parse().ok())
-            .unwrap_or(1.0);
+    for (name, apply, w) in opensim_ik_marker_tasks(&setup) {
         if apply {
             weights.push_str(&format!("\"{name}\" = {w}\n"));
         } else {
@@ -246,7 +235,7 @@ fn track_stage_on_a_whole_subject01_cycle() {
     .unwrap();
     let sp = s.to_str().unwrap();
     let mut args = vec!["run", sp];
-    for st in ["ingest", "sync", "events", "scale", "ik", "id", "track"] {
+    for st in ["ingest", "sync", "markers", "events", "scale", "ik", "id", "track"] {
         args.extend(["--only", st]);
     }
     let o = run_ok(&args);

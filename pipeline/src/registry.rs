@@ -14,6 +14,7 @@ pub fn engine() -> Engine<Session> {
     // events after crutch_forces: on plates a crutch tip stood on, contacts are the feet's
     e.register(Box::new(adapters::events::Events));
     e.register(Box::new(adapters::scale::Scale));
+    e.register(Box::new(adapters::register::Register));
     e.register(Box::new(adapters::ik::Ik));
     e.register(Box::new(adapters::weld::CrutchWeld));
     e.register(Box::new(adapters::weld::IkCrutch));

@@ -31,6 +31,9 @@ pub struct Fit<'a> {
     pub ik: &'a IkConfig,
     pub vertical_axis: Axis,
     pub marker_file: &'a Path,
+    /// Capture label -> model marker of the generic model (a registered model's markers carry
+    /// the capture's labels; `[ik] weights` and `exclude` may name either).
+    pub aliases: std::collections::BTreeMap<String, String>,
 }
 
 /// `time_s` + one column per model coordinate (rad / m).
@@ -85,10 +88,17 @@ impl StageDef<Session> for Ik {
     fn run(&self, inp: &Inputs) -> Result<Outputs, StageError> {
         let c: Config = inp.config_as()?;
         let model = c.model.load(inp)?;
+        let aliases = if c.model.registered {
+            serde_json::from_value(inp.json(&node("register", super::register::UNIT), "aliases")?)
+                .map_err(|e| StageError::Internal(format!("aliases.json: {e}")))?
+        } else {
+            Default::default()
+        };
         let fit = Fit {
             ik: &c.ik,
             vertical_axis: c.model.vertical_axis,
             marker_file: &c.marker_file,
+            aliases,
         };
         fit_trial(&fit, inp, &model)
     }
@@ -125,9 +135,16 @@ pub fn fit_trial(fit: &Fit, inp: &Inputs, model: &body::Model) -> Result<Outputs
         .iter()
         .filter(|n| md.index_of(n).is_some())
         .filter_map(|n| {
-            marker_weight(cfg, n).map(|weight| fit::MarkerTask {
+            // by the marker's name, else by the generic model's name of it
+            let alias = fit.aliases.get(*n).map(|a| a.as_str());
+            let excluded = [Some(*n), alias]
+                .into_iter()
+                .flatten()
+                .any(|k| marker_weight(cfg, k).is_none());
+            let weight = cfg.weights.get(*n).or_else(|| alias.and_then(|a| cfg.weights.get(a)));
+            (!excluded).then(|| fit::MarkerTask {
                 name: n.to_string(),
-                weight,
+                weight: weight.copied().unwrap_or(cfg.default_weight),
             })
         })
         .collect();

@@ -108,6 +108,75 @@ fn inline_measurements(c: &ScaleConfig, model_source: &str) -> Vec<opensim::setu
         .collect()
 }
 
+/// The built-in model's default measurements on a static trial that lacks some of their
+/// markers (another lab's marker set, under the model's names after the landmark mapping):
+/// a measurement that lacks any of its pairs takes its landmark pair (ASIS–ASIS for the pelvis, ASIS–shoulder for the torso, ASIS–knee for the thigh,
+/// knee–ankle for the shank, heel–toe for the foot: OpenSim's subject01 measurements), else
+/// keeps the pairs it has; an arm segment with none scales with the torso; anything else left
+/// without a pair is dropped (its bodies unscaled). Returns what changed, for the stage's note.
+fn adapt_builtin_measurements(ms: &mut Vec<opensim::setup::Measurement>, has: impl Fn(&str) -> bool) -> Vec<String> {
+    let fallback = |name: &str| -> Vec<(String, String)> {
+        let (seg, side) = name.rsplit_once('_').map_or((name, ""), |(a, b)| (a, b));
+        let u = side.to_uppercase();
+        let pair = |a: &str, b: &str| vec![(format!("{u}{a}"), format!("{u}{b}"))];
+        match (seg, side) {
+            ("pelvis", _) => vec![("RASI".into(), "LASI".into())],
+            ("torso", _) => vec![("RASI".into(), "RSHO".into()), ("LASI".into(), "LSHO".into())],
+            ("thigh", "r" | "l") => pair("ASI", "KNE"),
+            ("shank", "r" | "l") => pair("KNE", "ANK"),
+            ("foot", "r" | "l") => pair("HEE", "TOE"),
+            _ => vec![],
+        }
+    };
+    let mut notes = vec![];
+    let mut to_torso = vec![];
+    for m in ms.iter_mut() {
+        let before = m.marker_pairs.len();
+        m.marker_pairs.retain(|(a, b)| has(a) && has(b));
+        let fb: Vec<(String, String)> = fallback(&m.name)
+            .into_iter()
+            .filter(|(a, b)| has(a) && has(b))
+            .collect();
+        // a partial set keeps widths (knee, ankle) but loses the length: the landmark pair wins
+        if m.marker_pairs.len() < before && !fb.is_empty() {
+            m.marker_pairs.clear();
+        }
+        if m.marker_pairs.is_empty() {
+            m.marker_pairs = fb;
+            if m.marker_pairs.is_empty() {
+                let arm = ["upper_arm", "forearm", "hand"].iter().any(|a| m.name.starts_with(a));
+                if arm {
+                    to_torso.extend(m.bodies.drain(..));
+                }
+                notes.push(format!(
+                    "measurement {} has none of its markers: {}",
+                    m.name,
+                    if arm {
+                        "its bodies scale with the torso"
+                    } else {
+                        "its bodies are not scaled"
+                    }
+                ));
+            } else {
+                let p: Vec<String> = m.marker_pairs.iter().map(|(a, b)| format!("{a}-{b}")).collect();
+                notes.push(format!("measurement {} by {}", m.name, p.join(", ")));
+            }
+        } else if m.marker_pairs.len() < before {
+            notes.push(format!(
+                "measurement {}: {} of {} pairs",
+                m.name,
+                m.marker_pairs.len(),
+                before
+            ));
+        }
+    }
+    ms.retain(|m| !m.marker_pairs.is_empty());
+    if let Some(t) = ms.iter_mut().find(|m| m.name == "torso") {
+        t.bodies.extend(to_torso);
+    }
+    notes
+}
+
 /// The marker placement's tasks and method: the setup's placer (its task set and coordinate
 /// tasks) or the `[scale]` weights, on the scaled model `smodel`.
 fn placement_settings(
@@ -201,7 +270,7 @@ impl StageDef<Session> for Scale {
         Ok(vec![NodePlan {
             unit: UNIT.into(),
             files: files(s),
-            deps: vec![node("sync", &st.name)],
+            deps: vec![node("sync", &st.name), node("markers", &st.name)],
             config: section(&Config {
                 scale: s.file.scale.clone(),
                 model: s.file.model.source.clone(),
@@ -229,6 +298,7 @@ impl StageDef<Session> for Scale {
             source: cfg.model.clone(),
             variant: String::new(),
             scaled: false,
+            registered: false,
             vertical_axis: cfg.vertical_axis,
         };
         let model_src = PathBuf::from(source.source_spec(inp)?);
@@ -245,6 +315,17 @@ impl StageDef<Session> for Scale {
             return Err(input(format!("static trial {st_name}: no marker frames")));
         }
         let data = super::ik::marker_frames(cfg.vertical_axis, &md, &cfg.static_file);
+        // the capture's landmark labels under the model's marker names (a lab's own names)
+        let trial_lm = super::markers::landmarks(inp, st_name)?;
+        super::register::with_sacrum(&mut def, &cfg.model, &trial_lm);
+        let names: Vec<String> = def.markers.iter().map(|m| m.name.clone()).collect();
+        let pairs = super::register::correspondence(
+            &super::register::model_landmarks(&cfg.model, &names),
+            &names,
+            &trial_lm,
+            &data.names,
+        );
+        let data = super::register::with_model_names(data, &pairs);
         let whole = [data.times[0], *data.times.last().unwrap()];
         // what to do: from the OpenSim setup, or from the [scale] table
         let (mut settings, placer) = match &c.setup {
@@ -295,6 +376,11 @@ impl StageDef<Session> for Scale {
         }
         settings.subject_mass = cfg.mass_kg;
         settings.symmetric = c.symmetric;
+        let adapted = if c.setup.is_none() && c.measurement.is_empty() && cfg.model == "builtin:fullbody" {
+            adapt_builtin_measurements(&mut settings.measurements, |n| data.index_of(n).is_some())
+        } else {
+            vec![]
+        };
         data.frame_range(settings.time_range).map_err(input)?;
         let generic =
             body::Model::new(def.clone()).map_err(|e| input(format!("model {}: {e}", model_src.display())))?;
@@ -341,6 +427,9 @@ impl StageDef<Session> for Scale {
         let final_def = placement.as_ref().map_or(scaled.clone(), |p| p.def.clone());
         let final_model = body::Model::new(final_def).map_err(|e| StageError::Internal(e.to_string()))?;
         let mut out = Outputs::new();
+        if !adapted.is_empty() {
+            out.note(format!("static trial {st_name}: {}", adapted.join("; ")));
+        }
         if !skipped.is_empty() {
             out.note(format!(
                 "measurements name bodies the model lacks (not scaled): {}",

@@ -32,6 +32,10 @@ pub struct ModelSpec {
     pub variant: String,
     /// The `scale` stage's scaled model replaces the source.
     pub scaled: bool,
+    /// The `register` stage's model (the scaled model with the capture's markers registered)
+    /// replaces the scaled one.
+    #[serde(default)]
+    pub registered: bool,
     /// Lab vertical axis (`[events] vertical_axis`): the lab-to-model frame change.
     pub vertical_axis: Axis,
 }
@@ -43,13 +47,16 @@ impl ModelSpec {
             source: s.file.model.source.clone(),
             variant: model_variant(s, trial),
             scaled: s.file.scale.enabled,
+            registered: super::register::enabled(s),
             vertical_axis: s.file.events.vertical_axis,
         }
     }
 
-    /// The upstream nodes loading it needs (the scaled model).
+    /// The upstream nodes loading it needs (the registered or the scaled model).
     pub fn deps(&self) -> Vec<NodeId> {
-        if self.scaled {
+        if self.registered {
+            vec![node("register", super::register::UNIT)]
+        } else if self.scaled {
             vec![node("scale", super::scale::UNIT)]
         } else {
             vec![]
@@ -74,9 +81,14 @@ impl ModelSpec {
         }
     }
 
-    /// Load it: the scaled model when `scaled`, else the source; the variant on top.
+    /// Load it: the registered model when `registered`, the scaled one when `scaled`, else the
+    /// source; the variant on top.
     pub fn load(&self, inp: &Inputs) -> Result<body::Model, StageError> {
-        let base = if self.scaled {
+        let base = if self.registered {
+            inp.path(&node("register", super::register::UNIT), super::register::MODEL_FILE)?
+                .display()
+                .to_string()
+        } else if self.scaled {
             inp.path(&node("scale", super::scale::UNIT), super::scale::MODEL_FILE)?
                 .display()
                 .to_string()

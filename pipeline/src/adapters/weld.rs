@@ -364,6 +364,7 @@ impl StageDef<Session> for IkCrutch {
             ik: &c.ik,
             vertical_axis: c.vertical_axis,
             marker_file: &c.marker_file,
+            aliases: Default::default(),
         };
         super::ik::fit_trial(&fit, inp, &model)
     }
