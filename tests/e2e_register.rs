@@ -1,6 +1,6 @@
 //! Issue 21, automatic marker registration through the pipeline: OpenSim's subject01 static and
-//! walk (TRC, OpenSim's gait2354 marker names), `gaitlab init`, then `scale`, `register` and
-//! `ik` on the built-in model with nothing but the TRC's own marker names (the `[markers]`
+//! walk (TRC, OpenSim's gait2354 marker names), `gaitlab init` (which turns `scale`, `register`
+//! and `ik` on), run as written, then with OpenSim's IK weights, on the built-in model with nothing but the TRC's own marker names (the `[markers]`
 //! mapping pairs the landmarks with the model's; every other marker is registered). The walk's
 //! hip, knee and ankle flexion must be within 3° RMS of the IK with OpenSim's marker set mapped
 //! by hand onto the same scaled model (each OpenSim marker on the body OpenSim's set names, its
@@ -66,16 +66,38 @@ fn registration_lets_ik_run_on_the_trcs_own_names_within_3_deg_of_opensims_set()
         .collect();
     let weights: Vec<String> = task_set.iter().map(|(n, w)| format!("\"{n}\" = {w}")).collect();
     let coords: Vec<String> = HELD.iter().map(|n| format!("{n} = 1000.0")).collect();
-    let extra = format!(
-        "\n[scale]\nenabled = true\ntime_range_s = [1.0, 2.0]\n\
-         coordinate_weights = {{ {}, lumbar_extension = 1000.0 }}\n\n\
-         [register]\nenabled = true\n\n\
-         [ik]\nenabled = true\ndefault_weight = 0.0\nweights = {{ {} }}\ncoordinate_weights = {{ {} }}\n\n[id]\nenabled = false\n",
-        coords.join(", "),
-        weights.join(", "),
-        coords.join(", ")
-    );
-    std::fs::write(&s, text + &extra).unwrap();
+    // init turned scale, register and ik on (a static trial, a walk, another marker set): the
+    // session runs as written, the subject's mass the one edit
+    assert!(text.contains("[register]\nenabled = true"), "{text}");
+    std::fs::write(&s, &text).unwrap();
+    run_ok(&["run", s.to_str().unwrap()]);
+    let plain = read_json(&show(&s, "ik/subject01_walk1", "summary.json"));
+    println!("walk IK as init wrote the session: {plain}");
+    assert!(plain["tasks"].as_u64().unwrap() >= 25, "{plain}");
+    // then OpenSim's setup: its static window, its IK weights and held joints
+    let text = text
+        .replace(
+            "[scale]\nenabled = true\n",
+            &format!(
+                "[scale]\nenabled = true\ntime_range_s = [1.0, 2.0]\ncoordinate_weights = {{ {}, lumbar_extension = 1000.0 }}\n",
+                coords.join(", ")
+            ),
+        )
+        .lines()
+        .map(|l| {
+            if l.starts_with("weights = ") {
+                format!(
+                    "default_weight = 0.0\nweights = {{ {} }}\ncoordinate_weights = {{ {} }}",
+                    weights.join(", "),
+                    coords.join(", ")
+                )
+            } else {
+                l.to_string()
+            }
+        })
+        .collect::<Vec<_>>()
+        .join("\n");
+    std::fs::write(&s, text).unwrap();
     run_ok(&["run", s.to_str().unwrap()]);
 
     // the registration report: the thigh and shank clusters on OpenSim's bodies

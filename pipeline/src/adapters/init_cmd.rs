@@ -882,14 +882,54 @@ fn write_model_and_markers(s: &mut String, dir: &Path, trials: &[TrialScan], kin
             "\n# the captures carry builtin:fullbody's markers: scale it from the static trial, fit it, torques\n\
              [scale]\nenabled = true\n\n[ik]\nenabled = true\n\n[id]\nenabled = true"
         );
+    } else if kinds.iter().any(|k| k.kind == "static") && kinds.iter().any(|k| k.kind == "walk") {
+        // the pelvis and foot landmarks weigh 10, as in OpenSim's gait IK setups
+        let heavy: Vec<String> = full
+            .map(|f| {
+                let lm = &trials[f].recognition.mapping.landmarks;
+                HEAVY_LANDMARKS
+                    .iter()
+                    .filter_map(|k| lm.get(*k))
+                    .map(|l| format!("{} = 10.0", q(l)))
+                    .collect()
+            })
+            .unwrap_or_default();
+        let _ = writeln!(
+            s,
+            "\n# another marker set: scale builtin:fullbody from the static trial by the landmarks the\n\
+             # mapping found, register every other marker on the body it moves with (static and walks;\n\
+             # register/session registration.md lists them), fit the walks on the captures' own names\n\
+             [scale]\nenabled = true\n\n[register]\nenabled = true\n\n[ik]\nenabled = true\n\
+             # the pelvis and foot landmarks weigh 10 (OpenSim's gait setups); names: the captures' or the model's\n\
+             weights = {{ {} }}\n\n\
+             # [id] stays off: set the feet the plates load ([id] left_foot, right_foot) first",
+            heavy.join(", ")
+        );
     } else {
         let _ = writeln!(
             s,
-            "\n# [scale], [ik] and [id] stay off: they need the model's marker names in the captures"
+            "\n# [scale], [register], [ik] and [id] stay off: they need a static trial and a walk"
         );
     }
     write_crutches(s, trials);
 }
+
+/// Landmarks the IK weighs 10 in a session `init` writes for another marker set.
+const HEAVY_LANDMARKS: [&str; 13] = [
+    "asis_l",
+    "asis_r",
+    "psis_l",
+    "psis_r",
+    "sacrum",
+    "heel_l",
+    "heel_r",
+    "toe_l",
+    "toe_r",
+    "knee_lat_l",
+    "knee_lat_r",
+    "ankle_lat_l",
+    "ankle_lat_r",
+];
 
 /// `[[crutches.crutch]]` tables when crutch markers and `<crutch>.ch<k>` load-cell channels
 /// are there; otherwise nothing.
