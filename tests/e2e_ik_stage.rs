@@ -9,6 +9,12 @@ use gaitlab_pipeline::engine::parquet_io;
 
 fn subject01_session(data: &std::path::Path) -> (tempfile::TempDir, std::path::PathBuf) {
     let pipe = data.join("opensim-models/Pipelines/Gait2354_Simbody");
+    subject01_session_with(data, &pipe.join("subject01_walk1_grf.xml"))
+}
+
+/// The subject01 session with `loads` as the walk's ExternalLoads XML.
+fn subject01_session_with(data: &std::path::Path, loads: &std::path::Path) -> (tempfile::TempDir, std::path::PathBuf) {
+    let pipe = data.join("opensim-models/Pipelines/Gait2354_Simbody");
     let setup = std::fs::read_to_string(pipe.join("subject01_Setup_IK.xml")).unwrap();
     let mut weights = String::new();
     let mut exclude = Vec::new();
@@ -76,7 +82,7 @@ lowpass_hz = 6.0
 {coords}"#,
             pipe.join("OutputReference/subject01_simbody.osim").display(),
             pipe.join("subject01_walk1.trc").display(),
-            pipe.join("subject01_walk1_grf.xml").display(),
+            loads.display(),
             exclude.join(", ")
         ),
     )
@@ -157,6 +163,64 @@ fn ik_stage_matches_opensim_on_subject01() {
 /// The `id` stage on the same trial, with the trial's OpenSim ExternalLoads file, agrees with
 /// OpenSim 4.6's ID tool run on OpenSim's IK of the same model (`id_ref_inputs.sto`), away from
 /// the filter's edges (our IK spans the whole capture, OpenSim's 0.4-1.6 s).
+/// Issue 19's defect: `id` keyed on the ExternalLoads XML but not on the GRF `.mot` it names,
+/// so editing the `.mot` did not rerun `id`.
+#[test]
+fn id_reruns_when_the_grf_file_its_external_loads_names_changes() {
+    let Some(data) = shared_data() else { return };
+    let pipe = data.join("opensim-models/Pipelines/Gait2354_Simbody");
+    let grf = tempfile::tempdir().unwrap();
+    for f in ["subject01_walk1_grf.xml", "subject01_walk1_grf.mot"] {
+        std::fs::copy(pipe.join(f), grf.path().join(f)).unwrap();
+    }
+    let (_dir, s) = subject01_session_with(&data, &grf.path().join("subject01_walk1_grf.xml"));
+    let sp = s.to_str().unwrap();
+    let only = [
+        "--only", "ingest", "--only", "sync", "--only", "markers", "--only", "events", "--only", "ik", "--only", "id",
+    ];
+    let again = run_ok(&[&["run", sp][..], &only[..]].concat());
+    assert!(
+        !ran_nodes(&again).contains(&"id/walk1".to_string()),
+        "{}",
+        stderr(&again)
+    );
+    // scale every force of the GRF file by 2 (a recalibrated plate): the torques change
+    let mot = grf.path().join("subject01_walk1_grf.mot");
+    let text = std::fs::read_to_string(&mot).unwrap();
+    let (head, body) = text.split_once("endheader").unwrap();
+    let body: Vec<String> = body
+        .lines()
+        .map(|l| {
+            let v: Vec<String> = l
+                .split_whitespace()
+                .enumerate()
+                .map(|(k, x)| match x.parse::<f64>() {
+                    Ok(f) if k > 0 => format!("{}", 2.0 * f),
+                    _ => x.to_string(),
+                })
+                .collect();
+            v.join("\t")
+        })
+        .collect();
+    std::fs::write(&mot, format!("{head}endheader{}\n", body.join("\n"))).unwrap();
+    let st = stdout(&run_ok(&["status", sp]));
+    assert!(
+        st.lines().any(|l| l.starts_with("id/walk1") && l.contains("stale")),
+        "{st}"
+    );
+    let after = run_ok(&[&["run", sp][..], &only[..]].concat());
+    assert!(
+        ran_nodes(&after).contains(&"id/walk1".to_string()),
+        "{}",
+        stderr(&after)
+    );
+    assert!(
+        !ran_nodes(&after).contains(&"ik/walk1".to_string()),
+        "{}",
+        stderr(&after)
+    );
+}
+
 #[test]
 fn id_stage_matches_opensim_on_subject01() {
     let Some(data) = shared_data() else { return };

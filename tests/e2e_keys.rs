@@ -444,17 +444,21 @@ fn every_setting_changes_exactly_the_plans_of_the_stages_that_read_it() {
     let present: BTreeSet<&str> = base_plans.keys().map(|n| n.stage.as_str()).collect();
     let mut checked = 0;
     for c in &changes {
-        let got: BTreeSet<String> = match plans(&c.session) {
-            Ok(p) => changed_stages(&base_plans, &p),
+        let (got, after): (BTreeSet<String>, BTreeSet<String>) = match plans(&c.session) {
+            Ok(p) => (
+                changed_stages(&base_plans, &p),
+                p.keys().map(|n| n.stage.clone()).collect(),
+            ),
             Err(e) => {
                 failures.push(format!("{} = {}: planning failed: {e}", c.key, c.value));
                 continue;
             }
         };
+        // ... unless the change gives them nodes (a stage switched on)
         let want: BTreeSet<String> = c
             .readers
             .iter()
-            .filter(|s| present.contains(*s))
+            .filter(|s| present.contains(*s) || after.contains(**s))
             .map(|s| s.to_string())
             .collect();
         checked += 1;

@@ -121,6 +121,28 @@ fn registration_lets_ik_run_on_the_trcs_own_names_within_3_deg_of_opensims_set()
     }
     assert!(on_opensims_body >= 14, "{on_opensims_body} markers on OpenSim's body");
 
+    // issue 19's defect: the parameters of this walk (walking in place, no plates) come out;
+    // the right foot's cycle of the GRF file (heel strikes 0.6183 s and 1.8533 s at 20 N) is
+    // 1.235 s: cadence 97.2 steps/min
+    let p = read_json(&show(&s, "parameters/subject01_walk1", "parameters.json"));
+    let cadence = p["parameters"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|x| x["key"] == "cadence")
+        .unwrap();
+    let right: Vec<f64> = cadence["right"]["per_cycle"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    println!("cadence right {right:?}");
+    assert!(
+        !right.is_empty() && right.iter().all(|c| (c - 97.2).abs() < 3.0),
+        "{right:?}"
+    );
+
     // the pipeline's IK of the walk, on the TRC's names
     let q = parquet_io::read(&show(&s, "ik/subject01_walk1", "q.parquet")).unwrap();
     let summary = read_json(&show(&s, "ik/subject01_walk1", "summary.json"));

@@ -20,6 +20,16 @@ fn report_is_built_cached_and_matches_the_truth() {
     let sp = s.to_str().unwrap();
     let out = run_ok(&["report", sp]);
     let html = std::path::PathBuf::from(stdout(&out).trim());
+    // at a stable place beside the session, not inside the cache (issue 19)
+    let stem = html.file_stem().unwrap().to_str().unwrap().to_string();
+    assert_eq!(
+        html.parent().unwrap(),
+        s.parent().unwrap().join("reports"),
+        "{}",
+        html.display()
+    );
+    let cached = show(&s, "report/session", "report.html");
+    assert_eq!(std::fs::read(&html).unwrap(), std::fs::read(&cached).unwrap());
     let text = std::fs::read_to_string(&html).unwrap();
     for needle in [
         "Clinical gait report",
@@ -45,7 +55,7 @@ fn report_is_built_cached_and_matches_the_truth() {
             "the report must not load network resources ({bad})"
         );
     }
-    let csv = std::fs::read_to_string(html.with_file_name("parameters.csv")).unwrap();
+    let csv = std::fs::read_to_string(html.with_file_name(format!("{stem}_parameters.csv"))).unwrap();
     let truth: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.path().join("truth/walk_normal.json")).unwrap()).unwrap();
     let w = &truth["walk"];

@@ -43,7 +43,8 @@ enum Cmd {
     Status { session: PathBuf },
     /// Print the paths of a stage's current artifacts: `STAGE` or `STAGE/TRIAL`.
     Show { session: PathBuf, node: String },
-    /// Build the session's clinical report (through the cached pipeline) and print its path.
+    /// Build the session's clinical report (through the cached pipeline), copy it to
+    /// `reports/<session>.html` beside the session file and print that path.
     Report {
         session: PathBuf,
         /// Open the report in the default browser (xdg-open).
@@ -361,7 +362,7 @@ fn dispatch(cmd: Cmd) -> Result<i32, String> {
             let (Some(dir), NodeState::Fresh) = (&node.dir, &node.state) else {
                 return Err("the report could not be built (see the errors above)".into());
             };
-            let html = dir.join("report.html");
+            let html = publish_report(&s, &dir.join("report.html"))?;
             println!("{}", html.display());
             if open {
                 if let Err(e) = std::process::Command::new("xdg-open").arg(&html).spawn() {
@@ -442,4 +443,41 @@ fn cmd_to(c: C3dCmd) -> crate::adapters::c3d_cmd::C3dCommand {
         C3dCmd::Info { file, json } => C3dCommand::Info { file, json },
         C3dCmd::Export { file, out } => C3dCommand::Export { file, out },
     }
+}
+
+/// The report at a stable place beside the session: `reports/<session name or file stem>.html`
+/// (and its `_parameters.csv`, `_changes.csv`), each replaced atomically (written beside it, then renamed), so a reader never sees half a file.
+fn publish_report(s: &Session, cached: &std::path::Path) -> Result<PathBuf, String> {
+    let stem = if s.file.session.name.trim().is_empty() {
+        s.path
+            .file_stem()
+            .map(|x| x.to_string_lossy().to_string())
+            .unwrap_or_else(|| "session".into())
+    } else {
+        s.file.session.name.trim().to_string()
+    };
+    let safe: String = stem
+        .chars()
+        .map(|c| {
+            if c.is_alphanumeric() || "-_.".contains(c) {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    let dir = s.dir.join("reports");
+    std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    let copy = |from: &std::path::Path, name: String| -> Result<PathBuf, String> {
+        let out = dir.join(&name);
+        let tmp = dir.join(format!(".{name}.{}", std::process::id()));
+        std::fs::copy(from, &tmp).map_err(|e| format!("{}: {e}", tmp.display()))?;
+        std::fs::rename(&tmp, &out).map_err(|e| format!("{}: {e}", out.display()))?;
+        Ok(out)
+    };
+    // the tables first: the page a reader opens is the last to change
+    for t in ["parameters", "changes"] {
+        copy(&cached.with_file_name(format!("{t}.csv")), format!("{safe}_{t}.csv"))?;
+    }
+    copy(cached, format!("{safe}.html"))
 }

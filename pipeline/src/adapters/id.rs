@@ -235,7 +235,13 @@ impl StageDef<Session> for Id {
                 let model = ModelSpec::of(s, Some(t));
                 let mut files = model.files(s);
                 if let Some(x) = &t.external_loads {
-                    files.push(s.resolve(x));
+                    let x = s.resolve(x);
+                    // the GRF file the XML names is read too: its contents are in the key
+                    // (a broken XML is reported by run, with its file and item)
+                    if let Ok((_, Some(data))) = gaitlab_opensim::setup::parse_external_loads(&x) {
+                        files.push(data);
+                    }
+                    files.push(x);
                 }
                 let mut deps = vec![node("ik", &t.name), node("sync", &t.name), node("events", &t.name)];
                 if super::crutch::has_crutch_forces(s, t) {
