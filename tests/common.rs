@@ -119,6 +119,11 @@ pub fn assert_cache_consistent(cache: &Path) {
     }
 }
 
+/// The README's demo session (`gaitlab demo --generator model`, every stage, track included).
+pub fn readme_demo(seed: u64) -> (tempfile::TempDir, PathBuf) {
+    write_demo(seed, "model")
+}
+
 /// A fresh model-driven demo session (`gaitlab demo --generator model`, the thesis session) in
 /// a temp folder, with the `track` stage switched off ([`no_track`]).
 pub fn model_demo(seed: u64) -> (tempfile::TempDir, PathBuf) {

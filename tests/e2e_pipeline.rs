@@ -3,8 +3,6 @@
 mod common;
 use common::*;
 
-use std::time::Instant;
-
 /// Per-trial stages that apply to every trial, and the walking-only / session-level nodes.
 const ALL_STAGES: [&str; 4] = ["ingest", "sync", "markers", "events"];
 const TRIALS: [&str; 3] = ["static", "walk_normal", "walk_crutch"];
@@ -32,21 +30,19 @@ fn all_nodes() -> Vec<String> {
 }
 
 #[test]
-fn unchanged_session_reruns_nothing_quickly() {
+fn unchanged_session_reruns_nothing() {
     let (dir, s) = demo(3);
     let s = s.to_str().unwrap();
     let first = run_ok(&["run", s]);
     assert_eq!(ran_nodes(&first), all_nodes());
-    let t0 = Instant::now();
+    // counted, not timed (a wall-clock bound fails on a loaded machine; issue 19)
     let second = run_ok(&["run", s]);
-    let wall = t0.elapsed().as_secs_f64();
     assert!(ran_nodes(&second).is_empty(), "{}", stderr(&second));
     assert!(
         stderr(&second).contains(&format!("0 ran, {} fresh", all_nodes().len())),
         "{}",
         stderr(&second)
     );
-    assert!(wall < 1.0, "a no-op rerun took {wall} s");
     let st = stdout(&run_ok(&["status", s]));
     assert_eq!(
         st.lines().filter(|l| l.contains(" fresh")).count(),
