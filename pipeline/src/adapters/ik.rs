@@ -117,6 +117,19 @@ pub fn marker_frames(vertical: Axis, md: &MarkerData, source: &Path) -> fit::Mar
     }
 }
 
+/// Coordinate tasks holding each named coordinate at its model default, at its weight (as
+/// OpenSim's `IKCoordinateTask` with `default_value`): `[ik]`/`[scale] coordinate_weights`.
+pub fn default_value_tasks(weights: &std::collections::BTreeMap<String, f64>) -> Vec<fit::CoordinateTask> {
+    weights
+        .iter()
+        .map(|(n, w)| fit::CoordinateTask {
+            name: n.clone(),
+            weight: *w,
+            target: fit::CoordinateTarget::Default,
+        })
+        .collect()
+}
+
 /// The `[ik]` weight of marker `name` (`None` when excluded), as the IK task set uses it.
 pub fn marker_weight(cfg: &IkConfig, name: &str) -> Option<f64> {
     (!cfg.exclude.iter().any(|e| e == name)).then(|| cfg.weights.get(name).copied().unwrap_or(cfg.default_weight))
@@ -159,15 +172,7 @@ pub fn fit_trial(fit: &Fit, inp: &Inputs, model: &body::Model) -> Result<Outputs
     if md.n_frames == 0 {
         return Err(StageError::input(format!("trial {trial}: no marker frames")));
     }
-    let coord_tasks: Vec<fit::CoordinateTask> = cfg
-        .coordinate_weights
-        .iter()
-        .map(|(n, w)| fit::CoordinateTask {
-            name: n.clone(),
-            weight: *w,
-            target: fit::CoordinateTarget::Default,
-        })
-        .collect();
+    let coord_tasks = default_value_tasks(&cfg.coordinate_weights);
     let r = fit::inverse_kinematics(
         model,
         &frames,

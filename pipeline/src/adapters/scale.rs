@@ -210,14 +210,7 @@ fn placement_settings(
                     weight: c.weights.get(*n).copied().unwrap_or(c.default_weight),
                 })
                 .collect(),
-            c.coordinate_weights
-                .iter()
-                .map(|(n, w)| fit::CoordinateTask {
-                    name: n.clone(),
-                    weight: *w,
-                    target: fit::CoordinateTarget::Default,
-                })
-                .collect(),
+            super::ik::default_value_tasks(&c.coordinate_weights),
             true,
         ),
     };

@@ -256,16 +256,7 @@ impl StageDef<Session> for Register {
             max_frames_per_trial: c.register.max_frames_per_trial,
             max_spread_m: c.register.max_spread_m,
             moved_residual_m: c.register.moved_residual_m,
-            coordinate_tasks: c
-                .ik
-                .coordinate_weights
-                .iter()
-                .map(|(n, w)| fit::CoordinateTask {
-                    name: n.clone(),
-                    weight: *w,
-                    target: fit::CoordinateTarget::Default,
-                })
-                .collect(),
+            coordinate_tasks: super::ik::default_value_tasks(&c.ik.coordinate_weights),
             ..Default::default()
         };
         let (mut registered, rep) = fit::register::register(def, &stat, &walks, &landmarks, &opts)
