@@ -28,20 +28,21 @@ use crate::session::{IkConfig, Session, TrialKind};
 
 pub struct Track;
 
-/// What a `track` node reads.
-#[derive(Serialize, Deserialize)]
-struct Config {
-    track: TrackStageConfig,
+/// What a `track` node reads (and what a stage that tracks the same cycle reads of it:
+/// `contact_calibration`).
+#[derive(Clone, Serialize, Deserialize)]
+pub(crate) struct Config {
+    pub track: TrackStageConfig,
     /// The bodies `id` applies the feet's plate wrenches to (`[id]`).
-    feet: FootBodies,
+    pub feet: FootBodies,
     /// The session model of the trial (a crutch walk is tracked on `crutch_weld`'s model; the
     /// lab's vertical axis applies either way).
-    model: ModelSpec,
+    pub model: ModelSpec,
     /// Crutch walks: the crutches whose measured tip loads are applied.
-    crutches: Option<Vec<String>>,
-    external_loads: Option<PathBuf>,
+    pub crutches: Option<Vec<String>>,
+    pub external_loads: Option<PathBuf>,
     /// The `[ik]` marker weights, when a tracked formulation tracks markers.
-    ik: Option<IkConfig>,
+    pub ik: Option<IkConfig>,
 }
 
 /// Plate wrenches (model frame, force at `point` plus `torque`) summed per applied body into one
@@ -229,6 +230,171 @@ fn crutch_grfs(
     Ok(out)
 }
 
+/// The plan of `track` on trial `t`: its inputs (the IK, the plates or ExternalLoads, the
+/// events, the model) and its [`Config`].
+pub(crate) fn trial_plan(s: &Session, t: &crate::session::Trial, tracks_markers: bool) -> NodePlan {
+    let crutch = with_crutches(s, t);
+    let model = ModelSpec::of(s, Some(t));
+    let deps = if crutch {
+        vec![
+            node("ik_crutch", &t.name),
+            node("sync", &t.name),
+            node("events", &t.name),
+            node("crutch_forces", &t.name),
+            node("crutch_weld", super::weld::UNIT),
+        ]
+    } else {
+        [
+            vec![node("ik", &t.name), node("sync", &t.name), node("events", &t.name)],
+            model.deps(),
+        ]
+        .concat()
+    };
+    let mut files = if crutch { vec![] } else { model.files(s) };
+    if let Some(x) = &t.external_loads {
+        let xml = s.resolve(x);
+        if let Ok((_, Some(d))) = gait::reference::read_external_loads(&xml) {
+            files.push(d);
+        }
+        files.push(xml);
+    }
+    NodePlan {
+        unit: t.name.clone(),
+        files,
+        deps,
+        config: section(&Config {
+            track: s.file.track.clone(),
+            feet: FootBodies::of(&s.file.id),
+            model,
+            crutches: crutch.then(|| s.file.crutches.crutch.iter().map(|c| c.name.clone()).collect()),
+            external_loads: t.external_loads.clone(),
+            ik: tracks_markers.then(|| s.file.ik.clone()),
+        }),
+    }
+}
+
+/// The model and the tracked cycle of a `track` node's plan: the IK coordinates (low-passed,
+/// on the cycle's grid), the ground reactions (plates as `id` applies them, or the ExternalLoads
+/// file) and, when a formulation tracks them, the markers.
+pub(crate) fn load_reference(
+    c: &Config,
+    inp: &Inputs,
+) -> Result<
+    (
+        gaitlab_body::Model,
+        gaitlab_mocap::events::Cycle,
+        gait::TrackingReference,
+    ),
+    StageError,
+> {
+    let trial = inp.unit();
+    let cfg = &c.track;
+    let crutch = c.crutches.is_some();
+    let internal = |e: String| StageError::Internal(e);
+    let model = if crutch {
+        let path = inp.path(&node("crutch_weld", super::weld::UNIT), super::weld::WELDED_MODEL_FILE)?;
+        gaitlab_opensim::load_model(&path.display().to_string())
+            .map_err(|e| internal(format!("{}: {e}", path.display())))?
+            .0
+    } else {
+        c.model.load(inp)?
+    };
+    let q = inp.table(&node(if crutch { "ik_crutch" } else { "ik" }, inp.unit()), "q")?;
+    let time = q.require("time_s").map_err(|e| internal(e.to_string()))?.to_vec();
+    let cols: Vec<Vec<f64>> = model
+        .dof_names()
+        .iter()
+        .map(|d| {
+            q.get(d)
+                .map(|c| c.to_vec())
+                .ok_or_else(|| StageError::input(format!("trial {trial}: ik has no coordinate '{d}' of the model")))
+        })
+        .collect::<Result<_, _>>()?;
+    let (tmin, tmax) = (time[0], time[time.len() - 1]);
+    let (cycle, grf) = match &c.external_loads {
+        // an OpenSim ExternalLoads file covers every contact: the cycle from its stances
+        Some(x) => {
+            let xml = inp.file(x)?;
+            let all = gait::external_loads_grf(
+                &model,
+                &xml,
+                None,
+                f64::NEG_INFINITY,
+                f64::INFINITY,
+                &gait::LoadOptions::default(),
+            )
+            .map_err(|e| StageError::input(format!("trial {trial} ({}): {e}", xml.display())))?;
+            let (body, a, b) = gait::stance_cycle(&all, tmin, tmax).ok_or_else(|| {
+                StageError::input(format!(
+                    "trial {}: no two stance onsets of one foot in {} within the coordinates' {tmin:.3}-{tmax:.3} s",
+                    trial,
+                    xml.display()
+                ))
+            })?;
+            let c = gaitlab_mocap::events::Cycle {
+                side: body,
+                start_s: a,
+                end_s: b,
+            };
+            (c, all)
+        }
+        None => {
+            let ev = inp.json(&node("events", inp.unit()), "events")?;
+            let events: Vec<Event> =
+                serde_json::from_value(ev["events"].clone()).map_err(|e| internal(e.to_string()))?;
+            let cycle = gaitlab_mocap::events::measured_cycle(&events, &cfg.side, tmin, tmax).ok_or_else(|| {
+                    StageError::input(format!(
+                        "trial {}: no gait cycle (consecutive {} foot strikes in {tmin:.3}-{tmax:.3} s) with every foot contact on a force plate; {} events",
+                        trial,
+                        if cfg.side.eq_ignore_ascii_case("any") { "same-side".to_string() } else { cfg.side.clone() },
+                        events.len()
+                    ))
+                })?;
+            let (t0, t1) = (cycle.start_s, cycle.end_s);
+            // the feet's plates (crutch walks: with the crutch loads removed) and the crutch tips
+            let cf = node("crutch_forces", inp.unit());
+            let plates = if crutch {
+                inp.table(&cf, "foot_plates")?
+            } else {
+                inp.table(&node("sync", inp.unit()), "forceplates")?
+            };
+            let plates = PlateData::from_table(&plates).map_err(|e| internal(e.to_string()))?;
+            let (defs, series, _) = super::id::plate_loads(c.model.vertical_axis, &c.feet, &plates, &events, None);
+            let mut grf = foot_grfs(&defs, &series, t0, t1, gait::LoadOptions::default().stance_threshold_n);
+            if let Some(names) = &c.crutches {
+                grf.extend(crutch_grfs(names, &c.model, &inp.table(&cf, "crutch_forces")?, t0, t1)?);
+            }
+            (cycle, grf)
+        }
+    };
+    let (t0, t1) = (cycle.start_s, cycle.end_s);
+    let (grid, dof_names, qg) = gait::coordinates_on_grid(&model, &time, &cols, t0, t1, cfg.lowpass_hz)
+        .map_err(|e| StageError::input(format!("trial {trial}: {e}")))?;
+    let formulation = cfg.formulation.get();
+    let study = cfg.study.get();
+    let markers = if std::iter::once(&formulation)
+        .chain(&study)
+        .any(|f| f.tracked == gait::Tracked::Markers)
+    {
+        let md = MarkerData::from_table(&inp.table(&node("sync", inp.unit()), "markers")?)
+            .map_err(|e| internal(e.to_string()))?;
+        let ik =
+            c.ik.as_ref()
+                .ok_or_else(|| internal("markers tracked without [ik] weights".into()))?;
+        Some(marker_reference(ik, &c.model, &md, &model, &grid))
+    } else {
+        None
+    };
+    let reference = gait::TrackingReference {
+        time: grid,
+        dof_names,
+        q: qg,
+        markers,
+        grf,
+    };
+    Ok((model, cycle, reference))
+}
+
 impl StageDef<Session> for Track {
     fn name(&self) -> &'static str {
         "track"
@@ -262,46 +428,7 @@ impl StageDef<Session> for Track {
         }
         Ok(tracked_trials(s)?
             .into_iter()
-            .map(|t| {
-                let crutch = with_crutches(s, t);
-                let model = ModelSpec::of(s, Some(t));
-                let deps = if crutch {
-                    vec![
-                        node("ik_crutch", &t.name),
-                        node("sync", &t.name),
-                        node("events", &t.name),
-                        node("crutch_forces", &t.name),
-                        node("crutch_weld", super::weld::UNIT),
-                    ]
-                } else {
-                    [
-                        vec![node("ik", &t.name), node("sync", &t.name), node("events", &t.name)],
-                        model.deps(),
-                    ]
-                    .concat()
-                };
-                let mut files = if crutch { vec![] } else { model.files(s) };
-                if let Some(x) = &t.external_loads {
-                    let xml = s.resolve(x);
-                    if let Ok((_, Some(d))) = gait::reference::read_external_loads(&xml) {
-                        files.push(d);
-                    }
-                    files.push(xml);
-                }
-                NodePlan {
-                    unit: t.name.clone(),
-                    files,
-                    deps,
-                    config: section(&Config {
-                        track: s.file.track.clone(),
-                        feet: FootBodies::of(&s.file.id),
-                        model,
-                        crutches: crutch.then(|| s.file.crutches.crutch.iter().map(|c| c.name.clone()).collect()),
-                        external_loads: t.external_loads.clone(),
-                        ik: tracks_markers.then(|| s.file.ik.clone()),
-                    }),
-                }
-            })
+            .map(|t| trial_plan(s, t, tracks_markers))
             .collect())
     }
 
@@ -309,109 +436,11 @@ impl StageDef<Session> for Track {
         let c: Config = inp.config_as()?;
         let trial = inp.unit();
         let cfg = &c.track;
-        let crutch = c.crutches.is_some();
+        let (model, cycle, reference) = load_reference(&c, inp)?;
         let internal = |e: String| StageError::Internal(e);
-        let model = if crutch {
-            let path = inp.path(&node("crutch_weld", super::weld::UNIT), super::weld::WELDED_MODEL_FILE)?;
-            gaitlab_opensim::load_model(&path.display().to_string())
-                .map_err(|e| internal(format!("{}: {e}", path.display())))?
-                .0
-        } else {
-            c.model.load(inp)?
-        };
-        let q = inp.table(&node(if crutch { "ik_crutch" } else { "ik" }, inp.unit()), "q")?;
-        let time = q.require("time_s").map_err(|e| internal(e.to_string()))?.to_vec();
-        let cols: Vec<Vec<f64>> = model
-            .dof_names()
-            .iter()
-            .map(|d| {
-                q.get(d)
-                    .map(|c| c.to_vec())
-                    .ok_or_else(|| StageError::input(format!("trial {trial}: ik has no coordinate '{d}' of the model")))
-            })
-            .collect::<Result<_, _>>()?;
-        let (tmin, tmax) = (time[0], time[time.len() - 1]);
-        let (cycle, grf) = match &c.external_loads {
-            // an OpenSim ExternalLoads file covers every contact: the cycle from its stances
-            Some(x) => {
-                let xml = inp.file(x)?;
-                let all = gait::external_loads_grf(
-                    &model,
-                    &xml,
-                    None,
-                    f64::NEG_INFINITY,
-                    f64::INFINITY,
-                    &gait::LoadOptions::default(),
-                )
-                .map_err(|e| StageError::input(format!("trial {trial} ({}): {e}", xml.display())))?;
-                let (body, a, b) = gait::stance_cycle(&all, tmin, tmax).ok_or_else(|| {
-                    StageError::input(format!(
-                        "trial {}: no two stance onsets of one foot in {} within the coordinates' {tmin:.3}-{tmax:.3} s",
-                        trial,
-                        xml.display()
-                    ))
-                })?;
-                let c = gaitlab_mocap::events::Cycle {
-                    side: body,
-                    start_s: a,
-                    end_s: b,
-                };
-                (c, all)
-            }
-            None => {
-                let ev = inp.json(&node("events", inp.unit()), "events")?;
-                let events: Vec<Event> =
-                    serde_json::from_value(ev["events"].clone()).map_err(|e| internal(e.to_string()))?;
-                let cycle = gaitlab_mocap::events::measured_cycle(&events, &cfg.side, tmin, tmax).ok_or_else(|| {
-                    StageError::input(format!(
-                        "trial {}: no gait cycle (consecutive {} foot strikes in {tmin:.3}-{tmax:.3} s) with every foot contact on a force plate; {} events",
-                        trial,
-                        if cfg.side.eq_ignore_ascii_case("any") { "same-side".to_string() } else { cfg.side.clone() },
-                        events.len()
-                    ))
-                })?;
-                let (t0, t1) = (cycle.start_s, cycle.end_s);
-                // the feet's plates (crutch walks: with the crutch loads removed) and the crutch tips
-                let cf = node("crutch_forces", inp.unit());
-                let plates = if crutch {
-                    inp.table(&cf, "foot_plates")?
-                } else {
-                    inp.table(&node("sync", inp.unit()), "forceplates")?
-                };
-                let plates = PlateData::from_table(&plates).map_err(|e| internal(e.to_string()))?;
-                let (defs, series, _) = super::id::plate_loads(c.model.vertical_axis, &c.feet, &plates, &events, None);
-                let mut grf = foot_grfs(&defs, &series, t0, t1, gait::LoadOptions::default().stance_threshold_n);
-                if let Some(names) = &c.crutches {
-                    grf.extend(crutch_grfs(names, &c.model, &inp.table(&cf, "crutch_forces")?, t0, t1)?);
-                }
-                (cycle, grf)
-            }
-        };
         let (t0, t1) = (cycle.start_s, cycle.end_s);
-        let (grid, dof_names, qg) = gait::coordinates_on_grid(&model, &time, &cols, t0, t1, cfg.lowpass_hz)
-            .map_err(|e| StageError::input(format!("trial {trial}: {e}")))?;
         let formulation = cfg.formulation.get();
         let study = cfg.study.get();
-        let markers = if std::iter::once(&formulation)
-            .chain(&study)
-            .any(|f| f.tracked == gait::Tracked::Markers)
-        {
-            let md = MarkerData::from_table(&inp.table(&node("sync", inp.unit()), "markers")?)
-                .map_err(|e| internal(e.to_string()))?;
-            let ik =
-                c.ik.as_ref()
-                    .ok_or_else(|| internal("markers tracked without [ik] weights".into()))?;
-            Some(marker_reference(ik, &c.model, &md, &model, &grid))
-        } else {
-            None
-        };
-        let reference = gait::TrackingReference {
-            time: grid,
-            dof_names,
-            q: qg,
-            markers,
-            grf,
-        };
         let tc = gait::TrackConfig {
             formulation,
             reduction: cfg.residual_reduction.get(),
