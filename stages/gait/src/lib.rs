@@ -11,6 +11,7 @@
 //! [`run_track_command`] (OpenSim files → `solution.sto` + `summary.json`).
 
 pub mod bridge;
+pub mod calibrate;
 pub mod command;
 mod markers;
 pub mod reference;
@@ -43,6 +44,8 @@ pub enum GaitError {
     Body(String),
     /// Writing outputs.
     Io(String),
+    /// A solve that must converge did not (e.g. a calibration step; not to be cached).
+    NotConverged(String),
 }
 
 impl std::fmt::Display for GaitError {
@@ -52,6 +55,7 @@ impl std::fmt::Display for GaitError {
             GaitError::Ocp(e) => write!(f, "track problem: {e}"),
             GaitError::Body(s) => write!(f, "track model: {s}"),
             GaitError::Io(s) => write!(f, "track output: {s}"),
+            GaitError::NotConverged(s) => write!(f, "not converged: {s}"),
         }
     }
 }

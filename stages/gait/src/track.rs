@@ -383,9 +383,9 @@ impl BodyEval for ResidualFn {
 }
 
 /// A bridged body function as an ocp point function over gathered variables.
-struct Gathered<F> {
-    b: Bridged<F>,
-    vars: Vec<Var>,
+pub(crate) struct Gathered<F> {
+    pub b: Bridged<F>,
+    pub vars: Vec<Var>,
 }
 
 impl<F: BodyEval> PointFunction for Gathered<F> {
@@ -567,9 +567,44 @@ fn markers_at(model: &Model, ws: &mut Workspace<f64>, q: &[f64]) -> Vec<f64> {
     mk.iter().flat_map(|v| [v.x, v.y, v.z]).collect()
 }
 
+/// What an [`Extension`] sees of the problem being built (the smoothed model, the variables).
+pub(crate) struct ExtCtx<'a> {
+    /// The model the problem is built on (splines smoothed if the config says so).
+    pub model: &'a Arc<Model>,
+    /// Body index per ground-reaction foot (the reference's order).
+    pub feet: &'a [usize],
+    /// `q`, `q̇` variables per DOF (model order).
+    pub q: Vec<Var>,
+    pub qd: Vec<Var>,
+    /// Ground-reaction controls, 6 per foot (force 3, moment about the body origin 3).
+    pub grf_ctrl: &'a [usize],
+    /// Fine sample grid and the stance flags per foot on it.
+    pub grid_s: &'a [f64],
+    pub stance: &'a [Vec<bool>],
+}
+
+/// An optional addition to the D2-type problem (static parameters, path constraints, GRF
+/// tracking weights) used by the contact calibration.
+pub(crate) trait Extension {
+    /// Factor on the tracking weight of ground-reaction component `c` (0–2 force, 3–5 moment).
+    fn grf_weight_factor(&self, c: usize) -> f64;
+    /// Add parameters and constraints to the phase.
+    fn extend(&self, ph: &mut Phase, ctx: &ExtCtx) -> Result<(), GaitError>;
+}
+
 /// Solve the DC tracking problem of `cfg.formulation` for `reference` (the whole time span of
 /// `reference.time`, fixed initial and final times).
 pub fn track(model: &Model, reference: &TrackingReference, cfg: &TrackConfig) -> Result<TrackResult, GaitError> {
+    track_with(model, reference, cfg, None).map(|(r, _)| r)
+}
+
+/// [`track`] with an optional [`Extension`]; also returns the static parameters' solution.
+pub(crate) fn track_with(
+    model: &Model,
+    reference: &TrackingReference,
+    cfg: &TrackConfig,
+    ext: Option<&dyn Extension>,
+) -> Result<(TrackResult, Vec<f64>), GaitError> {
     let wall = Instant::now();
     let smoothed;
     let model = if cfg.smooth_splines {
@@ -734,7 +769,8 @@ pub fn track(model: &Model, reference: &TrackingReference, cfg: &TrackConfig) ->
                         .map(|&s| if s { 1.0 } else { 0.0 })
                         .collect::<Vec<f64>>(),
                 );
-                w.push(if c < 3 { cfg.sigma_force_n } else { cfg.sigma_moment_nm }.powi(-2));
+                let factor = ext.map_or(1.0, |e| e.grf_weight_factor(c));
+                w.push(factor * if c < 3 { cfg.sigma_force_n } else { cfg.sigma_moment_nm }.powi(-2));
             }
         }
         let vars: Vec<Var> = grf_ctrl.iter().map(|&c| Var::Control(c)).collect();
@@ -773,6 +809,19 @@ pub fn track(model: &Model, reference: &TrackingReference, cfg: &TrackConfig) ->
             .with_scales(scales)
             .at(ConstraintPoints::All),
     )?;
+
+    if let Some(e) = ext {
+        let ctx = ExtCtx {
+            model: &p.model,
+            feet: &p.feet,
+            q: layout.q.iter().map(|&i| Var::State(i)).collect(),
+            qd: layout.qd.iter().map(|&i| Var::State(i)).collect(),
+            grf_ctrl: &grf_ctrl,
+            grid_s: &p.tg,
+            stance: &p.stance,
+        };
+        e.extend(&mut ph, &ctx)?;
+    }
 
     // Initial guess: experimental data.
     let mut g = gaitlab_ocp::Guess::new();
@@ -938,7 +987,7 @@ pub fn track(model: &Model, reference: &TrackingReference, cfg: &TrackConfig) ->
     let mut ra = [0.0; 6];
     rb.copy_from_slice(&rms_before);
     ra.copy_from_slice(&rms_after);
-    Ok(TrackResult {
+    let result = TrackResult {
         formulation: f.name(),
         converged: matches!(sol.status, NlpStatus::Converged),
         status,
@@ -964,7 +1013,8 @@ pub fn track(model: &Model, reference: &TrackingReference, cfg: &TrackConfig) ->
         rmse_marker_cm_mean,
         rmse_grf_n_mean: mean(ef),
         rmse_grm_nm_mean: mean(em),
-    })
+    };
+    Ok((result, sol.params.clone()))
 }
 
 /// Marker reference on the fine grid: experimental markers if given (matched by name), else

@@ -1,0 +1,368 @@
+//! Foot-ground contact calibration (METHODS P4.2, issue 15): the D2 tracking problem
+//! ([`crate::track`]) plus the contact parameters as static NLP parameters and the
+//! GRF-consistency path constraint ([`consistency`]) in stance, solved in stages
+//! ([`schedule`]).
+//!
+//! Per step: x = [q, q̇, q̈], u = [jerk, GRF_u]; cost ∫ Σ(q − q_exp)² + Σ(GRF_u − GRF_exp)²
+//! (the step's components, stance only) + Σ jerk² (Eq. 4.14); residuals within ±100 % of the
+//! experimental RMS ([`CalibrationConfig::default`]); `|GRF_u − GRF_CM(q, q̇, s)| ≤ ε` per
+//! foot in stance. Each step starts from the previous one's states, controls and parameters.
+//! A step that does not converge is an error ([`GaitError::NotConverged`]): a pipeline must
+//! not cache it.
+
+pub mod consistency;
+pub mod params;
+pub mod schedule;
+
+use std::sync::Arc;
+
+use gaitlab_body::{forward_kinematics_vel, Model, Workspace};
+use gaitlab_contact::layout::kinematics::FootBodies;
+use gaitlab_contact::layout::Side;
+use gaitlab_contact::spring_damper::UnitParams;
+use gaitlab_ocp::{Bounds, ConstraintPoints, PathConstraint, Phase, Var};
+
+use crate::bridge::Bridged;
+use crate::reference::TrackingReference;
+use crate::track::{track_with, ExtCtx, Extension, Gathered, Reduction, TrackConfig, TrackResult};
+use crate::{Formulation, GaitError};
+use consistency::{foot_wrench, Consistency, Slot};
+
+pub use params::{calibrated_params, CalibratedParam, ContactSetup, ParamKind, STIFFNESS_SCALE};
+pub use schedule::{thesis_schedule, CalibrationStep, GrfTracked};
+
+/// Configuration of [`calibrate`].
+#[derive(Debug, Clone)]
+pub struct CalibrationConfig {
+    /// The D2 solver settings (the formulation is forced to D2; `warm_start` seeds step 1).
+    pub track: TrackConfig,
+    /// The schedule, run in order.
+    pub steps: Vec<CalibrationStep>,
+    /// Starting parameters per layout group; `None`: the layout's initial guesses.
+    pub start: Option<Vec<UnitParams<f64>>>,
+}
+
+impl Default for CalibrationConfig {
+    /// Residuals within ±100 % of their experimental RMS (P4.2) and the thesis schedule with
+    /// 30 N / 30 N m consistency tolerances, no retightening.
+    fn default() -> Self {
+        CalibrationConfig {
+            track: TrackConfig {
+                reduction: Reduction::Fraction(1.0),
+                ..TrackConfig::default()
+            },
+            steps: thesis_schedule(30.0, Some(30.0), &[]),
+            start: None,
+        }
+    }
+}
+
+/// Figures of one step.
+#[derive(Debug, Clone)]
+pub struct StepResult {
+    pub name: String,
+    pub free: Vec<ParamKind>,
+    pub iterations: usize,
+    pub solve_s: f64,
+    /// Wall time of the step (setup, solve, post-processing).
+    pub total_s: f64,
+    pub converged: bool,
+    pub status: String,
+    /// Pelvis residual RMS per component after the step (N, N m).
+    pub residual_rms: [f64; 6],
+    /// Mean RMSE of the rotational (deg) and translational (cm) coordinates.
+    pub rmse_deg_mean: f64,
+    pub rmse_cm_mean: f64,
+    /// Mean RMSE of the GRF controls vs measured, forces (N) and moments (N m), all nodes.
+    pub rmse_grf_n_mean: f64,
+    pub rmse_grm_nm_mean: f64,
+    /// Mean RMSE of the contact model's wrench (at the solution's q, q̇ and parameters) vs
+    /// measured, over the stance nodes: forces (N), moments (N m).
+    pub cm_rmse_grf_n_mean: f64,
+    pub cm_rmse_grm_nm_mean: f64,
+    /// Contact-model wrench per foot (reference order) and node; zero outside stance.
+    pub cm_grf: Vec<Vec<[f64; 6]>>,
+    /// Parameters per group after the step.
+    pub group_params: Vec<UnitParams<f64>>,
+}
+
+/// Result of [`calibrate`].
+#[derive(Debug, Clone)]
+pub struct CalibrationResult {
+    /// Every group's K, c and µ after the last step, with bounds.
+    pub params: Vec<CalibratedParam>,
+    /// The same per group.
+    pub group_params: Vec<UnitParams<f64>>,
+    pub steps: Vec<StepResult>,
+    /// The last step's solution (q, q̇, q̈, GRF controls, figures).
+    pub solution: TrackResult,
+}
+
+/// The calibration additions to one step's problem.
+struct CalibExt<'a> {
+    setup: &'a ContactSetup,
+    step: &'a CalibrationStep,
+    current: &'a [UnitParams<f64>],
+}
+
+/// The side of a ground-reaction body from its `_r` / `_l` suffix.
+fn side_of(body: &str) -> Result<Side, GaitError> {
+    if body.ends_with("_r") {
+        Ok(Side::Right)
+    } else if body.ends_with("_l") {
+        Ok(Side::Left)
+    } else {
+        Err(GaitError::Input(format!(
+            "ground-reaction body '{body}': cannot tell the foot side (expected a name ending in _r or _l)"
+        )))
+    }
+}
+
+impl Extension for CalibExt<'_> {
+    fn grf_weight_factor(&self, c: usize) -> f64 {
+        self.step.tracked.factor(c)
+    }
+
+    fn extend(&self, ph: &mut Phase, ctx: &ExtCtx) -> Result<(), GaitError> {
+        let layout = Arc::new(self.setup.layout.clone());
+        let mut slots = vec![];
+        let mut pvars = vec![];
+        for (g, cur) in layout.groups.iter().zip(self.current) {
+            let mut s = [Slot::Fixed(0.0); 3];
+            for (ki, k) in ParamKind::ALL.into_iter().enumerate() {
+                s[ki] = if self.step.free.contains(&k) {
+                    let (r, sc) = (k.range(g), k.nlp_scale());
+                    let b = Bounds {
+                        lower: r.lower * sc,
+                        upper: r.upper * sc,
+                    };
+                    let i = ph.add_parameter(&format!("contact/{}_g{}", k.symbol(), g.id), b, k.get(cur) * sc)?;
+                    pvars.push(Var::Param(i));
+                    Slot::Free(pvars.len() - 1)
+                } else {
+                    Slot::Fixed(k.get(cur))
+                };
+            }
+            slots.push(s);
+        }
+        let nq = ctx.q.len();
+        let with_moments = self.step.moment_tol_nm.is_some();
+        for (fi, &body) in ctx.feet.iter().enumerate() {
+            let stance: Vec<bool> = ctx.stance[fi].clone();
+            if !stance.iter().any(|&s| s) {
+                continue;
+            }
+            let name = ctx.model.body_names()[body].to_string();
+            let side = side_of(&name)?;
+            let bodies = FootBodies::find(ctx.model, side).map_err(|e| GaitError::Input(e.to_string()))?;
+            if bodies.hindfoot != body {
+                return Err(GaitError::Input(format!(
+                    "ground reactions on '{name}': the contact model loads the hindfoot body calcn_{}",
+                    side.suffix()
+                )));
+            }
+            let cons = Consistency {
+                nq,
+                bodies,
+                layout: layout.clone(),
+                points_m: layout.unit_positions_m(side, &self.setup.scales),
+                foot_model: self.setup.foot_model,
+                slots: slots.clone(),
+                resting_length_m: layout.groups.iter().map(|g| g.resting_length_m.initial).collect(),
+                grid_s: ctx.grid_s.to_vec(),
+                stance,
+                with_moments,
+            };
+            let mut vars: Vec<Var> = ctx.q.iter().chain(&ctx.qd).copied().collect();
+            vars.extend(ctx.grf_ctrl[6 * fi..6 * fi + 6].iter().map(|&c| Var::Control(c)));
+            vars.extend(pvars.iter().copied());
+            let mut tol = vec![self.step.force_tol_n; 3];
+            if let Some(m) = self.step.moment_tol_nm {
+                tol.extend([m; 3]);
+            }
+            let b = Bridged::new(cons, ctx.model.clone());
+            ph.add_path_constraint(
+                PathConstraint::symmetric(&format!("grf_consistency/{name}"), Gathered { b, vars }, tol.clone())
+                    .with_scales(tol)
+                    .at(ConstraintPoints::All),
+            )?;
+        }
+        Ok(())
+    }
+}
+
+/// Check the inputs of [`calibrate`]; returns the starting parameters.
+fn check_inputs(
+    setup: &ContactSetup,
+    reference: &TrackingReference,
+    cfg: &CalibrationConfig,
+) -> Result<Vec<UnitParams<f64>>, GaitError> {
+    setup.validate()?;
+    if cfg.steps.is_empty() {
+        return Err(GaitError::Input("calibration: the schedule has no steps".into()));
+    }
+    cfg.steps.iter().try_for_each(|s| s.validate())?;
+    if reference.grf.is_empty() {
+        return Err(GaitError::Input(
+            "calibration: the reference has no ground reactions".into(),
+        ));
+    }
+    if !reference.grf.iter().any(|f| f.stance.iter().any(|&s| s)) {
+        return Err(GaitError::Input(
+            "calibration: no foot is in stance anywhere in the reference".into(),
+        ));
+    }
+    let start = cfg.start.clone().unwrap_or_else(|| setup.initial_group_params());
+    if start.len() != setup.layout.groups.len() {
+        return Err(GaitError::Input(format!(
+            "calibration: {} starting parameter sets for the {} groups of layout '{}'",
+            start.len(),
+            setup.layout.groups.len(),
+            setup.layout.name
+        )));
+    }
+    for (g, p) in setup.layout.groups.iter().zip(&start) {
+        for k in ParamKind::ALL {
+            let (r, v) = (k.range(g), k.get(p));
+            if !(v >= r.lower && v <= r.upper) {
+                return Err(GaitError::Input(format!(
+                    "calibration start: group {} {} = {v} outside its bounds [{}, {}]",
+                    g.id,
+                    k.name(),
+                    r.lower,
+                    r.upper
+                )));
+            }
+        }
+    }
+    Ok(start)
+}
+
+/// Calibrate the foot-contact parameters of `setup` on `reference` (its whole time span: pass
+/// the window where every load is measured) with the schedule of `cfg`.
+pub fn calibrate(
+    model: &Model,
+    reference: &TrackingReference,
+    setup: &ContactSetup,
+    cfg: &CalibrationConfig,
+) -> Result<CalibrationResult, GaitError> {
+    let mut current = check_inputs(setup, reference, cfg)?;
+    let smoothed;
+    let eval_model = if cfg.track.smooth_splines {
+        smoothed = model
+            .with_smooth_splines()
+            .map_err(|e| GaitError::Body(e.to_string()))?;
+        &smoothed
+    } else {
+        model
+    };
+    let mut warm = cfg.track.warm_start.clone();
+    let mut steps = vec![];
+    let mut last = None;
+    for step in &cfg.steps {
+        let tc = TrackConfig {
+            formulation: Formulation::D2,
+            warm_start: warm.clone(),
+            ..cfg.track.clone()
+        };
+        let ext = CalibExt {
+            setup,
+            step,
+            current: &current,
+        };
+        let (tr, p) = track_with(model, reference, &tc, Some(&ext))?;
+        if !tr.converged {
+            return Err(GaitError::NotConverged(format!(
+                "calibration step '{}' ({} iterations, {:.1} s): {}",
+                step.name, tr.iterations, tr.solve_s, tr.status
+            )));
+        }
+        let mut pi = 0;
+        for cur in current.iter_mut() {
+            for k in ParamKind::ALL {
+                if step.free.contains(&k) {
+                    k.set(cur, p[pi] / k.nlp_scale());
+                    pi += 1;
+                }
+            }
+        }
+        steps.push(step_result(eval_model, reference, setup, step, &tr, &current)?);
+        let tr = Arc::new(tr);
+        warm = Some(tr.clone());
+        last = Some(tr);
+    }
+    let solution = Arc::try_unwrap(last.unwrap()).unwrap_or_else(|a| (*a).clone());
+    Ok(CalibrationResult {
+        params: calibrated_params(setup, &current),
+        group_params: current,
+        steps,
+        solution,
+    })
+}
+
+/// The figures of a converged step, with the contact model evaluated at the solution.
+fn step_result(
+    model: &Model,
+    reference: &TrackingReference,
+    setup: &ContactSetup,
+    step: &CalibrationStep,
+    tr: &TrackResult,
+    params: &[UnitParams<f64>],
+) -> Result<StepResult, GaitError> {
+    let mut ws = Workspace::<f64>::new(model);
+    let nq = tr.q.len();
+    let mut cm_grf = vec![];
+    let (mut ef, mut em) = (vec![], vec![]);
+    for (fi, f) in reference.grf.iter().enumerate() {
+        let side = side_of(&f.body)?;
+        let bodies = FootBodies::find(model, side).map_err(|e| GaitError::Input(e.to_string()))?;
+        let pts = setup.layout.unit_positions_m(side, &setup.scales);
+        let mut series = vec![[0.0; 6]; tr.time.len()];
+        let mut sq = [0.0; 6];
+        let mut count = 0usize;
+        for (n, &t) in tr.time.iter().enumerate() {
+            let j = f.time.partition_point(|v| *v < t - 1e-12).min(f.time.len() - 1);
+            if !f.stance[j] {
+                continue;
+            }
+            let q: Vec<f64> = (0..nq).map(|i| tr.q[i][n]).collect();
+            let qd: Vec<f64> = (0..nq).map(|i| tr.qd[i][n]).collect();
+            forward_kinematics_vel(model, &mut ws, &q, &qd);
+            series[n] = foot_wrench(&ws, &bodies, &setup.layout, &pts, params, &setup.foot_model);
+            for c in 0..6 {
+                sq[c] += (series[n][c] - tr.grf_exp[fi][n][c]).powi(2);
+            }
+            count += 1;
+        }
+        if count > 0 {
+            for c in 0..6 {
+                let r = (sq[c] / count as f64).sqrt();
+                if c < 3 {
+                    ef.push(r)
+                } else {
+                    em.push(r)
+                }
+            }
+        }
+        cm_grf.push(series);
+    }
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
+    Ok(StepResult {
+        name: step.name.clone(),
+        free: step.free.clone(),
+        iterations: tr.iterations,
+        solve_s: tr.solve_s,
+        total_s: tr.total_s,
+        converged: tr.converged,
+        status: tr.status.clone(),
+        residual_rms: tr.residual_rms_after,
+        rmse_deg_mean: tr.rmse_deg_mean,
+        rmse_cm_mean: tr.rmse_cm_mean,
+        rmse_grf_n_mean: tr.rmse_grf_n_mean,
+        rmse_grm_nm_mean: tr.rmse_grm_nm_mean,
+        cm_rmse_grf_n_mean: mean(&ef),
+        cm_rmse_grm_nm_mean: mean(&em),
+        cm_grf,
+        group_params: params.to_vec(),
+    })
+}
