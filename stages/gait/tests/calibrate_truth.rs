@@ -433,3 +433,20 @@ fn diagnose_identifiability() {
     let last = vt.nrows() - 1;
     println!("weakest direction: {:.2?}", vt.row(last).iter().collect::<Vec<_>>());
 }
+
+/// A step that does not converge (here: 3 iterations allowed) makes `calibrate` fail, naming
+/// the step, instead of returning parameters a pipeline could cache.
+#[test]
+fn unconverged_step_is_an_error() {
+    let setup = ContactSetup::builtin("foot16_6groups").unwrap();
+    let (model, reference, frac) = make_reference(&setup);
+    let mut cfg = config(frac);
+    cfg.track.max_iter = 3;
+    let e = calibrate(&model, &reference, &setup, &cfg).unwrap_err();
+    let msg = e.to_string();
+    assert!(matches!(e, GaitError::NotConverged(_)), "{msg}");
+    assert!(
+        msg.contains("calibration step 'K'") && msg.contains("MaxIterations"),
+        "{msg}"
+    );
+}

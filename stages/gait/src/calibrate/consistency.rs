@@ -128,3 +128,118 @@ impl BodyEval for Consistency {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::bridge::{seed_hess_block, Bridged};
+    use gaitlab_contact::layout::{FootScales, Side};
+    use gaitlab_ocp::scalar::{HessDual, JacDual};
+
+    /// The consistency function on the built-in model, right foot 3 mm deep, moving and
+    /// sliding, every parameter free: dual Jacobian and bridged hyper-dual Hessian blocks vs
+    /// central finite differences of f64 evaluations; zero outside stance.
+    #[test]
+    fn consistency_derivatives_match_finite_differences() {
+        let (model, _) = gaitlab_opensim::load_model("builtin:fullbody?variant=hat").unwrap();
+        let nq = model.ndof();
+        let layout = FootLayout::builtin("foot16_6groups").unwrap();
+        let bodies = FootBodies::find(&model, Side::Right).unwrap();
+        let points_m = layout.unit_positions_m(Side::Right, &FootScales::default());
+        let ng = layout.groups.len();
+        let cons = Consistency {
+            nq,
+            bodies,
+            layout: Arc::new(layout.clone()),
+            points_m: points_m.clone(),
+            foot_model: FootModel::default(),
+            slots: (0..ng)
+                .map(|g| [Slot::Free(3 * g), Slot::Free(3 * g + 1), Slot::Free(3 * g + 2)])
+                .collect(),
+            resting_length_m: vec![0.0; ng],
+            grid_s: vec![0.0, 0.5, 1.0],
+            stance: vec![true, true, false],
+            with_moments: true,
+        };
+        // pose: default, lowered so the lowest unit is 3 mm deep
+        let mut q = model.default_q();
+        let qd: Vec<f64> = (0..nq).map(|i| 0.05 * ((i % 5) as f64 - 2.0)).collect();
+        let mut ws = Workspace::<f64>::new(&model);
+        forward_kinematics_vel(&model, &mut ws, &q, &qd);
+        let units =
+            gaitlab_contact::layout::kinematics::unit_kinematics(&ws, &bodies, &layout, &lift_points(&points_m));
+        let lowest = units.iter().map(|u| u.pos_m.y).fold(f64::INFINITY, f64::min);
+        q[model.dof_index("pelvis_ty").unwrap()] -= lowest + 0.003;
+        let mut z: Vec<f64> = q.iter().chain(&qd).copied().collect();
+        z.extend([10.0, 500.0, -5.0, 2.0, 1.0, -3.0]);
+        for g in 0..ng {
+            z.extend([2.0 + 0.3 * g as f64, 1.0 + 0.2 * g as f64, 0.6 + 0.05 * g as f64]);
+        }
+        let n = z.len();
+        let b = Bridged::new(cons, Arc::new(model.clone()));
+        let pt = |time: f64| PointInfo {
+            index: 0,
+            node: Some(0),
+            tau: time,
+            time,
+            probe: false,
+        };
+        let f = |z: &[f64]| b.value(&pt(0.4), z);
+        let f0 = f(&z);
+        assert!((f0[1] - 500.0).abs() > 10.0, "foot loaded: {f0:?}");
+        assert!(b.value(&pt(1.0), &z).iter().all(|v| *v == 0.0), "swing: no constraint");
+        let mut max_err: f64 = 0.0;
+        for j in 0..n {
+            let zd: Vec<JacDual> = z
+                .iter()
+                .enumerate()
+                .map(|(i, &v)| {
+                    if i == j {
+                        JacDual::variable(v, 0)
+                    } else {
+                        JacDual::from_re(v)
+                    }
+                })
+                .collect();
+            let mut out = vec![JacDual::from_re(0.0); 6];
+            b.call(&pt(0.4), &zd, &mut out);
+            let h = 1e-7 * (1.0 + z[j].abs());
+            let (mut zp, mut zm) = (z.clone(), z.clone());
+            zp[j] += h;
+            zm[j] -= h;
+            let (fp, fm) = (f(&zp), f(&zm));
+            for r in 0..6 {
+                let fd = (fp[r] - fm[r]) / (2.0 * h);
+                max_err = max_err.max((fd - out[r].eps[0]).abs() / (1.0 + fd.abs()));
+            }
+        }
+        assert!(max_err < 1e-5, "Jacobian error {max_err}");
+        // Hessian blocks: (q, q), (q, q̇), (q̇, K/c), (q, µ), (K, c)
+        let p0 = 2 * nq + 6;
+        let mut max_err: f64 = 0.0;
+        for (a0, b0) in [(0usize, 0usize), (3, nq + 3), (nq + 1, p0), (4, p0 + 2), (p0, p0 + 1)] {
+            let zh = seed_hess_block(&z, a0, b0);
+            let mut out = vec![HessDual::from_re(0.0); 6];
+            b.call(&pt(0.4), &zh, &mut out);
+            for ia in 0..4 {
+                for ib in 0..4 {
+                    let (i, j) = (a0 + ia, b0 + ib);
+                    let (hi, hj) = (1e-4 * (1.0 + z[i].abs()), 1e-4 * (1.0 + z[j].abs()));
+                    let ev = |di: f64, dj: f64| {
+                        let mut zz = z.clone();
+                        zz[i] += di;
+                        zz[j] += dj;
+                        f(&zz)
+                    };
+                    let (pp, pm, mp, mm) = (ev(hi, hj), ev(hi, -hj), ev(-hi, hj), ev(-hi, -hj));
+                    for r in 0..6 {
+                        let fd = (pp[r] - pm[r] - mp[r] + mm[r]) / (4.0 * hi * hj);
+                        let ad = out[r].eps1eps2[ia][ib];
+                        max_err = max_err.max((fd - ad).abs() / (1.0 + fd.abs()));
+                    }
+                }
+            }
+        }
+        assert!(max_err < 1e-3, "Hessian error {max_err}");
+    }
+}
