@@ -7,6 +7,9 @@
 //! (transcription, ripopt) and `gaitlab-body` (inverse dynamics, markers); see [`bridge`] for
 //! how body functions are differentiated with ocp's dual types.
 //!
+//! Contact calibration (P4.2): [`calibrate::calibrate`], D2 plus the foot-contact parameters
+//! as static parameters and GRF-consistency path constraints, in stages.
+//!
 //! Entry points: [`track`] (pure: model + reference + config → result) and
 //! [`run_track_command`] (OpenSim files → `solution.sto` + `summary.json`).
 

@@ -335,8 +335,8 @@ fn step_result(
             count += 1;
         }
         if count > 0 {
-            for c in 0..6 {
-                let r = (sq[c] / count as f64).sqrt();
+            for (c, s) in sq.iter().enumerate() {
+                let r = (s / count as f64).sqrt();
                 if c < 3 {
                     ef.push(r)
                 } else {
