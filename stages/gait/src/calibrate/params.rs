@@ -172,7 +172,7 @@ pub struct CalibratedParam {
     pub value: f64,
     pub lower: f64,
     pub upper: f64,
-    /// Within 1e-6 of the bound range of a bound.
+    /// Within 1e-6 × (upper − lower) of a bound.
     pub at_bound: bool,
 }
 
