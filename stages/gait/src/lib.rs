@@ -7,10 +7,14 @@
 //! (transcription, ripopt) and `gaitlab-body` (inverse dynamics, markers); see [`bridge`] for
 //! how body functions are differentiated with ocp's dual types.
 //!
+//! Contact calibration (P4.2): [`calibrate::calibrate`], D2 plus the foot-contact parameters
+//! as static parameters and GRF-consistency path constraints, in stages.
+//!
 //! Entry points: [`track`] (pure: model + reference + config → result) and
 //! [`run_track_command`] (OpenSim files → `solution.sto` + `summary.json`).
 
 pub mod bridge;
+pub mod calibrate;
 pub mod command;
 mod markers;
 pub mod reference;
@@ -43,6 +47,8 @@ pub enum GaitError {
     Body(String),
     /// Writing outputs.
     Io(String),
+    /// A solve that must converge did not (e.g. a calibration step; not to be cached).
+    NotConverged(String),
 }
 
 impl std::fmt::Display for GaitError {
@@ -52,6 +58,7 @@ impl std::fmt::Display for GaitError {
             GaitError::Ocp(e) => write!(f, "track problem: {e}"),
             GaitError::Body(s) => write!(f, "track model: {s}"),
             GaitError::Io(s) => write!(f, "track output: {s}"),
+            GaitError::NotConverged(s) => write!(f, "not converged: {s}"),
         }
     }
 }
