@@ -321,7 +321,13 @@ fn step_result(
         let mut sq = [0.0; 6];
         let mut count = 0usize;
         for (n, &t) in tr.time.iter().enumerate() {
-            let j = f.time.partition_point(|v| *v < t - 1e-12).min(f.time.len() - 1);
+            // the sample nearest the node, as the tracking problem's stance mask takes it
+            let j = f.time.partition_point(|v| *v < t).min(f.time.len() - 1);
+            let j = if j > 0 && (t - f.time[j - 1]).abs() < (f.time[j] - t).abs() {
+                j - 1
+            } else {
+                j
+            };
             if !f.stance[j] {
                 continue;
             }

@@ -1,0 +1,299 @@
+//! `contact_calibration` (METHODS P4.2, issue 15): the foot-ground contact model's parameters
+//! (K, c, µ per unit group, left and right shared) calibrated on one walking trial's measured
+//! cycle, the one `track` tracks (same IK coordinates, plate wrenches and window: every load
+//! measured). The problem is D2 plus the parameters as static NLP parameters and the
+//! GRF-consistency path constraint in stance, in the staged schedule K → +c → +µ (each step
+//! warm-started from the last, then re-solved at the `retighten_n` tolerances):
+//! `gaitlab_gait::calibrate`. A step that does not converge fails the node; nothing is cached.
+//!
+//! Outputs: `parameters.json` (every parameter with its bounds and whether it sits on one, and
+//! per group), `steps.md` / `steps.json` (per step: iterations, time, residual RMS, RMSE of q,
+//! of the GRF controls and of the contact model against the plates), `solution.parquet` (the
+//! last step's motion) and `contact_grf.parquet` (contact-model against measured wrenches).
+
+use std::collections::BTreeMap;
+
+use gaitlab_contact::spring_damper::Application;
+use gaitlab_gait as gait;
+use gaitlab_gait::calibrate::{self as cal, CalibrationResult};
+use gaitlab_table::Table;
+use serde::{Deserialize, Serialize};
+
+use super::{node, section};
+use crate::engine::{Inputs, NodePlan, Outputs, Settings, StageDef, StageError, Validate};
+use crate::session::{Session, TrialKind};
+
+pub struct ContactCalibration;
+
+/// The `[contact]` table.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ContactSpec {
+    /// Calibrate the foot contact model (needs `[ik]` and `[id]`: the tracked cycle's data).
+    pub enabled: bool,
+    /// The walking trial to calibrate on (empty: the first walking trial without crutches).
+    pub trial: String,
+    /// Unit layout: `foot16_6groups` (the thesis' baseline) or `foot10_4groups`.
+    pub layout: String,
+    /// Where the foot wrench goes: `hindfoot` (the thesis: every unit on the calcaneus) or
+    /// `per_body` (forefoot units on the toes).
+    pub application: String,
+    /// Mesh intervals over the window.
+    pub intervals: usize,
+    /// GRF-consistency tolerance of the schedule's steps: forces (N), moments (N m).
+    pub force_tol_n: f64,
+    pub moment_tol_nm: f64,
+    /// Re-solves of the last step at these force tolerances (N; moments a tenth, N m).
+    pub retighten_n: Vec<f64>,
+    /// Residuals kept within this fraction of their experimental RMS (P4.2: 1 = ±100 %).
+    pub residual_fraction: f64,
+    /// Interior-point iterations per step.
+    pub max_iterations: usize,
+}
+
+impl Default for ContactSpec {
+    fn default() -> Self {
+        ContactSpec {
+            enabled: false,
+            trial: String::new(),
+            layout: "foot16_6groups".into(),
+            application: "hindfoot".into(),
+            intervals: 30,
+            force_tol_n: 30.0,
+            moment_tol_nm: 30.0,
+            retighten_n: vec![],
+            residual_fraction: 1.0,
+            max_iterations: 1000,
+        }
+    }
+}
+
+impl ContactSpec {
+    fn application(&self) -> Result<Application, String> {
+        match self.application.as_str() {
+            "hindfoot" => Ok(Application::Hindfoot),
+            "per_body" => Ok(Application::PerBody),
+            o => Err(format!("application: '{o}' is not hindfoot or per_body")),
+        }
+    }
+}
+
+impl Validate for ContactSpec {
+    fn validate(&self) -> Result<(), String> {
+        cal::ContactSetup::builtin(&self.layout).map_err(|e| format!("layout: {e}"))?;
+        self.application()?;
+        for (k, v) in [
+            ("force_tol_n", self.force_tol_n),
+            ("moment_tol_nm", self.moment_tol_nm),
+            ("residual_fraction", self.residual_fraction),
+        ] {
+            if !(v > 0.0 && v.is_finite()) {
+                return Err(format!("{k}: {v} is not a positive number"));
+            }
+        }
+        if let Some(v) = self.retighten_n.iter().find(|v| !(**v > 0.0 && v.is_finite())) {
+            return Err(format!("retighten_n: {v} is not a positive tolerance"));
+        }
+        if self.intervals < 4 {
+            return Err(format!("intervals: {} (need at least 4)", self.intervals));
+        }
+        Ok(())
+    }
+}
+
+/// What a `contact_calibration` node reads: its table and the plan `track` has for the trial
+/// (the cycle's inputs), plus the scale factors' source when the model is scaled.
+#[derive(Serialize, Deserialize)]
+struct Config {
+    contact: ContactSpec,
+    track: super::track::Config,
+}
+
+/// The trial `[contact]` calibrates on.
+fn chosen_trial<'a>(s: &'a Session, spec: &ContactSpec) -> Result<&'a crate::session::Trial, String> {
+    if spec.trial.is_empty() {
+        return s
+            .file
+            .trials
+            .iter()
+            .find(|t| t.kind == TrialKind::Walk && t.devices().is_empty())
+            .ok_or_else(|| "[contact]: no walking trial without devices to calibrate on (set trial)".to_string());
+    }
+    match s.trial(&spec.trial) {
+        Some(t) if t.kind == TrialKind::Walk => Ok(t),
+        _ => Err(format!("[contact] trial: '{}' is not a walking trial of the session", spec.trial)),
+    }
+}
+
+impl StageDef<Session> for ContactCalibration {
+    fn name(&self) -> &'static str {
+        "contact_calibration"
+    }
+    fn about(&self) -> &'static str {
+        "foot contact model parameters calibrated on a measured cycle (D2 + static parameters, staged)"
+    }
+    fn code(&self) -> BTreeMap<String, String> {
+        super::code!()
+    }
+    fn settings(&self) -> Option<Settings> {
+        Some(Settings::of::<ContactSpec>("contact"))
+    }
+    fn plan(&self, s: &Session) -> Result<Vec<NodePlan>, String> {
+        let spec: ContactSpec = s.table("contact")?;
+        if !(spec.enabled && s.file.ik.enabled && s.file.id.enabled) {
+            return Ok(vec![]);
+        }
+        let t = chosen_trial(s, &spec)?;
+        let mut p = super::track::trial_plan(s, t, false);
+        let track: super::track::Config =
+            serde_json::from_value(p.config.clone()).map_err(|e| format!("track plan: {e}"))?;
+        if track.model.scaled {
+            p.deps.push(node("scale", super::scale::UNIT));
+        }
+        p.deps.dedup();
+        p.config = section(&Config { contact: spec, track });
+        Ok(vec![p])
+    }
+
+    fn run(&self, inp: &Inputs) -> Result<Outputs, StageError> {
+        let c: Config = inp.config_as()?;
+        let trial = inp.unit();
+        let (model, cycle, reference) = super::track::load_reference(&c.track, inp)?;
+        let mut setup = cal::ContactSetup::builtin(&c.contact.layout).map_err(|e| StageError::input(e.to_string()))?;
+        setup.foot_model.application = c.contact.application().map_err(StageError::input)?;
+        if c.track.model.scaled {
+            setup.scales = foot_scales(inp)?;
+        }
+        let cfg = cal::CalibrationConfig {
+            track: gait::TrackConfig {
+                intervals: c.contact.intervals,
+                reduction: gait::Reduction::Fraction(c.contact.residual_fraction),
+                max_iter: c.contact.max_iterations,
+                ..gait::TrackConfig::default()
+            },
+            steps: cal::thesis_schedule(c.contact.force_tol_n, Some(c.contact.moment_tol_nm), &c.contact.retighten_n),
+            start: None,
+        };
+        let r = cal::calibrate(&model, &reference, &setup, &cfg).map_err(|e| match e {
+            gait::GaitError::NotConverged(m) => StageError::Failed(format!("trial {trial}: {m}; nothing cached")),
+            e => StageError::input(format!("trial {trial}: {e}")),
+        })?;
+        let internal = |e: String| StageError::Internal(e);
+        let mut out = Outputs::new();
+        out.json("parameters", parameters_json(&c.contact, &r));
+        out.json("steps", steps_json(&r));
+        out.file("steps.md", steps_md(trial, &cycle, &r).into_bytes());
+        out.table("solution", gait::solution_table(&r.solution).map_err(|e| internal(e.to_string()))?);
+        out.table("contact_grf", contact_grf_table(&r));
+        let last = r.steps.last().expect("a schedule has steps");
+        out.note(format!(
+            "trial {trial}: {} steps, {} iterations, {:.1} s; contact-model GRF RMSE {:.1} N, {:.1} N m",
+            r.steps.len(),
+            r.steps.iter().map(|s| s.iterations).sum::<usize>(),
+            r.steps.iter().map(|s| s.total_s).sum::<f64>(),
+            last.cm_rmse_grf_n_mean,
+            last.cm_rmse_grm_nm_mean
+        ));
+        Ok(out)
+    }
+}
+
+/// The scaled model's foot factors (`scale`'s summary): calcaneus and toes of the right foot
+/// (left and right share the layout, mirrored).
+fn foot_scales(inp: &Inputs) -> Result<gaitlab_contact::layout::FootScales, StageError> {
+    let sum = inp.json(&node("scale", super::scale::UNIT), "summary")?;
+    let f = |b: &str| -> Result<[f64; 3], StageError> {
+        serde_json::from_value(sum["factors"][b].clone())
+            .map_err(|e| StageError::Internal(format!("scale summary: factors of {b}: {e}")))
+    };
+    Ok(gaitlab_contact::layout::FootScales {
+        hindfoot: f("calcn_r")?,
+        forefoot: f("toes_r")?,
+    })
+}
+
+fn parameters_json(spec: &ContactSpec, r: &CalibrationResult) -> serde_json::Value {
+    serde_json::json!({
+        "layout": spec.layout,
+        "application": spec.application,
+        "parameters": r.params.iter().map(|p| serde_json::json!({
+            "name": p.name, "group": p.group, "value": p.value,
+            "lower": p.lower, "upper": p.upper, "at_bound": p.at_bound,
+        })).collect::<Vec<_>>(),
+        "groups": r.group_params.iter().map(|g| serde_json::json!({
+            "stiffness_n_per_m": g.stiffness_n_per_m,
+            "damping_s_per_m": g.damping_s_per_m,
+            "friction": g.friction_coefficient,
+            "resting_length_m": g.resting_length_m,
+        })).collect::<Vec<_>>(),
+        "on_bound": r.params.iter().filter(|p| p.at_bound).map(|p| p.name.clone()).collect::<Vec<_>>(),
+    })
+}
+
+fn steps_json(r: &CalibrationResult) -> serde_json::Value {
+    serde_json::json!(r
+        .steps
+        .iter()
+        .map(|s| serde_json::json!({
+            "name": s.name, "iterations": s.iterations, "solve_s": s.solve_s, "total_s": s.total_s,
+            "status": s.status, "residual_rms": s.residual_rms,
+            "rmse_deg_mean": s.rmse_deg_mean, "rmse_cm_mean": s.rmse_cm_mean,
+            "rmse_grf_n_mean": s.rmse_grf_n_mean, "rmse_grm_nm_mean": s.rmse_grm_nm_mean,
+            "contact_rmse_grf_n_mean": s.cm_rmse_grf_n_mean, "contact_rmse_grm_nm_mean": s.cm_rmse_grm_nm_mean,
+        }))
+        .collect::<Vec<_>>())
+}
+
+fn steps_md(trial: &str, cycle: &gaitlab_mocap::events::Cycle, r: &CalibrationResult) -> String {
+    let mut s = format!(
+        "# Contact calibration, trial {trial} ({} {:.3}–{:.3} s)\n\n| step | iterations | time (s) | residual RMS F (N) | q RMSE (deg / cm) | GRF RMSE (N / N m) | contact model vs plates (N / N m) |\n|---|---|---|---|---|---|---|\n",
+        cycle.side, cycle.start_s, cycle.end_s
+    );
+    for st in &r.steps {
+        let f = (st.residual_rms[..3].iter().map(|v| v * v).sum::<f64>() / 3.0).sqrt();
+        s += &format!(
+            "| {} | {} | {:.1} | {:.1} | {:.2} / {:.2} | {:.1} / {:.1} | {:.1} / {:.1} |\n",
+            st.name,
+            st.iterations,
+            st.total_s,
+            f,
+            st.rmse_deg_mean,
+            st.rmse_cm_mean,
+            st.rmse_grf_n_mean,
+            st.rmse_grm_nm_mean,
+            st.cm_rmse_grf_n_mean,
+            st.cm_rmse_grm_nm_mean
+        );
+    }
+    s += "\n| parameter | value | lower | upper | on a bound |\n|---|---|---|---|---|\n";
+    for p in &r.params {
+        s += &format!(
+            "| {} | {:.6e} | {:.3e} | {:.3e} | {} |\n",
+            p.name,
+            p.value,
+            p.lower,
+            p.upper,
+            if p.at_bound { "yes" } else { "" }
+        );
+    }
+    s
+}
+
+/// `time_s`, then per foot the contact model's and the measured wrench (`<body>_cm_fx` …,
+/// `<body>_exp_fx` …), at the last step's mesh nodes.
+fn contact_grf_table(r: &CalibrationResult) -> Table {
+    let sol = &r.solution;
+    let last = r.steps.last().expect("a schedule has steps");
+    let mut t = Table::new();
+    t.push("time_s", sol.time.clone()).expect("fresh");
+    let comp = ["fx", "fy", "fz", "mx", "my", "mz"];
+    for (f, body) in sol.grf_bodies.iter().enumerate() {
+        for (k, c) in comp.iter().enumerate() {
+            t.push(format!("{body}_cm_{c}"), last.cm_grf[f].iter().map(|w| w[k]).collect())
+                .expect("one value per node");
+            t.push(format!("{body}_exp_{c}"), sol.grf_exp[f].iter().map(|w| w[k]).collect())
+                .expect("one value per node");
+        }
+    }
+    t
+}
