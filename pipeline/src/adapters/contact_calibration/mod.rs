@@ -117,11 +117,20 @@ fn chosen_trial<'a>(s: &'a Session, spec: &ContactSpec) -> Result<&'a crate::ses
             .trials
             .iter()
             .find(|t| t.kind == TrialKind::Walk && t.devices().is_empty())
-            .ok_or_else(|| "[contact]: no walking trial without devices to calibrate on (set trial)".to_string());
+            .ok_or_else(|| {
+                format!(
+                    "{}: contact.trial: no walking trial without devices to calibrate on (name one)",
+                    s.path.display()
+                )
+            });
     }
     match s.trial(&spec.trial) {
         Some(t) if t.kind == TrialKind::Walk => Ok(t),
-        _ => Err(format!("[contact] trial: '{}' is not a walking trial of the session", spec.trial)),
+        _ => Err(format!(
+            "{}: contact.trial: '{}' is not a walking trial of the session",
+            s.path.display(),
+            spec.trial
+        )),
     }
 }
 
@@ -175,7 +184,7 @@ impl StageDef<Session> for ContactCalibration {
             start: None,
         };
         let r = cal::calibrate(&model, &reference, &setup, &cfg).map_err(|e| match e {
-            gait::GaitError::NotConverged(m) => StageError::Failed(format!("trial {trial}: {m}; nothing cached")),
+            gait::GaitError::NotConverged(m) => StageError::Failed(format!("trial {trial}: not converged: {m}; nothing cached")),
             e => StageError::input(format!("trial {trial}: {e}")),
         })?;
         let internal = |e: String| StageError::Internal(e);

@@ -1,0 +1,107 @@
+//! Issue 15: the `contact_calibration` stage through the pipeline on the generated demo session
+//! (the README's, track off): the foot contact model calibrated on the normal walk's measured
+//! cycle converges in the staged schedule K → +c → +µ; every parameter lies within its bounds;
+//! the contact model's wrench, evaluated by the stage at the solution, agrees with the plates
+//! within the consistency tolerance plus the GRF controls' own tracking error, and is zero
+//! where no plate is loaded (swing); a step that does not converge fails the node and leaves
+//! nothing cached; bad settings are refused with the session file, the table and the key.
+
+mod common;
+use common::*;
+
+use gaitlab_pipeline::engine::parquet_io;
+
+const FORCE_TOL_N: f64 = 30.0;
+
+fn with_contact(s: &std::path::Path, extra: &str) {
+    let text = std::fs::read_to_string(s).unwrap();
+    std::fs::write(
+        s,
+        format!("{text}\n[contact]\nenabled = true\ntrial = \"walk_normal\"\nintervals = 30\nforce_tol_n = {FORCE_TOL_N}\n{extra}"),
+    )
+    .unwrap();
+}
+
+#[test]
+fn contact_calibration_converges_on_the_demo_walk_and_agrees_with_the_plates() {
+    // seed 5: 163 + 92 + 73 iterations, about 100 s on 2 idle cores (seed 41 took over 10 min)
+    let (_dir, s) = model_demo(5);
+    with_contact(&s, "");
+    let sp = s.to_str().unwrap();
+    let o = run_ok(&["run", sp]);
+    assert!(ran_nodes(&o).contains(&"contact_calibration/walk_normal".to_string()), "{}", stderr(&o));
+    let st = stdout(&run_ok(&["status", sp]));
+    assert!(
+        st.lines().any(|l| l.starts_with("contact_calibration/walk_normal") && l.contains("fresh")),
+        "{st}"
+    );
+    let p = read_json(&show(&s, "contact_calibration/walk_normal", "parameters.json"));
+    let params = p["parameters"].as_array().unwrap();
+    assert_eq!(params.len(), 18, "K, c, mu of 6 groups");
+    for x in params {
+        let (v, lo, hi) = (x["value"].as_f64().unwrap(), x["lower"].as_f64().unwrap(), x["upper"].as_f64().unwrap());
+        assert!(lo <= v && v <= hi && v.is_finite(), "{x}");
+    }
+    let steps = read_json(&show(&s, "contact_calibration/walk_normal", "steps.json"));
+    let names: Vec<&str> = steps.as_array().unwrap().iter().map(|x| x["name"].as_str().unwrap()).collect();
+    println!("steps {names:?}: {steps}");
+    assert_eq!(names.len(), 3, "{names:?}");
+    let last = steps.as_array().unwrap().last().unwrap();
+    let (cm, ctrl) = (last["contact_rmse_grf_n_mean"].as_f64().unwrap(), last["rmse_grf_n_mean"].as_f64().unwrap());
+    assert!(cm <= FORCE_TOL_N + ctrl + 1.0, "contact model vs plates {cm} N (tolerance {FORCE_TOL_N} N + controls {ctrl} N)");
+    // the contact model's wrench against the measured one, node by node
+    let t = parquet_io::read(&show(&s, "contact_calibration/walk_normal", "contact_grf.parquet")).unwrap();
+    let mut loaded = 0;
+    for foot in ["calcn_r", "calcn_l"] {
+        let cm = t.get(&format!("{foot}_cm_fy")).unwrap();
+        let exp = t.get(&format!("{foot}_exp_fy")).unwrap();
+        for (a, b) in cm.iter().zip(exp) {
+            if *b == 0.0 {
+                assert_eq!(*a, 0.0, "{foot}: contact force {a} N where no plate is loaded");
+            } else {
+                loaded += 1;
+                assert!((a - b).abs() < 2.0 * FORCE_TOL_N, "{foot}: contact {a} N vs plate {b} N");
+            }
+        }
+    }
+    assert!(loaded > 30, "{loaded} loaded nodes");
+}
+
+#[test]
+fn an_unconverged_calibration_fails_its_node_and_caches_nothing() {
+    let (_dir, s) = model_demo(42);
+    with_contact(&s, "max_iterations = 3\n");
+    let sp = s.to_str().unwrap();
+    let o = gaitlab().args(["run", sp]).output().unwrap();
+    assert!(!o.status.success());
+    let e = stderr(&o);
+    assert!(
+        e.lines().any(|l| l.contains("contact_calibration/walk_normal") && l.contains("not converged") && l.contains("nothing cached")),
+        "{e}"
+    );
+    let st = stdout(&run_ok(&["status", sp]));
+    assert!(
+        st.lines().any(|l| l.starts_with("contact_calibration/walk_normal") && !l.contains("fresh")),
+        "{st}"
+    );
+    assert_cache_consistent(&s.parent().unwrap().join(".gaitlab"));
+}
+
+#[test]
+fn bad_contact_settings_are_refused_with_file_table_and_key() {
+    let (_dir, s) = model_demo(43);
+    let text = std::fs::read_to_string(&s).unwrap();
+    for (extra, want) in [
+        ("layout = \"foot99\"", "layout"),
+        ("application = \"toes\"", "application"),
+        ("force_tol_n = -1.0", "force_tol_n"),
+        ("trial = \"static\"", "not a walking trial"),
+    ] {
+        std::fs::write(&s, format!("{text}\n[contact]\nenabled = true\n{extra}\n")).unwrap();
+        let o = gaitlab().args(["run", s.to_str().unwrap()]).output().unwrap();
+        assert!(!o.status.success(), "{extra}");
+        let e = stderr(&o);
+        let line = e.lines().find(|l| l.contains(want)).unwrap_or_else(|| panic!("{extra}: {e}"));
+        assert!(line.contains("session.toml") && line.contains("contact"), "{extra}: {line}");
+    }
+}
