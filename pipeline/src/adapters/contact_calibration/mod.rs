@@ -49,6 +49,12 @@ pub struct ContactSpec {
     pub residual_fraction: f64,
     /// Interior-point iterations per step.
     pub max_iterations: usize,
+    /// Start every group's stiffness at the load-matched value (mean measured vertical force
+    /// over mean summed penetration at the reference poses, clamped to the bounds) instead of
+    /// the layout's initial guess.
+    pub stiffness_from_load: bool,
+    /// Prepend a feasibility step (K free, the first step's tolerances × this factor); 0: none.
+    pub feasibility_factor: f64,
 }
 
 impl Default for ContactSpec {
@@ -64,6 +70,8 @@ impl Default for ContactSpec {
             retighten_n: vec![],
             residual_fraction: 1.0,
             max_iterations: 1000,
+            stiffness_from_load: false,
+            feasibility_factor: 0.0,
         }
     }
 }
@@ -93,6 +101,9 @@ impl Validate for ContactSpec {
         }
         if let Some(v) = self.retighten_n.iter().find(|v| !(**v > 0.0 && v.is_finite())) {
             return Err(format!("retighten_n: {v} is not a positive tolerance"));
+        }
+        if !(self.feasibility_factor >= 0.0 && self.feasibility_factor.is_finite()) {
+            return Err(format!("feasibility_factor: {} is not a number ≥ 0", self.feasibility_factor));
         }
         if self.intervals < 4 {
             return Err(format!("intervals: {} (need at least 4)", self.intervals));
@@ -164,6 +175,32 @@ impl StageDef<Session> for ContactCalibration {
         if c.track.model.scaled {
             setup.scales = foot_scales(inp)?;
         }
+        let diag = cal::stance_diagnostics(&model, &reference, &setup, &setup.initial_group_params())
+            .map_err(|e| StageError::input(format!("trial {trial}: {e}")))?;
+        let diag_line = diagnostics_line(&diag);
+        let start = c.contact.stiffness_from_load.then(|| {
+            let (p, n): (f64, f64) = diag
+                .iter()
+                .filter(|d| d.stiffness_for_mean_load_n_per_m.is_finite())
+                .fold((0.0, 0.0), |(p, n), d| (p + d.stiffness_for_mean_load_n_per_m, n + 1.0));
+            let k = p / n.max(1.0);
+            let mut g = setup.initial_group_params();
+            for (gp, grp) in g.iter_mut().zip(&setup.layout.groups) {
+                if k.is_finite() && k > 0.0 {
+                    gp.stiffness_n_per_m = k.clamp(grp.stiffness_n_per_m.lower, grp.stiffness_n_per_m.upper);
+                }
+            }
+            g
+        });
+        let mut steps =
+            cal::thesis_schedule(c.contact.force_tol_n, Some(c.contact.moment_tol_nm), &c.contact.retighten_n);
+        if c.contact.feasibility_factor > 0.0 {
+            let mut f = steps[0].clone();
+            f.name = format!("K@x{}", c.contact.feasibility_factor);
+            f.force_tol_n *= c.contact.feasibility_factor;
+            f.moment_tol_nm = f.moment_tol_nm.map(|m| m * c.contact.feasibility_factor);
+            steps.insert(0, f);
+        }
         let cfg = cal::CalibrationConfig {
             track: gait::TrackConfig {
                 intervals: c.contact.intervals,
@@ -171,17 +208,20 @@ impl StageDef<Session> for ContactCalibration {
                 max_iter: c.contact.max_iterations,
                 ..gait::TrackConfig::default()
             },
-            steps: cal::thesis_schedule(c.contact.force_tol_n, Some(c.contact.moment_tol_nm), &c.contact.retighten_n),
-            start: None,
+            steps,
+            start,
         };
         let r = cal::calibrate(&model, &reference, &setup, &cfg).map_err(|e| match e {
-            gait::GaitError::NotConverged(m) => StageError::Failed(format!("trial {trial}: {m}; nothing cached")),
+            gait::GaitError::NotConverged(m) => {
+                StageError::Failed(format!("trial {trial}: {m}; nothing cached; reference poses: {diag_line}"))
+            }
             e => StageError::input(format!("trial {trial}: {e}")),
         })?;
         let internal = |e: String| StageError::Internal(e);
         let mut out = Outputs::new();
         out.json("parameters", parameters_json(&c.contact, &r));
         out.json("steps", steps_json(&r));
+        out.json("diagnostics", diagnostics_json(&diag));
         out.file("steps.md", steps_md(trial, &cycle, &r).into_bytes());
         out.table("solution", gait::solution_table(&r.solution).map_err(|e| internal(e.to_string()))?);
         out.table("contact_grf", contact_grf_table(&r));
@@ -210,6 +250,48 @@ fn foot_scales(inp: &Inputs) -> Result<gaitlab_contact::layout::FootScales, Stag
         hindfoot: f("calcn_r")?,
         forefoot: f("toes_r")?,
     })
+}
+
+/// The stance diagnostics at the reference poses, one line (for notes and errors).
+fn diagnostics_line(d: &[cal::FootStanceDiagnostics]) -> String {
+    d.iter()
+        .map(|f| {
+            format!(
+                "{}: {} stance samples ({} without a unit below ground), lowest unit {:.1}/{:.1}/{:.1} mm (min/median/max), highest {:.1}/{:.1}/{:.1} mm, mean Σδ {:.2} mm, Fy measured {:.0} N vs start model {:.0} N (RMS error {:.0} N), K for the mean load {:.3e} N/m",
+                f.body,
+                f.stance_samples,
+                f.samples_without_contact,
+                1e3 * f.lowest_unit_height_m[0],
+                1e3 * f.lowest_unit_height_m[1],
+                1e3 * f.lowest_unit_height_m[2],
+                1e3 * f.highest_unit_height_m[0],
+                1e3 * f.highest_unit_height_m[1],
+                1e3 * f.highest_unit_height_m[2],
+                1e3 * f.mean_total_penetration_m,
+                f.mean_measured_fy_n,
+                f.mean_model_fy_n,
+                f.rms_fy_error_n,
+                f.stiffness_for_mean_load_n_per_m
+            )
+        })
+        .collect::<Vec<_>>()
+        .join("; ")
+}
+
+/// The stance diagnostics at the reference poses (m, N, N/m).
+fn diagnostics_json(d: &[cal::FootStanceDiagnostics]) -> serde_json::Value {
+    serde_json::json!(d
+        .iter()
+        .map(|f| serde_json::json!({
+            "body": f.body, "stance_samples": f.stance_samples,
+            "samples_without_contact": f.samples_without_contact,
+            "lowest_unit_height_m": f.lowest_unit_height_m, "highest_unit_height_m": f.highest_unit_height_m,
+            "mean_total_penetration_m": f.mean_total_penetration_m,
+            "mean_measured_fy_n": f.mean_measured_fy_n, "mean_model_fy_n": f.mean_model_fy_n,
+            "rms_fy_error_n": f.rms_fy_error_n,
+            "stiffness_for_mean_load_n_per_m": f.stiffness_for_mean_load_n_per_m,
+        }))
+        .collect::<Vec<_>>())
 }
 
 fn parameters_json(spec: &ContactSpec, r: &CalibrationResult) -> serde_json::Value {

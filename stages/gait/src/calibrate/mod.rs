@@ -11,6 +11,7 @@
 //! not cache it.
 
 pub mod consistency;
+pub mod diagnose;
 pub mod params;
 pub mod schedule;
 
@@ -28,6 +29,7 @@ use crate::track::{track_with, ExtCtx, Extension, Gathered, Reduction, TrackConf
 use crate::{Formulation, GaitError};
 use consistency::{foot_wrench, Consistency, Slot};
 
+pub use diagnose::{stance_diagnostics, FootStanceDiagnostics};
 pub use params::{calibrated_params, CalibratedParam, ContactSetup, ParamKind, STIFFNESS_SCALE};
 pub use schedule::{thesis_schedule, CalibrationStep, GrfTracked};
 
