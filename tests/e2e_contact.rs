@@ -29,26 +29,46 @@ fn contact_calibration_converges_on_the_demo_walk_and_agrees_with_the_plates() {
     with_contact(&s, "");
     let sp = s.to_str().unwrap();
     let o = run_ok(&["run", sp]);
-    assert!(ran_nodes(&o).contains(&"contact_calibration/walk_normal".to_string()), "{}", stderr(&o));
+    assert!(
+        ran_nodes(&o).contains(&"contact_calibration/walk_normal".to_string()),
+        "{}",
+        stderr(&o)
+    );
     let st = stdout(&run_ok(&["status", sp]));
     assert!(
-        st.lines().any(|l| l.starts_with("contact_calibration/walk_normal") && l.contains("fresh")),
+        st.lines()
+            .any(|l| l.starts_with("contact_calibration/walk_normal") && l.contains("fresh")),
         "{st}"
     );
     let p = read_json(&show(&s, "contact_calibration/walk_normal", "parameters.json"));
     let params = p["parameters"].as_array().unwrap();
     assert_eq!(params.len(), 18, "K, c, mu of 6 groups");
     for x in params {
-        let (v, lo, hi) = (x["value"].as_f64().unwrap(), x["lower"].as_f64().unwrap(), x["upper"].as_f64().unwrap());
+        let (v, lo, hi) = (
+            x["value"].as_f64().unwrap(),
+            x["lower"].as_f64().unwrap(),
+            x["upper"].as_f64().unwrap(),
+        );
         assert!(lo <= v && v <= hi && v.is_finite(), "{x}");
     }
     let steps = read_json(&show(&s, "contact_calibration/walk_normal", "steps.json"));
-    let names: Vec<&str> = steps.as_array().unwrap().iter().map(|x| x["name"].as_str().unwrap()).collect();
+    let names: Vec<&str> = steps
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x["name"].as_str().unwrap())
+        .collect();
     println!("steps {names:?}: {steps}");
     assert_eq!(names.len(), 3, "{names:?}");
     let last = steps.as_array().unwrap().last().unwrap();
-    let (cm, ctrl) = (last["contact_rmse_grf_n_mean"].as_f64().unwrap(), last["rmse_grf_n_mean"].as_f64().unwrap());
-    assert!(cm <= FORCE_TOL_N + ctrl + 1.0, "contact model vs plates {cm} N (tolerance {FORCE_TOL_N} N + controls {ctrl} N)");
+    let (cm, ctrl) = (
+        last["contact_rmse_grf_n_mean"].as_f64().unwrap(),
+        last["rmse_grf_n_mean"].as_f64().unwrap(),
+    );
+    assert!(
+        cm <= FORCE_TOL_N + ctrl + 1.0,
+        "contact model vs plates {cm} N (tolerance {FORCE_TOL_N} N + controls {ctrl} N)"
+    );
     // the contact model's wrench against the measured one, node by node
     let t = parquet_io::read(&show(&s, "contact_calibration/walk_normal", "contact_grf.parquet")).unwrap();
     let mut loaded = 0;
@@ -60,7 +80,10 @@ fn contact_calibration_converges_on_the_demo_walk_and_agrees_with_the_plates() {
                 assert_eq!(*a, 0.0, "{foot}: contact force {a} N where no plate is loaded");
             } else {
                 loaded += 1;
-                assert!((a - b).abs() < 2.0 * FORCE_TOL_N, "{foot}: contact {a} N vs plate {b} N");
+                assert!(
+                    (a - b).abs() < 2.0 * FORCE_TOL_N,
+                    "{foot}: contact {a} N vs plate {b} N"
+                );
             }
         }
     }
@@ -76,12 +99,15 @@ fn an_unconverged_calibration_fails_its_node_and_caches_nothing() {
     assert!(!o.status.success());
     let e = stderr(&o);
     assert!(
-        e.lines().any(|l| l.contains("contact_calibration/walk_normal") && l.contains("not converged") && l.contains("nothing cached")),
+        e.lines().any(|l| l.contains("contact_calibration/walk_normal")
+            && l.contains("not converged")
+            && l.contains("nothing cached")),
         "{e}"
     );
     let st = stdout(&run_ok(&["status", sp]));
     assert!(
-        st.lines().any(|l| l.starts_with("contact_calibration/walk_normal") && !l.contains("fresh")),
+        st.lines()
+            .any(|l| l.starts_with("contact_calibration/walk_normal") && !l.contains("fresh")),
         "{st}"
     );
     assert_cache_consistent(&s.parent().unwrap().join(".gaitlab"));
@@ -101,7 +127,13 @@ fn bad_contact_settings_are_refused_with_file_table_and_key() {
         let o = gaitlab().args(["run", s.to_str().unwrap()]).output().unwrap();
         assert!(!o.status.success(), "{extra}");
         let e = stderr(&o);
-        let line = e.lines().find(|l| l.contains(want)).unwrap_or_else(|| panic!("{extra}: {e}"));
-        assert!(line.contains("session.toml") && line.contains("contact"), "{extra}: {line}");
+        let line = e
+            .lines()
+            .find(|l| l.contains(want))
+            .unwrap_or_else(|| panic!("{extra}: {e}"));
+        assert!(
+            line.contains("session.toml") && line.contains("contact"),
+            "{extra}: {line}"
+        );
     }
 }
