@@ -38,7 +38,7 @@ use gaitlab_table::Table;
 
 use crate::signal::{resample_cubic, resample_linear, shift_times, SignalError};
 pub use crate::text::IoError;
-use crate::text::{format_f64, parse_cell, read_lines, write_text};
+use crate::text::{format_f64, lines_of, parse_cell, read_lines, write_text};
 
 /// How to read a load-cell CSV.
 #[derive(Clone, Debug, PartialEq)]
@@ -136,6 +136,17 @@ fn split_csv(line: &str) -> Vec<&str> {
     line.split(',').map(|c| c.trim().trim_matches('"')).collect()
 }
 
+const HDF5_SIGNATURE: &[u8; 8] = b"\x89HDF\r\n\x1a\n";
+
+fn hdf5_unsupported(path: &Path) -> IoError {
+    IoError::Unsupported {
+        path: path.to_path_buf(),
+        msg: "HDF5 load-cell files are not read; export the channels to the gaitlab CSV layout \
+              (time_s,<crutch>.ch1,...)"
+            .into(),
+    }
+}
+
 fn is_hdf5(path: &Path) -> bool {
     let ext = path.extension().map(|e| e.to_string_lossy().to_ascii_lowercase());
     if matches!(ext.as_deref(), Some("h5" | "hdf5" | "he5")) {
@@ -144,28 +155,43 @@ fn is_hdf5(path: &Path) -> bool {
     let mut sig = [0u8; 8];
     std::fs::File::open(path)
         .and_then(|mut f| std::io::Read::read_exact(&mut f, &mut sig))
-        .is_ok_and(|_| sig == *b"\x89HDF\r\n\x1a\n")
+        .is_ok_and(|_| sig == *HDF5_SIGNATURE)
 }
 
 /// Read a load-cell CSV (layout in the [module docs](self)).
 pub fn read_loadcell_csv(path: impl AsRef<Path>, opts: &LoadCellOptions) -> Result<LoadCellData, IoError> {
     let path = path.as_ref();
     if is_hdf5(path) {
-        return Err(IoError::Unsupported {
-            path: path.to_path_buf(),
-            msg: "HDF5 load-cell files are not read; export the channels to the gaitlab CSV layout \
-                  (time_s,<crutch>.ch1,...)"
-                .into(),
-        });
+        return Err(hdf5_unsupported(path));
     }
-    let err = |line: usize, msg: String| IoError::parse(path, line, msg);
     if !(opts.scale.is_finite()) {
-        return Err(err(
+        return Err(IoError::parse(
+            path,
             0,
             format!("LoadCellOptions::scale = {} must be finite", opts.scale),
         ));
     }
-    let lines = read_lines(path)?;
+    parse_loadcell_lines(path, read_lines(path)?, opts)
+}
+
+/// [`read_loadcell_csv`] on the content `bytes` of the file `path` (named in errors, never
+/// opened; HDF5 is recognised by its signature only).
+pub fn parse_loadcell_csv(path: &Path, bytes: &[u8], opts: &LoadCellOptions) -> Result<LoadCellData, IoError> {
+    if bytes.starts_with(HDF5_SIGNATURE) {
+        return Err(hdf5_unsupported(path));
+    }
+    if !(opts.scale.is_finite()) {
+        return Err(IoError::parse(
+            path,
+            0,
+            format!("LoadCellOptions::scale = {} must be finite", opts.scale),
+        ));
+    }
+    parse_loadcell_lines(path, lines_of(bytes), opts)
+}
+
+fn parse_loadcell_lines(path: &Path, lines: Vec<String>, opts: &LoadCellOptions) -> Result<LoadCellData, IoError> {
+    let err = |line: usize, msg: String| IoError::parse(path, line, msg);
     let mut meta = Vec::new();
     let mut header: Option<(usize, Vec<String>)> = None;
     let mut rows: Vec<(usize, &str)> = Vec::new();

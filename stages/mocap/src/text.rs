@@ -73,11 +73,15 @@ impl std::error::Error for IoError {
 /// Read a text file (invalid UTF-8 is replaced, not fatal) into lines without `\r`/`\n`.
 pub fn read_lines(path: &Path) -> Result<Vec<String>, IoError> {
     let bytes = std::fs::read(path).map_err(|e| IoError::io(path, e))?;
-    let text = String::from_utf8_lossy(&bytes);
-    Ok(text
-        .split('\n')
+    Ok(lines_of(&bytes))
+}
+
+/// The lines of a file's content, as [`read_lines`] splits them.
+pub fn lines_of(bytes: &[u8]) -> Vec<String> {
+    let text = String::from_utf8_lossy(bytes);
+    text.split('\n')
         .map(|l| l.strip_suffix('\r').unwrap_or(l).to_string())
-        .collect())
+        .collect()
 }
 
 pub fn write_text(path: &Path, text: &str) -> Result<(), IoError> {

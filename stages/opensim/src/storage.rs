@@ -9,7 +9,7 @@
 
 use std::path::Path;
 
-use gaitlab_mocap::text::{cells, check_label, format_f64, parse_cell, read_lines, write_text, IoError};
+use gaitlab_mocap::text::{cells, check_label, format_f64, lines_of, parse_cell, read_lines, write_text, IoError};
 use gaitlab_table::Table;
 
 /// An OpenSim storage file (`.mot` / `.sto`).
@@ -55,7 +55,15 @@ impl Storage {
 /// Read a `.mot` or `.sto` file. The time column (`time`) becomes `time_s`.
 pub fn read_storage(path: impl AsRef<Path>) -> Result<Storage, IoError> {
     let path = path.as_ref();
-    let lines = read_lines(path)?;
+    parse_storage_lines(path, read_lines(path)?)
+}
+
+/// [`read_storage`] on the content `bytes` of the file `path` (named in errors, never opened).
+pub fn parse_storage(path: &Path, bytes: &[u8]) -> Result<Storage, IoError> {
+    parse_storage_lines(path, lines_of(bytes))
+}
+
+fn parse_storage_lines(path: &Path, lines: Vec<String>) -> Result<Storage, IoError> {
     let err = |line: usize, msg: String| IoError::parse(path, line, msg);
     let end = lines
         .iter()

@@ -11,7 +11,7 @@
 
 use std::path::Path;
 
-use gaitlab_mocap::text::{cells, check_label, format_f64, parse_cell, read_lines, write_text, IoError};
+use gaitlab_mocap::text::{cells, check_label, format_f64, lines_of, parse_cell, read_lines, write_text, IoError};
 use gaitlab_mocap::MarkerData;
 use gaitlab_table::Table;
 
@@ -102,7 +102,15 @@ pub fn read_trc_table(path: impl AsRef<Path>) -> Result<Table, IoError> {
 /// Read a TRC file with all its header fields, frame numbers and raw times.
 pub fn read_trc_file(path: impl AsRef<Path>) -> Result<TrcFile, IoError> {
     let path = path.as_ref();
-    let lines = read_lines(path)?;
+    parse_trc_lines(path, read_lines(path)?)
+}
+
+/// [`read_trc_file`] on the content `bytes` of the file `path` (named in errors, never opened).
+pub fn parse_trc_file(path: &Path, bytes: &[u8]) -> Result<TrcFile, IoError> {
+    parse_trc_lines(path, lines_of(bytes))
+}
+
+fn parse_trc_lines(path: &Path, lines: Vec<String>) -> Result<TrcFile, IoError> {
     let err = |line: usize, msg: String| IoError::parse(path, line, msg);
     if lines.len() < 5 {
         return Err(err(

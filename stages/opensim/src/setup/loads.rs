@@ -21,8 +21,13 @@ pub struct ExternalForceDef {
 /// `None` when missing or empty). gaitlab-fit's `setup::read_external_loads` also reads the
 /// data.
 pub fn parse_external_loads(path: &Path) -> Result<(Vec<ExternalForceDef>, Option<PathBuf>)> {
-    let txt = xml::read_text(path)?;
-    let doc = xml::parse(path, &txt)?;
+    external_loads_from_str(path, &xml::read_text(path)?)
+}
+
+/// [`parse_external_loads`] on the content `txt` of the file `path` (named in errors, never
+/// opened; the data file resolves against `path`'s folder).
+pub fn external_loads_from_str(path: &Path, txt: &str) -> Result<(Vec<ExternalForceDef>, Option<PathBuf>)> {
+    let doc = xml::parse(path, txt)?;
     let el = xml::top(&doc);
     if el.tag_name().name() != "ExternalLoads" {
         return Err(XmlError::setup(

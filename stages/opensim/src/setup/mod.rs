@@ -10,10 +10,11 @@ mod scale;
 mod tasks;
 mod tool;
 
-pub use loads::{parse_external_loads, ExternalForceDef};
+pub use loads::{external_loads_from_str, parse_external_loads, ExternalForceDef};
 pub use scale::{
-    format_g6, marker_set_xml, read_marker_set, read_scale_set, read_scale_setup_parts, scale_set_xml, ManualScale,
-    Measurement, PlacerParts, ScaleFactors, ScaleSettings, ScaleSetupParts, ScalingStep,
+    format_g6, marker_set_from_str, marker_set_xml, read_marker_set, read_scale_set, read_scale_setup_parts,
+    scale_set_from_str, scale_set_xml, ManualScale, Measurement, PlacerParts, ScaleFactors, ScaleSettings,
+    ScaleSetupParts, ScalingStep,
 };
 pub use tasks::{parse_ik_task_set, CoordinateTaskSpec, IkTaskSet, MarkerTaskSpec, ValueType};
 pub use tool::ToolSetup;

@@ -148,8 +148,12 @@ pub(crate) fn parse_manual_scales(file: &Path, n: Node) -> Result<Vec<ManualScal
 
 /// Parse an OpenSim `MarkerSet` file into marker definitions (body-attached markers).
 pub fn read_marker_set(path: &Path) -> Result<Vec<MarkerDef>> {
-    let txt = xml::read_text(path)?;
-    let doc = xml::parse(path, &txt)?;
+    marker_set_from_str(path, &xml::read_text(path)?)
+}
+
+/// [`read_marker_set`] on the content `txt` of the file `path` (named in errors, never opened).
+pub fn marker_set_from_str(path: &Path, txt: &str) -> Result<Vec<MarkerDef>> {
+    let doc = xml::parse(path, txt)?;
     let top = xml::top(&doc);
     let set = if top.tag_name().name() == "MarkerSet" {
         top
@@ -334,8 +338,12 @@ pub fn scale_set_xml(segments: &[String], sf: &ScaleFactors) -> String {
 
 /// Read an OpenSim `ScaleSet` XML file: (segment, factors) in file order.
 pub fn read_scale_set(path: &Path) -> Result<Vec<(String, [f64; 3])>> {
-    let txt = xml::read_text(path)?;
-    let doc = xml::parse(path, &txt)?;
+    scale_set_from_str(path, &xml::read_text(path)?)
+}
+
+/// [`read_scale_set`] on the content `txt` of the file `path` (named in errors, never opened).
+pub fn scale_set_from_str(path: &Path, txt: &str) -> Result<Vec<(String, [f64; 3])>> {
+    let doc = xml::parse(path, txt)?;
     let top = xml::top(&doc);
     let set = if top.tag_name().name() == "ScaleSet" {
         top
