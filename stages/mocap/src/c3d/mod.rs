@@ -466,13 +466,14 @@ impl C3dFile {
         self.first_frame = first_hdr.max(1);
         let fits = |n: usize, float: bool| n.checked_mul(frame_bytes(float)).is_some_and(|need| need <= avail);
         let mut n_frames = header_frames;
-        if last_hdr == 0xFFFF {
+        // the counts past 0xFFFF frames are for data; a file with none keeps the header's count
+        if last_hdr == 0xFFFF && frame_bytes(float) > 0 {
             if let Some((n, s)) = trial_frames {
                 n_frames = n;
                 self.first_frame = s;
             } else if let Some(n) = point_frames.filter(|&n| n > 0xFFFF || n >= header_frames) {
                 n_frames = n;
-            } else if frame_bytes(float) > 0 {
+            } else {
                 n_frames = avail / frame_bytes(float);
                 self.warnings
                     .push(format!("frame count taken from the file size ({n_frames})"));
@@ -603,7 +604,7 @@ impl C3dFile {
         self.points = Vec::with_capacity(n_frames * n_points);
         self.residuals = Vec::with_capacity(n_frames * n_points);
         self.analogs = vec![Vec::with_capacity(n_frames * spf); n_analog];
-        for fr in 0..n_frames {
+        for fr in 0..if fb == 0 { 0 } else { n_frames } {
             let base = data_off + fr * fb;
             let frame = bytes
                 .get(base..base + fb)
@@ -654,7 +655,7 @@ impl C3dFile {
                     self.residuals.push(resid);
                 }
             }
-            for _ in 0..spf {
+            for _ in 0..if n_analog == 0 { 0 } else { spf } {
                 for c in 0..n_analog {
                     let raw = if float {
                         f64::from(parse::dec_f32(p, [frame[o], frame[o + 1], frame[o + 2], frame[o + 3]]))
@@ -759,11 +760,12 @@ impl C3dFile {
         let cal = self.param("FORCE_PLATFORM", "CAL_MATRIX");
         for i in 0..used {
             let Some(&t) = types.get(i) else {
+                // the plates after this one have no TYPE either: one error, not USED of them
                 errs.push(err(
                     "TYPE",
                     format!("has {} values, plate {} needs one", types.len(), i + 1),
                 ));
-                continue;
+                break;
             };
             let t = t as u32;
             if corners.len() < 12 * (i + 1) {

@@ -126,6 +126,24 @@ pub(crate) fn read_header(b: &Bytes, p: Processor) -> Result<Header, C3dError> {
     })
 }
 
+/// The dimensions of a parameter, zero ones left out, must not declare more bytes than the
+/// file has: the data of a real parameter is in the file, and a zero-width string array still
+/// makes one (empty) string per column ([`super::Parameter::strings`]).
+fn check_dims(b: &Bytes, pos: usize, name: &str, dims: &[usize], elem: usize) -> Result<(), C3dError> {
+    let declared = dims.iter().filter(|&&d| d > 0).try_fold(elem, |n, &d| n.checked_mul(d));
+    match declared {
+        Some(n) if n <= b.b.len() => Ok(()),
+        _ => Err(b.err(
+            ErrorKind::CorruptParameters,
+            format!("parameter section, byte {pos}"),
+            format!(
+                "parameter {name}: dimensions {dims:?} declare more data than the file's {} bytes",
+                b.b.len()
+            ),
+        )),
+    }
+}
+
 pub(crate) fn trim_bytes(s: &[u8]) -> String {
     let end = s.iter().position(|&c| c == 0).unwrap_or(s.len());
     String::from_utf8_lossy(&s[..end]).trim().to_string()
@@ -209,13 +227,14 @@ pub(crate) fn read_parameters(b: &Bytes, start: usize, p: Processor) -> Result<V
             let nd = b.u8(q + 1, &item_what(q))? as usize;
             let dims: Vec<usize> = b.get(q + 2, nd, &item_what(q))?.iter().map(|&d| d as usize).collect();
             q += 2 + nd;
-            let count: usize = dims.iter().product::<usize>().max(if nd == 0 { 1 } else { 0 });
             let elem = match t {
                 -1 | 1 => 1,
                 2 => 2,
                 4 => 4,
                 _ => return Err(corrupt(pos, format!("parameter {name}: unknown data type {t}"))),
             };
+            check_dims(b, pos, &name, &dims, elem)?;
+            let count: usize = dims.iter().product::<usize>().max(if nd == 0 { 1 } else { 0 });
             let raw = b.get(q, count * elem, &item_what(q)).map_err(|_| {
                 b.err(
                     ErrorKind::Truncated,
