@@ -156,3 +156,27 @@ fn samples_per_frame_without_channels_cost_nothing() {
     assert_eq!((f.n_frames, f.n_analog_channels()), (frames, 0));
     assert!(t0.elapsed().as_secs_f64() < 1.0, "{:?}", t0.elapsed());
 }
+
+/// 30000 parameters `LABELS`, `LABELS2` … `LABELS30000` in one group: merging them and
+/// gathering the labels compared every name with every other (quadratic: seconds for a
+/// 1 MB file, a hang for afl's 1 s limit).
+#[test]
+fn many_parameters_in_one_group_read_in_linear_time() {
+    let n = 30_000;
+    let names: Vec<String> = (1..=n)
+        .map(|k| if k == 1 { "LABELS".into() } else { format!("LABELS{k}") })
+        .collect();
+    let params: Vec<Param> = names
+        .iter()
+        .enumerate()
+        .map(|(k, name)| (1, name.as_str(), -1, vec![6], format!("M{:05}", k + 1).into_bytes()))
+        .collect();
+    let b = c3d_bytes(&[(2, 2), (4, 1), (5, 1)], &params, &point_frames(2));
+    let t0 = std::time::Instant::now();
+    let f = C3dFile::from_bytes(&b, "many.c3d").unwrap();
+    let dt = t0.elapsed().as_secs_f64();
+    assert_eq!(f.group("POINT").unwrap().params.len(), n);
+    assert_eq!(f.point_labels, ["M00001", "M00002"]);
+    assert_eq!(f.strings_multi("POINT", "LABELS").len(), n);
+    assert!(dt < 1.0, "{dt} s");
+}

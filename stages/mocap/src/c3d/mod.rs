@@ -308,20 +308,28 @@ impl C3dFile {
     }
     /// Strings of `GROUP:BASE`, `BASE2`, `BASE3`, … concatenated.
     pub fn strings_multi(&self, group: &str, base: &str) -> Vec<String> {
-        let mut out = self.param(group, base).map(|p| p.strings()).unwrap_or_default();
-        for k in 2.. {
-            match self.param(group, &format!("{base}{k}")) {
-                Some(p) => out.extend(p.strings()),
-                None => break,
-            }
-        }
-        out
+        self.multi(group, base).into_iter().flat_map(|p| p.strings()).collect()
     }
     fn f64s_multi(&self, group: &str, base: &str) -> Vec<f64> {
-        let mut out = self.param(group, base).map(|p| p.f64s()).unwrap_or_default();
+        self.multi(group, base).into_iter().flat_map(|p| p.f64s()).collect()
+    }
+    /// `GROUP:BASE`, `BASE2`, `BASE3`, … while they exist (one pass over the group, so a
+    /// file with thousands of `LABELS<k>` costs linear time).
+    fn multi(&self, group: &str, base: &str) -> Vec<&Parameter> {
+        let Some(g) = self.group(group) else {
+            return Vec::new();
+        };
+        let by_name: std::collections::HashMap<String, &Parameter> = g
+            .params
+            .iter()
+            .rev() // the first of two names differing only in case wins, as in `param`
+            .map(|p| (p.name.to_ascii_uppercase(), p))
+            .collect();
+        let base = base.to_ascii_uppercase();
+        let mut out: Vec<&Parameter> = by_name.get(&base).copied().into_iter().collect();
         for k in 2.. {
-            match self.param(group, &format!("{base}{k}")) {
-                Some(p) => out.extend(p.f64s()),
+            match by_name.get(&format!("{base}{k}")) {
+                Some(p) => out.push(p),
                 None => break,
             }
         }

@@ -300,10 +300,19 @@ pub(crate) fn read_parameters(b: &Bytes, start: usize, p: Processor) -> Result<V
             }
         }
     }
+    attach_params(&mut groups, params);
+    Ok(groups)
+}
+
+/// Put each parameter in its group (one made, unnamed, for an id without a group item); a
+/// repeated parameter replaces the earlier one (as ezc3d does). Linear time: a file of 10^5
+/// parameters in one group must not take 10^10 comparisons.
+fn attach_params(groups: &mut Vec<Group>, params: Vec<(i8, Parameter)>) {
+    let mut slot: std::collections::HashMap<(i8, String), usize> = std::collections::HashMap::new();
     for (id, prm) in params {
         let gid = -id;
-        let g = match groups.iter_mut().position(|g| g.id == gid) {
-            Some(i) => &mut groups[i],
+        let gi = match groups.iter().position(|g| g.id == gid) {
+            Some(i) => i,
             None => {
                 groups.push(Group {
                     id: gid,
@@ -312,15 +321,16 @@ pub(crate) fn read_parameters(b: &Bytes, start: usize, p: Processor) -> Result<V
                     locked: false,
                     params: Vec::new(),
                 });
-                groups.last_mut().expect("just pushed")
+                groups.len() - 1
             }
         };
-        // a repeated parameter replaces the earlier one (as ezc3d does)
-        if let Some(old) = g.params.iter_mut().find(|q| q.name == prm.name) {
-            *old = prm;
-        } else {
-            g.params.push(prm);
+        let g = &mut groups[gi];
+        match slot.get(&(gid, prm.name.clone())) {
+            Some(&k) => g.params[k] = prm,
+            None => {
+                slot.insert((gid, prm.name.clone()), g.params.len());
+                g.params.push(prm);
+            }
         }
     }
-    Ok(groups)
 }
