@@ -216,8 +216,9 @@ fn parse_loadcell_lines(path: &Path, lines: Vec<String>, opts: &LoadCellOptions)
     if let Some(k) = names.iter().position(|n| n.is_empty()) {
         return Err(err(hdr_ln, format!("column {} has an empty label", k + 1)));
     }
-    for (a, n) in names.iter().enumerate() {
-        if names[..a].contains(n) {
+    let mut seen = std::collections::HashSet::new();
+    for n in &names {
+        if !seen.insert(n.as_str()) {
             return Err(err(hdr_ln, format!("column label '{n}' appears twice")));
         }
     }

@@ -1,6 +1,7 @@
 //! Crutch load-cell CSV: the gaitlab layout, options, errors, and the real Smart_Crutches logs.
 
 use std::path::{Path, PathBuf};
+use std::time::Instant;
 
 use gaitlab_mocap::loadcell::*;
 
@@ -297,4 +298,29 @@ fn hdf5_is_reported_unsupported() {
         read_loadcell_csv(&p, &LoadCellOptions::default()),
         Err(IoError::Unsupported { .. })
     ));
+}
+
+/// A CSV of 100000 columns: the duplicate-label check compared every label with every other
+/// (quadratic: minutes), which fuzzing's 1 s per input flags.
+#[test]
+fn a_csv_of_100000_columns_reads_in_linear_time() {
+    let n = 100_000;
+    let header: Vec<String> = std::iter::once("time_s".to_string())
+        .chain((1..=n).map(|k| format!("c{k}")))
+        .collect();
+    let text = format!(
+        "{}\n0,{}\n1,{}\n",
+        header.join(","),
+        vec!["2"; n].join(","),
+        vec!["3"; n].join(",")
+    );
+    let t0 = Instant::now();
+    let d = parse_loadcell_csv(Path::new("wide.csv"), text.as_bytes(), &LoadCellOptions::default()).unwrap();
+    let dt = t0.elapsed().as_secs_f64();
+    eprintln!("{n} columns read in {dt:.3} s");
+    assert_eq!((d.labels.len(), d.channel("c100000")), (n, Some(&[2.0, 3.0][..])));
+    assert!(dt < 1.0, "{dt} s");
+    let dup = format!("{},c9\n", header.join(","));
+    let e = parse_loadcell_csv(Path::new("dup.csv"), dup.as_bytes(), &LoadCellOptions::default()).unwrap_err();
+    assert_eq!(e.to_string(), "dup.csv:1: column label 'c9' appears twice");
 }

@@ -138,8 +138,9 @@ fn parse_storage_lines(path: &Path, lines: Vec<String>) -> Result<Storage, IoErr
     if let Some(k) = labels.iter().position(|l| l.is_empty()) {
         return Err(err(label_ln, format!("column {} has an empty label", k + 1)));
     }
+    let mut seen = std::collections::HashSet::new();
     for (a, l) in labels.iter().enumerate() {
-        if labels[..a].contains(l) || (a > 0 && l == "time_s") {
+        if !seen.insert(l.as_str()) || (a > 0 && l == "time_s") {
             return Err(err(label_ln, format!("column label '{l}' appears twice")));
         }
     }

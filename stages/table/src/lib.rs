@@ -10,6 +10,9 @@ use std::fmt;
 pub struct Table {
     names: Vec<String>,
     cols: Vec<Vec<f64>>,
+    /// Column of each name: `push` and `index_of` in constant time, so a file with 10^5
+    /// columns reads in linear time.
+    index: std::collections::HashMap<String, usize>,
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -58,7 +61,7 @@ impl Table {
     /// Append a column; all columns must have the same length and unique names.
     pub fn push(&mut self, name: impl Into<String>, values: Vec<f64>) -> Result<(), TableError> {
         let name = name.into();
-        if self.names.iter().any(|n| *n == name) {
+        if self.index.contains_key(&name) {
             return Err(TableError::Duplicate(name));
         }
         if !self.cols.is_empty() && values.len() != self.n_rows() {
@@ -68,6 +71,7 @@ impl Table {
                 got: values.len(),
             });
         }
+        self.index.insert(name.clone(), self.names.len());
         self.names.push(name);
         self.cols.push(values);
         Ok(())
@@ -80,7 +84,7 @@ impl Table {
     }
 
     pub fn index_of(&self, name: &str) -> Option<usize> {
-        self.names.iter().position(|n| n == name)
+        self.index.get(name).copied()
     }
 
     pub fn get(&self, name: &str) -> Option<&[f64]> {
@@ -115,6 +119,7 @@ impl Table {
         Table {
             names: self.names.clone(),
             cols: self.cols.iter().map(|c| c[start..end].to_vec()).collect(),
+            index: self.index.clone(),
         }
     }
 }
