@@ -17,24 +17,33 @@ pub enum XmlError {
     Model { file: PathBuf, msg: String },
 }
 
+/// Line breaks of a file's text quoted in a message, escaped: an error stays one line.
+fn one_line(s: String) -> String {
+    if s.contains(['\n', '\r']) {
+        s.replace('\n', "\\n").replace('\r', "\\r")
+    } else {
+        s
+    }
+}
+
 impl XmlError {
     pub(crate) fn io(path: &Path, e: impl fmt::Display) -> Self {
         XmlError::Io {
             path: path.to_path_buf(),
-            msg: e.to_string(),
+            msg: one_line(e.to_string()),
         }
     }
     pub(crate) fn setup(file: &Path, item: impl Into<String>, msg: impl Into<String>) -> Self {
         XmlError::Setup {
             file: file.to_path_buf(),
-            item: item.into(),
-            msg: msg.into(),
+            item: one_line(item.into()),
+            msg: one_line(msg.into()),
         }
     }
     pub(crate) fn model(file: &Path, msg: impl fmt::Display) -> Self {
         XmlError::Model {
             file: file.to_path_buf(),
-            msg: msg.to_string(),
+            msg: one_line(msg.to_string()),
         }
     }
 }
