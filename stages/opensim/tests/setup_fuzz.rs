@@ -55,3 +55,49 @@ fn malformed_xml_is_a_one_line_error() {
     let m = ToolSetup::parse(f, xml).err().unwrap().to_string();
     one_line(&m, "markers.xml: <xml>: ", "expected '>'");
 }
+
+fn tmp_dir(tag: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("gaitlab-setup-fuzz-{tag}-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// A seed of the `setup` target (OpenSim's IK setup) names its task set by file; with the file
+/// missing the error named only that file, not the setup or the item.
+#[test]
+fn a_missing_task_set_file_names_the_setup_and_the_item() {
+    let f = Path::new("/nonexistent-dir/ik.xml");
+    let xml = "<OpenSimDocument><InverseKinematicsTool><IKTaskSet file=\"tasks.xml\"/></InverseKinematicsTool></OpenSimDocument>";
+    let m = ToolSetup::parse(f, xml).unwrap().ik_task_set().unwrap_err().to_string();
+    one_line(
+        &m,
+        "/nonexistent-dir/ik.xml: <IKTaskSet>: cannot read its file '/nonexistent-dir/tasks.xml': ",
+        "",
+    );
+}
+
+/// A setup whose IKTaskSet names the setup itself recursed until the stack overflowed (found
+/// reading the code the fuzzer reached: afl's inputs cannot name an existing file).
+#[test]
+fn a_task_set_file_that_names_itself_is_an_error_not_a_stack_overflow() {
+    let d = tmp_dir("self");
+    let p = d.join("ik.xml");
+    let xml = "<OpenSimDocument><InverseKinematicsTool><IKTaskSet file=\"ik.xml\"/></InverseKinematicsTool></OpenSimDocument>";
+    std::fs::write(&p, xml).unwrap();
+    let m = ToolSetup::parse(&p, xml)
+        .unwrap()
+        .ik_task_set()
+        .unwrap_err()
+        .to_string();
+    one_line(&m, &p.display().to_string(), "<IKTaskSet>: names another file 'ik.xml'");
+    // one level of file is still read
+    let tasks = "<OpenSimDocument><IKTaskSet><objects><IKMarkerTask name=\"RASI\"><weight>10</weight></IKMarkerTask></objects></IKTaskSet></OpenSimDocument>";
+    std::fs::write(d.join("tasks.xml"), tasks).unwrap();
+    let xml = xml.replace("ik.xml", "tasks.xml");
+    let set = ToolSetup::parse(&p, &xml).unwrap().ik_task_set().unwrap();
+    assert_eq!(
+        (set.markers.len(), set.markers[0].name.as_str(), set.markers[0].weight),
+        (1, "RASI", 10.0)
+    );
+    std::fs::remove_dir_all(d).unwrap();
+}

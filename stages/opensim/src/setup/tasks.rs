@@ -37,17 +37,39 @@ pub struct IkTaskSet {
 /// Parse an `IKTaskSet` element (inline objects, or `file="..."` relative to `file`'s folder).
 pub fn parse_ik_task_set(file: &Path, n: Node) -> Result<IkTaskSet> {
     if let Some(f) = n.attribute("file") {
-        let p = resolve(file, f);
-        let txt = xml::read_text(&p)?;
-        let doc = xml::parse(&p, &txt)?;
-        let root = xml::top(&doc);
-        let set = if root.tag_name().name() == "IKTaskSet" {
-            root
-        } else {
-            child(root, "IKTaskSet").unwrap_or(root)
-        };
-        return parse_ik_task_set(&p, set);
+        return task_set_file(file, &resolve(file, f));
     }
+    inline_task_set(file, n)
+}
+
+/// The `IKTaskSet` of the task-set file `p` that the setup `file` names. Its set must be
+/// inline: a set that names a file again is refused (a file naming itself recursed forever).
+fn task_set_file(file: &Path, p: &Path) -> Result<IkTaskSet> {
+    let txt = std::fs::read_to_string(p).map_err(|e| {
+        XmlError::setup(
+            file,
+            "IKTaskSet",
+            format!("cannot read its file '{}': {e}", p.display()),
+        )
+    })?;
+    let doc = xml::parse(p, &txt)?;
+    let root = xml::top(&doc);
+    let set = if root.tag_name().name() == "IKTaskSet" {
+        root
+    } else {
+        child(root, "IKTaskSet").unwrap_or(root)
+    };
+    if let Some(f) = set.attribute("file") {
+        return Err(XmlError::setup(
+            p,
+            "IKTaskSet",
+            format!("names another file '{f}'; a task-set file must hold its tasks"),
+        ));
+    }
+    inline_task_set(p, set)
+}
+
+fn inline_task_set(file: &Path, n: Node) -> Result<IkTaskSet> {
     let mut out = IkTaskSet::default();
     for t in objects(n) {
         let name = t.attribute("name").unwrap_or("").to_string();
