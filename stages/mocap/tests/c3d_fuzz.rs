@@ -4,6 +4,24 @@
 //! file's size does not justify.
 
 use gaitlab_mocap::c3d::{self, C3dFile, ErrorKind};
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering::Relaxed};
+
+/// The largest single allocation of this test binary (tests of this file only read small
+/// hand-built files: none needs more than a few MB).
+static MAX_ONE: AtomicUsize = AtomicUsize::new(0);
+struct Counting;
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
+        MAX_ONE.fetch_max(l.size(), Relaxed);
+        System.alloc(l)
+    }
+    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
+        System.dealloc(p, l)
+    }
+}
+#[global_allocator]
+static ALLOC: Counting = Counting;
 
 /// One parameter: (group id ≥ 1, name, type code, dims, data bytes).
 type Param<'a> = (i8, &'a str, i8, Vec<u8>, Vec<u8>);
@@ -179,4 +197,16 @@ fn many_parameters_in_one_group_read_in_linear_time() {
     assert_eq!(f.point_labels, ["M00001", "M00002"]);
     assert_eq!(f.strings_multi("POINT", "LABELS").len(), n);
     assert!(dt < 1.0, "{dt} s");
+}
+
+/// afl (second c3d run): no points, one analog value per frame but 65535 samples per frame
+/// (so no channel), 65535 frames: the reader reserved 65535 × 65535 samples (34 GB) for the
+/// channels it did not have.
+#[test]
+fn frames_of_no_data_reserve_nothing() {
+    let b = c3d_bytes(&[(2, 0), (3, 1), (10, 0xFFFF), (4, 1), (5, 0xFFFF)], &[], &[]);
+    let f = C3dFile::from_bytes(&b, "nodata.c3d").unwrap();
+    assert_eq!((f.n_frames, f.n_analog_channels(), f.points.len()), (0xFFFF, 0, 0));
+    let max = MAX_ONE.load(Relaxed);
+    assert!(max < 1 << 30, "largest allocation {max} bytes");
 }

@@ -609,10 +609,12 @@ impl C3dFile {
         let fb = frame_bytes(float);
         let bytes = b.b;
         let pscale_abs = scale.abs();
-        self.points = Vec::with_capacity(n_frames * n_points);
-        self.residuals = Vec::with_capacity(n_frames * n_points);
-        self.analogs = vec![Vec::with_capacity(n_frames * spf); n_analog];
-        for fr in 0..if fb == 0 { 0 } else { n_frames } {
+        // frames of no data (no points, no channels) have nothing to read or reserve
+        let n_read = if fb == 0 { 0 } else { n_frames };
+        self.points = Vec::with_capacity(n_read * n_points);
+        self.residuals = Vec::with_capacity(n_read * n_points);
+        self.analogs = (0..n_analog).map(|_| Vec::with_capacity(n_read * spf)).collect();
+        for fr in 0..n_read {
             let base = data_off + fr * fb;
             let frame = bytes
                 .get(base..base + fb)
