@@ -308,20 +308,28 @@ impl C3dFile {
     }
     /// Strings of `GROUP:BASE`, `BASE2`, `BASE3`, … concatenated.
     pub fn strings_multi(&self, group: &str, base: &str) -> Vec<String> {
-        let mut out = self.param(group, base).map(|p| p.strings()).unwrap_or_default();
-        for k in 2.. {
-            match self.param(group, &format!("{base}{k}")) {
-                Some(p) => out.extend(p.strings()),
-                None => break,
-            }
-        }
-        out
+        self.multi(group, base).into_iter().flat_map(|p| p.strings()).collect()
     }
     fn f64s_multi(&self, group: &str, base: &str) -> Vec<f64> {
-        let mut out = self.param(group, base).map(|p| p.f64s()).unwrap_or_default();
+        self.multi(group, base).into_iter().flat_map(|p| p.f64s()).collect()
+    }
+    /// `GROUP:BASE`, `BASE2`, `BASE3`, … while they exist (one pass over the group, so a
+    /// file with thousands of `LABELS<k>` costs linear time).
+    fn multi(&self, group: &str, base: &str) -> Vec<&Parameter> {
+        let Some(g) = self.group(group) else {
+            return Vec::new();
+        };
+        let by_name: std::collections::HashMap<String, &Parameter> = g
+            .params
+            .iter()
+            .rev() // the first of two names differing only in case wins, as in `param`
+            .map(|p| (p.name.to_ascii_uppercase(), p))
+            .collect();
+        let base = base.to_ascii_uppercase();
+        let mut out: Vec<&Parameter> = by_name.get(&base).copied().into_iter().collect();
         for k in 2.. {
-            match self.param(group, &format!("{base}{k}")) {
-                Some(p) => out.extend(p.f64s()),
+            match by_name.get(&format!("{base}{k}")) {
+                Some(p) => out.push(p),
                 None => break,
             }
         }
@@ -466,13 +474,14 @@ impl C3dFile {
         self.first_frame = first_hdr.max(1);
         let fits = |n: usize, float: bool| n.checked_mul(frame_bytes(float)).is_some_and(|need| need <= avail);
         let mut n_frames = header_frames;
-        if last_hdr == 0xFFFF {
+        // the counts past 0xFFFF frames are for data; a file with none keeps the header's count
+        if last_hdr == 0xFFFF && frame_bytes(float) > 0 {
             if let Some((n, s)) = trial_frames {
                 n_frames = n;
                 self.first_frame = s;
             } else if let Some(n) = point_frames.filter(|&n| n > 0xFFFF || n >= header_frames) {
                 n_frames = n;
-            } else if frame_bytes(float) > 0 {
+            } else {
                 n_frames = avail / frame_bytes(float);
                 self.warnings
                     .push(format!("frame count taken from the file size ({n_frames})"));
@@ -600,10 +609,12 @@ impl C3dFile {
         let fb = frame_bytes(float);
         let bytes = b.b;
         let pscale_abs = scale.abs();
-        self.points = Vec::with_capacity(n_frames * n_points);
-        self.residuals = Vec::with_capacity(n_frames * n_points);
-        self.analogs = vec![Vec::with_capacity(n_frames * spf); n_analog];
-        for fr in 0..n_frames {
+        // frames of no data (no points, no channels) have nothing to read or reserve
+        let n_read = if fb == 0 { 0 } else { n_frames };
+        self.points = Vec::with_capacity(n_read * n_points);
+        self.residuals = Vec::with_capacity(n_read * n_points);
+        self.analogs = (0..n_analog).map(|_| Vec::with_capacity(n_read * spf)).collect();
+        for fr in 0..n_read {
             let base = data_off + fr * fb;
             let frame = bytes
                 .get(base..base + fb)
@@ -654,7 +665,7 @@ impl C3dFile {
                     self.residuals.push(resid);
                 }
             }
-            for _ in 0..spf {
+            for _ in 0..if n_analog == 0 { 0 } else { spf } {
                 for c in 0..n_analog {
                     let raw = if float {
                         f64::from(parse::dec_f32(p, [frame[o], frame[o + 1], frame[o + 2], frame[o + 3]]))
@@ -759,11 +770,12 @@ impl C3dFile {
         let cal = self.param("FORCE_PLATFORM", "CAL_MATRIX");
         for i in 0..used {
             let Some(&t) = types.get(i) else {
+                // the plates after this one have no TYPE either: one error, not USED of them
                 errs.push(err(
                     "TYPE",
                     format!("has {} values, plate {} needs one", types.len(), i + 1),
                 ));
-                continue;
+                break;
             };
             let t = t as u32;
             if corners.len() < 12 * (i + 1) {
