@@ -111,6 +111,43 @@ impl<F: BodyEval> Bridged<F> {
     }
 }
 
+/// Worst relative error, `|fd − ad| / (1 + |fd|)`, of the 4×4 Hessian blocks `(a0.., b0..)` of
+/// a 6-output function: hyper-dual second derivatives (`call`, seeded by [`seed_hess_block`])
+/// against central differences of its values (`f`), steps `1e-4 (1 + |z|)`.
+#[cfg(test)]
+pub(crate) fn hessian_block_error(
+    z: &[f64],
+    blocks: &[(usize, usize)],
+    call: impl Fn(&[HessDual], &mut [HessDual]),
+    f: impl Fn(&[f64]) -> Vec<f64>,
+) -> f64 {
+    let mut max_err: f64 = 0.0;
+    for &(a0, b0) in blocks {
+        let zh = seed_hess_block(z, a0, b0);
+        let mut out = vec![HessDual::from_re(0.0); 6];
+        call(&zh, &mut out);
+        for ia in 0..4 {
+            for ib in 0..4 {
+                let (i, j) = (a0 + ia, b0 + ib);
+                let (hi, hj) = (1e-4 * (1.0 + z[i].abs()), 1e-4 * (1.0 + z[j].abs()));
+                let ev = |di: f64, dj: f64| {
+                    let mut zz = z.to_vec();
+                    zz[i] += di;
+                    zz[j] += dj;
+                    f(&zz)
+                };
+                let (pp, pm, mp, mm) = (ev(hi, hj), ev(hi, -hj), ev(-hi, hj), ev(-hi, -hj));
+                for r in 0..6 {
+                    let fd = (pp[r] - pm[r] - mp[r] + mm[r]) / (4.0 * hi * hj);
+                    let ad = out[r].eps1eps2[ia][ib];
+                    max_err = max_err.max((fd - ad).abs() / (1.0 + fd.abs()));
+                }
+            }
+        }
+    }
+    max_err
+}
+
 /// Hyper-dual inputs for a Hessian block test: `eps1` seeds inputs `a0..a0+4`, `eps2` seeds
 /// `b0..b0+4` (the blocks ocp evaluates).
 #[cfg(test)]

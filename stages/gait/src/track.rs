@@ -1072,7 +1072,7 @@ fn marker_reference(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use gaitlab_ocp::scalar::{HessDual, JacDual};
+    use gaitlab_ocp::scalar::JacDual;
 
     /// Derivative check of the bridged residual (C/D form: GRF controls on two bodies) on the
     /// builtin 37-DOF model: dual Jacobian and bridged hyper-dual Hessian blocks vs central
@@ -1134,36 +1134,14 @@ mod tests {
         }
         assert!(max_err < 1e-6, "Jacobian error {max_err}");
         // Hessian blocks: eps1 on inputs a.., eps2 on inputs b.. (as the transcription seeds).
-        let mut max_err: f64 = 0.0;
-        for (a0, b0) in [
+        let blocks = [
             (0usize, 0usize),
             (2, nq + 3),
             (5, 2 * nq + 1),
             (nq + 1, 3 * nq),
             (1, 3 * nq + 6),
-        ] {
-            let zh = crate::bridge::seed_hess_block(&z, a0, b0);
-            let mut out = vec![HessDual::from_re(0.0); 6];
-            b.call(&pt, &zh, &mut out);
-            for ia in 0..4 {
-                for ib in 0..4 {
-                    let (i, j) = (a0 + ia, b0 + ib);
-                    let (hi, hj) = (1e-4 * (1.0 + z[i].abs()), 1e-4 * (1.0 + z[j].abs()));
-                    let ev = |di: f64, dj: f64| {
-                        let mut zz = z.clone();
-                        zz[i] += di;
-                        zz[j] += dj;
-                        f(&zz)
-                    };
-                    let (pp, pm, mp, mm) = (ev(hi, hj), ev(hi, -hj), ev(-hi, hj), ev(-hi, -hj));
-                    for r in 0..6 {
-                        let fd = (pp[r] - pm[r] - mp[r] + mm[r]) / (4.0 * hi * hj);
-                        let ad = out[r].eps1eps2[ia][ib];
-                        max_err = max_err.max((fd - ad).abs() / (1.0 + fd.abs()));
-                    }
-                }
-            }
-        }
+        ];
+        let max_err = crate::bridge::hessian_block_error(&z, &blocks, |zh, out| b.call(&pt, zh, out), f);
         assert!(max_err < 1e-4, "Hessian error {max_err}");
     }
 }

@@ -132,9 +132,9 @@ impl BodyEval for Consistency {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::bridge::{seed_hess_block, Bridged};
+    use crate::bridge::Bridged;
     use gaitlab_contact::layout::{FootScales, Side};
-    use gaitlab_ocp::scalar::{HessDual, JacDual};
+    use gaitlab_ocp::scalar::JacDual;
 
     /// The consistency function on the built-in model, right foot 3 mm deep, moving and
     /// sliding, every parameter free: dual Jacobian and bridged hyper-dual Hessian blocks vs
@@ -216,30 +216,8 @@ mod tests {
         assert!(max_err < 1e-5, "Jacobian error {max_err}");
         // Hessian blocks: (q, q), (q, q̇), (q̇, K/c), (q, µ), (K, c)
         let p0 = 2 * nq + 6;
-        let mut max_err: f64 = 0.0;
-        for (a0, b0) in [(0usize, 0usize), (3, nq + 3), (nq + 1, p0), (4, p0 + 2), (p0, p0 + 1)] {
-            let zh = seed_hess_block(&z, a0, b0);
-            let mut out = vec![HessDual::from_re(0.0); 6];
-            b.call(&pt(0.4), &zh, &mut out);
-            for ia in 0..4 {
-                for ib in 0..4 {
-                    let (i, j) = (a0 + ia, b0 + ib);
-                    let (hi, hj) = (1e-4 * (1.0 + z[i].abs()), 1e-4 * (1.0 + z[j].abs()));
-                    let ev = |di: f64, dj: f64| {
-                        let mut zz = z.clone();
-                        zz[i] += di;
-                        zz[j] += dj;
-                        f(&zz)
-                    };
-                    let (pp, pm, mp, mm) = (ev(hi, hj), ev(hi, -hj), ev(-hi, hj), ev(-hi, -hj));
-                    for r in 0..6 {
-                        let fd = (pp[r] - pm[r] - mp[r] + mm[r]) / (4.0 * hi * hj);
-                        let ad = out[r].eps1eps2[ia][ib];
-                        max_err = max_err.max((fd - ad).abs() / (1.0 + fd.abs()));
-                    }
-                }
-            }
-        }
+        let blocks = [(0usize, 0usize), (3, nq + 3), (nq + 1, p0), (4, p0 + 2), (p0, p0 + 1)];
+        let max_err = crate::bridge::hessian_block_error(&z, &blocks, |zh, out| b.call(&pt(0.4), zh, out), f);
         assert!(max_err < 1e-3, "Hessian error {max_err}");
     }
 }
