@@ -167,10 +167,11 @@ impl StageDef<Session> for ContactCalibration {
         let mut p = super::track::trial_plan(s, t, false);
         let track: super::track::Config =
             serde_json::from_value(p.config.clone()).map_err(|e| format!("track plan: {e}"))?;
-        if track.model.scaled {
-            p.deps.push(node("scale", super::scale::UNIT));
+        // the foot scale factors (scale's summary), also when the model comes from `register`
+        let scale = node("scale", super::scale::UNIT);
+        if track.model.scaled && !p.deps.contains(&scale) {
+            p.deps.push(scale);
         }
-        p.deps.dedup();
         p.config = section(&Config { contact: spec, track });
         Ok(vec![p])
     }
