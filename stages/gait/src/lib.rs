@@ -10,18 +10,23 @@
 //! Contact calibration (P4.2): [`calibrate::calibrate`], D2 plus the foot-contact parameters
 //! as static parameters and GRF-consistency path constraints, in stages.
 //!
+//! Full-cycle DC tracking with the calibrated contact models (P4.3): [`dc_cycle::dc_cycle`],
+//! the initial guess of predictions.
+//!
 //! Entry points: [`track`] (pure: model + reference + config → result) and
 //! [`run_track_command`] (OpenSim files → `solution.sto` + `summary.json`).
 
 pub mod bridge;
 pub mod calibrate;
 pub mod command;
+pub mod dc_cycle;
 mod markers;
 pub mod reference;
 pub mod study;
 pub mod track;
 
 pub use command::{run_track_command, solution_table, summary_json, write_outputs, TrackArgs, TrackSummary};
+pub use dc_cycle::{dc_cycle, DcCycleConfig, DcCycleResult, DcStep, DcTracked};
 pub use reference::{
     coordinates_on_grid, external_loads_grf, load_opensim_reference, stance_cycle, FootGrf, LoadOptions,
     MarkerReference, Spline, TrackingReference,

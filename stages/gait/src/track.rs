@@ -584,10 +584,19 @@ pub(crate) struct ExtCtx<'a> {
 }
 
 /// An optional addition to the D2-type problem (static parameters, path constraints, GRF
-/// tracking weights) used by the contact calibration.
+/// tracking weights) used by the contact calibration and the full-cycle DC tracking.
 pub(crate) trait Extension {
     /// Factor on the tracking weight of ground-reaction component `c` (0–2 force, 3–5 moment).
     fn grf_weight_factor(&self, c: usize) -> f64;
+    /// Factor on the coordinate (or marker) tracking weight; 0 drops the goal.
+    fn q_weight_factor(&self) -> f64 {
+        1.0
+    }
+    /// Hold the ground-reaction controls at zero where no plate measures stance (`true`), or
+    /// leave them free everywhere (a contact model decides where the feet load).
+    fn grf_controls_masked(&self) -> bool {
+        true
+    }
     /// Add parameters and constraints to the phase.
     fn extend(&self, ph: &mut Phase, ctx: &ExtCtx) -> Result<(), GaitError>;
 }
@@ -716,7 +725,9 @@ pub(crate) fn track_with(
                 .iter()
                 .map(|&k| if p.stance[fi][k] { 1.0 } else { 0.0 })
                 .collect();
-            ph.add_stance_mask(StanceMask::per_node(ids.clone(), &mask)?)?;
+            if ext.is_none_or(|e| e.grf_controls_masked()) {
+                ph.add_stance_mask(StanceMask::per_node(ids.clone(), &mask)?)?;
+            }
             grf_ctrl.extend(ids);
         }
     }
@@ -724,7 +735,9 @@ pub(crate) fn track_with(
 
     // Goals.
     let qvars: Vec<Var> = layout.q.iter().map(|&i| Var::State(i)).collect();
+    let q_factor = ext.map_or(1.0, |e| e.q_weight_factor());
     match f.tracked {
+        _ if q_factor == 0.0 => {}
         Tracked::Coordinates => {
             let tr = Trajectory::new(p.tg.clone(), p.qg[0].clone())?;
             let w: Vec<f64> = (0..nq)
@@ -735,6 +748,7 @@ pub(crate) fn track_with(
                         cfg.sigma_length_m
                     }
                     .powi(-2)
+                        * q_factor
                 })
                 .collect();
             ph.add_goal(Goal::integral(
@@ -749,14 +763,15 @@ pub(crate) fn track_with(
                 markers: mnames,
                 time: p.tg.clone(),
                 data: mdata,
-                weight: cfg.sigma_marker_m.powi(-2),
+                weight: q_factor * cfg.sigma_marker_m.powi(-2),
                 sqrt_w: mw.iter().map(|w| (w / mean).sqrt()).collect(),
             };
             let mg = MarkerGoal::new(md, qvars.clone(), p.model.clone(), cfg.marker_hessian_exact);
             ph.add_goal(Goal::integral("track_markers", mg))?;
         }
     }
-    if f.adjust_grf {
+    let grf_tracked = (0..6).any(|c| ext.map_or(1.0, |e| e.grf_weight_factor(c)) > 0.0);
+    if f.adjust_grf && grf_tracked {
         let mut cols = vec![];
         let mut tw = vec![];
         let mut w = vec![];

@@ -46,7 +46,9 @@ use gaitlab_contact::layout::kinematics::{evaluate_foot, lift_points, unit_kinem
 use gaitlab_contact::layout::{FootScales, Side};
 use gaitlab_contact::spring_damper::{FootModel, UnitParams};
 use gaitlab_gait::calibrate::{calibrate, thesis_schedule, CalibrationConfig, ContactSetup, GrfTracked, ParamKind};
-use gaitlab_gait::{FootGrf, GaitError, Reduction, Spline, TrackConfig, TrackingReference};
+use gaitlab_gait::{
+    dc_cycle, DcCycleConfig, DcTracked, FootGrf, GaitError, Reduction, Spline, TrackConfig, TrackingReference,
+};
 
 /// Force tolerances (N) of the re-solves of the last step (moments: a tenth, in N m).
 const RETIGHTEN_N: [f64; 3] = [1.0, 0.1, 0.01];
@@ -99,6 +101,14 @@ fn perturbed() -> Vec<UnitParams<f64>> {
 
 /// HAT model, reference and the residual fraction that keeps the truth feasible.
 fn make_reference(setup: &ContactSetup) -> (Model, TrackingReference, f64) {
+    make_reference_with(setup, 0.0)
+}
+
+/// [`make_reference`] with the left knee flexed by `left_knee_lift_rad` more and the hip by half
+/// that (the swing foot
+/// of the synthetic walk passes up to 3 cm below the lowered floor; a contact model on it
+/// would load it).
+fn make_reference_with(setup: &ContactSetup, left_knee_lift_rad: f64) -> (Model, TrackingReference, f64) {
     let full = gaitlab_body::builtin::fullbody();
     let (hat, _) = gaitlab_opensim::load_model("builtin:fullbody?variant=hat").unwrap();
     // the problem runs on the C³-smoothed splines (TrackConfig::smooth_splines): same here
@@ -135,6 +145,8 @@ fn make_reference(setup: &ContactSetup) -> (Model, TrackingReference, f64) {
         // rock the foot in pitch and roll (distinct frequencies), so the groups load unevenly
         q[idx("ankle_angle_r")][k] += ROCK_PITCH_RAD * (2.0 * std::f64::consts::PI * PITCH_HZ * s).sin();
         q[idx("subtalar_angle_r")][k] += ROCK_ROLL_RAD * (2.0 * std::f64::consts::PI * ROLL_HZ * s + 0.5).sin();
+        q[idx("knee_angle_l")][k] += left_knee_lift_rad;
+        q[idx("hip_flexion_l")][k] += 0.5 * left_knee_lift_rad;
     }
     // Node-level reference, exactly consistent with the trapezoidal chain: q̇ at the mesh nodes
     // from the spline of the motion, q integrated from it by the trapezoidal rule (so the
@@ -322,6 +334,101 @@ fn calibration_recovers_known_contact_parameters() {
     }
     assert!(r.steps.iter().all(|s| s.converged));
     assert!(worst < 0.05);
+}
+
+/// P4.3 on the same truth: the DC cycle with the TRUE parameters fixed, the contact model at
+/// every node of both feet and the GRF controls free everywhere (no stance mask). Tracking
+/// only q (every load predicted, no plate data used) and tracking q + GRF: the contact
+/// model's wrench at the solution and the controls equal the generating loads within 2 % of
+/// the peak (RMS), and the swing foot (left, lifted clear of the floor) carries nothing
+/// although its controls were free. The residual tolerance is the truth's own (as in the
+/// calibration test: these loads are not the motion's dynamics).
+///
+/// Measured (release, 2 shared cores, 2 threads): q only 19 iterations, 2.2 s, contact model
+/// vs generating loads 0.12 / 0.05 / 0.46 N RMS (x, y, z) at a 998 N peak; q + GRF 16
+/// iterations, 2.0 s, 0.05 / 0.03 / 0.06 N. With the synthetic swing foot as generated
+/// (passing up to 3 cm below the lowered floor, so the contact model loads it where the
+/// reference has no load) the q-only solve ended 145 N RMS off: the check below guards that.
+#[test]
+fn dc_cycle_with_the_true_parameters_predicts_the_generating_loads() {
+    let setup = ContactSetup::builtin("foot16_6groups").unwrap();
+    // the left foot lifted clear of the floor (its lowest unit ≥ 5 cm up, checked below)
+    let (model, reference, frac) = make_reference_with(&setup, 0.8);
+    for tracked in [DcTracked::Coordinates, DcTracked::CoordinatesAndGrf] {
+        dc_cycle_reproduces_the_truth(&setup, &model, &reference, frac, tracked);
+    }
+}
+
+fn dc_cycle_reproduces_the_truth(
+    setup: &ContactSetup,
+    model: &Model,
+    reference: &TrackingReference,
+    frac: f64,
+    tracked: DcTracked,
+) {
+    let cfg = DcCycleConfig {
+        track: config(frac).track,
+        reductions_percent: vec![100.0 * (1.0 - frac)],
+        force_tol_n: 1.0,
+        moment_tol_nm: 0.1,
+        tracked,
+    };
+    let r = dc_cycle(model, reference, setup, &truth(), &cfg).unwrap();
+    let s = &r.steps[0];
+    println!(
+        "dc cycle ({}): {} it, {:.1} s, residual RMS {:.1?}, q {:.4} deg {:.4} cm, GRF_u vs measured {:.3} N {:.3} N m, CM vs measured {:.3} N {:.3} N m",
+        tracked.name(), s.iterations, s.solve_s, s.residual_rms, s.rmse_deg_mean, s.rmse_cm_mean, s.rmse_grf_n_mean,
+        s.rmse_grm_nm_mean, s.cm_rmse_grf_n_mean, s.cm_rmse_grm_nm_mean
+    );
+    let meas = &r.solution.grf_exp[0];
+    let peak = meas.iter().fold(0.0f64, |a, w| a.max(w[1].abs()));
+    for (what, series) in [("contact model", &r.cm_grf[0]), ("GRF controls", &r.solution.grf[0])] {
+        for c in 0..3 {
+            let rms =
+                (series.iter().zip(meas).map(|(a, b)| (a[c] - b[c]).powi(2)).sum::<f64>() / meas.len() as f64).sqrt();
+            println!(
+                "{}: {what} component {c}: RMS error {rms:.3} N, peak {peak:.1} N",
+                tracked.name()
+            );
+            assert!(
+                rms < 0.02 * peak,
+                "{}: {what} component {c}: RMS {rms} N vs peak {peak} N",
+                tracked.name()
+            );
+        }
+    }
+    {
+        let m = model.with_smooth_splines().unwrap();
+        let lb = FootBodies::find(&m, Side::Left).unwrap();
+        let pts = lift_points(&setup.layout.unit_positions_m(Side::Left, &FootScales::default()));
+        let mut ws = Workspace::<f64>::new(&m);
+        let idx = |n: &str| reference.dof_names.iter().position(|x| x == n).unwrap();
+        let low = (0..reference.time.len())
+            .map(|k| {
+                let q: Vec<f64> = m.dof_names().iter().map(|n| reference.q[idx(n)][k]).collect();
+                forward_kinematics_vel(&m, &mut ws, &q, &vec![0.0; q.len()]);
+                unit_kinematics(&ws, &lb, &setup.layout, &pts)
+                    .iter()
+                    .map(|u| u.pos_m.y)
+                    .fold(f64::INFINITY, f64::min)
+            })
+            .fold(f64::INFINITY, f64::min);
+        println!("left foot: lowest unit {:.1} mm above the floor", 1e3 * low);
+        assert!(low > 0.05, "left foot not clear of the floor: {low} m");
+    }
+    let swing = r.cm_grf[1]
+        .iter()
+        .chain(&r.solution.grf[1])
+        .fold(0.0f64, |a, w| a.max(w[1].abs()));
+    assert!(swing < 1.5, "swing foot loaded: {swing} N");
+    // the controls were free everywhere (no stance mask) and still agree with the model
+    assert!(r.solution.grf[0].iter().any(|w| w[1].abs() > 100.0));
+    assert!(
+        s.rmse_deg_mean < 0.05 && s.rmse_cm_mean < 0.05,
+        "{} deg {} cm",
+        s.rmse_deg_mean,
+        s.rmse_cm_mean
+    );
 }
 
 /// Inverted bounds and a unit outside its foot: one-line errors naming the item.

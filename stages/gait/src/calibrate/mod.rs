@@ -126,10 +126,9 @@ impl Extension for CalibExt<'_> {
     }
 
     fn extend(&self, ph: &mut Phase, ctx: &ExtCtx) -> Result<(), GaitError> {
-        let layout = Arc::new(self.setup.layout.clone());
         let mut slots = vec![];
         let mut pvars = vec![];
-        for (g, cur) in layout.groups.iter().zip(self.current) {
+        for (g, cur) in self.setup.layout.groups.iter().zip(self.current) {
             let mut s = [Slot::Fixed(0.0); 3];
             for (ki, k) in ParamKind::ALL.into_iter().enumerate() {
                 s[ki] = if self.step.free.contains(&k) {
@@ -147,50 +146,76 @@ impl Extension for CalibExt<'_> {
             }
             slots.push(s);
         }
-        let nq = ctx.q.len();
-        let with_moments = self.step.moment_tol_nm.is_some();
-        for (fi, &body) in ctx.feet.iter().enumerate() {
-            let stance: Vec<bool> = ctx.stance[fi].clone();
-            if !stance.iter().any(|&s| s) {
-                continue;
-            }
-            let name = ctx.model.body_names()[body].to_string();
-            let side = side_of(&name)?;
-            let bodies = FootBodies::find(ctx.model, side).map_err(|e| GaitError::Input(e.to_string()))?;
-            if bodies.hindfoot != body {
-                return Err(GaitError::Input(format!(
-                    "ground reactions on '{name}': the contact model loads the hindfoot body calcn_{}",
-                    side.suffix()
-                )));
-            }
-            let cons = Consistency {
-                nq,
-                bodies,
-                layout: layout.clone(),
-                points_m: layout.unit_positions_m(side, &self.setup.scales),
-                foot_model: self.setup.foot_model,
-                slots: slots.clone(),
-                resting_length_m: layout.groups.iter().map(|g| g.resting_length_m.initial).collect(),
-                grid_s: ctx.grid_s.to_vec(),
-                stance,
-                with_moments,
-            };
-            let mut vars: Vec<Var> = ctx.q.iter().chain(&ctx.qd).copied().collect();
-            vars.extend(ctx.grf_ctrl[6 * fi..6 * fi + 6].iter().map(|&c| Var::Control(c)));
-            vars.extend(pvars.iter().copied());
-            let mut tol = vec![self.step.force_tol_n; 3];
-            if let Some(m) = self.step.moment_tol_nm {
-                tol.extend([m; 3]);
-            }
-            let b = Bridged::new(cons, ctx.model.clone());
-            ph.add_path_constraint(
-                PathConstraint::symmetric(&format!("grf_consistency/{name}"), Gathered { b, vars }, tol.clone())
-                    .with_scales(tol)
-                    .at(ConstraintPoints::All),
-            )?;
-        }
-        Ok(())
+        add_consistency(
+            ph,
+            ctx,
+            self.setup,
+            &slots,
+            &pvars,
+            ctx.stance,
+            self.step.force_tol_n,
+            self.step.moment_tol_nm,
+        )
     }
+}
+
+/// The GRF-consistency path constraint (`|GRF_u − GRF_CM(q, q̇, s)| ≤ tol`, [`consistency`])
+/// for every ground-reaction foot with a `true` node in `stance` (one flag per fine-grid
+/// sample, per foot in the reference's order), with the group parameters from `slots` (free
+/// ones are `pvars`, in slot order). Forces only when `moment_tol_nm` is `None`.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn add_consistency(
+    ph: &mut Phase,
+    ctx: &ExtCtx,
+    setup: &ContactSetup,
+    slots: &[[Slot; 3]],
+    pvars: &[Var],
+    stance: &[Vec<bool>],
+    force_tol_n: f64,
+    moment_tol_nm: Option<f64>,
+) -> Result<(), GaitError> {
+    let layout = Arc::new(setup.layout.clone());
+    let nq = ctx.q.len();
+    for (fi, &body) in ctx.feet.iter().enumerate() {
+        if !stance[fi].iter().any(|&s| s) {
+            continue;
+        }
+        let name = ctx.model.body_names()[body].to_string();
+        let side = side_of(&name)?;
+        let bodies = FootBodies::find(ctx.model, side).map_err(|e| GaitError::Input(e.to_string()))?;
+        if bodies.hindfoot != body {
+            return Err(GaitError::Input(format!(
+                "ground reactions on '{name}': the contact model loads the hindfoot body calcn_{}",
+                side.suffix()
+            )));
+        }
+        let cons = Consistency {
+            nq,
+            bodies,
+            layout: layout.clone(),
+            points_m: layout.unit_positions_m(side, &setup.scales),
+            foot_model: setup.foot_model,
+            slots: slots.to_vec(),
+            resting_length_m: layout.groups.iter().map(|g| g.resting_length_m.initial).collect(),
+            grid_s: ctx.grid_s.to_vec(),
+            stance: stance[fi].clone(),
+            with_moments: moment_tol_nm.is_some(),
+        };
+        let mut vars: Vec<Var> = ctx.q.iter().chain(&ctx.qd).copied().collect();
+        vars.extend(ctx.grf_ctrl[6 * fi..6 * fi + 6].iter().map(|&c| Var::Control(c)));
+        vars.extend(pvars.iter().copied());
+        let mut tol = vec![force_tol_n; 3];
+        if let Some(m) = moment_tol_nm {
+            tol.extend([m; 3]);
+        }
+        let b = Bridged::new(cons, ctx.model.clone());
+        ph.add_path_constraint(
+            PathConstraint::symmetric(&format!("grf_consistency/{name}"), Gathered { b, vars }, tol.clone())
+                .with_scales(tol)
+                .at(ConstraintPoints::All),
+        )?;
+    }
+    Ok(())
 }
 
 /// Check the inputs of [`calibrate`]; returns the starting parameters.
@@ -302,18 +327,29 @@ pub fn calibrate(
     })
 }
 
-/// The figures of a converged step, with the contact model evaluated at the solution.
-fn step_result(
+/// The contact model's wrench per foot (the reference's order) at a solution's nodes, and its
+/// RMSE against the measured wrench over the nodes a plate measures in stance.
+pub(crate) struct ContactWrenches {
+    /// `per_node[f][n]`: force (3) and moment about the hindfoot origin (3), ground frame;
+    /// zero at the nodes not evaluated.
+    pub per_node: Vec<Vec<[f64; 6]>>,
+    pub rmse_grf_n_mean: f64,
+    pub rmse_grm_nm_mean: f64,
+}
+
+/// [`ContactWrenches`] of `tr` with `params`: at every node (`everywhere`) or only where the
+/// reference is in stance.
+pub(crate) fn contact_wrenches(
     model: &Model,
     reference: &TrackingReference,
     setup: &ContactSetup,
-    step: &CalibrationStep,
     tr: &TrackResult,
     params: &[UnitParams<f64>],
-) -> Result<StepResult, GaitError> {
+    everywhere: bool,
+) -> Result<ContactWrenches, GaitError> {
     let mut ws = Workspace::<f64>::new(model);
     let nq = tr.q.len();
-    let mut cm_grf = vec![];
+    let mut per_node = vec![];
     let (mut ef, mut em) = (vec![], vec![]);
     for (fi, f) in reference.grf.iter().enumerate() {
         let side = side_of(&f.body)?;
@@ -330,17 +366,19 @@ fn step_result(
             } else {
                 j
             };
-            if !f.stance[j] {
+            if !(everywhere || f.stance[j]) {
                 continue;
             }
             let q: Vec<f64> = (0..nq).map(|i| tr.q[i][n]).collect();
             let qd: Vec<f64> = (0..nq).map(|i| tr.qd[i][n]).collect();
             forward_kinematics_vel(model, &mut ws, &q, &qd);
             series[n] = foot_wrench(&ws, &bodies, &setup.layout, &pts, params, &setup.foot_model);
-            for c in 0..6 {
-                sq[c] += (series[n][c] - tr.grf_exp[fi][n][c]).powi(2);
+            if f.stance[j] {
+                for c in 0..6 {
+                    sq[c] += (series[n][c] - tr.grf_exp[fi][n][c]).powi(2);
+                }
+                count += 1;
             }
-            count += 1;
         }
         if count > 0 {
             for (c, s) in sq.iter().enumerate() {
@@ -352,9 +390,26 @@ fn step_result(
                 }
             }
         }
-        cm_grf.push(series);
+        per_node.push(series);
     }
     let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
+    Ok(ContactWrenches {
+        per_node,
+        rmse_grf_n_mean: mean(&ef),
+        rmse_grm_nm_mean: mean(&em),
+    })
+}
+
+/// The figures of a converged step, with the contact model evaluated at the solution.
+fn step_result(
+    model: &Model,
+    reference: &TrackingReference,
+    setup: &ContactSetup,
+    step: &CalibrationStep,
+    tr: &TrackResult,
+    params: &[UnitParams<f64>],
+) -> Result<StepResult, GaitError> {
+    let cw = contact_wrenches(model, reference, setup, tr, params, false)?;
     Ok(StepResult {
         name: step.name.clone(),
         free: step.free.clone(),
@@ -368,9 +423,9 @@ fn step_result(
         rmse_cm_mean: tr.rmse_cm_mean,
         rmse_grf_n_mean: tr.rmse_grf_n_mean,
         rmse_grm_nm_mean: tr.rmse_grm_nm_mean,
-        cm_rmse_grf_n_mean: mean(&ef),
-        cm_rmse_grm_nm_mean: mean(&em),
-        cm_grf,
+        cm_rmse_grf_n_mean: cw.rmse_grf_n_mean,
+        cm_rmse_grm_nm_mean: cw.rmse_grm_nm_mean,
+        cm_grf: cw.per_node,
         group_params: params.to_vec(),
     })
 }
