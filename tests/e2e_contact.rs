@@ -88,6 +88,71 @@ fn contact_calibration_converges_on_the_demo_walk_and_agrees_with_the_plates() {
         }
     }
     assert!(loaded > 30, "{loaded} loaded nodes");
+
+    // P4.3: the DC cycle with the calibrated parameters, on the same session (the calibration
+    // is reused from the cache: only the new stage runs)
+    let text = std::fs::read_to_string(&s).unwrap();
+    std::fs::write(&s, format!("{text}\n[dc_cycle]\nenabled = true\n")).unwrap();
+    let o = run_ok(&["run", sp]);
+    let ran = ran_nodes(&o);
+    assert_eq!(ran, vec!["dc_cycle/walk_normal".to_string()], "{}", stderr(&o));
+    let st = stdout(&run_ok(&["status", sp]));
+    assert!(
+        st.lines()
+            .any(|l| l.starts_with("dc_cycle/walk_normal") && l.contains("fresh")),
+        "{st}"
+    );
+    let sum = read_json(&show(&s, "dc_cycle/walk_normal", "summary.json"));
+    println!("dc_cycle summary: {sum}");
+    assert_eq!(sum["status"], "converged");
+    assert_eq!(sum["solves"], 2);
+    let steps = sum["steps"].as_array().unwrap();
+    assert_eq!(steps[0]["reduction_percent"], 70.0);
+    assert_eq!(steps[1]["reduction_percent"], 95.0);
+    // converged at 95 % reduction: every residual component within 5 % of its experimental RMS
+    // (independently recomputed by the stage's inverse dynamics at the solution)
+    let before = sum["residual_rms_before"].as_array().unwrap();
+    let after = sum["residual_rms_after"].as_array().unwrap();
+    for (b, a) in before.iter().zip(after) {
+        let (b, a) = (b.as_f64().unwrap(), a.as_f64().unwrap());
+        assert!(a <= 0.05 * b + 1e-6, "residual RMS {a} vs experimental {b}");
+    }
+    let (deg, cm) = (
+        sum["rmse_deg_mean"].as_f64().unwrap(),
+        sum["rmse_cm_mean"].as_f64().unwrap(),
+    );
+    assert!(deg <= 2.0 && cm <= 1.0, "coordinate RMSE {deg} deg, {cm} cm");
+    // the contact model, at the solution's motion, against the plates (forces; its controls
+    // equal it within the consistency tolerance)
+    let cm_f = sum["contact_rmse_grf_n_mean"].as_f64().unwrap();
+    let ctrl_f = sum["rmse_grf_n_mean"].as_f64().unwrap();
+    assert!(
+        cm_f.is_finite() && cm_f <= 30.0 + ctrl_f + 1.0,
+        "contact model vs plates {cm_f} N (controls {ctrl_f} N)"
+    );
+    let t = parquet_io::read(&show(&s, "dc_cycle/walk_normal", "contact_grf.parquet")).unwrap();
+    // the contact model is evaluated at every node: it loads the stance feet and not the swing
+    let (mut stance, mut swing) = (0, 0);
+    for foot in ["calcn_r", "calcn_l"] {
+        let cmv = t.get(&format!("{foot}_cm_fy")).unwrap();
+        let exp = t.get(&format!("{foot}_exp_fy")).unwrap();
+        for (a, b) in cmv.iter().zip(exp) {
+            if *b > 200.0 {
+                stance += 1;
+                assert!(
+                    (a - b).abs() < 2.0 * FORCE_TOL_N + ctrl_f,
+                    "{foot}: contact {a} N vs plate {b} N"
+                );
+            } else if *b == 0.0 {
+                swing += 1;
+                assert!(
+                    a.abs() < 2.0 * FORCE_TOL_N,
+                    "{foot}: contact {a} N where no plate is loaded"
+                );
+            }
+        }
+    }
+    assert!(stance > 30 && swing > 10, "{stance} stance, {swing} swing nodes");
 }
 
 #[test]
@@ -133,6 +198,41 @@ fn bad_contact_settings_are_refused_with_file_table_and_key() {
             .unwrap_or_else(|| panic!("{extra}: {e}"));
         assert!(
             line.contains("session.toml") && line.contains("contact"),
+            "{extra}: {line}"
+        );
+    }
+}
+
+#[test]
+fn bad_dc_cycle_settings_are_refused_with_file_table_and_key() {
+    let (_dir, s) = model_demo(44);
+    let text = std::fs::read_to_string(&s).unwrap();
+    for (extra, want) in [
+        // no calibrated contact model upstream
+        ("[dc_cycle]\nenabled = true\n", "dc_cycle.enabled"),
+        (
+            "[contact]\nenabled = true\n[dc_cycle]\nenabled = true\ntracked = \"both\"\n",
+            "tracked",
+        ),
+        (
+            "[contact]\nenabled = true\n[dc_cycle]\nenabled = true\nreductions_percent = [70.0, 120.0]\n",
+            "reductions_percent",
+        ),
+        (
+            "[contact]\nenabled = true\n[dc_cycle]\nenabled = true\ntrials = [\"static\"]\n",
+            "not a walking trial",
+        ),
+    ] {
+        std::fs::write(&s, format!("{text}\n{extra}")).unwrap();
+        let o = gaitlab().args(["run", s.to_str().unwrap()]).output().unwrap();
+        assert!(!o.status.success(), "{extra}");
+        let e = stderr(&o);
+        let line = e
+            .lines()
+            .find(|l| l.contains(want))
+            .unwrap_or_else(|| panic!("{extra}: {e}"));
+        assert!(
+            line.contains("session.toml") && line.contains("dc_cycle"),
             "{extra}: {line}"
         );
     }

@@ -120,6 +120,10 @@ const NOT_CHANGED: &[(&str, &str)] = &[
         "changes which stages apply (e2e_model_demo covers devices)",
     ),
     ("track.trials", "changes which trials are tracked (e2e_track_stage)"),
+    (
+        "dc_cycle.enabled",
+        "needs [contact] enabled, which the demo is not (e2e_contact covers it)",
+    ),
     ("crutches.weld.trials", "changes the crutch group (e2e_model_demo)"),
     (
         "crutches.crutch[0].channels",

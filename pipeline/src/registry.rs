@@ -21,6 +21,7 @@ pub fn engine() -> Engine<Session> {
     e.register(Box::new(adapters::id::Id));
     e.register(Box::new(adapters::track::Track));
     e.register(Box::new(adapters::contact_calibration::ContactCalibration));
+    e.register(Box::new(adapters::dc_cycle::DcCycle));
     e.register(Box::new(adapters::parameters::Parameters));
     e.register(Box::new(adapters::report::Report));
     // `GAITLAB_CODE_OVERRIDE=stage=tag[,stage=tag]`: as if that stage's code had changed

@@ -132,6 +132,62 @@ pub fn solution_table(r: &TrackResult) -> Result<Table, GaitError> {
     Ok(t)
 }
 
+/// The motion of a [`solution_table`] back as a [`TrackResult`] (time, q, q̇, q̈, τ and the
+/// ground reactions of `grf_bodies`; the figures are zero and the status `from table`): the
+/// warm start of a later solve on the same model.
+pub fn solution_from_table(t: &Table, dof_names: &[String], grf_bodies: &[String]) -> Result<TrackResult, GaitError> {
+    let col = |n: &str| -> Result<Vec<f64>, GaitError> {
+        t.get(n)
+            .map(|c| c.to_vec())
+            .ok_or_else(|| GaitError::Input(format!("solution table: no column '{n}'")))
+    };
+    let time = col("time_s")?;
+    let per = |suffix: &str| -> Result<Vec<Vec<f64>>, GaitError> {
+        dof_names.iter().map(|n| col(&format!("{n}{suffix}"))).collect()
+    };
+    let tau = dof_names
+        .iter()
+        .enumerate()
+        .map(|(i, n)| col(&format!("{n}_{}", if i < 6 { "residual" } else { "moment" })))
+        .collect::<Result<Vec<_>, _>>()?;
+    let mut grf = vec![];
+    for b in grf_bodies {
+        let cs: Vec<Vec<f64>> = ["force_x", "force_y", "force_z", "moment_x", "moment_y", "moment_z"]
+            .iter()
+            .map(|l| col(&format!("{b}_grf_{l}")))
+            .collect::<Result<_, _>>()?;
+        grf.push((0..time.len()).map(|k| std::array::from_fn(|c| cs[c][k])).collect());
+    }
+    let nf = grf_bodies.len();
+    Ok(TrackResult {
+        formulation: String::new(),
+        converged: true,
+        status: "from table".into(),
+        iterations: 0,
+        solve_s: 0.0,
+        total_s: 0.0,
+        objective: 0.0,
+        n_variables: 0,
+        q: per("")?,
+        qd: per("_u")?,
+        qdd: per("_udot")?,
+        tau,
+        dof_names: dof_names.to_vec(),
+        grf_bodies: grf_bodies.to_vec(),
+        grf,
+        grf_exp: vec![vec![[0.0; 6]; time.len()]; nf],
+        time,
+        residual_rms_before: [0.0; 6],
+        residual_rms_after: [0.0; 6],
+        rmse_dof: vec![0.0; dof_names.len()],
+        rmse_deg_mean: 0.0,
+        rmse_cm_mean: 0.0,
+        rmse_marker_cm_mean: 0.0,
+        rmse_grf_n_mean: 0.0,
+        rmse_grm_nm_mean: 0.0,
+    })
+}
+
 /// Write `solution.sto` (radians/metres; [`solution_table`]) and `summary.json`.
 pub fn write_outputs(r: &TrackResult, dir: &Path) -> Result<serde_json::Value, GaitError> {
     std::fs::create_dir_all(dir).map_err(|e| GaitError::Io(format!("{}: {e}", dir.display())))?;

@@ -131,6 +131,10 @@ pub struct DcCycleResult {
     pub solution: TrackResult,
     /// The contact model's wrench per foot (reference order) at every node of the solution.
     pub cm_grf: Vec<Vec<[f64; 6]>>,
+    /// The contact model where no plate measures, at the initial guess (the warm start) and
+    /// at the solution.
+    pub unmeasured_at_guess: Vec<UnmeasuredContact>,
+    pub unmeasured_at_solution: Vec<UnmeasuredContact>,
 }
 
 /// The fixed-parameter contact model at every node.
@@ -182,6 +186,45 @@ impl Extension for DcExt<'_> {
     }
 }
 
+/// Where the contact model loads a foot that no plate measures in stance, at a motion: per
+/// foot (reference order) the largest |F| (N) there and its time (s).
+#[derive(Debug, Clone, PartialEq)]
+pub struct UnmeasuredContact {
+    pub body: String,
+    pub max_force_n: f64,
+    pub at_s: f64,
+}
+
+/// [`UnmeasuredContact`] of the contact model with `params` at the nodes of `motion`.
+pub fn unmeasured_contact(
+    model: &Model,
+    reference: &TrackingReference,
+    setup: &ContactSetup,
+    params: &[UnitParams<f64>],
+    motion: &TrackResult,
+) -> Result<Vec<UnmeasuredContact>, GaitError> {
+    let cw = contact_wrenches(model, reference, setup, motion, params, true)?;
+    Ok(reference
+        .grf
+        .iter()
+        .enumerate()
+        .map(|(f, g)| {
+            let (mut max_force_n, mut at_s) = (0.0, f64::NAN);
+            for (n, w) in cw.per_node[f].iter().enumerate() {
+                let m = (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]).sqrt();
+                if !cw.measured[f][n] && m > max_force_n {
+                    (max_force_n, at_s) = (m, motion.time[n]);
+                }
+            }
+            UnmeasuredContact {
+                body: g.body.clone(),
+                max_force_n,
+                at_s,
+            }
+        })
+        .collect())
+}
+
 /// Track `reference` (its whole time span) with the contact model of `setup` at the group
 /// parameters `params` (one per layout group, e.g. [`crate::calibrate::calibrate`]'s), in the
 /// residual-reduction continuation of `cfg`.
@@ -216,6 +259,16 @@ pub fn dc_cycle(
     } else {
         model
     };
+    let unmeasured_at_guess = match &cfg.track.warm_start {
+        Some(w) => unmeasured_contact(eval_model, reference, setup, params, w)?,
+        None => vec![],
+    };
+    let describe = |u: &[UnmeasuredContact]| {
+        u.iter()
+            .map(|c| format!("{} {:.0} N at {:.3} s", c.body, c.max_force_n, c.at_s))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
     let ext = DcExt { setup, params, cfg };
     let mut warm = cfg.track.warm_start.clone();
     let mut steps = vec![];
@@ -230,8 +283,18 @@ pub fn dc_cycle(
         let (tr, _) = track_with(model, reference, &tc, Some(&ext))?;
         if !tr.converged {
             return Err(GaitError::NotConverged(format!(
-                "dc cycle at {r} % residual reduction ({} iterations, {:.1} s): {}",
-                tr.iterations, tr.solve_s, tr.status
+                "dc cycle at {r} % residual reduction ({} iterations, {:.1} s): {}{}",
+                tr.iterations,
+                tr.solve_s,
+                tr.status,
+                if unmeasured_at_guess.is_empty() {
+                    String::new()
+                } else {
+                    format!(
+                        "; contact-model force where no plate measures, at the warm start: {}",
+                        describe(&unmeasured_at_guess)
+                    )
+                }
             )));
         }
         let cw = contact_wrenches(eval_model, reference, setup, &tr, params, false)?;
@@ -255,9 +318,12 @@ pub fn dc_cycle(
     }
     let solution = Arc::try_unwrap(last.expect("at least one solve")).unwrap_or_else(|a| (*a).clone());
     let cm_grf = contact_wrenches(eval_model, reference, setup, &solution, params, true)?.per_node;
+    let unmeasured_at_solution = unmeasured_contact(eval_model, reference, setup, params, &solution)?;
     Ok(DcCycleResult {
         steps,
         solution,
         cm_grf,
+        unmeasured_at_guess,
+        unmeasured_at_solution,
     })
 }

@@ -25,8 +25,10 @@ pub mod reference;
 pub mod study;
 pub mod track;
 
-pub use command::{run_track_command, solution_table, summary_json, write_outputs, TrackArgs, TrackSummary};
-pub use dc_cycle::{dc_cycle, DcCycleConfig, DcCycleResult, DcStep, DcTracked};
+pub use command::{
+    run_track_command, solution_from_table, solution_table, summary_json, write_outputs, TrackArgs, TrackSummary,
+};
+pub use dc_cycle::{dc_cycle, unmeasured_contact, DcCycleConfig, DcCycleResult, DcStep, DcTracked, UnmeasuredContact};
 pub use reference::{
     coordinates_on_grid, external_loads_grf, load_opensim_reference, stance_cycle, FootGrf, LoadOptions,
     MarkerReference, Spline, TrackingReference,

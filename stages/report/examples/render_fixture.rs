@@ -251,6 +251,7 @@ fn main() {
         mass_kg: 61.5,
         height_m: 1.68,
         notes: vec!["Angles and torques are generated curves.".into()],
+        contact: vec![],
     };
 
     // conditions with a reference, a pooled condition and a prediction; GPS/MAP

@@ -37,6 +37,35 @@ pub struct ReportMeta {
     pub height_m: f64,
     /// Extra lines for the methods section (e.g. model, filter settings).
     pub notes: Vec<String>,
+    /// Contact-model against measured ground reactions (one per solved cycle), if any.
+    pub contact: Vec<ContactComparison>,
+}
+
+/// The calibrated foot contact model's ground reactions against the plates' over one solved
+/// cycle (the DC cycle, or the calibration window).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct ContactComparison {
+    pub trial: String,
+    /// Which solve the motion comes from (e.g. `DC cycle`, `calibration`).
+    pub source: String,
+    /// % of the window at each node.
+    pub percent: Vec<f64>,
+    pub feet: Vec<ContactFoot>,
+    /// Mean RMSE of the contact model against the plates where they measure: forces (N),
+    /// moments (N m).
+    pub rmse_force_n: f64,
+    pub rmse_moment_nm: f64,
+}
+
+/// One foot: per force component (x, y, z; ground frame, N) the contact model's and the
+/// measured series at the nodes.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct ContactFoot {
+    pub body: String,
+    pub model_n: [Vec<f64>; 3],
+    pub measured_n: [Vec<f64>; 3],
 }
 
 /// The page skeleton; placeholders `{{title}}`, `{{css}}`, `{{heading}}`, `{{version}}`,
@@ -152,6 +181,7 @@ fn sections(r: &Report) -> String {
     figures::placements(&mut h, r, &mut sec);
     figures::curves(&mut h, r, &mut sec);
     figures::gps_map(&mut h, r, &mut sec);
+    figures::contact(&mut h, r, &mut sec);
     tables::definitions(&mut h, r, &mut sec);
     h
 }

@@ -25,7 +25,7 @@ pub mod si;
 
 pub use config::*;
 pub use events::{crutch_events_from_markers, events_from_forces, forces_from_columns, forces_from_plates};
-pub use html::{render_html, ReportMeta};
+pub use html::{render_html, ContactComparison, ContactFoot, ReportMeta};
 pub use output::{changes, changes_csv, curves_table, parameters_csv, parameters_table, ParamChange};
 pub use params::*;
 

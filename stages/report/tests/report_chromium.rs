@@ -280,6 +280,7 @@ fn report_renders_in_headless_chromium() {
         notes: vec![
             "Joint angles and torques in this test are generated curves, not inverse kinematics or dynamics.".into(),
         ],
+        contact: vec![],
     };
     let rcfg = ReportConfig::default();
     let html = render_html(&meta, &params, &rcfg);

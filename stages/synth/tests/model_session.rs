@@ -436,3 +436,54 @@ fn thesis_session_generates_all_trials() {
     }
     let _ = Orthosis::Locked;
 }
+
+/// The normal walk's swing foot clears the floor: over a whole cycle of the built-in model's
+/// walk, the sole points of the calcaneus frame from the heel to 0.165 m ahead (where the
+/// contact layouts' front units sit, 0.02 m below the origin) stay above the floor (y = 0,
+/// model axes) by at least 2 mm over 10–90 % of swing and 10 mm over 25–75 %, and touch it
+/// (within 1 mm) at mid-stance. Before the swing lift accounted for the toes-down pitch
+/// (`TOE_REACH_M` = 0), they went 9.0 mm into the floor (measured here).
+#[test]
+fn normal_walk_swing_sole_clears_the_floor() {
+    use gaitlab_synth::motion::{solve_motion, Limb};
+    let model = gaitlab_body::builtin::fullbody();
+    let p = MotionParams::normal();
+    let times: Vec<f64> = (0..=120).map(|k| k as f64 * p.cycle_s / 120.0).collect();
+    let frames = solve_motion(&model, &p, &times).unwrap();
+    let mut ws = Workspace::<f64>::new(&model);
+    let sole: Vec<Vector3<f64>> = [-0.02, 0.05, 0.10, 0.165]
+        .iter()
+        .map(|&x| Vector3::new(x, -0.02, 0.0))
+        .collect();
+    let (mut swing_low, mut mid_low, mut stance_low) = (f64::INFINITY, f64::INFINITY, f64::INFINITY);
+    for (k, &t) in times.iter().enumerate() {
+        forward_kinematics(&model, &mut ws, &frames.q[k]);
+        for (limb, body) in [(Limb::LeftFoot, "calcn_l"), (Limb::RightFoot, "calcn_r")] {
+            let b = model.body_index(body).unwrap();
+            let low = sole
+                .iter()
+                .map(|pt| (ws.pos[b] + ws.rot[b] * pt).y)
+                .fold(f64::INFINITY, f64::min);
+            let st = p.limb_state(limb, t);
+            if st.contact {
+                if (st.frac - 0.25).abs() < 0.1 {
+                    stance_low = stance_low.min(low.abs());
+                }
+            } else if st.frac > 0.1 && st.frac < 0.9 {
+                swing_low = swing_low.min(low);
+                if st.frac > 0.25 && st.frac < 0.75 {
+                    mid_low = mid_low.min(low);
+                }
+            }
+        }
+    }
+    println!(
+        "swing: lowest sole point {:.1} mm (10-90 %), {:.1} mm (25-75 %); mid-stance |lowest| {:.2} mm",
+        1e3 * swing_low,
+        1e3 * mid_low,
+        1e3 * stance_low
+    );
+    assert!(swing_low > 0.002, "swing sole {swing_low} m");
+    assert!(mid_low > 0.01, "mid-swing sole {mid_low} m");
+    assert!(stance_low < 0.001, "mid-stance sole {stance_low} m off the floor");
+}

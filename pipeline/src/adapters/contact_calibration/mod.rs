@@ -121,7 +121,7 @@ struct Config {
 }
 
 /// The trial `[contact]` calibrates on.
-fn chosen_trial<'a>(s: &'a Session, spec: &ContactSpec) -> Result<&'a crate::session::Trial, String> {
+pub(crate) fn chosen_trial<'a>(s: &'a Session, spec: &ContactSpec) -> Result<&'a crate::session::Trial, String> {
     if spec.trial.is_empty() {
         return s
             .file
@@ -234,7 +234,9 @@ impl StageDef<Session> for ContactCalibration {
         out.json("diagnostics", diagnostics_json(&diag));
         out.file("steps.md", steps_md(trial, &cycle, &r).into_bytes());
         out.table("solution", gait::solution_table(&r.solution).map_err(|e| internal(e.to_string()))?);
-        out.table("contact_grf", contact_grf_table(&r));
+        let sol = &r.solution;
+        let last_cm = &r.steps.last().expect("a schedule has steps").cm_grf;
+        out.table("contact_grf", contact_grf_table(&sol.time, &sol.grf_bodies, last_cm, &sol.grf_exp));
         let last = r.steps.last().expect("a schedule has steps");
         out.note(format!(
             "trial {trial}: {} steps, {} iterations, {:.1} s; contact-model GRF RMSE {:.1} N, {:.1} N m",
@@ -250,7 +252,7 @@ impl StageDef<Session> for ContactCalibration {
 
 /// The scaled model's foot factors (`scale`'s summary): calcaneus and toes of the right foot
 /// (left and right share the layout, mirrored).
-fn foot_scales(inp: &Inputs) -> Result<gaitlab_contact::layout::FootScales, StageError> {
+pub(crate) fn foot_scales(inp: &Inputs) -> Result<gaitlab_contact::layout::FootScales, StageError> {
     let sum = inp.json(&node("scale", super::scale::UNIT), "summary")?;
     let f = |b: &str| -> Result<[f64; 3], StageError> {
         serde_json::from_value(sum["factors"][b].clone())
@@ -372,18 +374,17 @@ fn steps_md(trial: &str, cycle: &gaitlab_mocap::events::Cycle, r: &CalibrationRe
 }
 
 /// `time_s`, then per foot the contact model's and the measured wrench (`<body>_cm_fx` …,
-/// `<body>_exp_fx` …), at the last step's mesh nodes.
-fn contact_grf_table(r: &CalibrationResult) -> Table {
-    let sol = &r.solution;
-    let last = r.steps.last().expect("a schedule has steps");
+/// `<body>_exp_fx` …) at the mesh nodes `time_s`; the measured one is zero where no plate
+/// measures. Shared with `dc_cycle`.
+pub(crate) fn contact_grf_table(time_s: &[f64], bodies: &[String], cm: &[Vec<[f64; 6]>], exp: &[Vec<[f64; 6]>]) -> Table {
     let mut t = Table::new();
-    t.push("time_s", sol.time.clone()).expect("fresh");
+    t.push("time_s", time_s.to_vec()).expect("fresh");
     let comp = ["fx", "fy", "fz", "mx", "my", "mz"];
-    for (f, body) in sol.grf_bodies.iter().enumerate() {
+    for (f, body) in bodies.iter().enumerate() {
         for (k, c) in comp.iter().enumerate() {
-            t.push(format!("{body}_cm_{c}"), last.cm_grf[f].iter().map(|w| w[k]).collect())
+            t.push(format!("{body}_cm_{c}"), cm[f].iter().map(|w| w[k]).collect())
                 .expect("one value per node");
-            t.push(format!("{body}_exp_{c}"), sol.grf_exp[f].iter().map(|w| w[k]).collect())
+            t.push(format!("{body}_exp_{c}"), exp[f].iter().map(|w| w[k]).collect())
                 .expect("one value per node");
         }
     }

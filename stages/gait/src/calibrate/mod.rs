@@ -333,6 +333,8 @@ pub(crate) struct ContactWrenches {
     /// `per_node[f][n]`: force (3) and moment about the hindfoot origin (3), ground frame;
     /// zero at the nodes not evaluated.
     pub per_node: Vec<Vec<[f64; 6]>>,
+    /// `measured[f][n]`: a plate measures foot `f` in stance at node `n`.
+    pub measured: Vec<Vec<bool>>,
     pub rmse_grf_n_mean: f64,
     pub rmse_grm_nm_mean: f64,
 }
@@ -350,12 +352,14 @@ pub(crate) fn contact_wrenches(
     let mut ws = Workspace::<f64>::new(model);
     let nq = tr.q.len();
     let mut per_node = vec![];
+    let mut measured = vec![];
     let (mut ef, mut em) = (vec![], vec![]);
     for (fi, f) in reference.grf.iter().enumerate() {
         let side = side_of(&f.body)?;
         let bodies = FootBodies::find(model, side).map_err(|e| GaitError::Input(e.to_string()))?;
         let pts = setup.layout.unit_positions_m(side, &setup.scales);
         let mut series = vec![[0.0; 6]; tr.time.len()];
+        let mut on_plate = vec![false; tr.time.len()];
         let mut sq = [0.0; 6];
         let mut count = 0usize;
         for (n, &t) in tr.time.iter().enumerate() {
@@ -366,6 +370,7 @@ pub(crate) fn contact_wrenches(
             } else {
                 j
             };
+            on_plate[n] = f.stance[j];
             if !(everywhere || f.stance[j]) {
                 continue;
             }
@@ -391,10 +396,12 @@ pub(crate) fn contact_wrenches(
             }
         }
         per_node.push(series);
+        measured.push(on_plate);
     }
     let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
     Ok(ContactWrenches {
         per_node,
+        measured,
         rmse_grf_n_mean: mean(&ef),
         rmse_grm_nm_mean: mean(&em),
     })

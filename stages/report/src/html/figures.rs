@@ -357,3 +357,66 @@ fn map_figure(h: &mut String, g: &Group, gps: &Gps) {
     );
     let _ = write!(h, "<figcaption>Normative data: {}. GVS = RMS over 51 points (2 % steps) of the difference from the normative mean, averaged over cycles; GPS = RMS of the GVS (Baker et al. 2009). Overall GPS {:.2}°, left {:.2}°, right {:.2}°.</figcaption></figure>", esc(&gps.normative), gps.overall, gps.left, gps.right);
 }
+
+/// Ground contact model: per solved cycle and foot, the contact model's force components
+/// (solid) against the plates' (dashed), with the RMSE where the plates measure.
+pub(super) fn contact(h: &mut String, r: &Report, sec: &mut usize) {
+    if r.meta.contact.is_empty() {
+        return;
+    }
+    const MODEL: Rgb = (31, 119, 180);
+    const PLATES: Rgb = (40, 44, 52);
+    open_section(h, sec, "class=\"block contact\" id=\"contact\"", "Ground contact model");
+    legend(
+        h,
+        [
+            ("contact model".to_string(), MODEL, false),
+            ("force plates".to_string(), PLATES, true),
+        ]
+        .into_iter(),
+    );
+    for c in &r.meta.contact {
+        let _ = write!(
+            h,
+            "<h3>{} – {}: contact model against the plates, RMSE {:.1} N (forces), {:.1} N·m (moments)</h3>",
+            esc(&c.trial),
+            esc(&c.source),
+            c.rmse_force_n,
+            c.rmse_moment_nm
+        );
+        let _ = write!(h, "<div class=\"fig-grid three\" data-trial=\"{}\">", esc(&c.trial));
+        let zeros = vec![0.0; c.percent.len()];
+        for f in &c.feet {
+            for (k, axis) in ["x (forward)", "y (vertical)", "z (lateral)"].iter().enumerate() {
+                let series = [
+                    Series {
+                        color: MODEL,
+                        dashed: false,
+                        mean: &f.model_n[k],
+                        sd: &zeros,
+                        cycles: None,
+                        foot_off_pct: None,
+                    },
+                    Series {
+                        color: PLATES,
+                        dashed: true,
+                        mean: &f.measured_n[k],
+                        sd: &zeros,
+                        cycles: None,
+                        foot_off_pct: None,
+                    },
+                ];
+                let _ = write!(h, "<figure class=\"panel\" data-key=\"{}_{k}\">", esc(&f.body));
+                push_svg(
+                    h,
+                    plots::curve_panel(&format!("{} force {axis}", f.body), "N", &series, None, (380, 250)),
+                );
+                h.push_str("</figure>");
+            }
+        }
+        h.push_str("</div>");
+    }
+    h.push_str(
+        "<p class=\"caption\">Ground reaction forces on each foot (N, ground frame: x forward, y up, z lateral) over the solved window: the calibrated contact model at the dynamically consistent motion against the force plates.</p></section>\n",
+    );
+}
