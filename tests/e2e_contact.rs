@@ -94,8 +94,15 @@ fn contact_calibration_converges_on_the_demo_walk_and_agrees_with_the_plates() {
     let text = std::fs::read_to_string(&s).unwrap();
     std::fs::write(&s, format!("{text}\n[dc_cycle]\nenabled = true\n")).unwrap();
     let o = run_ok(&["run", sp]);
-    let ran = ran_nodes(&o);
-    assert_eq!(ran, vec!["dc_cycle/walk_normal".to_string()], "{}", stderr(&o));
+    let mut ran = ran_nodes(&o);
+    ran.sort();
+    // the report now shows the DC cycle's contact model instead of the calibration's
+    assert_eq!(
+        ran,
+        vec!["dc_cycle/walk_normal".to_string(), "report/session".to_string()],
+        "{}",
+        stderr(&o)
+    );
     let st = stdout(&run_ok(&["status", sp]));
     assert!(
         st.lines()
@@ -153,6 +160,12 @@ fn contact_calibration_converges_on_the_demo_walk_and_agrees_with_the_plates() {
         }
     }
     assert!(stance > 30 && swing > 10, "{stance} stance, {swing} swing nodes");
+    // the clinical report shows the contact model against the plates, with the DC cycle's RMSE
+    let html = std::fs::read_to_string(show(&s, "report/session", "report.html")).unwrap();
+    let sec = &html[html.find("id=\"contact\"").expect("contact section")..];
+    assert!(sec.contains("walk_normal – DC cycle"), "{}", &sec[..400.min(sec.len())]);
+    assert!(sec.contains(&format!("RMSE {cm_f:.1} N")), "{}", &sec[..400.min(sec.len())]);
+    assert_eq!(sec.matches("<figure class=\"panel\"").count(), 6, "3 force components x 2 feet");
 }
 
 #[test]

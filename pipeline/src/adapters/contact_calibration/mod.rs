@@ -55,6 +55,8 @@ pub struct ContactSpec {
     pub stiffness_from_load: bool,
     /// Prepend a feasibility step (K free, the first step's tolerances × this factor); 0: none.
     pub feasibility_factor: f64,
+    /// ripopt's print level (0: quiet; 5: one line per iteration on stderr).
+    pub solver_print_level: u8,
 }
 
 impl Default for ContactSpec {
@@ -72,6 +74,7 @@ impl Default for ContactSpec {
             max_iterations: 1000,
             stiffness_from_load: false,
             feasibility_factor: 0.0,
+            solver_print_level: 0,
         }
     }
 }
@@ -216,6 +219,7 @@ impl StageDef<Session> for ContactCalibration {
                 intervals: c.contact.intervals,
                 reduction: gait::Reduction::Fraction(c.contact.residual_fraction),
                 max_iter: c.contact.max_iterations,
+                print_level: c.contact.solver_print_level,
                 ..gait::TrackConfig::default()
             },
             steps,
