@@ -17,7 +17,7 @@
 //! previous solution (`track`).
 
 use crate::error::{FitError, Result};
-use gaitlab_body::{forward_kinematics, marker_jacobian, marker_positions, CoordKind, Model, Workspace};
+use gaitlab_body::{forward_kinematics, marker_jacobian, marker_positions, ChainJacobian, CoordKind, Model, Workspace};
 use nalgebra::{DMatrix, DVector, Vector3};
 use std::path::Path;
 
@@ -121,6 +121,13 @@ pub struct IkOptions {
     pub max_iterations: usize,
     /// The minimiser.
     pub method: IkMethod,
+    /// Threads of [`inverse_kinematics`] (0: all cores). The results do not depend on it.
+    pub threads: usize,
+    /// [`inverse_kinematics`] solves the frames in blocks of about this many (evenly sized,
+    /// from the frame count alone); each block's first frame starts from the fixed start (the
+    /// default pose or `q0`) and the others warm-start from the block's previous frames. The
+    /// blocks are what the threads share. 0: one block (every frame warm-started).
+    pub block_frames: usize,
 }
 
 /// How a frame is minimised.
@@ -144,6 +151,8 @@ impl Default for IkOptions {
             objective_tolerance: 1e-14,
             max_iterations: 200,
             method: IkMethod::LevenbergMarquardt,
+            threads: 1,
+            block_frames: 30,
         }
     }
 }
@@ -161,6 +170,8 @@ pub struct IkSolver<'m> {
     lo: Vec<f64>,
     hi: Vec<f64>,
     opts: IkOptions,
+    /// Per task marker: its body, offset and compact Jacobian chain.
+    chains: Vec<(Option<usize>, Vector3<f64>, ChainJacobian)>,
 }
 
 /// Per-thread scratch of an [`IkSolver`].
@@ -172,6 +183,21 @@ pub struct IkScratch {
     r: DVector<f64>,
     jr: DMatrix<f64>,
     q_try: Vec<f64>,
+    // --- the Levenberg–Marquardt path (compact normal equations)
+    /// Per task marker: weight factor `w / (2 Σw)` of this frame (0 when missing), ground
+    /// position and residual `p − e` at the last evaluation.
+    cw: Vec<f64>,
+    tpos: Vec<Vector3<f64>>,
+    d: Vec<Vector3<f64>>,
+    /// One marker's compact Jacobian.
+    jb: Vec<Vector3<f64>>,
+    /// Gauss–Newton matrix (n × n, row-major) and gradient of `f`'s half.
+    h: Vec<f64>,
+    g: Vec<f64>,
+    /// Free variables, the damped system (factored in place) and its solution.
+    idx: Vec<usize>,
+    a: Vec<f64>,
+    b: Vec<f64>,
 }
 
 /// Outcome of one frame.
@@ -231,7 +257,15 @@ impl<'m> IkSolver<'m> {
                 hi[g] = c.def.range[1];
             }
         }
+        let chains = mk
+            .iter()
+            .map(|&(i, _)| {
+                let m = model.marker(i);
+                (m.body, m.offset, ChainJacobian::new(model, m.body))
+            })
+            .collect();
         Ok(IkSolver {
+            chains,
             model,
             markers: mk,
             marker_names: names,
@@ -261,6 +295,15 @@ impl<'m> IkSolver<'m> {
             r: DVector::zeros(nr),
             jr: DMatrix::zeros(nr, n),
             q_try: vec![0.0; n],
+            cw: vec![0.0; self.markers.len()],
+            tpos: vec![Vector3::zeros(); self.markers.len()],
+            d: vec![Vector3::zeros(); self.markers.len()],
+            jb: vec![Vector3::zeros(); self.chains.iter().map(|c| c.2.dofs.len()).max().unwrap_or(0)],
+            h: vec![0.0; n * n],
+            g: vec![0.0; n],
+            idx: Vec::with_capacity(n),
+            a: vec![0.0; n * n],
+            b: vec![0.0; n],
         }
     }
 
@@ -333,54 +376,56 @@ impl<'m> IkSolver<'m> {
             let (f, it) = self.solve_like_simbody(s, q, targets, coord_targets, accuracy);
             return self.frame_fit(s, q, targets, coord_targets, f, it);
         }
+        self.frame_weights(s, targets);
         let mut lambda = 1e-8;
-        let mut f = self.eval(s, q, targets, coord_targets, true);
+        // the workspace holds the kinematics of q at the top of every iteration
+        let mut f = self.eval_lm(s, q, targets, coord_targets);
         let mut it = 0;
-        let mut free = vec![true; n];
-        while it < self.opts.max_iterations {
+        'outer: while it < self.opts.max_iterations {
             it += 1;
-            // gradient and Gauss-Newton matrix of 0.5 |r|^2 (f = |r|^2)
-            let g = s.jr.tr_mul(&s.r);
-            let h = s.jr.tr_mul(&s.jr);
+            self.normal_equations(s, q, coord_targets);
+            s.idx.clear();
             for k in 0..n {
-                let at_lo = q[k] <= self.lo[k] && g[k] > 0.0;
-                let at_hi = q[k] >= self.hi[k] && g[k] < 0.0;
-                free[k] = !(at_lo || at_hi);
+                let at_lo = q[k] <= self.lo[k] && s.g[k] > 0.0;
+                let at_hi = q[k] >= self.hi[k] && s.g[k] < 0.0;
+                if !(at_lo || at_hi) {
+                    s.idx.push(k);
+                }
             }
-            let idx: Vec<usize> = (0..n).filter(|&k| free[k]).collect();
-            let nf = idx.len();
-            let hmax = (0..n).map(|k| h[(k, k)]).fold(0.0f64, f64::max).max(1e-30);
+            let nf = s.idx.len();
+            let hmax = (0..n).map(|k| s.h[k * n + k]).fold(0.0f64, f64::max).max(1e-30);
             let mut accepted = false;
             let mut step_inf = 0.0;
             for _ in 0..30 {
-                let mut a = DMatrix::zeros(nf, nf);
-                let mut b = DVector::zeros(nf);
-                for (i, &ki) in idx.iter().enumerate() {
-                    b[i] = -g[ki];
-                    for (j, &kj) in idx.iter().enumerate() {
-                        a[(i, j)] = h[(ki, kj)];
+                for i in 0..nf {
+                    let ki = s.idx[i];
+                    s.b[i] = -s.g[ki];
+                    for j in 0..=i {
+                        s.a[i * nf + j] = s.h[ki * n + s.idx[j]];
                     }
-                    a[(i, i)] += lambda * h[(ki, ki)] + 1e-12 * hmax;
+                    s.a[i * nf + i] += lambda * s.h[ki * n + ki] + 1e-12 * hmax;
                 }
-                let dx = match a.clone().cholesky() {
-                    Some(ch) => ch.solve(&b),
-                    None => {
-                        lambda = (lambda * 10.0).max(1e-6);
-                        continue;
-                    }
-                };
+                if !cholesky_solve(&mut s.a[..nf * nf], &mut s.b[..nf], nf) {
+                    lambda = (lambda * 10.0).max(1e-6);
+                    continue;
+                }
                 s.q_try.copy_from_slice(q);
-                for (i, &k) in idx.iter().enumerate() {
-                    s.q_try[k] = (q[k] + dx[i]).clamp(self.lo[k], self.hi[k]);
+                for (i, &k) in s.idx.iter().enumerate() {
+                    s.q_try[k] = (q[k] + s.b[i]).clamp(self.lo[k], self.hi[k]);
                 }
                 step_inf = (0..n).map(|k| (s.q_try[k] - q[k]).abs()).fold(0.0, f64::max);
+                if step_inf < self.opts.step_tolerance {
+                    // converged: the step is below the tolerance, take it unevaluated
+                    q.copy_from_slice(&s.q_try);
+                    break 'outer;
+                }
                 let qt = std::mem::take(&mut s.q_try);
-                let ft = self.eval(s, &qt, targets, coord_targets, false);
+                let ft = self.eval_lm(s, &qt, targets, coord_targets);
                 s.q_try = qt;
                 if ft.is_finite() && ft <= f {
                     let dec = f - ft;
                     q.copy_from_slice(&s.q_try);
-                    f = self.eval(s, q, targets, coord_targets, true);
+                    f = ft;
                     lambda = (lambda * 0.2).max(1e-12);
                     accepted = true;
                     if dec <= self.opts.objective_tolerance * f.max(1e-300) && step_inf < 1e-6 {
@@ -389,15 +434,118 @@ impl<'m> IkSolver<'m> {
                     break;
                 }
                 lambda *= 10.0;
-                if step_inf < self.opts.step_tolerance {
-                    break;
-                }
             }
             if !accepted || step_inf < self.opts.step_tolerance {
                 break;
             }
         }
-        self.frame_fit(s, q, targets, coord_targets, f, it)
+        let f = self.eval_lm(s, q, targets, coord_targets);
+        self.frame_fit_lm(s, f, it)
+    }
+
+    /// This frame's marker weight factors `w / (2 Σw)` over the present markers (0: missing).
+    fn frame_weights(&self, s: &mut IkScratch, targets: &[Vector3<f64>]) {
+        let present = |e: &Vector3<f64>| e.x.is_finite() && e.y.is_finite() && e.z.is_finite();
+        let wtot: f64 = self
+            .markers
+            .iter()
+            .zip(targets)
+            .filter(|(_, e)| present(e))
+            .map(|((_, w), _)| *w)
+            .sum();
+        for (t, (&(_, w), e)) in self.markers.iter().zip(targets).enumerate() {
+            s.cw[t] = if present(e) && wtot > 0.0 {
+                w / (2.0 * wtot)
+            } else {
+                0.0
+            };
+        }
+    }
+
+    /// Objective at q (kinematics left in the workspace, marker residuals in `s.d`).
+    fn eval_lm(&self, s: &mut IkScratch, q: &[f64], targets: &[Vector3<f64>], coord_targets: &[f64]) -> f64 {
+        forward_kinematics(self.model, &mut s.ws, q);
+        let mut f = 0.0;
+        for (t, (b, off, _)) in self.chains.iter().enumerate() {
+            let p = s.ws.point_in_ground(*b, off);
+            s.tpos[t] = p;
+            if s.cw[t] > 0.0 {
+                let d = p - targets[t];
+                s.d[t] = d;
+                f += s.cw[t] * d.norm_squared();
+            } else {
+                s.d[t] = Vector3::zeros();
+            }
+        }
+        for &(g, w, k) in &self.coords {
+            // Simbody QValue goal: (q - r)^2 / 2, times the task weight
+            let d = q[g] - coord_targets[k];
+            f += 0.5 * w * d * d;
+        }
+        f
+    }
+
+    /// Gauss–Newton matrix `JᵀJ` and gradient `Jᵀr` of the stacked weighted residuals at the
+    /// point of the last [`Self::eval_lm`] (q), from each marker's compact chain Jacobian.
+    fn normal_equations(&self, s: &mut IkScratch, q: &[f64], coord_targets: &[f64]) {
+        let n = q.len();
+        s.h.fill(0.0);
+        s.g.fill(0.0);
+        for (t, (_, _, chain)) in self.chains.iter().enumerate() {
+            let c = s.cw[t];
+            if c <= 0.0 {
+                continue;
+            }
+            chain.eval(&s.ws, &s.tpos[t], &mut s.jb);
+            let dofs = &chain.dofs;
+            let d = s.d[t];
+            for (a, &da) in dofs.iter().enumerate() {
+                let ja = c * s.jb[a];
+                s.g[da] += ja.dot(&d);
+                let row = &mut s.h[da * n..da * n + n];
+                for (b, &db) in dofs.iter().enumerate().skip(a) {
+                    row[db] += ja.dot(&s.jb[b]);
+                }
+            }
+        }
+        for &(g, w, k) in &self.coords {
+            s.h[g * n + g] += 0.5 * w;
+            s.g[g] += 0.5 * w * (q[g] - coord_targets[k]);
+        }
+        // dofs are ascending: the upper triangle is filled; mirror it
+        for i in 0..n {
+            for j in 0..i {
+                s.h[i * n + j] = s.h[j * n + i];
+            }
+        }
+    }
+
+    /// Marker errors of the frame [`Self::eval_lm`] last evaluated.
+    fn frame_fit_lm(&self, s: &IkScratch, f: f64, it: usize) -> FrameFit {
+        let mut err = vec![f64::NAN; self.markers.len()];
+        let (mut tot, mut mx, mut cnt, mut worst) = (0.0, 0.0, 0usize, None);
+        for t in 0..self.markers.len() {
+            if s.cw[t] > 0.0 {
+                let d = s.d[t].norm();
+                err[t] = d;
+                tot += d * d;
+                cnt += 1;
+                if d >= mx {
+                    mx = d;
+                    worst = Some(t);
+                }
+            }
+        }
+        let rms = if cnt > 0 { (tot / cnt as f64).sqrt() } else { f64::NAN };
+        FrameFit {
+            objective: f,
+            marker_error: err,
+            total_squared: tot,
+            rms,
+            max: if cnt > 0 { mx } else { f64::NAN },
+            worst,
+            iterations: it,
+        }
     }
 
     /// Simbody `Assembler::assemble` on this frame's goals (see [`IkMethod::OpensimAssembler`]):
@@ -489,6 +637,44 @@ impl<'m> IkSolver<'m> {
     }
 }
 
+/// Solve `a x = b` in place for symmetric positive definite `a` (n × n, row-major, lower
+/// triangle read): Cholesky, `b` becomes x. False when a pivot is not positive.
+fn cholesky_solve(a: &mut [f64], b: &mut [f64], n: usize) -> bool {
+    for j in 0..n {
+        let mut d = a[j * n + j];
+        for k in 0..j {
+            d -= a[j * n + k] * a[j * n + k];
+        }
+        if !(d > 0.0) {
+            return false;
+        }
+        let d = d.sqrt();
+        a[j * n + j] = d;
+        for i in j + 1..n {
+            let mut v = a[i * n + j];
+            for k in 0..j {
+                v -= a[i * n + k] * a[j * n + k];
+            }
+            a[i * n + j] = v / d;
+        }
+    }
+    for i in 0..n {
+        let mut v = b[i];
+        for k in 0..i {
+            v -= a[i * n + k] * b[k];
+        }
+        b[i] = v / a[i * n + i];
+    }
+    for i in (0..n).rev() {
+        let mut v = b[i];
+        for k in i + 1..n {
+            v -= a[k * n + i] * b[k];
+        }
+        b[i] = v / a[i * n + i];
+    }
+    true
+}
+
 /// Result of IK over a trial.
 #[derive(Debug, Clone, PartialEq)]
 pub struct IkResult {
@@ -557,41 +743,121 @@ pub fn inverse_kinematics(
         })?;
         cols.push(c);
     }
-    let mut s = solver.scratch();
-    let mut q = match q0 {
+    let start = match q0 {
         Some(q) => q.to_vec(),
         None => model.default_q(),
     };
+    let n = frames.1 + 1 - frames.0;
+    let blocks = frame_blocks(n, opts.block_frames);
+    let threads = match opts.threads {
+        0 => std::thread::available_parallelism().map_or(1, |t| t.get()),
+        t => t,
+    }
+    .min(blocks.len())
+    .max(1);
+    // one block: frames k in [b0, b1) of the range
+    let solve_block = |s: &mut IkScratch, (b0, b1): (usize, usize)| -> Result<Vec<(Vec<f64>, Vec<f64>, FrameFit)>> {
+        let mut out: Vec<(Vec<f64>, Vec<f64>, FrameFit)> = Vec::with_capacity(b1 - b0);
+        let mut q = start.clone();
+        for k in b0..b1 {
+            let fr = frames.0 + k;
+            let targets = solver.frame_targets(data, &cols, fr);
+            let ct: Vec<f64> = coords
+                .iter()
+                .map(|c| match &c.target {
+                    CoordinateTarget::Default => model
+                        .coordinate_index(&c.name)
+                        .map_or(0.0, |i| model.coordinate(i).def.default_value),
+                    CoordinateTarget::Value(v) => *v,
+                    CoordinateTarget::Trajectory(v) => v.get(k).copied().unwrap_or(f64::NAN),
+                })
+                .collect();
+            let fit = solver.solve(s, &mut q, &targets, &ct);
+            if q.iter().any(|v| !v.is_finite()) {
+                return Err(FitError::Numeric(format!("IK diverged at t = {}", data.times[fr])));
+            }
+            // the solve leaves the kinematics of q in the workspace
+            out.push((q.clone(), s.ws.cq.clone(), fit));
+        }
+        Ok(out)
+    };
+    let mut solved: Vec<Option<Result<Vec<(Vec<f64>, Vec<f64>, FrameFit)>>>> =
+        (0..blocks.len()).map(|_| None).collect();
+    if threads == 1 {
+        let mut s = solver.scratch();
+        for (b, &range) in blocks.iter().enumerate() {
+            let r = solve_block(&mut s, range);
+            let stop = r.is_err();
+            solved[b] = Some(r);
+            if stop {
+                break;
+            }
+        }
+    } else {
+        let next = std::sync::atomic::AtomicUsize::new(0);
+        let parts: Vec<Vec<(usize, Result<Vec<(Vec<f64>, Vec<f64>, FrameFit)>>)>> = std::thread::scope(|sc| {
+            let handles: Vec<_> = (0..threads)
+                .map(|_| {
+                    sc.spawn(|| {
+                        let mut s = solver.scratch();
+                        let mut mine = vec![];
+                        loop {
+                            let b = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                            if b >= blocks.len() {
+                                break;
+                            }
+                            mine.push((b, solve_block(&mut s, blocks[b])));
+                        }
+                        mine
+                    })
+                })
+                .collect();
+            handles
+                .into_iter()
+                .map(|h| h.join().expect("IK thread panicked"))
+                .collect()
+        });
+        for (b, r) in parts.into_iter().flatten() {
+            solved[b] = Some(r);
+        }
+    }
     let mut res = IkResult {
-        times: vec![],
+        times: Vec::with_capacity(n),
         coordinate_names: (0..model.n_coordinates())
             .map(|c| model.coordinate(c).def.name.clone())
             .collect(),
-        coordinates: vec![],
-        q: vec![],
+        coordinates: Vec::with_capacity(n),
+        q: Vec::with_capacity(n),
         marker_names: solver.marker_names().to_vec(),
-        frames: vec![],
+        frames: Vec::with_capacity(n),
     };
-    for (k, fr) in (frames.0..=frames.1).enumerate() {
-        let targets = solver.frame_targets(data, &cols, fr);
-        let ct: Vec<f64> = coords
-            .iter()
-            .map(|c| match &c.target {
-                CoordinateTarget::Default => model
-                    .coordinate_index(&c.name)
-                    .map_or(0.0, |i| model.coordinate(i).def.default_value),
-                CoordinateTarget::Value(v) => *v,
-                CoordinateTarget::Trajectory(v) => v.get(k).copied().unwrap_or(f64::NAN),
-            })
-            .collect();
-        let fit = solver.solve(&mut s, &mut q, &targets, &ct);
-        if q.iter().any(|v| !v.is_finite()) {
-            return Err(FitError::Numeric(format!("IK diverged at t = {}", data.times[fr])));
+    // blocks in order: the first error (earliest frame) wins
+    for (b, r) in solved.into_iter().enumerate() {
+        let block = r.expect("every block is solved unless an earlier one failed")?;
+        for (k, (q, c, fit)) in block.into_iter().enumerate() {
+            res.times.push(data.times[frames.0 + blocks[b].0 + k]);
+            res.coordinates.push(c);
+            res.q.push(q);
+            res.frames.push(fit);
         }
-        res.times.push(data.times[fr]);
-        res.coordinates.push(solver.all_coordinates(&mut s, &q));
-        res.q.push(q.clone());
-        res.frames.push(fit);
     }
     Ok(res)
+}
+
+/// `n` frames as blocks `[b0, b1)` of about `size` frames, evenly sized (the first `n % nb`
+/// one longer); `size` 0: one block. Depends on `n` and `size` only.
+pub fn frame_blocks(n: usize, size: usize) -> Vec<(usize, usize)> {
+    if n == 0 {
+        return vec![];
+    }
+    let nb = if size == 0 { 1 } else { n.div_ceil(size) };
+    let (base, extra) = (n / nb, n % nb);
+    let mut out = Vec::with_capacity(nb);
+    let mut b0 = 0;
+    for b in 0..nb {
+        let len = base + usize::from(b < extra);
+        out.push((b0, b0 + len));
+        b0 += len;
+    }
+    out
 }
