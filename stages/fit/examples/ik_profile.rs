@@ -32,12 +32,17 @@ fn main() {
     .unwrap();
     let setup = r.join("IK/ik_setup_walk.xml");
     let reps: usize = std::env::args().nth(1).and_then(|a| a.parse().ok()).unwrap_or(5);
+    let threads: usize = std::env::args().nth(2).and_then(|a| a.parse().ok()).unwrap_or(1);
+    let opts = gaitlab_fit::IkOptions {
+        threads,
+        ..gaitlab_fit::IkOptions::default()
+    };
     let mut best = f64::INFINITY;
     let mut best_solve = f64::INFINITY;
     let mut sum = None;
     for _ in 0..reps {
         let t = Instant::now();
-        let s = gaitlab_fit::run_ik_setup(&setup).unwrap();
+        let s = gaitlab_fit::run_ik_setup_with(&setup, opts).unwrap();
         best = best.min(t.elapsed().as_secs_f64());
         best_solve = best_solve.min(s.wall_s);
         sum = Some(s);
@@ -46,7 +51,7 @@ fn main() {
     let n = s.result.times.len();
     let its: usize = s.result.frames.iter().map(|f| f.iterations).sum();
     println!(
-        "frames {n}: whole {:.3} ms/frame, solve {:.3} ms/frame, iterations {:.2}/frame (max {}), rms {:.6}",
+        "threads {threads}, frames {n}: whole {:.3} ms/frame, solve {:.3} ms/frame, iterations {:.2}/frame (max {}), rms {:.6}",
         1e3 * best / n as f64,
         1e3 * best_solve / n as f64,
         its as f64 / n as f64,

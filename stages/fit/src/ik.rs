@@ -11,10 +11,13 @@
 //! the ranges of clamped coordinates (`Assembler::restrictQ`), locked coordinates held at their
 //! defaults and coupled coordinates following their couplers (body's dependent coordinates).
 //! The solver is a projected Levenberg–Marquardt on the stacked weighted residuals with body's
-//! analytic marker Jacobian: variables at a bound whose gradient pushes outward are frozen, the
-//! rest take a damped Gauss–Newton step, and the result is projected onto the box. The first
+//! analytic marker Jacobian (compact per marker: only the coordinates of its chain; `JᵀJ` and
+//! `Jᵀr` accumulated marker by marker): variables at a bound whose gradient pushes outward are
+//! frozen, the rest take a damped Gauss–Newton step, and the result is projected onto the box.
+//! A trial is solved in fixed blocks of frames ([`IkOptions::block_frames`]): a block's first
 //! frame starts from the model's default pose (OpenSim `assemble`), later frames from the
-//! previous solution (`track`).
+//! previous solutions (`track`, extrapolated). Blocks run on [`IkOptions::threads`] threads with
+//! results independent of the thread count.
 
 use crate::error::{FitError, Result};
 use gaitlab_body::{forward_kinematics, marker_jacobian, marker_positions, ChainJacobian, CoordKind, Model, Workspace};
@@ -125,8 +128,10 @@ pub struct IkOptions {
     pub threads: usize,
     /// [`inverse_kinematics`] solves the frames in blocks of about this many (evenly sized,
     /// from the frame count alone); each block's first frame starts from the fixed start (the
-    /// default pose or `q0`) and the others warm-start from the block's previous frames. The
-    /// blocks are what the threads share. 0: one block (every frame warm-started).
+    /// default pose or `q0`), its second from the first's solution and the others from the
+    /// previous solution extrapolated at the last step's velocity (`2 q₋₁ − q₋₂`). The blocks
+    /// are what the threads share, so the results do not depend on the thread count. 0: one
+    /// block.
     pub block_frames: usize,
 }
 
@@ -152,7 +157,7 @@ impl Default for IkOptions {
             max_iterations: 200,
             method: IkMethod::LevenbergMarquardt,
             threads: 1,
-            block_frames: 30,
+            block_frames: 60,
         }
     }
 }
@@ -370,6 +375,18 @@ impl<'m> IkSolver<'m> {
 
     /// Solve one frame in place (q: generalised coordinates, warm start on entry).
     pub fn solve(&self, s: &mut IkScratch, q: &mut [f64], targets: &[Vector3<f64>], coord_targets: &[f64]) -> FrameFit {
+        self.solve_n(s, q, targets, coord_targets, self.opts.max_iterations)
+    }
+
+    /// [`Self::solve`] with at most `max_iterations` Levenberg–Marquardt iterations.
+    fn solve_n(
+        &self,
+        s: &mut IkScratch,
+        q: &mut [f64],
+        targets: &[Vector3<f64>],
+        coord_targets: &[f64],
+        max_iterations: usize,
+    ) -> FrameFit {
         let n = q.len();
         self.clamp(q);
         if let IkMethod::OpensimAssembler { accuracy } = self.opts.method {
@@ -381,7 +398,7 @@ impl<'m> IkSolver<'m> {
         // the workspace holds the kinematics of q at the top of every iteration
         let mut f = self.eval_lm(s, q, targets, coord_targets);
         let mut it = 0;
-        'outer: while it < self.opts.max_iterations {
+        'outer: while it < max_iterations {
             it += 1;
             self.normal_equations(s, q, coord_targets);
             s.idx.clear();
@@ -721,7 +738,7 @@ impl IkResult {
 
 /// Run IK on frames `[first, last]` of `data`. Task markers absent from the data are an error
 /// naming the marker and the data file; markers absent in single frames (NaN) are dropped from
-/// those frames only. `q0`: start of the first frame (None: the model's default pose).
+/// those frames only. `q0`: start of each block's first frame (None: the model's default pose).
 pub fn inverse_kinematics(
     model: &Model,
     data: &MarkerFrames,
@@ -755,38 +772,99 @@ pub fn inverse_kinematics(
     }
     .min(blocks.len())
     .max(1);
-    // one block: frames k in [b0, b1) of the range
-    let solve_block = |s: &mut IkScratch, (b0, b1): (usize, usize)| -> Result<Vec<(Vec<f64>, Vec<f64>, FrameFit)>> {
-        let mut out: Vec<(Vec<f64>, Vec<f64>, FrameFit)> = Vec::with_capacity(b1 - b0);
+    // the targets of frame k of the range
+    let inputs = |k: usize| {
+        let targets = solver.frame_targets(data, &cols, frames.0 + k);
+        let ct: Vec<f64> = coords
+            .iter()
+            .map(|c| match &c.target {
+                CoordinateTarget::Default => model
+                    .coordinate_index(&c.name)
+                    .map_or(0.0, |i| model.coordinate(i).def.default_value),
+                CoordinateTarget::Value(v) => *v,
+                CoordinateTarget::Trajectory(v) => v.get(k).copied().unwrap_or(f64::NAN),
+            })
+            .collect();
+        (targets, ct)
+    };
+    // solve frame k from q (in place), at most `max_it` iterations
+    let solve_frame = |s: &mut IkScratch, q: &mut Vec<f64>, k: usize, max_it: usize| -> Result<FrameOut> {
+        let (targets, ct) = inputs(k);
+        let fit = solver.solve_n(s, q, &targets, &ct, max_it);
+        if q.iter().any(|v| !v.is_finite()) {
+            return Err(FitError::Numeric(format!(
+                "IK diverged at t = {}",
+                data.times[frames.0 + k]
+            )));
+        }
+        // the solve leaves the kinematics of q in the workspace
+        Ok((q.clone(), s.ws.cq.clone(), fit))
+    };
+    // The first frame of every block, in order (sequential): block 0's from the fixed start,
+    // block b's tracked from block b-1's first frame through every TRACK_STRIDE-th frame in
+    // between (TRACK_ITERATIONS iterations each) and then solved in full. Cold starts in the
+    // middle of a trial can land in another local minimum (an arm at a bound); tracking keeps
+    // the block starts in the basin the frame-to-frame warm start follows.
+    let full = opts.max_iterations;
+    let mut firsts: Vec<FrameOut> = Vec::with_capacity(blocks.len());
+    // an error while tracking: reported after the blocks before it
+    let mut track_err = None;
+    {
+        let mut s = solver.scratch();
         let mut q = start.clone();
-        for k in b0..b1 {
-            let fr = frames.0 + k;
-            let targets = solver.frame_targets(data, &cols, fr);
-            let ct: Vec<f64> = coords
-                .iter()
-                .map(|c| match &c.target {
-                    CoordinateTarget::Default => model
-                        .coordinate_index(&c.name)
-                        .map_or(0.0, |i| model.coordinate(i).def.default_value),
-                    CoordinateTarget::Value(v) => *v,
-                    CoordinateTarget::Trajectory(v) => v.get(k).copied().unwrap_or(f64::NAN),
-                })
-                .collect();
-            let fit = solver.solve(s, &mut q, &targets, &ct);
-            if q.iter().any(|v| !v.is_finite()) {
-                return Err(FitError::Numeric(format!("IK diverged at t = {}", data.times[fr])));
+        let mut track = || -> Result<()> {
+            firsts.push(solve_frame(&mut s, &mut q, 0, full)?);
+            for b in 1..blocks.len() {
+                let (a, e) = (blocks[b - 1].0, blocks[b].0);
+                let (mut f1, mut p1) = (a, firsts[b - 1].0.clone());
+                let mut p2: Option<(usize, Vec<f64>)> = None;
+                loop {
+                    let f = (f1 + TRACK_STRIDE).min(e);
+                    let mut q = p1.clone();
+                    if let Some((f2, p2)) = &p2 {
+                        let r = (f - f1) as f64 / (f1 - f2) as f64;
+                        for g in 0..q.len() {
+                            q[g] = p1[g] + r * (p1[g] - p2[g]);
+                        }
+                    }
+                    if f == e {
+                        firsts.push(solve_frame(&mut s, &mut q, f, full)?);
+                        break;
+                    }
+                    solve_frame(&mut s, &mut q, f, TRACK_ITERATIONS)?;
+                    p2 = Some((f1, std::mem::replace(&mut p1, q)));
+                    f1 = f;
+                }
             }
-            // the solve leaves the kinematics of q in the workspace
-            out.push((q.clone(), s.ws.cq.clone(), fit));
+            Ok(())
+        };
+        if let Err(e) = track() {
+            track_err = Some(e);
+        }
+    }
+    let blocks = &blocks[..firsts.len()];
+    // one block: frames k in [b0, b1) of the range, its first frame solved
+    let solve_block = |s: &mut IkScratch, (b0, b1): (usize, usize), first: FrameOut| -> Result<Vec<FrameOut>> {
+        let mut out: Vec<FrameOut> = Vec::with_capacity(b1 - b0);
+        let mut q = first.0.clone();
+        out.push(first);
+        for k in b0 + 1..b1 {
+            // warm start: the block's last solution extrapolated at its velocity
+            if k >= b0 + 2 {
+                let (q1, q2) = (&out[k - b0 - 1].0, &out[k - b0 - 2].0);
+                for g in 0..q.len() {
+                    q[g] = 2.0 * q1[g] - q2[g];
+                }
+            }
+            out.push(solve_frame(s, &mut q, k, full)?);
         }
         Ok(out)
     };
-    let mut solved: Vec<Option<Result<Vec<(Vec<f64>, Vec<f64>, FrameFit)>>>> =
-        (0..blocks.len()).map(|_| None).collect();
+    let mut solved: Vec<Option<Result<Vec<FrameOut>>>> = (0..blocks.len()).map(|_| None).collect();
     if threads == 1 {
         let mut s = solver.scratch();
-        for (b, &range) in blocks.iter().enumerate() {
-            let r = solve_block(&mut s, range);
+        for (b, (&range, first)) in blocks.iter().zip(firsts).enumerate() {
+            let r = solve_block(&mut s, range, first);
             let stop = r.is_err();
             solved[b] = Some(r);
             if stop {
@@ -795,7 +873,9 @@ pub fn inverse_kinematics(
         }
     } else {
         let next = std::sync::atomic::AtomicUsize::new(0);
-        let parts: Vec<Vec<(usize, Result<Vec<(Vec<f64>, Vec<f64>, FrameFit)>>)>> = std::thread::scope(|sc| {
+        let firsts: Vec<std::sync::Mutex<Option<FrameOut>>> =
+            firsts.into_iter().map(|f| std::sync::Mutex::new(Some(f))).collect();
+        let parts: Vec<Vec<(usize, Result<Vec<FrameOut>>)>> = std::thread::scope(|sc| {
             let handles: Vec<_> = (0..threads)
                 .map(|_| {
                     sc.spawn(|| {
@@ -806,7 +886,8 @@ pub fn inverse_kinematics(
                             if b >= blocks.len() {
                                 break;
                             }
-                            mine.push((b, solve_block(&mut s, blocks[b])));
+                            let first = firsts[b].lock().expect("not poisoned").take().expect("taken once");
+                            mine.push((b, solve_block(&mut s, blocks[b], first)));
                         }
                         mine
                     })
@@ -841,8 +922,19 @@ pub fn inverse_kinematics(
             res.frames.push(fit);
         }
     }
-    Ok(res)
+    match track_err {
+        Some(e) => Err(e),
+        None => Ok(res),
+    }
 }
+
+/// One solved frame: generalised coordinates, all model coordinates, the fit.
+type FrameOut = (Vec<f64>, Vec<f64>, FrameFit);
+
+/// Block starts are tracked through every `TRACK_STRIDE`-th frame ...
+const TRACK_STRIDE: usize = 4;
+/// ... with this many iterations per tracked frame.
+const TRACK_ITERATIONS: usize = 2;
 
 /// `n` frames as blocks `[b0, b1)` of about `size` frames, evenly sized (the first `n % nb`
 /// one longer); `size` 0: one block. Depends on `n` and `size` only.

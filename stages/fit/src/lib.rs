@@ -36,5 +36,6 @@ pub mod scale;
 pub mod setup;
 
 pub use setup::{
-    run_id_setup, run_ik_setup, run_scale_setup, run_scale_setup_with, IdSummary, IkSummary, ScaleSummary,
+    run_id_setup, run_ik_setup, run_ik_setup_with, run_scale_setup, run_scale_setup_with, IdSummary, IkSummary,
+    ScaleSummary,
 };

@@ -149,3 +149,45 @@ fn debug_kinematics_at_opensim_pose() {
         tasks.markers.len()
     );
 }
+
+/// Threads share fixed blocks of frames: 1 and 2 threads give the same coordinates (to 1e-9
+/// rad; in fact bit for bit), and the block starts (cold, from the default pose) land on the
+/// optimum the frame-to-frame warm start reaches (one block).
+#[test]
+fn rajagopal_ik_threads_agree() {
+    let Some((dir, _)) = setup_dir("raj-ik-threads") else {
+        return;
+    };
+    let setup = dir.join("IK/ik_setup_walk.xml");
+    let run = |threads: usize, block_frames: usize| {
+        let opts = gaitlab_fit::IkOptions {
+            threads,
+            block_frames,
+            ..gaitlab_fit::IkOptions::default()
+        };
+        gaitlab_fit::run_ik_setup_with(&setup, opts).unwrap().result
+    };
+    let max_diff = |a: &gaitlab_fit::IkResult, b: &gaitlab_fit::IkResult| {
+        assert_eq!(a.q.len(), b.q.len());
+        a.q.iter()
+            .zip(&b.q)
+            .flat_map(|(x, y)| x.iter().zip(y).map(|(u, v)| (u - v).abs()))
+            .fold(0.0f64, f64::max)
+    };
+    let one = run(1, 60);
+    let two = run(2, 60);
+    let d12 = max_diff(&one, &two);
+    let chain = run(1, 0);
+    eprintln!(
+        "Rajagopal IK, {} frames: max |q(1 thread) - q(2 threads)| = {d12:.1e} (blocks of 60)",
+        one.q.len()
+    );
+    assert!(d12 <= 1e-9, "{d12}");
+    for (threads, block) in [(1, 60), (2, 30), (2, 17), (3, 8)] {
+        let r = if block == 60 { one.clone() } else { run(threads, block) };
+        let d = max_diff(&r, &chain);
+        eprintln!("  blocks of {block} vs one block: max |dq| {d:.1e}");
+        assert!(d < 1e-6, "blocks of {block}: {d}");
+    }
+    assert_eq!(one.frames, two.frames);
+}
