@@ -5,7 +5,8 @@
 //! run (setup and file reading, the solve, writing the outputs) on one thread; IK also on 2
 //! threads (the same results: fixed blocks of frames). `FIT_BENCH_JSON=file.json` also writes
 //! the figures as JSON; `FIT_BENCH_REPS` sets our repetitions (best of, default 10; OpenSim best
-//! of 3).
+//! of 3). `GAITLAB_BIN=path/to/gaitlab` also times the whole `gaitlab ik --setup … --threads 1`
+//! process (start-up included; OpenSim's figure stays its `tool.run()` alone).
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -134,26 +135,54 @@ fn main() {
             threads,
             ..gaitlab_fit::IkOptions::default()
         };
-        best_of(reps, || gaitlab_fit::run_ik_setup_with(setup, opts).unwrap())
+        let mut solve = f64::INFINITY;
+        let (w, mut s) = best_of(reps, || {
+            let s = gaitlab_fit::run_ik_setup_with(setup, opts).unwrap();
+            solve = solve.min(s.wall_s);
+            s
+        });
+        s.wall_s = solve;
+        (w, s)
     };
-    println!("| model | tool | frames | gaitlab-fit ms/frame, 1 thread (solve only) | 2 threads | OpenSim 4.6 ms/frame | speed-up 1 thread | 2 threads |");
-    println!("|---|---|---|---|---|---|---|---|");
+    let bin = std::env::var("GAITLAB_BIN").ok();
+    // the whole CLI process, best of `reps` (seconds)
+    let cli = |setup: &Path| -> Option<f64> {
+        let bin = bin.as_ref()?;
+        let (t, ok) = best_of(reps, || {
+            Command::new(bin)
+                .args(["ik", "--setup"])
+                .arg(setup)
+                .args(["--threads", "1"])
+                .output()
+                .map(|o| o.status.success())
+                .unwrap_or(false)
+        });
+        ok.then_some(t)
+    };
+    println!("| model | tool | frames | gaitlab-fit ms/frame, 1 thread (solve only) | 2 threads | `gaitlab ik` process, 1 thread | OpenSim 4.6 ms/frame | speed-up 1 thread | 2 threads | process |");
+    println!("|---|---|---|---|---|---|---|---|---|---|");
     let mut rows = vec![];
     for (model, kind, setup) in &cases {
         // our tool run (file reading and writing included), best of `reps`; the solve alone is
-        // timed by the tool summary
-        let (wall, frames, solve, wall2) = if *kind == "ik" {
+        // timed by the tool summary (its best over the same runs)
+        let (wall, frames, solve, wall2, proc) = if *kind == "ik" {
             let (w, s) = ik(setup, 1);
             let (w2, s2) = ik(setup, 2);
             assert_eq!(s.result.q, s2.result.q, "1 and 2 threads differ");
-            (w, s.result.times.len(), s.wall_s, Some(w2))
+            (w, s.result.times.len(), s.wall_s, Some(w2), cli(setup))
         } else {
-            let (w, s) = best_of(reps, || gaitlab_fit::run_id_setup(setup).unwrap());
-            (w, s.result.times.len(), s.wall_s, None)
+            let mut solve = f64::INFINITY;
+            let (w, s) = best_of(reps, || {
+                let s = gaitlab_fit::run_id_setup(setup).unwrap();
+                solve = solve.min(s.wall_s);
+                s
+            });
+            (w, s.result.times.len(), solve, None, None)
         };
         let per = |t: f64| 1e3 * t / frames as f64;
         let ours = per(wall);
         let ours2 = wall2.map(per);
+        let oursp = proc.map(per);
         let theirs = if have_osim {
             opensim_time(&py, &script, kind, setup).map(per)
         } else {
@@ -165,12 +194,14 @@ fn main() {
             _ => "n/a".into(),
         };
         println!(
-            "| {model} | {kind} | {frames} | {ours:.3} ({:.3}) | {} | {} | {} | {} |",
+            "| {model} | {kind} | {frames} | {ours:.3} ({:.3}) | {} | {} | {} | {} | {} | {} |",
             per(solve),
             f3(ours2),
+            f3(oursp),
             f3(theirs),
             ratio(Some(ours)),
-            ratio(ours2)
+            ratio(ours2),
+            ratio(oursp)
         );
         rows.push(serde_json::json!({
             "model": model,
@@ -179,9 +210,11 @@ fn main() {
             "gaitlab_ms_per_frame_1_thread": ours,
             "gaitlab_solve_ms_per_frame_1_thread": per(solve),
             "gaitlab_ms_per_frame_2_threads": ours2,
+            "gaitlab_cli_process_ms_per_frame_1_thread": oursp,
             "opensim_ms_per_frame": theirs,
             "speedup_1_thread": theirs.map(|t| t / ours),
             "speedup_2_threads": theirs.zip(ours2).map(|(t, o)| t / o),
+            "speedup_cli_process_1_thread": theirs.zip(oursp).map(|(t, o)| t / o),
         }));
     }
     if let Ok(path) = std::env::var("FIT_BENCH_JSON") {

@@ -60,6 +60,10 @@ fn main() {
     );
     let obj: f64 = s.result.frames.iter().map(|f| f.objective).sum();
     println!("sum objective {obj:.15e}");
+    if std::env::args().nth(3).as_deref() == Some("noparts") {
+        let _ = std::fs::remove_dir_all(&r);
+        return;
+    }
     // component costs
     let (def, _) = gaitlab_opensim::osim::read_osim(&r.join("Scale/subject_scaled_walk.osim")).unwrap();
     let model = gaitlab_body::Model::new(def).unwrap();

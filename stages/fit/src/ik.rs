@@ -654,33 +654,49 @@ impl<'m> IkSolver<'m> {
     }
 }
 
+/// `Σ x_k y_k` with four partial sums (the factorisation's inner loop; no bounds checks in the
+/// loop).
+#[inline]
+fn dot4(x: &[f64], y: &[f64]) -> f64 {
+    let n = x.len().min(y.len());
+    let (x, y) = (&x[..n], &y[..n]);
+    let mut acc = [0.0f64; 4];
+    let mut xc = x.chunks_exact(4);
+    let mut yc = y.chunks_exact(4);
+    for (u, v) in (&mut xc).zip(&mut yc) {
+        for k in 0..4 {
+            acc[k] += u[k] * v[k];
+        }
+    }
+    let mut tail = 0.0;
+    for (u, v) in xc.remainder().iter().zip(yc.remainder()) {
+        tail += u * v;
+    }
+    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
+}
+
 /// Solve `a x = b` in place for symmetric positive definite `a` (n × n, row-major, lower
 /// triangle read): Cholesky, `b` becomes x. False when a pivot is not positive.
 fn cholesky_solve(a: &mut [f64], b: &mut [f64], n: usize) -> bool {
+    assert!(a.len() >= n * n && b.len() >= n);
     for j in 0..n {
-        let mut d = a[j * n + j];
-        for k in 0..j {
-            d -= a[j * n + k] * a[j * n + k];
-        }
+        let (done, rest) = a.split_at_mut(j * n);
+        let _ = done;
+        let (rowj, below) = rest.split_at_mut(n);
+        let d = rowj[j] - dot4(&rowj[..j], &rowj[..j]);
         if !(d > 0.0) {
             return false;
         }
         let d = d.sqrt();
-        a[j * n + j] = d;
-        for i in j + 1..n {
-            let mut v = a[i * n + j];
-            for k in 0..j {
-                v -= a[i * n + k] * a[j * n + k];
-            }
-            a[i * n + j] = v / d;
+        rowj[j] = d;
+        let lj = &rowj[..j];
+        for rowi in below.chunks_exact_mut(n).take(n - j - 1) {
+            rowi[j] = (rowi[j] - dot4(&rowi[..j], lj)) / d;
         }
     }
     for i in 0..n {
-        let mut v = b[i];
-        for k in 0..i {
-            v -= a[i * n + k] * b[k];
-        }
-        b[i] = v / a[i * n + i];
+        let row = &a[i * n..i * n + i + 1];
+        b[i] = (b[i] - dot4(&row[..i], &b[..i])) / row[i];
     }
     for i in (0..n).rev() {
         let mut v = b[i];
@@ -952,4 +968,44 @@ pub fn frame_blocks(n: usize, size: usize) -> Vec<(usize, usize)> {
         b0 += len;
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn blocks_depend_on_the_frame_count_only_and_cover_it() {
+        assert_eq!(frame_blocks(238, 60), vec![(0, 60), (60, 120), (120, 179), (179, 238)]);
+        assert_eq!(frame_blocks(5, 0), vec![(0, 5)]);
+        assert_eq!(frame_blocks(5, 60), vec![(0, 5)]);
+        assert_eq!(frame_blocks(0, 60), vec![]);
+        for n in 1..200 {
+            let b = frame_blocks(n, 17);
+            assert_eq!(b[0].0, 0);
+            assert_eq!(b.last().unwrap().1, n);
+            assert!(b.windows(2).all(|w| w[0].1 == w[1].0));
+            assert!(b.iter().all(|(a, e)| e > a && e - a <= 17));
+        }
+    }
+
+    #[test]
+    fn cholesky_solves_like_nalgebra() {
+        for n in [1usize, 2, 5, 9, 29] {
+            let m = DMatrix::from_fn(n + 3, n, |i, j| {
+                ((i * 7 + j * 3) % 11) as f64 - 5.0 + if i == j { 3.0 } else { 0.0 }
+            });
+            let a = m.tr_mul(&m) + DMatrix::identity(n, n) * 1e-3;
+            let rhs = DVector::from_fn(n, |i, _| i as f64 - 2.5);
+            let want = a.clone().cholesky().unwrap().solve(&rhs);
+            let mut buf: Vec<f64> = (0..n * n).map(|k| a[(k / n, k % n)]).collect();
+            let mut x = rhs.as_slice().to_vec();
+            assert!(cholesky_solve(&mut buf, &mut x, n));
+            for i in 0..n {
+                assert!((x[i] - want[i]).abs() <= 1e-9 * (1.0 + want[i].abs()), "n {n} i {i}");
+            }
+        }
+        let mut neg = vec![1.0, 2.0, 2.0, 1.0];
+        assert!(!cholesky_solve(&mut neg, &mut [1.0, 1.0], 2));
+    }
 }
