@@ -318,11 +318,6 @@ pub struct LimbState {
 /// Half the vertical excursion of the pelvis reference in normal walking.
 pub const PELVIS_BOB_M: f64 = 0.015;
 
-/// Reach (m) ahead of the calcaneus origin of the sole points the swing lift keeps above the
-/// floor when the foot pitches toes down (the built-in foot's sole ends ~0.17 m ahead; the
-/// contact layouts' front units sit at 0.165 m).
-pub const TOE_REACH_M: f64 = 0.20;
-
 /// Fraction of swing over which the toe-off heel rise is shed.
 pub const HEEL_RISE_SHED: f64 = 0.5;
 
@@ -367,19 +362,12 @@ impl MotionParams {
             } else {
                 0.0
             };
-            // the toes-down pitch turns the sole's front down about the calcaneus origin:
-            // lift that origin by what it lowers a point TOE_REACH_M ahead of it, so the swing
-            // toes clear the floor (normal walking; the other patterns pitch little)
-            let toe_drop = match (free, self.pattern) {
-                (true, GaitPattern::Normal) => TOE_REACH_M * pitch.sin(),
-                _ => 0.0,
-            };
             LimbState {
                 contact: false,
                 support: k,
                 frac: tau,
                 x: xa + s * (xb - xa),
-                lift: h * bump(tau) + toe_drop,
+                lift: h * bump(tau),
                 z,
                 pitch,
                 rise,
