@@ -215,6 +215,10 @@ pub struct FootModel {
     pub smoothing: UnitSmoothing,
     pub friction: FrictionParams,
     pub application: Application,
+    /// Velocity of the ground surface (m/s, ground frame): a treadmill belt's; zero for an
+    /// overground walk. Friction and the penetration rate act on the units' velocity relative
+    /// to it (the surface stays the plane `y = 0`).
+    pub ground_velocity_m_per_s: [f64; 3],
 }
 
 /// Foot wrench (Eq. 3.5) of `units` with parameters `params` (same order), moments about the
@@ -231,8 +235,16 @@ pub fn foot_loads<T: Scalar>(
         hindfoot: Wrench::zero(*hindfoot_ref_m),
         forefoot: Wrench::zero(*forefoot_ref_m),
     };
+    let g = model.ground_velocity_m_per_s;
+    let ground = Vector3::new(T::cst(g[0]), T::cst(g[1]), T::cst(g[2]));
     for (u, p) in units.iter().zip(params) {
-        let f = unit_force(&u.pos_m, &u.vel_m_per_s, p, &model.smoothing, &model.friction);
+        let f = unit_force(
+            &u.pos_m,
+            &(u.vel_m_per_s - ground),
+            p,
+            &model.smoothing,
+            &model.friction,
+        );
         let target = match (model.application, u.segment) {
             (Application::PerBody, Segment::Forefoot) => &mut loads.forefoot,
             _ => &mut loads.hindfoot,

@@ -166,3 +166,33 @@ fn foot_wrench_per_body_puts_forefoot_units_on_the_toes() {
     let load = total.external_load(7);
     assert_eq!((load.body, load.point), (7, hind_ref));
 }
+
+/// A treadmill belt (`ground_velocity_m_per_s`): units carried by the belt make no friction;
+/// units standing still on a belt moving at 1 m/s forward are dragged forward at the full
+/// sliding friction µN (tanh(1 / 0.05) = 1 to 1e-17), and the belt's own velocity makes no
+/// penetration rate.
+#[test]
+fn friction_acts_on_the_velocity_relative_to_a_moving_ground() {
+    let (mut units, p) = two_units();
+    let (hind_ref, fore_ref) = (Vector3::zeros(), Vector3::new(0.2, 0.0, 0.0));
+    let belt = FootModel {
+        ground_velocity_m_per_s: [1.0, 0.0, 0.0],
+        ..FootModel::default()
+    };
+    let still = foot_loads(&units, &p, &hind_ref, &fore_ref, &belt);
+    // 100 N + 50 N normal, µ = 0.8: 120 N forward, less the friction regularisation (<1e-5 rel.)
+    assert!((still.hindfoot.force_n.y - 150.0).abs() < 1e-9);
+    assert!(
+        (still.hindfoot.force_n.x - 120.0).abs() < 120.0 * 1e-5,
+        "{}",
+        still.hindfoot.force_n
+    );
+    assert!(still.hindfoot.force_n.z.abs() < 1e-9);
+    for u in &mut units {
+        u.vel_m_per_s = Vector3::new(1.0, 0.0, 0.0);
+    }
+    let carried = foot_loads(&units, &p, &hind_ref, &fore_ref, &belt);
+    let over_ground = foot_loads(&units, &p, &hind_ref, &fore_ref, &FootModel::default());
+    assert_eq!(carried.hindfoot.force_n, Vector3::new(0.0, 150.0, 0.0));
+    assert!((over_ground.hindfoot.force_n.x + 120.0).abs() < 120.0 * 1e-5);
+}
