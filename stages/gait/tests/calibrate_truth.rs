@@ -241,6 +241,7 @@ fn config(residual_fraction: f64) -> CalibrationConfig {
         },
         steps,
         start: Some(perturbed()),
+        consistency_load_n: 0.0,
     }
 }
 

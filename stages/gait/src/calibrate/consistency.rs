@@ -38,10 +38,8 @@ pub(crate) struct Consistency {
     /// Body-frame unit positions (m) of this foot's side, scaled.
     pub points_m: Vec<Vector3<f64>>,
     pub foot_model: FootModel,
-    /// Per group: K, c, µ slots (order of [`ParamKind::ALL`]).
-    pub slots: Vec<[Slot; 3]>,
-    /// Per group: the fixed resting length (m).
-    pub resting_length_m: Vec<f64>,
+    /// Per group: K, c, µ, y0 slots (order of [`ParamKind::EVERY`]).
+    pub slots: Vec<[Slot; 4]>,
     /// Stance flags on the fine grid `grid_s`.
     pub grid_s: Vec<f64>,
     pub stance: Vec<bool>,
@@ -73,12 +71,11 @@ impl Consistency {
         };
         self.slots
             .iter()
-            .zip(&self.resting_length_m)
-            .map(|(s, &y0)| UnitParams {
+            .map(|s| UnitParams {
                 stiffness_n_per_m: val(s[0], ParamKind::Stiffness),
                 damping_s_per_m: val(s[1], ParamKind::Damping),
                 friction_coefficient: val(s[2], ParamKind::Friction),
-                resting_length_m: T::cst(y0),
+                resting_length_m: val(s[3], ParamKind::RestingLength),
             })
             .collect()
     }
@@ -137,7 +134,7 @@ mod tests {
     use gaitlab_ocp::scalar::JacDual;
 
     /// The consistency function on the built-in model, right foot 3 mm deep, moving and
-    /// sliding, every parameter free: dual Jacobian and bridged hyper-dual Hessian blocks vs
+    /// sliding, every parameter (y0 included) free: dual Jacobian and bridged hyper-dual Hessian blocks vs
     /// central finite differences of f64 evaluations; zero outside stance.
     #[test]
     fn consistency_derivatives_match_finite_differences() {
@@ -154,9 +151,15 @@ mod tests {
             points_m: points_m.clone(),
             foot_model: FootModel::default(),
             slots: (0..ng)
-                .map(|g| [Slot::Free(3 * g), Slot::Free(3 * g + 1), Slot::Free(3 * g + 2)])
+                .map(|g| {
+                    [
+                        Slot::Free(4 * g),
+                        Slot::Free(4 * g + 1),
+                        Slot::Free(4 * g + 2),
+                        Slot::Free(4 * g + 3),
+                    ]
+                })
                 .collect(),
-            resting_length_m: vec![0.0; ng],
             grid_s: vec![0.0, 0.5, 1.0],
             stance: vec![true, true, false],
             with_moments: true,
@@ -173,7 +176,13 @@ mod tests {
         let mut z: Vec<f64> = q.iter().chain(&qd).copied().collect();
         z.extend([10.0, 500.0, -5.0, 2.0, 1.0, -3.0]);
         for g in 0..ng {
-            z.extend([2.0 + 0.3 * g as f64, 1.0 + 0.2 * g as f64, 0.6 + 0.05 * g as f64]);
+            // y0 from 0 to −1 mm (NLP value in cm): every unit stays loaded
+            z.extend([
+                2.0 + 0.3 * g as f64,
+                1.0 + 0.2 * g as f64,
+                0.6 + 0.05 * g as f64,
+                -0.02 * g as f64,
+            ]);
         }
         let n = z.len();
         let b = Bridged::new(cons, Arc::new(model.clone()));
@@ -214,9 +223,17 @@ mod tests {
             }
         }
         assert!(max_err < 1e-5, "Jacobian error {max_err}");
-        // Hessian blocks: (q, q), (q, q̇), (q̇, K/c), (q, µ), (K, c)
+        // Hessian blocks: (q, q), (q, q̇), (q̇, K/c), (q, µ), (K, c), (K, y0), (q, y0)
         let p0 = 2 * nq + 6;
-        let blocks = [(0usize, 0usize), (3, nq + 3), (nq + 1, p0), (4, p0 + 2), (p0, p0 + 1)];
+        let blocks = [
+            (0usize, 0usize),
+            (3, nq + 3),
+            (nq + 1, p0),
+            (4, p0 + 2),
+            (p0, p0 + 1),
+            (p0 + 4, p0 + 7),
+            (4, p0 + 7),
+        ];
         let max_err = crate::bridge::hessian_block_error(&z, &blocks, |zh, out| b.call(&pt(0.4), zh, out), f);
         assert!(max_err < 1e-3, "Hessian error {max_err}");
     }

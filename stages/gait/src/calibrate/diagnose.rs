@@ -117,3 +117,135 @@ pub fn stance_diagnostics(
     }
     Ok(out)
 }
+
+/// The reference poses of `model` at every reference sample (model DOF order).
+fn poses(model: &Model, reference: &TrackingReference) -> Vec<Vec<f64>> {
+    let idx: Vec<usize> = model
+        .dof_names()
+        .iter()
+        .map(|n| reference.dof_names.iter().position(|r| r == n).unwrap())
+        .collect();
+    (0..reference.time.len())
+        .map(|k| idx.iter().map(|&i| reference.q[i][k]).collect())
+        .collect()
+}
+
+/// The measured vertical force of foot `f` at time `t` (N).
+fn fy_at(f: &crate::reference::FootGrf, t: f64) -> f64 {
+    interp(&f.time, &f.force.iter().map(|v| v[1]).collect::<Vec<_>>(), t)
+}
+
+/// The velocity of the surface the feet stand on (m/s, ground frame; y = 0), estimated from the
+/// reference: the median, over the samples where a foot carries at least `min_load_n`, of the
+/// horizontal velocity of that foot's lowest unit (central differences of the reference
+/// poses). On an overground walk it is about zero; on a treadmill it is the belt's velocity
+/// (OpenSim's subject01 walk1: the stance feet move at about −1 m/s in x).
+pub fn stance_ground_velocity(
+    model: &Model,
+    reference: &TrackingReference,
+    setup: &ContactSetup,
+    min_load_n: f64,
+) -> Result<[f64; 3], GaitError> {
+    reference.validate(model)?;
+    let q = poses(model, reference);
+    let nq = model.ndof();
+    let mut ws = Workspace::<f64>::new(model);
+    let mut at = |k: usize, bodies: &FootBodies, pts: &[nalgebra::Vector3<f64>]| -> Vec<nalgebra::Vector3<f64>> {
+        forward_kinematics_vel(model, &mut ws, &q[k], &vec![0.0; nq]);
+        unit_kinematics(&ws, bodies, &setup.layout, &lift_points(pts))
+            .iter()
+            .map(|u| u.pos_m)
+            .collect()
+    };
+    let (mut vx, mut vz) = (vec![], vec![]);
+    let n = reference.time.len();
+    for f in &reference.grf {
+        let side = side_of(&f.body)?;
+        let bodies = FootBodies::find(model, side).map_err(|e| GaitError::Input(e.to_string()))?;
+        let pts = setup.layout.unit_positions_m(side, &setup.scales);
+        for k in 1..n.saturating_sub(1) {
+            if fy_at(f, reference.time[k]) < min_load_n {
+                continue;
+            }
+            let here = at(k, &bodies, &pts);
+            let low = (0..here.len())
+                .min_by(|&a, &b| here[a].y.total_cmp(&here[b].y))
+                .unwrap();
+            let (a, b) = (at(k - 1, &bodies, &pts)[low], at(k + 1, &bodies, &pts)[low]);
+            let dt = reference.time[k + 1] - reference.time[k - 1];
+            vx.push((b.x - a.x) / dt);
+            vz.push((b.z - a.z) / dt);
+        }
+    }
+    if vx.is_empty() {
+        return Err(GaitError::Input(format!(
+            "ground velocity: no reference sample with a foot load of {min_load_n} N or more"
+        )));
+    }
+    Ok([min_med_max(vx)[1], 0.0, min_med_max(vz)[1]])
+}
+
+/// The one resting length `y0` (m, every group) that best matches the measured vertical force
+/// with the stiffness of `params` at the reference poses (elastic force, `q̇ = 0`): a search
+/// over `range_m` in 0.1 mm steps minimising the RMS `Fy` error over the samples where a foot
+/// carries at least `min_load_n`. It puts a model's sole onto the floor of the data (negative:
+/// the units start loading above y = 0).
+pub fn resting_length_for_load(
+    model: &Model,
+    reference: &TrackingReference,
+    setup: &ContactSetup,
+    params: &[UnitParams<f64>],
+    min_load_n: f64,
+    range_m: (f64, f64),
+) -> Result<f64, GaitError> {
+    reference.validate(model)?;
+    let q = poses(model, reference);
+    let nq = model.ndof();
+    let mut ws = Workspace::<f64>::new(model);
+    // per loaded sample: measured Fy, the units' heights
+    let mut samples: Vec<(f64, Vec<f64>)> = vec![];
+    for f in &reference.grf {
+        let side = side_of(&f.body)?;
+        let bodies = FootBodies::find(model, side).map_err(|e| GaitError::Input(e.to_string()))?;
+        let pts = setup.layout.unit_positions_m(side, &setup.scales);
+        for (k, &t) in reference.time.iter().enumerate() {
+            let fy = fy_at(f, t);
+            if fy < min_load_n {
+                continue;
+            }
+            forward_kinematics_vel(model, &mut ws, &q[k], &vec![0.0; nq]);
+            let ys = unit_kinematics(&ws, &bodies, &setup.layout, &lift_points(&pts))
+                .iter()
+                .map(|u| u.pos_m.y)
+                .collect();
+            samples.push((fy, ys));
+        }
+    }
+    if samples.is_empty() {
+        return Err(GaitError::Input(format!(
+            "resting length: no reference sample with a foot load of {min_load_n} N or more"
+        )));
+    }
+    let k: Vec<f64> = setup
+        .layout
+        .units
+        .iter()
+        .map(|u| params[u.group].stiffness_n_per_m)
+        .collect();
+    let steps = ((range_m.1 - range_m.0) / 1e-4).round().max(0.0) as usize;
+    let mut best = (f64::INFINITY, range_m.0);
+    for i in 0..=steps {
+        let y0 = range_m.0 + 1e-4 * i as f64;
+        let sq: f64 = samples
+            .iter()
+            .map(|(fy, ys)| {
+                let m: f64 = ys.iter().zip(&k).map(|(y, k)| k * (-y - y0).max(0.0)).sum();
+                (m - fy).powi(2)
+            })
+            .sum();
+        if sq < best.0 {
+            best = (sq, y0);
+        }
+    }
+    Ok(best.1)
+}

@@ -24,12 +24,12 @@ use gaitlab_contact::spring_damper::UnitParams;
 use gaitlab_ocp::{Bounds, ConstraintPoints, PathConstraint, Phase, Var};
 
 use crate::bridge::Bridged;
-use crate::reference::TrackingReference;
+use crate::reference::{interp, TrackingReference};
 use crate::track::{track_with, ExtCtx, Extension, Gathered, Reduction, TrackConfig, TrackResult};
 use crate::{Formulation, GaitError};
 use consistency::{foot_wrench, Consistency, Slot};
 
-pub use diagnose::{stance_diagnostics, FootStanceDiagnostics};
+pub use diagnose::{resting_length_for_load, stance_diagnostics, stance_ground_velocity, FootStanceDiagnostics};
 pub use params::{calibrated_params, CalibratedParam, ContactSetup, ParamKind, STIFFNESS_SCALE};
 pub use schedule::{thesis_schedule, CalibrationStep, GrfTracked};
 
@@ -42,6 +42,10 @@ pub struct CalibrationConfig {
     pub steps: Vec<CalibrationStep>,
     /// Starting parameters per layout group; `None`: the layout's initial guesses.
     pub start: Option<Vec<UnitParams<f64>>>,
+    /// The consistency constraint holds only where the measured vertical force of the foot
+    /// is at least this (N); 0: wherever the reference is in stance. A higher threshold drops
+    /// the heel-strike / toe-off samples, where a rigid sole cannot follow the IK foot (issue 15).
+    pub consistency_load_n: f64,
 }
 
 impl Default for CalibrationConfig {
@@ -55,6 +59,7 @@ impl Default for CalibrationConfig {
             },
             steps: thesis_schedule(30.0, Some(30.0), &[]),
             start: None,
+            consistency_load_n: 0.0,
         }
     }
 }
@@ -105,6 +110,8 @@ struct CalibExt<'a> {
     setup: &'a ContactSetup,
     step: &'a CalibrationStep,
     current: &'a [UnitParams<f64>],
+    reference: &'a TrackingReference,
+    consistency_load_n: f64,
 }
 
 /// The side of a ground-reaction body from its `_r` / `_l` suffix.
@@ -130,8 +137,8 @@ impl Extension for CalibExt<'_> {
         let mut slots = vec![];
         let mut pvars = vec![];
         for (g, cur) in layout.groups.iter().zip(self.current) {
-            let mut s = [Slot::Fixed(0.0); 3];
-            for (ki, k) in ParamKind::ALL.into_iter().enumerate() {
+            let mut s = [Slot::Fixed(0.0); 4];
+            for (ki, k) in ParamKind::EVERY.into_iter().enumerate() {
                 s[ki] = if self.step.free.contains(&k) {
                     let (r, sc) = (k.range(g), k.nlp_scale());
                     let b = Bounds {
@@ -150,7 +157,14 @@ impl Extension for CalibExt<'_> {
         let nq = ctx.q.len();
         let with_moments = self.step.moment_tol_nm.is_some();
         for (fi, &body) in ctx.feet.iter().enumerate() {
-            let stance: Vec<bool> = ctx.stance[fi].clone();
+            let mut stance: Vec<bool> = ctx.stance[fi].clone();
+            if self.consistency_load_n > 0.0 {
+                let f = &self.reference.grf[fi];
+                let fy: Vec<f64> = f.force.iter().map(|v| v[1]).collect();
+                for (s, &t) in stance.iter_mut().zip(ctx.grid_s) {
+                    *s = *s && interp(&f.time, &fy, t) >= self.consistency_load_n;
+                }
+            }
             if !stance.iter().any(|&s| s) {
                 continue;
             }
@@ -170,7 +184,6 @@ impl Extension for CalibExt<'_> {
                 points_m: layout.unit_positions_m(side, &self.setup.scales),
                 foot_model: self.setup.foot_model,
                 slots: slots.clone(),
-                resting_length_m: layout.groups.iter().map(|g| g.resting_length_m.initial).collect(),
                 grid_s: ctx.grid_s.to_vec(),
                 stance,
                 with_moments,
@@ -224,7 +237,7 @@ fn check_inputs(
         )));
     }
     for (g, p) in setup.layout.groups.iter().zip(&start) {
-        for k in ParamKind::ALL {
+        for k in ParamKind::EVERY {
             let (r, v) = (k.range(g), k.get(p));
             if !(v >= r.lower && v <= r.upper) {
                 return Err(GaitError::Input(format!(
@@ -271,6 +284,8 @@ pub fn calibrate(
             setup,
             step,
             current: &current,
+            reference,
+            consistency_load_n: cfg.consistency_load_n,
         };
         let (tr, p) = track_with(model, reference, &tc, Some(&ext))?;
         if !tr.converged {
@@ -281,7 +296,7 @@ pub fn calibrate(
         }
         let mut pi = 0;
         for cur in current.iter_mut() {
-            for k in ParamKind::ALL {
+            for k in ParamKind::EVERY {
                 if step.free.contains(&k) {
                     k.set(cur, p[pi] / k.nlp_scale());
                     pi += 1;

@@ -3,9 +3,10 @@
 //!
 //! Left and right feet share one parameter set per group (§3.3 symmetry). Each group carries a
 //! stiffness `K` (N/m), a damping coefficient `c` (s/m) and a friction coefficient `µ`; the
-//! resting length `y0` stays fixed at the layout's value (0 for `foot16_6groups`, Ch.3/4). In
-//! the NLP the stiffness is the parameter `K · 1e-4` (the thesis' scaling), `c` and `µ` are
-//! unscaled.
+//! resting length `y0` stays fixed at the layout's value (0 for `foot16_6groups`, Ch.3/4) unless
+//! a step frees it ([`ParamKind::RestingLength`], issue 15: it absorbs the offset between a
+//! model's sole and the floor in real IK poses). In the NLP the stiffness is the parameter
+//! `K · 1e-4` (the thesis' scaling), `y0` is `y0 · 100` (cm), `c` and `µ` are unscaled.
 
 use gaitlab_contact::layout::{FootGeometry, FootLayout, FootScales, ParamRange};
 use gaitlab_contact::spring_damper::{FootModel, UnitParams};
@@ -14,6 +15,8 @@ use crate::GaitError;
 
 /// Scale of the stiffness in the NLP: the decision variable is `K · STIFFNESS_SCALE`.
 pub const STIFFNESS_SCALE: f64 = 1e-4;
+/// Scale of the resting length in the NLP: the decision variable is `y0 · RESTING_LENGTH_SCALE`.
+pub const RESTING_LENGTH_SCALE: f64 = 1e2;
 
 /// A calibrated parameter type.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -24,11 +27,20 @@ pub enum ParamKind {
     Damping,
     /// `µ` (dimensionless).
     Friction,
+    /// `y0` (m): the penetration at which a unit's force starts (negative: above the floor).
+    RestingLength,
 }
 
 impl ParamKind {
     /// All kinds, in the thesis' order of release (K → c → µ).
     pub const ALL: [ParamKind; 3] = [ParamKind::Stiffness, ParamKind::Damping, ParamKind::Friction];
+    /// The thesis' three and the resting length (the order of a group's parameter slots).
+    pub const EVERY: [ParamKind; 4] = [
+        ParamKind::Stiffness,
+        ParamKind::Damping,
+        ParamKind::Friction,
+        ParamKind::RestingLength,
+    ];
 
     /// Field name with units, as in the layout files.
     pub fn name(self) -> &'static str {
@@ -36,6 +48,7 @@ impl ParamKind {
             ParamKind::Stiffness => "stiffness_n_per_m",
             ParamKind::Damping => "damping_s_per_m",
             ParamKind::Friction => "friction_coefficient",
+            ParamKind::RestingLength => "resting_length_m",
         }
     }
 
@@ -45,6 +58,7 @@ impl ParamKind {
             ParamKind::Stiffness => "K",
             ParamKind::Damping => "c",
             ParamKind::Friction => "mu",
+            ParamKind::RestingLength => "y0",
         }
     }
 
@@ -52,6 +66,7 @@ impl ParamKind {
     pub fn nlp_scale(self) -> f64 {
         match self {
             ParamKind::Stiffness => STIFFNESS_SCALE,
+            ParamKind::RestingLength => RESTING_LENGTH_SCALE,
             _ => 1.0,
         }
     }
@@ -62,6 +77,7 @@ impl ParamKind {
             ParamKind::Stiffness => p.stiffness_n_per_m,
             ParamKind::Damping => p.damping_s_per_m,
             ParamKind::Friction => p.friction_coefficient,
+            ParamKind::RestingLength => p.resting_length_m,
         }
     }
 
@@ -71,6 +87,7 @@ impl ParamKind {
             ParamKind::Stiffness => p.stiffness_n_per_m = v,
             ParamKind::Damping => p.damping_s_per_m = v,
             ParamKind::Friction => p.friction_coefficient = v,
+            ParamKind::RestingLength => p.resting_length_m = v,
         }
     }
 
@@ -80,6 +97,7 @@ impl ParamKind {
             ParamKind::Stiffness => g.stiffness_n_per_m,
             ParamKind::Damping => g.damping_s_per_m,
             ParamKind::Friction => g.friction_coefficient,
+            ParamKind::RestingLength => g.resting_length_m,
         }
     }
 }
@@ -122,9 +140,7 @@ impl ContactSetup {
     /// errors naming the layout, the group and the parameter.
     pub fn validate(&self) -> Result<(), GaitError> {
         for g in &self.layout.groups {
-            let mut all: Vec<(&str, ParamRange)> = ParamKind::ALL.iter().map(|k| (k.name(), k.range(g))).collect();
-            all.push(("resting_length_m", g.resting_length_m));
-            for (name, r) in all {
+            for (name, r) in ParamKind::EVERY.iter().map(|k| (k.name(), k.range(g))) {
                 let item = format!("contact layout '{}' group {} {name}", self.layout.name, g.id);
                 if !(r.lower.is_finite() && r.upper.is_finite() && r.initial.is_finite()) {
                     return Err(GaitError::Input(format!(
@@ -163,12 +179,12 @@ impl ContactSetup {
 /// A calibrated parameter of the result.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CalibratedParam {
-    /// `K_g1`, `c_g3`, `mu_g6`, …
+    /// `K_g1`, `c_g3`, `mu_g6`, `y0_g2`, …
     pub name: String,
     /// Group id of the layout file.
     pub group: u32,
     pub kind: ParamKind,
-    /// Physical value (N/m, s/m, dimensionless).
+    /// Physical value (N/m, s/m, dimensionless, m).
     pub value: f64,
     pub lower: f64,
     pub upper: f64,
@@ -176,12 +192,16 @@ pub struct CalibratedParam {
     pub at_bound: bool,
 }
 
-/// The parameter list of a result: every group's K, c and µ with bounds.
+/// The parameter list of a result: every group's K, c and µ with bounds, and its y0 where the
+/// layout gives it a range (lower < upper).
 pub fn calibrated_params(setup: &ContactSetup, values: &[UnitParams<f64>]) -> Vec<CalibratedParam> {
     let mut out = vec![];
     for (g, v) in setup.layout.groups.iter().zip(values) {
-        for k in ParamKind::ALL {
+        for k in ParamKind::EVERY {
             let r = k.range(g);
+            if k == ParamKind::RestingLength && r.lower >= r.upper {
+                continue;
+            }
             let value = k.get(v);
             let tol = 1e-6 * (r.upper - r.lower).abs().max(1e-12);
             out.push(CalibratedParam {
