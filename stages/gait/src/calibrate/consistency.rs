@@ -40,17 +40,19 @@ pub(crate) struct Consistency {
     pub foot_model: FootModel,
     /// Per group: K, c, µ, y0 slots (order of [`ParamKind::EVERY`]).
     pub slots: Vec<[Slot; 4]>,
-    /// Stance flags on the fine grid `grid_s`.
+    /// Per sample of the fine grid `grid_s`: the factor on the output, 0 outside stance (no
+    /// constraint), 1 in stance, `ε / (ε + L)` in stance under the load threshold `L` (the
+    /// band widens to `ε + L`).
     pub grid_s: Vec<f64>,
-    pub stance: Vec<bool>,
+    pub weight: Vec<f64>,
     /// Constrain the moments too (6 outputs) or only the forces (3).
     pub with_moments: bool,
 }
 
 impl Consistency {
-    fn in_stance(&self, pt: &PointInfo) -> bool {
+    fn weight_at(&self, pt: &PointInfo) -> f64 {
         if pt.probe {
-            return true;
+            return 1.0;
         }
         let k = self.grid_s.partition_point(|t| *t < pt.time).min(self.grid_s.len() - 1);
         let k = if k > 0 && (pt.time - self.grid_s[k - 1]).abs() < (self.grid_s[k] - pt.time).abs() {
@@ -58,7 +60,7 @@ impl Consistency {
         } else {
             k
         };
-        self.stance[k]
+        self.weight[k]
     }
 
     /// Per-group parameters at the inputs `pz` (the free-parameter block).
@@ -113,7 +115,8 @@ impl BodyEval for Consistency {
         }
     }
     fn eval<T: Scalar>(&self, model: &Model, ws: &mut Workspace<T>, pt: &PointInfo, z: &[T], out: &mut [T]) {
-        if !self.in_stance(pt) {
+        let wt = self.weight_at(pt);
+        if wt == 0.0 {
             return;
         }
         let n = self.nq;
@@ -121,7 +124,7 @@ impl BodyEval for Consistency {
         let gp = self.group_params(&z[2 * n + 6..]);
         let w = foot_wrench(ws, &self.bodies, &self.layout, &self.points_m, &gp, &self.foot_model);
         for c in 0..out.len() {
-            out[c] = z[2 * n + c] - w[c];
+            out[c] = (z[2 * n + c] - w[c]) * wt;
         }
     }
 }
@@ -161,7 +164,7 @@ mod tests {
                 })
                 .collect(),
             grid_s: vec![0.0, 0.5, 1.0],
-            stance: vec![true, true, false],
+            weight: vec![1.0, 1.0, 0.0],
             with_moments: true,
         };
         // pose: default, lowered so the lowest unit is 3 mm deep

@@ -42,9 +42,11 @@ pub struct CalibrationConfig {
     pub steps: Vec<CalibrationStep>,
     /// Starting parameters per layout group; `None`: the layout's initial guesses.
     pub start: Option<Vec<UnitParams<f64>>>,
-    /// The consistency constraint holds only where the measured vertical force of the foot
-    /// is at least this (N); 0: wherever the reference is in stance. A higher threshold drops
-    /// the heel-strike / toe-off samples, where a rigid sole cannot follow the IK foot (issue 15).
+    /// Where the foot's measured vertical force is below this (N) in stance, the consistency
+    /// band widens from ε to ε + this on every component (forces N, moments N m scaled alike:
+    /// the outputs are multiplied by ε / (ε + L)); 0: ε over the whole stance. It relaxes the
+    /// heel-strike / toe-off samples, where a rigid sole cannot follow the IK foot (issue 15),
+    /// while still bounding the contact model there.
     pub consistency_load_n: f64,
 }
 
@@ -157,14 +159,20 @@ impl Extension for CalibExt<'_> {
         let nq = ctx.q.len();
         let with_moments = self.step.moment_tol_nm.is_some();
         for (fi, &body) in ctx.feet.iter().enumerate() {
-            let mut stance: Vec<bool> = ctx.stance[fi].clone();
-            if self.consistency_load_n > 0.0 {
-                let f = &self.reference.grf[fi];
-                let fy: Vec<f64> = f.force.iter().map(|v| v[1]).collect();
-                for (s, &t) in stance.iter_mut().zip(ctx.grid_s) {
-                    *s = *s && interp(&f.time, &fy, t) >= self.consistency_load_n;
-                }
-            }
+            let stance: &[bool] = &ctx.stance[fi];
+            let f = &self.reference.grf[fi];
+            let fy: Vec<f64> = f.force.iter().map(|v| v[1]).collect();
+            let load = self.consistency_load_n;
+            let relaxed = self.step.force_tol_n / (self.step.force_tol_n + load);
+            let weight: Vec<f64> = stance
+                .iter()
+                .zip(ctx.grid_s)
+                .map(|(&s, &t)| match s {
+                    false => 0.0,
+                    true if load > 0.0 && interp(&f.time, &fy, t) < load => relaxed,
+                    true => 1.0,
+                })
+                .collect();
             if !stance.iter().any(|&s| s) {
                 continue;
             }
@@ -185,7 +193,7 @@ impl Extension for CalibExt<'_> {
                 foot_model: self.setup.foot_model,
                 slots: slots.clone(),
                 grid_s: ctx.grid_s.to_vec(),
-                stance,
+                weight,
                 with_moments,
             };
             let mut vars: Vec<Var> = ctx.q.iter().chain(&ctx.qd).copied().collect();
