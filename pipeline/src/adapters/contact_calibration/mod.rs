@@ -25,6 +25,9 @@ use crate::session::{Session, TrialKind};
 
 pub struct ContactCalibration;
 
+/// Bounds of a free resting length (m): 8 cm above the floor to 3 cm below it.
+const RESTING_LENGTH_RANGE_M: (f64, f64) = (-0.08, 0.03);
+
 /// The `[contact]` table.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -55,6 +58,34 @@ pub struct ContactSpec {
     pub stiffness_from_load: bool,
     /// Prepend a feasibility step (K free, the first step's tolerances × this factor); 0: none.
     pub feasibility_factor: f64,
+    /// The walk is on a treadmill: the ground under the feet moves at the belt's velocity,
+    /// estimated from the reference (median horizontal velocity of a loaded foot's lowest unit
+    /// where the foot carries at least half its mean stance load); friction and the penetration
+    /// rate act on the units' velocity relative to it.
+    pub treadmill: bool,
+    /// Free the resting length y0 of every group in every step (bounds −8 … +3 cm), started at
+    /// the one value that best matches the measured vertical loads at the reference poses: it
+    /// absorbs the offset between the model's sole and the floor of the data.
+    pub free_resting_length: bool,
+    /// The consistency constraint holds only where the foot's measured vertical force is at
+    /// least this (N); 0: the whole stance (`[ik]`/`[track]` stance threshold).
+    pub consistency_load_n: f64,
+    /// Every group's starting stiffness (N/m); 0: the layout's initial guess (or the
+    /// load-matched value with `stiffness_from_load`). With a free y0 a soft start (1e4 N/m)
+    /// keeps the consistency constraint from turning a millimetre of foot height into
+    /// hundreds of newtons.
+    pub start_stiffness_n_per_m: f64,
+    /// Friction latching velocity (m/s): the slip at which friction reaches tanh(1) ≈ 76 % of
+    /// µN.
+    pub friction_latching_velocity_m_per_s: f64,
+    /// Softplus width of a unit's force onset (m; `UnitSmoothing::onset_width_m`): 1e-5 is
+    /// nearly a kink; 5e-4 (at most K · 0.35 mm of force at the onset) is what let subject01's
+    /// steps converge.
+    pub onset_width_m: f64,
+    /// Track the plate moments too in the steps that free c (K+c onwards), not only the forces
+    /// (the thesis' HAT/Full choice): with forces only the GRF controls' moments follow the
+    /// contact model (subject01: 12.2 instead of 6.4 N m RMSE at 10 N).
+    pub track_moments: bool,
 }
 
 impl Default for ContactSpec {
@@ -72,6 +103,13 @@ impl Default for ContactSpec {
             max_iterations: 1000,
             stiffness_from_load: false,
             feasibility_factor: 0.0,
+            treadmill: false,
+            free_resting_length: false,
+            consistency_load_n: 0.0,
+            start_stiffness_n_per_m: 0.0,
+            friction_latching_velocity_m_per_s: gaitlab_contact::friction::LATCHING_VELOCITY_M_PER_S,
+            onset_width_m: gaitlab_contact::spring_damper::UnitSmoothing::default().onset_width_m,
+            track_moments: false,
         }
     }
 }
@@ -104,6 +142,22 @@ impl Validate for ContactSpec {
         }
         if !(self.feasibility_factor >= 0.0 && self.feasibility_factor.is_finite()) {
             return Err(format!("feasibility_factor: {} is not a number ≥ 0", self.feasibility_factor));
+        }
+        for (k, v) in [
+            ("consistency_load_n", self.consistency_load_n),
+            ("start_stiffness_n_per_m", self.start_stiffness_n_per_m),
+        ] {
+            if !(v >= 0.0 && v.is_finite()) {
+                return Err(format!("{k}: {v} is not a number ≥ 0"));
+            }
+        }
+        for (k, v) in [
+            ("friction_latching_velocity_m_per_s", self.friction_latching_velocity_m_per_s),
+            ("onset_width_m", self.onset_width_m),
+        ] {
+            if !(v > 0.0 && v.is_finite()) {
+                return Err(format!("{k}: {v} is not a positive number"));
+            }
         }
         if self.intervals < 4 {
             return Err(format!("intervals: {} (need at least 4)", self.intervals));
@@ -182,11 +236,47 @@ impl StageDef<Session> for ContactCalibration {
         let (model, cycle, reference) = super::track::load_reference(&c.track, inp)?;
         let mut setup = cal::ContactSetup::builtin(&c.contact.layout).map_err(|e| StageError::input(e.to_string()))?;
         setup.foot_model.application = c.contact.application().map_err(StageError::input)?;
+        setup.foot_model.friction.latching_velocity_m_per_s = c.contact.friction_latching_velocity_m_per_s;
+        setup.foot_model.smoothing.onset_width_m = c.contact.onset_width_m;
+        if c.contact.start_stiffness_n_per_m > 0.0 {
+            for g in &mut setup.layout.groups {
+                let k = &mut g.stiffness_n_per_m;
+                k.initial = c.contact.start_stiffness_n_per_m.clamp(k.lower, k.upper);
+            }
+        }
         if c.track.model.scaled {
             setup.scales = foot_scales(inp)?;
         }
-        let diag = cal::stance_diagnostics(&model, &reference, &setup, &setup.initial_group_params())
-            .map_err(|e| StageError::input(format!("trial {trial}: {e}")))?;
+        let in_trial = |e: gait::GaitError| StageError::input(format!("trial {trial}: {e}"));
+        let mut diag =
+            cal::stance_diagnostics(&model, &reference, &setup, &setup.initial_group_params()).map_err(in_trial)?;
+        if c.contact.treadmill {
+            let load = 0.5 * diag.iter().map(|d| d.mean_measured_fy_n).fold(f64::INFINITY, f64::min);
+            setup.foot_model.ground_velocity_m_per_s =
+                cal::stance_ground_velocity(&model, &reference, &setup, load).map_err(in_trial)?;
+        }
+        if c.contact.free_resting_length {
+            let load = 0.5 * diag.iter().map(|d| d.mean_measured_fy_n).fold(f64::INFINITY, f64::min);
+            let y0 = cal::resting_length_for_load(
+                &model,
+                &reference,
+                &setup,
+                &setup.initial_group_params(),
+                load,
+                RESTING_LENGTH_RANGE_M,
+            )
+            .map_err(in_trial)?;
+            for g in &mut setup.layout.groups {
+                g.resting_length_m = gaitlab_contact::layout::ParamRange {
+                    initial: y0,
+                    lower: RESTING_LENGTH_RANGE_M.0,
+                    upper: RESTING_LENGTH_RANGE_M.1,
+                };
+            }
+            // the diagnostics at the start that is solved from
+            diag = cal::stance_diagnostics(&model, &reference, &setup, &setup.initial_group_params())
+                .map_err(in_trial)?;
+        }
         let diag_line = diagnostics_line(&diag);
         let start = c.contact.stiffness_from_load.then(|| {
             let (p, n): (f64, f64) = diag
@@ -211,6 +301,14 @@ impl StageDef<Session> for ContactCalibration {
             f.moment_tol_nm = f.moment_tol_nm.map(|m| m * c.contact.feasibility_factor);
             steps.insert(0, f);
         }
+        for st in &mut steps {
+            if c.contact.free_resting_length {
+                st.free.push(cal::ParamKind::RestingLength);
+            }
+            if c.contact.track_moments && st.free.contains(&cal::ParamKind::Damping) {
+                st.tracked = cal::GrfTracked::All;
+            }
+        }
         let cfg = cal::CalibrationConfig {
             track: gait::TrackConfig {
                 intervals: c.contact.intervals,
@@ -220,6 +318,7 @@ impl StageDef<Session> for ContactCalibration {
             },
             steps,
             start,
+            consistency_load_n: c.contact.consistency_load_n,
         };
         let r = cal::calibrate(&model, &reference, &setup, &cfg).map_err(|e| match e {
             gait::GaitError::NotConverged(m) => StageError::Failed(format!(
@@ -229,7 +328,7 @@ impl StageDef<Session> for ContactCalibration {
         })?;
         let internal = |e: String| StageError::Internal(e);
         let mut out = Outputs::new();
-        out.json("parameters", parameters_json(&c.contact, &r));
+        out.json("parameters", parameters_json(&c.contact, &setup, &r));
         out.json("steps", steps_json(&r));
         out.json("diagnostics", diagnostics_json(&diag));
         out.file("steps.md", steps_md(trial, &cycle, &r).into_bytes());
@@ -304,10 +403,11 @@ fn diagnostics_json(d: &[cal::FootStanceDiagnostics]) -> serde_json::Value {
         .collect::<Vec<_>>())
 }
 
-fn parameters_json(spec: &ContactSpec, r: &CalibrationResult) -> serde_json::Value {
+fn parameters_json(spec: &ContactSpec, setup: &cal::ContactSetup, r: &CalibrationResult) -> serde_json::Value {
     serde_json::json!({
         "layout": spec.layout,
         "application": spec.application,
+        "ground_velocity_m_per_s": setup.foot_model.ground_velocity_m_per_s,
         "parameters": r.params.iter().map(|p| serde_json::json!({
             "name": p.name, "group": p.group, "value": p.value,
             "lower": p.lower, "upper": p.upper, "at_bound": p.at_bound,
