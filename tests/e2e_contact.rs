@@ -137,3 +137,91 @@ fn bad_contact_settings_are_refused_with_file_table_and_key() {
         );
     }
 }
+
+/// Issue 15, "Real data" through the pipeline: `gaitlab init` on OpenSim's Gait2354 subject01
+/// folder (static + walk1 TRC, GRF `.mot` + ExternalLoads), the subject's mass, the built-in
+/// HAT model (scaled and registered, gaitlab's own IK and ID), and `[contact]` with the
+/// settings that make the real walk solvable (stages/gait/RESULTS.md, "Contact calibration on
+/// real data"): a treadmill belt, a free y0, the wider band under 36 N, a soft start, smoother
+/// friction and onset, moments tracked from K+c on, 20 intervals, re-solved at 20, 10, 5 N.
+/// Every step converges and the contact model meets the issue's goal against the plates
+/// (≤ 10 N, ≤ 6 N m; the thesis: 11.1–16.8 N, 6.6–9.9 N m). About 5.5 min on 2 shared cores
+/// (measured: 704 iterations, 245.6 s for the calibration, 6.9 N / 3.9 N m):
+/// `cargo test --release -p gaitlab-pipeline --test e2e_contact -- --ignored --nocapture`.
+#[test]
+#[ignore = "about 5.5 min; run with --ignored"]
+fn contact_calibration_converges_on_opensims_subject01_treadmill_walk() {
+    let Some(data) = shared_data() else { return };
+    let pipe = data.join("opensim-models/Pipelines/Gait2354_Simbody");
+    let dir = tempfile::tempdir().unwrap();
+    for f in [
+        "subject01_static.trc",
+        "subject01_walk1.trc",
+        "subject01_walk1_grf.mot",
+        "subject01_walk1_grf.xml",
+    ] {
+        std::fs::copy(pipe.join(f), dir.path().join(f)).unwrap();
+    }
+    run_ok(&["init", dir.path().to_str().unwrap()]);
+    let s = dir.path().join("session.toml");
+    let text: Vec<String> = std::fs::read_to_string(&s)
+        .unwrap()
+        .lines()
+        .map(|l| {
+            if l.starts_with("mass_kg =") {
+                "mass_kg = 72.6".to_string()
+            } else if l.starts_with("variant =") {
+                "variant = \"hat\"".to_string()
+            } else {
+                l.to_string()
+            }
+        })
+        .collect();
+    std::fs::write(
+        &s,
+        text.join("\n")
+            + "\n[id]\nenabled = true\n\n[contact]\nenabled = true\nintervals = 20\nretighten_n = [20.0, 10.0, 5.0]\n\
+               max_iterations = 500\ntreadmill = true\nfree_resting_length = true\nconsistency_load_n = 36.0\n\
+               start_stiffness_n_per_m = 1.0e4\nfriction_latching_velocity_m_per_s = 0.2\nonset_width_m = 5.0e-4\n\
+               track_moments = true\n",
+    )
+    .unwrap();
+    let o = run_ok(&["run", s.to_str().unwrap()]);
+    assert!(
+        ran_nodes(&o).contains(&"contact_calibration/subject01_walk1".to_string()),
+        "{}",
+        stderr(&o)
+    );
+    println!(
+        "{}",
+        std::fs::read_to_string(show(&s, "contact_calibration/subject01_walk1", "steps.md")).unwrap()
+    );
+    let steps = read_json(&show(&s, "contact_calibration/subject01_walk1", "steps.json"));
+    let steps = steps.as_array().unwrap();
+    assert_eq!(steps.len(), 6, "K, K+c, K+c+mu, then 20, 10, 5 N");
+    for st in steps {
+        assert_eq!(st["status"], "converged", "{st}");
+    }
+    let last = steps.last().unwrap();
+    let (f, m) = (
+        last["contact_rmse_grf_n_mean"].as_f64().unwrap(),
+        last["contact_rmse_grm_nm_mean"].as_f64().unwrap(),
+    );
+    assert!(f <= 10.0 && m <= 6.0, "contact model vs plates {f:.2} N, {m:.2} N m");
+    // the belt: the feet move at about −1.1 m/s in x in stance
+    let p = read_json(&show(&s, "contact_calibration/subject01_walk1", "parameters.json"));
+    let v = p["ground_velocity_m_per_s"][0].as_f64().unwrap();
+    assert!(v < -1.0 && v > -1.3, "{p}");
+    // 6 groups × K, c, µ, y0, each within its bounds up to the solver's bound relaxation
+    let params = p["parameters"].as_array().unwrap();
+    assert_eq!(params.len(), 24);
+    for x in params {
+        let (v, lo, hi) = (
+            x["value"].as_f64().unwrap(),
+            x["lower"].as_f64().unwrap(),
+            x["upper"].as_f64().unwrap(),
+        );
+        let slack = 1e-6 * (hi - lo);
+        assert!(lo - slack <= v && v <= hi + slack, "{x}");
+    }
+}

@@ -1,10 +1,17 @@
 //! Contact calibration on OpenSim's subject01 (Gait2354 model, OpenSim IK, ExternalLoads):
-//! the exploration harness of issue 15's real-data line.
+//! the exploration harness of issue 15's real-data line (RESULTS.md).
 //! `cargo run --release -p gaitlab-gait --example calib_subject01`
-//! Environment: T0, T1 (window, s), INTERVALS, MAXIT, PRINT, TOL_N (first tolerance, N and
-//! N m), SCHEDULE (comma-separated force tolerances of a continuation, e.g. 200,100,50,30),
-//! LOAD_N (consistency load threshold, N), Y0 (1: free resting length per group), KLOAD (1:
-//! K from the mean load), DIAG_ONLY (1: diagnostics only).
+//! Environment: T0, T1 (window, s), INTERVALS, MAXIT, PRINT, TOL (ripopt), THREADS; TOL_N
+//! (first tolerance, N and N m), SCHEDULE (K-only steps at these tolerances first, e.g.
+//! 200,100,50), RETIGHTEN (re-solves of the last step, e.g. 20,10,5), NSTEPS (run only the
+//! first n steps), TRACK_MOMENTS (1: moments tracked from step 2), FORCES_FIRST (1: forces
+//! tracked in step K); BELT (1: the ground moves at the estimated belt velocity), BELT_LOAD_N;
+//! Y0 (1: free resting length per group, started at the load fit), Y0_LO, Y0_HI, Y0_SKIP
+//! (steps without y0 first); LOAD_N (consistency load threshold, N); KSTART (start stiffness),
+//! KLOAD (1: K from the mean load); ONSET (onset width, m), LATCH (latching velocity, m/s),
+//! SIGF, SIGM (GRF tracking scales); DUMP (1: per-sample unit heights), DIAG_ONLY (1).
+//! The test's configuration: `TRACK_MOMENTS=1 ONSET=5e-4 LATCH=0.2 KSTART=1e4 Y0=1 BELT=1
+//! LOAD_N=36 MAXIT=500 INTERVALS=20 RETIGHTEN=20,10,5`.
 use gaitlab_gait::calibrate::*;
 use gaitlab_gait::*;
 use std::path::PathBuf;
