@@ -9,8 +9,9 @@
 //!   16–48 mm above the floor in the Gait2354 IK poses: the resting length y0 is free per
 //!   group, started at the one value that matches the measured loads
 //!   ([`resting_length_for_load`]);
-//! * a soft start (K = 1e4 N/m) and the consistency constraint only where a foot carries at
-//!   least 5 % of body weight (36 N).
+//! * a soft start (K = 1e4 N/m), a consistency band widened to ε + 36 N where a foot carries
+//!   less than 5 % of body weight, moments tracked from K+c on, smoother friction (latching
+//!   0.2 m/s) and force onset (5e-4 m), 20 intervals.
 use gaitlab_contact::layout::ParamRange;
 use gaitlab_gait::calibrate::*;
 use gaitlab_gait::*;
@@ -164,19 +165,25 @@ fn subject01_contact_calibration_converges() {
     }
     assert_eq!(res.steps.len(), 6);
     let last = res.steps.last().unwrap();
-    // the consistency constraint holds at the solution where it is imposed: the contact model
-    // re-evaluated at the solution's q, q̇ and parameters vs the GRF controls
+    // the consistency constraint holds at the solution: the contact model re-evaluated at the
+    // solution's q, q̇ and parameters vs the GRF controls, within ε where the foot carries
+    // 36 N or more, within ε + 36 N (N m) at the lighter stance nodes (both zero in swing)
     let tol = RETIGHTEN_N[RETIGHTEN_N.len() - 1];
     let mut constrained = 0;
     for (f, series) in last.cm_grf.iter().enumerate() {
         for (n, cm) in series.iter().enumerate() {
-            if res.solution.grf_exp[f][n][1] < CONSISTENCY_LOAD_N {
-                continue;
-            }
-            constrained += 1;
+            let band = if res.solution.grf_exp[f][n][1] < CONSISTENCY_LOAD_N {
+                tol + CONSISTENCY_LOAD_N
+            } else {
+                constrained += 1;
+                tol
+            };
             for c in 0..6 {
                 let e = (cm[c] - res.solution.grf[f][n][c]).abs();
-                assert!(e <= tol * (1.0 + 1e-4), "foot {f} node {n} component {c}: {e}");
+                assert!(
+                    e <= band * (1.0 + 1e-4),
+                    "foot {f} node {n} component {c}: {e} > {band}"
+                );
             }
         }
     }
