@@ -161,7 +161,7 @@ impl Extension for DcExt<'_> {
         false
     }
     fn extend(&self, ph: &mut Phase, ctx: &ExtCtx) -> Result<(), GaitError> {
-        let slots: Vec<[Slot; 3]> = self
+        let slots: Vec<[Slot; 4]> = self
             .params
             .iter()
             .map(|p| {
@@ -169,10 +169,11 @@ impl Extension for DcExt<'_> {
                     Slot::Fixed(p.stiffness_n_per_m),
                     Slot::Fixed(p.damping_s_per_m),
                     Slot::Fixed(p.friction_coefficient),
+                    Slot::Fixed(p.resting_length_m),
                 ]
             })
             .collect();
-        let everywhere: Vec<Vec<bool>> = ctx.stance.iter().map(|s| vec![true; s.len()]).collect();
+        let everywhere: Vec<Vec<f64>> = ctx.stance.iter().map(|s| vec![1.0; s.len()]).collect();
         add_consistency(
             ph,
             ctx,

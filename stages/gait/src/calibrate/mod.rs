@@ -24,12 +24,12 @@ use gaitlab_contact::spring_damper::UnitParams;
 use gaitlab_ocp::{Bounds, ConstraintPoints, PathConstraint, Phase, Var};
 
 use crate::bridge::Bridged;
-use crate::reference::TrackingReference;
+use crate::reference::{interp, TrackingReference};
 use crate::track::{track_with, ExtCtx, Extension, Gathered, Reduction, TrackConfig, TrackResult};
 use crate::{Formulation, GaitError};
 use consistency::{foot_wrench, Consistency, Slot};
 
-pub use diagnose::{stance_diagnostics, FootStanceDiagnostics};
+pub use diagnose::{resting_length_for_load, stance_diagnostics, stance_ground_velocity, FootStanceDiagnostics};
 pub use params::{calibrated_params, CalibratedParam, ContactSetup, ParamKind, STIFFNESS_SCALE};
 pub use schedule::{thesis_schedule, CalibrationStep, GrfTracked};
 
@@ -42,6 +42,12 @@ pub struct CalibrationConfig {
     pub steps: Vec<CalibrationStep>,
     /// Starting parameters per layout group; `None`: the layout's initial guesses.
     pub start: Option<Vec<UnitParams<f64>>>,
+    /// Where the foot's measured vertical force is below this (N) in stance, the consistency
+    /// band widens from ε to ε + this on every component (forces N, moments N m scaled alike:
+    /// the outputs are multiplied by ε / (ε + L)); 0: ε over the whole stance. It relaxes the
+    /// heel-strike / toe-off samples, where a rigid sole cannot follow the IK foot (issue 15),
+    /// while still bounding the contact model there.
+    pub consistency_load_n: f64,
 }
 
 impl Default for CalibrationConfig {
@@ -55,6 +61,7 @@ impl Default for CalibrationConfig {
             },
             steps: thesis_schedule(30.0, Some(30.0), &[]),
             start: None,
+            consistency_load_n: 0.0,
         }
     }
 }
@@ -105,6 +112,8 @@ struct CalibExt<'a> {
     setup: &'a ContactSetup,
     step: &'a CalibrationStep,
     current: &'a [UnitParams<f64>],
+    reference: &'a TrackingReference,
+    consistency_load_n: f64,
 }
 
 /// The side of a ground-reaction body from its `_r` / `_l` suffix.
@@ -129,8 +138,8 @@ impl Extension for CalibExt<'_> {
         let mut slots = vec![];
         let mut pvars = vec![];
         for (g, cur) in self.setup.layout.groups.iter().zip(self.current) {
-            let mut s = [Slot::Fixed(0.0); 3];
-            for (ki, k) in ParamKind::ALL.into_iter().enumerate() {
+            let mut s = [Slot::Fixed(0.0); 4];
+            for (ki, k) in ParamKind::EVERY.into_iter().enumerate() {
                 s[ki] = if self.step.free.contains(&k) {
                     let (r, sc) = (k.range(g), k.nlp_scale());
                     let b = Bounds {
@@ -146,13 +155,34 @@ impl Extension for CalibExt<'_> {
             }
             slots.push(s);
         }
+        // per foot and fine-grid sample: 0 outside stance (no constraint), 1 in stance, and
+        // ε / (ε + L) in stance under the load threshold L (the band widens to ε + L)
+        let load = self.consistency_load_n;
+        let relaxed = self.step.force_tol_n / (self.step.force_tol_n + load);
+        let weights: Vec<Vec<f64>> = ctx
+            .stance
+            .iter()
+            .zip(&self.reference.grf)
+            .map(|(stance, f)| {
+                let fy: Vec<f64> = f.force.iter().map(|v| v[1]).collect();
+                stance
+                    .iter()
+                    .zip(ctx.grid_s)
+                    .map(|(&s, &t)| match s {
+                        false => 0.0,
+                        true if load > 0.0 && interp(&f.time, &fy, t) < load => relaxed,
+                        true => 1.0,
+                    })
+                    .collect()
+            })
+            .collect();
         add_consistency(
             ph,
             ctx,
             self.setup,
             &slots,
             &pvars,
-            ctx.stance,
+            &weights,
             self.step.force_tol_n,
             self.step.moment_tol_nm,
         )
@@ -160,24 +190,25 @@ impl Extension for CalibExt<'_> {
 }
 
 /// The GRF-consistency path constraint (`|GRF_u − GRF_CM(q, q̇, s)| ≤ tol`, [`consistency`])
-/// for every ground-reaction foot with a `true` node in `stance` (one flag per fine-grid
-/// sample, per foot in the reference's order), with the group parameters from `slots` (free
-/// ones are `pvars`, in slot order). Forces only when `moment_tol_nm` is `None`.
+/// for every ground-reaction foot with a positive weight somewhere in `weights` (the factor on
+/// the constraint's output per fine-grid sample, per foot in the reference's order; 0: no
+/// constraint there), with the group parameters from `slots` (free ones are `pvars`, in slot
+/// order). Forces only when `moment_tol_nm` is `None`.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn add_consistency(
     ph: &mut Phase,
     ctx: &ExtCtx,
     setup: &ContactSetup,
-    slots: &[[Slot; 3]],
+    slots: &[[Slot; 4]],
     pvars: &[Var],
-    stance: &[Vec<bool>],
+    weights: &[Vec<f64>],
     force_tol_n: f64,
     moment_tol_nm: Option<f64>,
 ) -> Result<(), GaitError> {
     let layout = Arc::new(setup.layout.clone());
     let nq = ctx.q.len();
     for (fi, &body) in ctx.feet.iter().enumerate() {
-        if !stance[fi].iter().any(|&s| s) {
+        if !weights[fi].iter().any(|&w| w > 0.0) {
             continue;
         }
         let name = ctx.model.body_names()[body].to_string();
@@ -196,9 +227,8 @@ pub(crate) fn add_consistency(
             points_m: layout.unit_positions_m(side, &setup.scales),
             foot_model: setup.foot_model,
             slots: slots.to_vec(),
-            resting_length_m: layout.groups.iter().map(|g| g.resting_length_m.initial).collect(),
             grid_s: ctx.grid_s.to_vec(),
-            stance: stance[fi].clone(),
+            weight: weights[fi].clone(),
             with_moments: moment_tol_nm.is_some(),
         };
         let mut vars: Vec<Var> = ctx.q.iter().chain(&ctx.qd).copied().collect();
@@ -249,7 +279,7 @@ fn check_inputs(
         )));
     }
     for (g, p) in setup.layout.groups.iter().zip(&start) {
-        for k in ParamKind::ALL {
+        for k in ParamKind::EVERY {
             let (r, v) = (k.range(g), k.get(p));
             if !(v >= r.lower && v <= r.upper) {
                 return Err(GaitError::Input(format!(
@@ -296,6 +326,8 @@ pub fn calibrate(
             setup,
             step,
             current: &current,
+            reference,
+            consistency_load_n: cfg.consistency_load_n,
         };
         let (tr, p) = track_with(model, reference, &tc, Some(&ext))?;
         if !tr.converged {
@@ -306,7 +338,7 @@ pub fn calibrate(
         }
         let mut pi = 0;
         for cur in current.iter_mut() {
-            for k in ParamKind::ALL {
+            for k in ParamKind::EVERY {
                 if step.free.contains(&k) {
                     k.set(cur, p[pi] / k.nlp_scale());
                     pi += 1;
