@@ -167,13 +167,23 @@ fn an_unconverged_calibration_fails_its_node_and_caches_nothing() {
 fn bad_contact_settings_are_refused_with_file_table_and_key() {
     let (_dir, s) = model_demo(43);
     let text = std::fs::read_to_string(&s).unwrap();
-    for (extra, want) in [
+    let cases: Vec<(String, &str)> = [
         ("layout = \"foot99\"", "layout"),
         ("application = \"toes\"", "application"),
         ("force_tol_n = -1.0", "force_tol_n"),
         ("trial = \"static\"", "not a walking trial"),
-    ] {
-        std::fs::write(&s, format!("{text}\n[contact]\nenabled = true\n{extra}\n")).unwrap();
+    ]
+    .iter()
+    .map(|(extra, want)| (format!("[contact]\nenabled = true\n{extra}\n"), *want))
+    .collect();
+    assert_refused(&s, &text, &cases, "contact");
+}
+
+/// Each case (text appended to the session, words its error must contain) fails the run with
+/// one line naming the session file, `table` and those words.
+fn assert_refused(s: &std::path::Path, text: &str, cases: &[(String, &str)], table: &str) {
+    for (extra, want) in cases {
+        std::fs::write(s, format!("{text}\n{extra}")).unwrap();
         let o = gaitlab().args(["run", s.to_str().unwrap()]).output().unwrap();
         assert!(!o.status.success(), "{extra}");
         let e = stderr(&o);
@@ -181,10 +191,7 @@ fn bad_contact_settings_are_refused_with_file_table_and_key() {
             .lines()
             .find(|l| l.contains(want))
             .unwrap_or_else(|| panic!("{extra}: {e}"));
-        assert!(
-            line.contains("session.toml") && line.contains("contact"),
-            "{extra}: {line}"
-        );
+        assert!(line.contains("session.toml") && line.contains(table), "{extra}: {line}");
     }
 }
 
@@ -192,35 +199,18 @@ fn bad_contact_settings_are_refused_with_file_table_and_key() {
 fn bad_dc_cycle_settings_are_refused_with_file_table_and_key() {
     let (_dir, s) = model_demo(44);
     let text = std::fs::read_to_string(&s).unwrap();
-    for (extra, want) in [
+    let on = "[contact]\nenabled = true\n[dc_cycle]\nenabled = true\n";
+    let cases: Vec<(String, &str)> = vec![
         // no calibrated contact model upstream
-        ("[dc_cycle]\nenabled = true\n", "dc_cycle.enabled"),
+        ("[dc_cycle]\nenabled = true\n".to_string(), "dc_cycle.enabled"),
+        (format!("{on}tracked = \"both\"\n"), "tracked"),
         (
-            "[contact]\nenabled = true\n[dc_cycle]\nenabled = true\ntracked = \"both\"\n",
-            "tracked",
-        ),
-        (
-            "[contact]\nenabled = true\n[dc_cycle]\nenabled = true\nreductions_percent = [70.0, 120.0]\n",
+            format!("{on}reductions_percent = [70.0, 120.0]\n"),
             "reductions_percent",
         ),
-        (
-            "[contact]\nenabled = true\n[dc_cycle]\nenabled = true\ntrials = [\"static\"]\n",
-            "not a walking trial",
-        ),
-    ] {
-        std::fs::write(&s, format!("{text}\n{extra}")).unwrap();
-        let o = gaitlab().args(["run", s.to_str().unwrap()]).output().unwrap();
-        assert!(!o.status.success(), "{extra}");
-        let e = stderr(&o);
-        let line = e
-            .lines()
-            .find(|l| l.contains(want))
-            .unwrap_or_else(|| panic!("{extra}: {e}"));
-        assert!(
-            line.contains("session.toml") && line.contains("dc_cycle"),
-            "{extra}: {line}"
-        );
-    }
+        (format!("{on}trials = [\"static\"]\n"), "not a walking trial"),
+    ];
+    assert_refused(&s, &text, &cases, "dc_cycle");
 }
 
 /// Issue 15, "Real data" through the pipeline: `gaitlab init` on OpenSim's Gait2354 subject01

@@ -251,15 +251,8 @@ pub fn dc_cycle(
             "dc cycle: the reference names no ground-reaction foot".into(),
         ));
     }
-    let smoothed;
-    let eval_model = if cfg.track.smooth_splines {
-        smoothed = model
-            .with_smooth_splines()
-            .map_err(|e| GaitError::Body(e.to_string()))?;
-        &smoothed
-    } else {
-        model
-    };
+    let solve_model = crate::track::solve_model(model, cfg.track.smooth_splines)?;
+    let eval_model: &Model = &solve_model;
     let unmeasured_at_guess = match &cfg.track.warm_start {
         Some(w) => unmeasured_contact(eval_model, reference, setup, params, w)?,
         None => vec![],

@@ -607,6 +607,20 @@ pub fn track(model: &Model, reference: &TrackingReference, cfg: &TrackConfig) ->
     track_with(model, reference, cfg, None).map(|(r, _)| r)
 }
 
+/// The model a solve runs on: `model` itself, or its C³-smoothed splines
+/// ([`TrackConfig::smooth_splines`]).
+pub(crate) fn solve_model(model: &Model, smooth_splines: bool) -> Result<std::borrow::Cow<'_, Model>, GaitError> {
+    Ok(if smooth_splines {
+        std::borrow::Cow::Owned(
+            model
+                .with_smooth_splines()
+                .map_err(|e| GaitError::Body(e.to_string()))?,
+        )
+    } else {
+        std::borrow::Cow::Borrowed(model)
+    })
+}
+
 /// [`track`] with an optional [`Extension`]; also returns the static parameters' solution.
 pub(crate) fn track_with(
     model: &Model,
@@ -615,15 +629,8 @@ pub(crate) fn track_with(
     ext: Option<&dyn Extension>,
 ) -> Result<(TrackResult, Vec<f64>), GaitError> {
     let wall = Instant::now();
-    let smoothed;
-    let model = if cfg.smooth_splines {
-        smoothed = model
-            .with_smooth_splines()
-            .map_err(|e| GaitError::Body(e.to_string()))?;
-        &smoothed
-    } else {
-        model
-    };
+    let solve_model = crate::track::solve_model(model, cfg.smooth_splines)?;
+    let model: &Model = &solve_model;
     let f = cfg.formulation;
     if cfg.intervals < 2 {
         return Err(GaitError::Input("need at least 2 mesh intervals".into()));

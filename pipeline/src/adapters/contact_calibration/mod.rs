@@ -221,14 +221,7 @@ impl StageDef<Session> for ContactCalibration {
             return Ok(vec![]);
         }
         let t = chosen_trial(s, &spec)?;
-        let mut p = super::track::trial_plan(s, t, false);
-        let track: super::track::Config =
-            serde_json::from_value(p.config.clone()).map_err(|e| format!("track plan: {e}"))?;
-        // the foot scale factors (scale's summary), also when the model comes from `register`
-        let scale = node("scale", super::scale::UNIT);
-        if track.model.scaled && !p.deps.contains(&scale) {
-            p.deps.push(scale);
-        }
+        let (mut p, track) = contact_trial_plan(s, t)?;
         p.config = section(&Config { contact: spec, track });
         Ok(vec![p])
     }
@@ -351,6 +344,23 @@ impl StageDef<Session> for ContactCalibration {
         ));
         Ok(out)
     }
+}
+
+/// The plan `track` has for trial `t` (the cycle's inputs) and its config, plus the scale
+/// node when the model is scaled (the foot scale factors of the contact layout, also when the
+/// model comes from `register`). Shared with `dc_cycle`.
+pub(crate) fn contact_trial_plan(
+    s: &Session,
+    t: &crate::session::Trial,
+) -> Result<(NodePlan, super::track::Config), String> {
+    let mut p = super::track::trial_plan(s, t, false);
+    let track: super::track::Config =
+        serde_json::from_value(p.config.clone()).map_err(|e| format!("track plan: {e}"))?;
+    let scale = node("scale", super::scale::UNIT);
+    if track.model.scaled && !p.deps.contains(&scale) {
+        p.deps.push(scale);
+    }
+    Ok((p, track))
 }
 
 /// The scaled model's foot factors (`scale`'s summary): calcaneus and toes of the right foot

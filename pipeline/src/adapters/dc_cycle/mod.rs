@@ -145,13 +145,7 @@ impl StageDef<Session> for DcCycle {
         }
         let mut out = vec![];
         for t in trials {
-            let mut p = super::track::trial_plan(s, t, false);
-            let track: super::track::Config =
-                serde_json::from_value(p.config.clone()).map_err(|e| format!("track plan: {e}"))?;
-            let scale = node("scale", super::scale::UNIT);
-            if track.model.scaled && !p.deps.contains(&scale) {
-                p.deps.push(scale);
-            }
+            let (mut p, track) = super::contact_calibration::contact_trial_plan(s, t)?;
             p.deps.push(node("contact_calibration", &calibrated_on));
             p.config = section(&Config {
                 dc_cycle: spec.clone(),

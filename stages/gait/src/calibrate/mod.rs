@@ -304,15 +304,8 @@ pub fn calibrate(
     cfg: &CalibrationConfig,
 ) -> Result<CalibrationResult, GaitError> {
     let mut current = check_inputs(setup, reference, cfg)?;
-    let smoothed;
-    let eval_model = if cfg.track.smooth_splines {
-        smoothed = model
-            .with_smooth_splines()
-            .map_err(|e| GaitError::Body(e.to_string()))?;
-        &smoothed
-    } else {
-        model
-    };
+    let solve_model = crate::track::solve_model(model, cfg.track.smooth_splines)?;
+    let eval_model: &Model = &solve_model;
     let mut warm = cfg.track.warm_start.clone();
     let mut steps = vec![];
     let mut last = None;
