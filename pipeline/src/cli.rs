@@ -85,10 +85,6 @@ enum Cmd {
     Ik {
         #[arg(long)]
         setup: PathBuf,
-        /// Threads sharing fixed blocks of frames (default 0: all cores); the results are the
-        /// same for any count.
-        #[arg(long, default_value_t = 0)]
-        threads: usize,
     },
     /// OpenSim Inverse Dynamics Tool drop-in: `gaitlab id --setup Setup_InverseDynamics.xml`.
     Id {
@@ -393,7 +389,7 @@ fn dispatch(cmd: Cmd) -> Result<i32, String> {
             } => crate::adapters::model_cmd::markers(&model, variant.as_deref(), &motion, &out),
         },
         Cmd::Scale { setup, symmetric } => crate::adapters::opensim_cmd::scale(&setup, symmetric),
-        Cmd::Ik { setup, threads } => crate::adapters::opensim_cmd::ik(&setup, threads),
+        Cmd::Ik { setup } => crate::adapters::opensim_cmd::ik(&setup),
         Cmd::Id { setup } => crate::adapters::opensim_cmd::id(&setup),
         Cmd::Track { inputs, formulation } => {
             let args = inputs.into_args(formulation);

@@ -207,10 +207,6 @@ pub(crate) fn one() -> f64 {
     1.0
 }
 
-pub(crate) fn one_usize() -> usize {
-    1
-}
-
 pub(crate) fn cop_threshold() -> f64 {
     20.0
 }

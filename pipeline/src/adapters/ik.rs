@@ -179,10 +179,7 @@ pub fn fit_trial(fit: &Fit, inp: &Inputs, model: &body::Model) -> Result<Outputs
         &tasks,
         &coord_tasks,
         (0, md.n_frames - 1),
-        fit::IkOptions {
-            threads: cfg.threads,
-            ..fit::IkOptions::default()
-        },
+        fit::IkOptions::default(),
         None,
     )
     .map_err(|e| StageError::input(e.to_string()))?;
@@ -257,11 +254,6 @@ pub struct IkConfig {
     /// OpenSim's `IKCoordinateTask` with `default_value`), e.g. `subtalar_angle_r = 1000`.
     #[serde(default)]
     pub coordinate_weights: std::collections::BTreeMap<String, f64>,
-    /// Threads of one trial's IK, sharing fixed blocks of frames (0: all cores). The results
-    /// are the same for any count; the default 1 leaves the cores to the scheduler, which runs
-    /// the trials in parallel.
-    #[serde(default = "crate::session::one_usize")]
-    pub threads: usize,
 }
 
 impl Default for IkConfig {

@@ -14,12 +14,8 @@ pub fn scale(setup: &Path, symmetric: bool) -> Result<i32, String> {
     Ok(0)
 }
 
-pub fn ik(setup: &Path, threads: usize) -> Result<i32, String> {
-    let opts = fit::IkOptions {
-        threads,
-        ..fit::IkOptions::default()
-    };
-    let s = fit::run_ik_setup_with(setup, opts).map_err(|e| e.to_string())?;
+pub fn ik(setup: &Path) -> Result<i32, String> {
+    let s = fit::run_ik_setup(setup).map_err(|e| e.to_string())?;
     eprintln!(
         "IK: marker RMS {:.2} mm, max {:.2} mm in {:.2} s",
         s.marker_rms * 1000.0,

@@ -31,7 +31,7 @@ pub use error::{BodyError, Result};
 pub use function::{Function, SimmSpline};
 pub use gaitlab_dual::{fastdual, scalar};
 pub use gaitlab_dual::{FDual, FHyperDual};
-pub use jacobian::{marker_jacobian, point_jacobian, ChainJacobian};
+pub use jacobian::{marker_jacobian, point_jacobian};
 pub use kinematics::{forward_kinematics, forward_kinematics_acc, forward_kinematics_vel, marker_positions};
 pub use model::*;
 pub use rnea::{coordinate_forces, inverse_dynamics, mass_matrix, ExternalLoad};

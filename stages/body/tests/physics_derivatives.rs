@@ -225,44 +225,6 @@ fn marker_jacobians_match_fd_and_duals() {
     }
 }
 
-/// The compact per-body chain Jacobian (IK's) is the dense marker Jacobian's nonzero columns,
-/// bit for bit, and the other columns are zero.
-#[test]
-fn chain_jacobian_is_the_dense_one() {
-    for (tag, m) in models() {
-        let mut ws = Workspace::new(&m);
-        let mut rng = Rng(5);
-        let (n, nm) = (m.ndof(), m.n_markers());
-        for _ in 0..3 {
-            let (q, _, _) = random_state(&m, &mut rng);
-            forward_kinematics(&m, &mut ws, &q);
-            let mut ja = DMatrix::zeros(3 * nm, n);
-            marker_jacobian(&m, &ws, &mut ja);
-            let mut pos = vec![Vector3::zeros(); nm];
-            marker_positions(&m, &ws, &mut pos);
-            for k in 0..nm {
-                let ch = gaitlab_body::ChainJacobian::new(&m, m.marker(k).body);
-                let mut out = vec![Vector3::zeros(); ch.dofs.len()];
-                ch.eval(&ws, &pos[k], &mut out);
-                for g in 0..n {
-                    let col = ch
-                        .dofs
-                        .iter()
-                        .position(|&d| d == g)
-                        .map_or(Vector3::zeros(), |s| out[s]);
-                    for a in 0..3 {
-                        assert_eq!(
-                            col[a].to_bits(),
-                            ja[(3 * k + a, g)].to_bits(),
-                            "{tag} marker {k} dof {g}"
-                        );
-                    }
-                }
-            }
-        }
-    }
-}
-
 #[test]
 fn id_jacobians_match_fd() {
     for (tag, m) in models() {

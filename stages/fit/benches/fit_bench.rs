@@ -1,12 +1,7 @@
-//! IK and ID timings beside OpenSim 4.6 (PyPI `opensim`) on the same setups, in one run.
+//! IK and ID timings, single-threaded, beside OpenSim 4.6 (PyPI `opensim`) on the same setups.
 //!
 //! `cargo bench -p gaitlab-fit` (needs `/work/shared/data`; OpenSim is timed when
-//! `$OSIM_PYTHON` or `/root/.venvs/osim/bin/python` can `import opensim`). Ours is the whole tool
-//! run (setup and file reading, the solve, writing the outputs) on one thread; IK also on 2
-//! threads (the same results: fixed blocks of frames). `FIT_BENCH_JSON=file.json` also writes
-//! the figures as JSON; `FIT_BENCH_REPS` sets our repetitions (best of, default 10; OpenSim best
-//! of 3). `GAITLAB_BIN=path/to/gaitlab` also times the whole `gaitlab ik --setup … --threads 1`
-//! process (start-up included; OpenSim's figure stays its `tool.run()` alone).
+//! `$OSIM_PYTHON` or `/root/.venvs/osim/bin/python` can `import opensim`).
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -125,110 +120,35 @@ fn main() {
         .output()
         .map(|o| o.status.success())
         .unwrap_or(false);
-    let load_before = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
-    let reps: usize = std::env::var("FIT_BENCH_REPS")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(10);
-    let ik = |setup: &Path, threads: usize| {
-        let opts = gaitlab_fit::IkOptions {
-            threads,
-            ..gaitlab_fit::IkOptions::default()
-        };
-        let mut solve = f64::INFINITY;
-        let (w, mut s) = best_of(reps, || {
-            let s = gaitlab_fit::run_ik_setup_with(setup, opts).unwrap();
-            solve = solve.min(s.wall_s);
-            s
-        });
-        s.wall_s = solve;
-        (w, s)
-    };
-    let bin = std::env::var("GAITLAB_BIN").ok();
-    // the whole CLI process, best of `reps` (seconds)
-    let cli = |setup: &Path| -> Option<f64> {
-        let bin = bin.as_ref()?;
-        let (t, ok) = best_of(reps, || {
-            Command::new(bin)
-                .args(["ik", "--setup"])
-                .arg(setup)
-                .args(["--threads", "1"])
-                .output()
-                .map(|o| o.status.success())
-                .unwrap_or(false)
-        });
-        ok.then_some(t)
-    };
-    println!("| model | tool | frames | gaitlab-fit ms/frame, 1 thread (solve only) | 2 threads | `gaitlab ik` process, 1 thread | OpenSim 4.6 ms/frame | speed-up 1 thread | 2 threads | process |");
-    println!("|---|---|---|---|---|---|---|---|---|---|");
-    let mut rows = vec![];
+    println!("| model | tool | frames | gaitlab-fit ms/frame | OpenSim 4.6 ms/frame | speed-up |");
+    println!("|---|---|---|---|---|---|");
     for (model, kind, setup) in &cases {
-        // our tool run (file reading and writing included), best of `reps`; the solve alone is
-        // timed by the tool summary (its best over the same runs)
-        let (wall, frames, solve, wall2, proc) = if *kind == "ik" {
-            let (w, s) = ik(setup, 1);
-            let (w2, s2) = ik(setup, 2);
-            assert_eq!(s.result.q, s2.result.q, "1 and 2 threads differ");
-            (w, s.result.times.len(), s.wall_s, Some(w2), cli(setup))
+        // our tool run (file reading and writing included), best of 5; the per-frame solve time
+        // is reported separately by the tool summary
+        let (wall, frames, solve) = if *kind == "ik" {
+            let (w, s) = best_of(5, || gaitlab_fit::run_ik_setup(setup).unwrap());
+            (w, s.result.times.len(), s.wall_s)
         } else {
-            let mut solve = f64::INFINITY;
-            let (w, s) = best_of(reps, || {
-                let s = gaitlab_fit::run_id_setup(setup).unwrap();
-                solve = solve.min(s.wall_s);
-                s
-            });
-            (w, s.result.times.len(), solve, None, None)
+            let (w, s) = best_of(5, || gaitlab_fit::run_id_setup(setup).unwrap());
+            (w, s.result.times.len(), s.wall_s)
         };
-        let per = |t: f64| 1e3 * t / frames as f64;
-        let ours = per(wall);
-        let ours2 = wall2.map(per);
-        let oursp = proc.map(per);
+        let ours = 1e3 * wall / frames as f64;
         let theirs = if have_osim {
-            opensim_time(&py, &script, kind, setup).map(per)
+            opensim_time(&py, &script, kind, setup).map(|t| 1e3 * t / frames as f64)
         } else {
             None
         };
-        let f3 = |v: Option<f64>| v.map_or("n/a".to_string(), |v| format!("{v:.3}"));
-        let ratio = |v: Option<f64>| match (theirs, v) {
-            (Some(t), Some(o)) => format!("{:.1}x", t / o),
-            _ => "n/a".into(),
-        };
-        println!(
-            "| {model} | {kind} | {frames} | {ours:.3} ({:.3}) | {} | {} | {} | {} | {} | {} |",
-            per(solve),
-            f3(ours2),
-            f3(oursp),
-            f3(theirs),
-            ratio(Some(ours)),
-            ratio(ours2),
-            ratio(oursp)
-        );
-        rows.push(serde_json::json!({
-            "model": model,
-            "tool": kind,
-            "frames": frames,
-            "gaitlab_ms_per_frame_1_thread": ours,
-            "gaitlab_solve_ms_per_frame_1_thread": per(solve),
-            "gaitlab_ms_per_frame_2_threads": ours2,
-            "gaitlab_cli_process_ms_per_frame_1_thread": oursp,
-            "opensim_ms_per_frame": theirs,
-            "speedup_1_thread": theirs.map(|t| t / ours),
-            "speedup_2_threads": theirs.zip(ours2).map(|(t, o)| t / o),
-            "speedup_cli_process_1_thread": theirs.zip(oursp).map(|(t, o)| t / o),
-        }));
-    }
-    if let Ok(path) = std::env::var("FIT_BENCH_JSON") {
-        let load = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
-        let json = serde_json::json!({
-            "command": "cargo bench -p gaitlab-fit",
-            "best_of": {"gaitlab": reps, "opensim": 3},
-            "cores": std::thread::available_parallelism().map_or(1, |n| n.get()),
-            "loadavg_before": load_before.trim(),
-            "loadavg_after": load.trim(),
-            "rows": rows,
-        });
-        std::fs::write(&path, serde_json::to_string_pretty(&json).unwrap() + "\n").unwrap();
-        eprintln!("wrote {path}");
+        match theirs {
+            Some(t) => println!(
+                "| {model} | {kind} | {frames} | {ours:.3} (solve {:.3}) | {t:.3} | {:.1}x |",
+                1e3 * solve / frames as f64,
+                t / ours
+            ),
+            None => println!(
+                "| {model} | {kind} | {frames} | {ours:.3} (solve {:.3}) | n/a | n/a |",
+                1e3 * solve / frames as f64
+            ),
+        }
     }
     let _ = std::fs::remove_dir_all(&tmp);
 }

@@ -6,8 +6,7 @@
 //! * [`scale`] — OpenSim Scale Tool: measurement sets, manual scales, mass distribution,
 //!   optional left/right symmetry, marker placement on the static pose.
 //! * [`ik`] — per-frame weighted least squares on markers (+ coordinate tasks), bounded,
-//!   warm-started within fixed blocks of frames that [`IkOptions::threads`] threads share
-//!   (the same results for any count); [`IkSolver`] is `Sync`.
+//!   warm-started; [`IkSolver`] is `Sync`.
 //! * [`id`] — OpenSim ID tool: coordinate filtering and GCV-spline differentiation, external
 //!   loads, generalised forces in multibody-tree order with the pelvis residuals first.
 //! * [`setup`] — drop-in runners for OpenSim setup XML files ([`run_scale_setup`],
@@ -37,6 +36,5 @@ pub mod scale;
 pub mod setup;
 
 pub use setup::{
-    run_id_setup, run_ik_setup, run_ik_setup_with, run_scale_setup, run_scale_setup_with, IdSummary, IkSummary,
-    ScaleSummary,
+    run_id_setup, run_ik_setup, run_scale_setup, run_scale_setup_with, IdSummary, IkSummary, ScaleSummary,
 };

@@ -98,20 +98,8 @@ pub struct IkSummary {
     pub wall_s: f64,
 }
 
-/// Run an OpenSim `InverseKinematicsTool` setup file on all cores (the results do not depend
-/// on the thread count; see [`IkOptions::threads`]).
+/// Run an OpenSim `InverseKinematicsTool` setup file.
 pub fn run_ik_setup(setup: &Path) -> Result<IkSummary> {
-    run_ik_setup_with(
-        setup,
-        IkOptions {
-            threads: 0,
-            ..IkOptions::default()
-        },
-    )
-}
-
-/// [`run_ik_setup`] with the solver settings given (threads, blocks, tolerances).
-pub fn run_ik_setup_with(setup: &Path, opts: IkOptions) -> Result<IkSummary> {
     let txt = xml::read_text(setup)?;
     let tool = ToolSetup::parse(setup, &txt)?;
     let model_path = tool.model_file()?;
@@ -152,7 +140,7 @@ pub fn run_ik_setup_with(setup: &Path, opts: IkOptions) -> Result<IkSummary> {
         &marker_tasks(&tasks.markers),
         &ctasks,
         frames,
-        opts,
+        IkOptions::default(),
         None,
     )?;
     let wall_s = t.elapsed().as_secs_f64();
