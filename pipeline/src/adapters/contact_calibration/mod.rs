@@ -119,11 +119,7 @@ impl Default for ContactSpec {
 
 impl ContactSpec {
     fn application(&self) -> Result<Application, String> {
-        match self.application.as_str() {
-            "hindfoot" => Ok(Application::Hindfoot),
-            "per_body" => Ok(Application::PerBody),
-            o => Err(format!("application: '{o}' is not hindfoot or per_body")),
-        }
+        parse_application(&self.application)
     }
 }
 
@@ -166,6 +162,15 @@ impl Validate for ContactSpec {
             return Err(format!("intervals: {} (need at least 4)", self.intervals));
         }
         Ok(())
+    }
+}
+
+/// `hindfoot` or `per_body` (the `[contact] application` names, as `parameters.json` keeps them).
+pub(crate) fn parse_application(name: &str) -> Result<Application, String> {
+    match name {
+        "hindfoot" => Ok(Application::Hindfoot),
+        "per_body" => Ok(Application::PerBody),
+        o => Err(format!("application: '{o}' is not hindfoot or per_body")),
     }
 }
 
@@ -424,6 +429,8 @@ fn parameters_json(spec: &ContactSpec, setup: &cal::ContactSetup, r: &Calibratio
         "layout": spec.layout,
         "application": spec.application,
         "ground_velocity_m_per_s": setup.foot_model.ground_velocity_m_per_s,
+        "friction_latching_velocity_m_per_s": setup.foot_model.friction.latching_velocity_m_per_s,
+        "onset_width_m": setup.foot_model.smoothing.onset_width_m,
         "parameters": r.params.iter().map(|p| serde_json::json!({
             "name": p.name, "group": p.group, "value": p.value,
             "lower": p.lower, "upper": p.upper, "at_bound": p.at_bound,

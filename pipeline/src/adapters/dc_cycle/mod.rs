@@ -14,7 +14,7 @@
 
 use std::collections::BTreeMap;
 
-use gaitlab_contact::spring_damper::{Application, UnitParams};
+use gaitlab_contact::spring_damper::UnitParams;
 use gaitlab_gait as gait;
 use serde::{Deserialize, Serialize};
 
@@ -240,18 +240,23 @@ impl StageDef<Session> for DcCycle {
     }
 }
 
-/// The contact setup and the group parameters of the calibration (`parameters.json`: layout,
-/// application, one entry per group), with the scaled model's foot factors.
+/// The contact model the calibration solved with and its group parameters (`parameters.json`:
+/// layout, application, ground (belt) velocity, friction latching velocity, onset width, one
+/// entry per group), with the scaled model's foot factors.
 fn calibrated_setup(inp: &Inputs, c: &Config) -> Result<(gait::calibrate::ContactSetup, Vec<UnitParams<f64>>), StageError> {
     let p = inp.json(&node("contact_calibration", &c.calibrated_on), "parameters")?;
     let bad = |what: &str| StageError::Internal(format!("contact_calibration/{}: parameters.json: {what}", c.calibrated_on));
     let layout = p["layout"].as_str().ok_or_else(|| bad("no layout"))?;
     let mut setup = gait::calibrate::ContactSetup::builtin(layout).map_err(|e| StageError::input(e.to_string()))?;
-    setup.foot_model.application = match p["application"].as_str() {
-        Some("per_body") => Application::PerBody,
-        Some("hindfoot") => Application::Hindfoot,
-        _ => return Err(bad("application")),
+    setup.foot_model.application =
+        super::contact_calibration::parse_application(p["application"].as_str().unwrap_or_default()).map_err(|e| bad(&e))?;
+    let num3 = |k: &str| -> Result<[f64; 3], StageError> {
+        serde_json::from_value(p[k].clone()).map_err(|e| bad(&format!("{k}: {e}")))
     };
+    setup.foot_model.ground_velocity_m_per_s = num3("ground_velocity_m_per_s")?;
+    let num = |k: &str| p[k].as_f64().ok_or_else(|| bad(k));
+    setup.foot_model.friction.latching_velocity_m_per_s = num("friction_latching_velocity_m_per_s")?;
+    setup.foot_model.smoothing.onset_width_m = num("onset_width_m")?;
     if c.track.model.scaled {
         setup.scales = super::contact_calibration::foot_scales(inp)?;
     }
